@@ -1,0 +1,51 @@
+//! Geometry primitives shared by every bim2scan crate.
+//!
+//! World coordinates are `f64` ([`DVec3`]); the acceleration structure stores
+//! triangles in `f32` relative to a local origin. This crate has no knowledge
+//! of files, scanners or points.
+//!
+//! ```
+//! use geom::{Aabb, DVec3};
+//! let mut b = Aabb::empty();
+//! b.grow(DVec3::new(1.0, 2.0, 3.0));
+//! b.grow(DVec3::ZERO);
+//! assert_eq!(b.extent(), DVec3::new(1.0, 2.0, 3.0));
+//! ```
+#![deny(missing_docs)]
+
+pub use glam::{DMat3, DMat4, DVec3, Vec3};
+
+mod aabb;
+mod mesh;
+mod ray;
+mod rng;
+
+pub use aabb::Aabb;
+pub use mesh::{triangle_area, Mesh};
+pub use ray::{intersect_triangle_watertight, PreparedRay, TriHit};
+pub use rng::{mix64, Rng};
+
+/// Builds an orthonormal basis `(t, b)` around the unit vector `n` (Duff et al. 2017).
+pub fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
+    let sign = 1f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn basis_is_orthonormal() {
+        for n in [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::Z, DVec3::new(1.0, -2.0, 0.3).normalize()] {
+            let (t, b) = orthonormal_basis(n);
+            assert!((t.length() - 1.0).abs() < 1e-12);
+            assert!((b.length() - 1.0).abs() < 1e-12);
+            assert!(t.dot(n).abs() < 1e-12 && b.dot(n).abs() < 1e-12 && t.dot(b).abs() < 1e-12);
+        }
+    }
+}

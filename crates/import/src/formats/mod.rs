@@ -1,0 +1,2 @@
+//! Built-in readers, one module per format.
+pub mod obj;

@@ -1,0 +1,204 @@
+//! Model import: reads model files into [`Model`]s made of labelled [`Element`]s.
+//!
+//! Every reader implements [`SceneReader`]; [`load`] picks one by file extension.
+//! Elements carry their geometry in world metres (Z up) and the semantics that the
+//! taxonomy needs to label them. Readers never see scanners or points.
+//!
+//! ```no_run
+//! let model = import::load(std::path::Path::new("plant.obj"), &import::ImportOptions::default()).unwrap();
+//! println!("{} elements", model.elements.len());
+//! ```
+#![deny(missing_docs)]
+
+use geom::{Aabb, DVec3, Mesh};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+pub mod formats;
+
+/// Errors raised while importing a model.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// The file could not be opened or read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// File path.
+        path: PathBuf,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// The file is malformed at a given line.
+    #[error("{path}:{line}: {message}")]
+    Syntax {
+        /// File path.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong and what to do.
+        message: String,
+    },
+    /// No reader handles this extension.
+    #[error("{path}: unsupported model format '{ext}' (supported: {supported})")]
+    UnsupportedFormat {
+        /// File path.
+        path: PathBuf,
+        /// The extension found.
+        ext: String,
+        /// The supported extensions.
+        supported: String,
+    },
+    /// The model holds no triangles.
+    #[error("{path}: the model contains no triangles (nothing to scan); check the file and its export settings")]
+    Empty {
+        /// File path.
+        path: PathBuf,
+    },
+    /// An option is invalid.
+    #[error("invalid import option: {0}")]
+    Option(String),
+}
+
+/// Which axis of the file points up.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    /// Z up (bim2scan's own convention, IFC's).
+    #[default]
+    Z,
+    /// Y up (common for OBJ/glTF from graphics tools).
+    Y,
+}
+
+impl std::str::FromStr for UpAxis {
+    type Err = ImportError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "z" => Ok(UpAxis::Z),
+            "y" => Ok(UpAxis::Y),
+            _ => Err(ImportError::Option(format!("up axis must be 'y' or 'z', got '{s}'"))),
+        }
+    }
+}
+
+/// Options common to every reader.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct ImportOptions {
+    /// Up axis of the file.
+    pub up: UpAxis,
+    /// Factor from file units to metres.
+    pub scale: f64,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        ImportOptions { up: UpAxis::Z, scale: 1.0 }
+    }
+}
+
+impl ImportOptions {
+    /// Maps a file coordinate to world metres, Z up.
+    pub fn to_world(&self, p: DVec3) -> DVec3 {
+        let p = p * self.scale;
+        match self.up {
+            UpAxis::Z => p,
+            UpAxis::Y => DVec3::new(p.x, -p.z, p.y),
+        }
+    }
+}
+
+/// One scannable object of a model: geometry plus the semantics used for labelling.
+#[derive(Clone, Debug, Default)]
+pub struct Element {
+    /// Display name (OBJ object/group name, IFC Name …).
+    pub name: String,
+    /// The string labels are derived from when no richer semantics exist
+    /// (OBJ: material name, falling back to the group/object name).
+    pub label_source: String,
+    /// Source file the element came from.
+    pub source: String,
+    /// Identifier of the element in its source (IFC GlobalId, OBJ group name and index …).
+    pub source_id: String,
+    /// Material names.
+    pub materials: Vec<String>,
+    /// Further semantics as key/value pairs (entity class, predefined type, properties …).
+    pub attributes: BTreeMap<String, String>,
+    /// Geometry in world metres.
+    pub mesh: Mesh,
+}
+
+/// A file that contributed to a model.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SourceFile {
+    /// Path as given.
+    pub path: String,
+    /// Size in bytes.
+    pub bytes: u64,
+}
+
+/// The result of importing one or more files.
+#[derive(Clone, Debug, Default)]
+pub struct Model {
+    /// Elements in file order.
+    pub elements: Vec<Element>,
+    /// Files read.
+    pub sources: Vec<SourceFile>,
+    /// Non-fatal problems (skipped faces, missing material libraries …).
+    pub warnings: Vec<String>,
+}
+
+impl Model {
+    /// Total triangle count.
+    pub fn triangle_count(&self) -> usize {
+        self.elements.iter().map(|e| e.mesh.triangle_count()).sum()
+    }
+    /// Bounding box of all elements.
+    pub fn bounds(&self) -> Aabb {
+        self.elements.iter().fold(Aabb::empty(), |b, e| b.union(&e.mesh.bounds()))
+    }
+    /// Appends another model.
+    pub fn extend(&mut self, other: Model) {
+        self.elements.extend(other.elements);
+        self.sources.extend(other.sources);
+        self.warnings.extend(other.warnings);
+    }
+}
+
+/// A model file reader.
+pub trait SceneReader: Sync {
+    /// Lower-case file extensions handled, without dot.
+    fn extensions(&self) -> &'static [&'static str];
+    /// Reads a file.
+    fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError>;
+}
+
+/// All built-in readers.
+pub fn readers() -> Vec<Box<dyn SceneReader>> {
+    vec![Box::new(formats::obj::ObjReader)]
+}
+
+/// Reads a model file, choosing the reader by extension. Fails on empty models.
+pub fn load(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
+    if !(opts.scale.is_finite() && opts.scale > 0.0) {
+        return Err(ImportError::Option(format!("scale must be a positive number, got {}", opts.scale)));
+    }
+    if !path.exists() {
+        return Err(ImportError::Io {
+            path: path.to_owned(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "file not found"),
+        });
+    }
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let rs = readers();
+    let reader = rs.iter().find(|r| r.extensions().contains(&ext.as_str())).ok_or_else(|| {
+        ImportError::UnsupportedFormat {
+            path: path.to_owned(),
+            ext: ext.clone(),
+            supported: rs.iter().flat_map(|r| r.extensions().iter()).copied().collect::<Vec<_>>().join(", "),
+        }
+    })?;
+    let model = reader.read(path, opts)?;
+    if model.triangle_count() == 0 {
+        return Err(ImportError::Empty { path: path.to_owned() });
+    }
+    Ok(model)
+}

@@ -1,0 +1,187 @@
+//! Ray queries against a scene of triangles, each triangle knowing its element.
+//!
+//! [`Scene::build`] turns an [`import::Model`] into a binned-SAH BVH (built in parallel with
+//! rayon) over triangle references. Long thin triangles are pre-split into several references
+//! with tight clipped bounds ("early split clipping"): the geometry itself is never changed, so
+//! the watertight ray/triangle test stays watertight. [`BruteForce`] is the test oracle.
+//!
+//! Geometry is stored in `f32` relative to [`Scene::origin`] (world `f64` coordinates can be
+//! georeferenced and large).
+//!
+//! ```
+//! use geom::{DVec3, Mesh};
+//! use scene::{RayCaster, Scene};
+//! let mut mesh = Mesh::default();
+//! mesh.push_box(DVec3::splat(-1.0), DVec3::splat(1.0));
+//! let mut model = import::Model::default();
+//! model.elements.push(import::Element { mesh, ..Default::default() });
+//! let s = Scene::build(&model);
+//! let hit = s.cast(s.to_local(DVec3::ZERO), geom::Vec3::X, f32::INFINITY).unwrap();
+//! assert!((hit.t - 1.0).abs() < 1e-6);
+//! assert_eq!(hit.element, 0);
+//! ```
+#![deny(missing_docs)]
+
+mod bvh;
+pub use bvh::BuildStats;
+
+use geom::{intersect_triangle_watertight, Aabb, DVec3, PreparedRay, Vec3};
+
+/// The nearest hit of a ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter (the distance when the direction is a unit vector).
+    pub t: f32,
+    /// Triangle index (global, in model element order).
+    pub prim: u32,
+    /// Element index in the model.
+    pub element: u32,
+    /// Barycentric u.
+    pub u: f32,
+    /// Barycentric v.
+    pub v: f32,
+}
+
+/// A ray query interface, after pbrt's `Primitive::Intersect/IntersectP`.
+pub trait RayCaster: Sync {
+    /// Nearest hit with `0 < t < t_max`; ties go to the lower triangle index.
+    fn cast(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit>;
+    /// True when anything is hit with `0 < t < t_max`.
+    fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
+        self.cast(origin, dir, t_max).is_some()
+    }
+}
+
+/// Triangles of a model in local `f32` coordinates, with their element ids.
+#[derive(Clone, Debug)]
+pub struct Triangles {
+    /// Local origin in world coordinates.
+    pub origin: DVec3,
+    /// Vertices of each triangle, local coordinates.
+    pub tris: Vec<[Vec3; 3]>,
+    /// Element of each triangle.
+    pub element: Vec<u32>,
+}
+
+impl Triangles {
+    /// Collects the triangles of every element; the local origin is the rounded centre of the model.
+    pub fn from_model(model: &import::Model) -> Self {
+        let b = model.bounds();
+        let origin = if b.is_empty() { DVec3::ZERO } else { b.center().round() };
+        let n = model.triangle_count();
+        let mut tris = Vec::with_capacity(n);
+        let mut element = Vec::with_capacity(n);
+        for (ei, e) in model.elements.iter().enumerate() {
+            for i in 0..e.mesh.triangle_count() {
+                let t = e.mesh.triangle(i);
+                tris.push(t.map(|p| (p - origin).as_vec3()));
+                element.push(ei as u32);
+            }
+        }
+        Triangles { origin, tris, element }
+    }
+}
+
+/// A scene ready for ray casting.
+pub struct Scene {
+    origin: DVec3,
+    bounds: Aabb,
+    nodes: Vec<bvh::Node>,
+    /// Triangle copies in leaf order (one per reference).
+    leaf_tris: Vec<[Vec3; 3]>,
+    /// Global triangle index of each reference.
+    leaf_prim: Vec<u32>,
+    /// Element of each global triangle.
+    prim_element: Vec<u32>,
+    stats: BuildStats,
+}
+
+impl Scene {
+    /// Builds the scene of a model.
+    pub fn build(model: &import::Model) -> Scene {
+        Scene::from_triangles(Triangles::from_model(model))
+    }
+
+    /// Builds the scene from triangles.
+    pub fn from_triangles(t: Triangles) -> Scene {
+        let mut bounds = Aabb::empty();
+        for tri in &t.tris {
+            for p in tri {
+                bounds.grow(t.origin + p.as_dvec3());
+            }
+        }
+        let (nodes, order, stats) = bvh::build(&t.tris);
+        let leaf_tris = order.iter().map(|&i| t.tris[i as usize]).collect();
+        Scene { origin: t.origin, bounds, nodes, leaf_tris, leaf_prim: order, prim_element: t.element, stats }
+    }
+
+    /// Local origin (world coordinates of local zero).
+    pub fn origin(&self) -> DVec3 {
+        self.origin
+    }
+    /// World bounding box.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+    /// World → local coordinates.
+    pub fn to_local(&self, p: DVec3) -> Vec3 {
+        (p - self.origin).as_vec3()
+    }
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.prim_element.len()
+    }
+    /// Build statistics (references, nodes, time, memory).
+    pub fn stats(&self) -> &BuildStats {
+        &self.stats
+    }
+    /// Bytes of memory held by the scene.
+    pub fn memory_bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<bvh::Node>()
+            + self.leaf_tris.len() * std::mem::size_of::<[Vec3; 3]>()
+            + self.leaf_prim.len() * 4
+            + self.prim_element.len() * 4
+    }
+
+    /// Nearest hit plus the index of the reference that produced it (for [`Scene::reference_triangle`]).
+    pub fn cast_ref(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<(Hit, u32)> {
+        let r = PreparedRay::new(origin, dir);
+        let (best_t, best_ref, u, v) = bvh::traverse(&self.nodes, &self.leaf_tris, &self.leaf_prim, &r, t_max)?;
+        let prim = self.leaf_prim[best_ref as usize];
+        Some((Hit { t: best_t, prim, element: self.prim_element[prim as usize], u, v }, best_ref))
+    }
+
+    /// The vertices (local) of reference `r`.
+    pub fn reference_triangle(&self, r: u32) -> [Vec3; 3] {
+        self.leaf_tris[r as usize]
+    }
+}
+
+impl RayCaster for Scene {
+    fn cast(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
+        self.cast_ref(origin, dir, t_max).map(|h| h.0)
+    }
+}
+
+/// Tests every triangle: the reference implementation the BVH is checked against.
+pub struct BruteForce {
+    /// The triangles.
+    pub tris: Triangles,
+}
+
+impl RayCaster for BruteForce {
+    fn cast(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
+        let r = PreparedRay::new(origin, dir);
+        let mut best: Option<Hit> = None;
+        for (i, t) in self.tris.tris.iter().enumerate() {
+            let lim = best.map_or(t_max, |b| b.t);
+            if let Some(h) = intersect_triangle_watertight(&r, t[0], t[1], t[2], 0.0, lim) {
+                best = Some(Hit { t: h.t, prim: i as u32, element: self.tris.element[i], u: h.u, v: h.v });
+            }
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,99 @@
+use super::*;
+use geom::{Mesh, Rng};
+
+fn model_of(meshes: Vec<Mesh>) -> import::Model {
+    let mut m = import::Model::default();
+    for mesh in meshes {
+        m.elements.push(import::Element { mesh, ..Default::default() });
+    }
+    m
+}
+
+/// Random triangles, many of them long slivers in random directions, plus pipes.
+fn random_scene(seed: u64, n: usize) -> import::Model {
+    let mut rng = Rng::new(seed);
+    let mut u = || rng.uniform();
+    let mut meshes = Vec::new();
+    for e in 0..n {
+        let mut m = Mesh::default();
+        let c = DVec3::new(u() * 20.0 - 10.0, u() * 20.0 - 10.0, u() * 6.0 - 3.0);
+        if e % 5 == 0 {
+            let d = DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize() * (2.0 + 8.0 * u());
+            m.push_cylinder(c, c + d, 0.05 + 0.2 * u(), 12 + (u() * 12.0) as u32);
+        } else {
+            let a = c;
+            let b = c + DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 12.0;
+            let w = DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * if e % 2 == 0 { 0.05 } else { 3.0 };
+            m.positions = vec![a, b, a + w];
+            m.indices = vec![[0, 1, 2]];
+        }
+        meshes.push(m);
+    }
+    model_of(meshes)
+}
+
+#[test]
+fn bvh_equals_brute_force_on_random_scenes() {
+    for seed in 0..4 {
+        let model = random_scene(seed, 400);
+        let tris = Triangles::from_model(&model);
+        let bf = BruteForce { tris: tris.clone() };
+        let s = Scene::from_triangles(tris);
+        assert!(s.stats().references >= s.triangle_count());
+        let mut rng = Rng::new(1000 + seed);
+        for i in 0..20_000 {
+            let o = if i % 2 == 0 {
+                Vec3::ZERO
+            } else {
+                Vec3::new(rng.uniform() as f32 * 30.0 - 15.0, rng.uniform() as f32 * 30.0 - 15.0, rng.uniform() as f32 * 10.0 - 5.0)
+            };
+            let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32).normalize();
+            let a = bf.cast(o, d, f32::INFINITY);
+            let b = s.cast(o, d, f32::INFINITY);
+            match (a, b) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    assert_eq!(a.prim, b.prim, "seed {seed} ray {i}");
+                    assert_eq!(a.t.to_bits(), b.t.to_bits(), "seed {seed} ray {i}");
+                }
+                _ => panic!("seed {seed} ray {i}: brute force {a:?} vs bvh {b:?}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn closed_box_room_never_leaks() {
+    let mut m = Mesh::default();
+    m.push_box(DVec3::new(-5.0, -4.0, -1.5), DVec3::new(6.0, 3.0, 2.5));
+    let s = Scene::build(&model_of(vec![m]));
+    let mut rng = Rng::new(3);
+    for _ in 0..200_000 {
+        let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32).normalize();
+        let o = s.to_local(DVec3::ZERO);
+        assert!(s.cast(o, d, f32::INFINITY).is_some(), "ray {d:?} escaped the closed room");
+    }
+}
+
+#[test]
+fn occluder_blocks_wall() {
+    let mut wall = Mesh::default();
+    wall.push_box(DVec3::new(10.0, -5.0, -5.0), DVec3::new(10.1, 5.0, 5.0));
+    let mut occ = Mesh::default();
+    occ.push_sphere(DVec3::new(5.0, 0.0, 0.0), 1.0, 32, 16);
+    let s = Scene::build(&model_of(vec![wall, occ]));
+    let o = s.to_local(DVec3::ZERO);
+    let h = s.cast(o, Vec3::X, f32::INFINITY).unwrap();
+    assert_eq!(h.element, 1);
+    assert!((h.t - 4.0).abs() < 0.01);
+    let h = s.cast(o, Vec3::new(1.0, 0.3, 0.0).normalize(), f32::INFINITY).unwrap();
+    assert_eq!(h.element, 0);
+    assert!(!s.occluded(o, Vec3::X, 3.9));
+    assert!(s.occluded(o, Vec3::X, 4.1));
+}
+
+#[test]
+fn empty_scene_has_no_hits() {
+    let s = Scene::build(&import::Model::default());
+    assert!(s.cast(Vec3::ZERO, Vec3::X, f32::INFINITY).is_none());
+}
