@@ -1,1 +1,497 @@
-//! placeholder
+//! Terrestrial laser scanner models: presets, the rotating-head/rotating-mirror scan pattern,
+//! the beam (footprint sub-rays) and the measurement error model.
+//!
+//! A scanner is described by a [`ScannerSpec`] (a TOML file of ours; presets are shipped in
+//! `presets/`). Users pick the timing either the vendor way (a resolution setting such as
+//! FARO's `1/5`, plus a pulse rate) or the HELIOS++ way (pulse frequency, mirror scan frequency,
+//! head rotation speed); both resolve to a [`ScanGrid`] of mirror lines × samples.
+//!
+//! ```
+//! let spec = scanner::preset("faro-focus-s150").unwrap();
+//! let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution("1/5".into()), None).unwrap();
+//! assert_eq!(grid.panorama_columns(), 8192);
+//! assert_eq!(grid.panorama_rows(), 3413);
+//! assert_eq!(grid.pulses(), 27_959_296);
+//! ```
+#![deny(missing_docs)]
+
+use geom::DVec3;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{PI, TAU};
+
+mod beam;
+pub use beam::{BeamPattern, SubRay};
+
+/// Errors of scanner configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ScannerError {
+    /// Unknown preset name.
+    #[error("unknown scanner preset '{0}'; run `bim2scan scanners` for the list, or pass a scanner TOML file")]
+    UnknownPreset(String),
+    /// A scanner file could not be read or parsed.
+    #[error("{path}: {message}")]
+    File {
+        /// Path of the scanner file.
+        path: String,
+        /// What is wrong (with line/column when known).
+        message: String,
+    },
+    /// The requested settings are impossible for this scanner.
+    #[error("scanner '{scanner}': {message}")]
+    Settings {
+        /// Scanner name.
+        scanner: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// A named resolution setting.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Resolution {
+    /// Setting name as on the device (`1/5`, `6mm`, `high` …).
+    pub name: String,
+    /// Pulses per full 360° of mirror (and head) rotation.
+    pub points_per_360: u32,
+}
+
+fn d_ref_range() -> f64 {
+    10.0
+}
+fn d_ref_refl() -> f64 {
+    0.9
+}
+fn d_subrays() -> u32 {
+    19
+}
+fn d_pulse_len() -> f64 {
+    4.0
+}
+
+/// A scanner description (the scanner file format; see `presets/*.toml`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScannerSpec {
+    /// Short name (`faro-focus-s150`).
+    pub name: String,
+    /// One-line description.
+    pub description: String,
+    /// Where the numbers come from (datasheet, paper).
+    pub source: String,
+    /// Laser wavelength.
+    pub wavelength_nm: f64,
+    /// Horizontal field of view (degrees).
+    pub horizontal_fov_deg: f64,
+    /// Vertical field of view (degrees). Above 180° the scanner is panoramic: the mirror sweeps
+    /// over the zenith and each mirror line covers both sides of the head, so the head turns
+    /// only half the horizontal field of view.
+    pub vertical_fov_deg: f64,
+    /// Centre elevation of the vertical field for non-panoramic scanners (degrees).
+    #[serde(default)]
+    pub vertical_center_deg: f64,
+    /// Minimum range (m).
+    pub min_range_m: f64,
+    /// Maximum range (m) at 90 % reflectance.
+    pub max_range_m: f64,
+    /// Range noise, 1σ (m), at the reference range, reflectance and pulse rate.
+    pub range_noise_m: f64,
+    /// Reference range of `range_noise_m`.
+    #[serde(default = "d_ref_range")]
+    pub range_noise_ref_range_m: f64,
+    /// Reference reflectance of `range_noise_m`.
+    #[serde(default = "d_ref_refl")]
+    pub range_noise_ref_reflectance: f64,
+    /// Pulse rate at which `range_noise_m` holds (noise grows with √rate). Default: the default rate.
+    #[serde(default)]
+    pub range_noise_ref_rate_hz: Option<f64>,
+    /// Systematic ranging error bound (m): a per-scan constant bias in ±this.
+    #[serde(default)]
+    pub ranging_error_m: f64,
+    /// Angular noise, 1σ (rad), on both angles.
+    pub angular_accuracy_rad: f64,
+    /// Beam divergence, full angle at 1/e (rad).
+    pub beam_divergence_rad: f64,
+    /// Beam diameter at the exit window, 1/e (m).
+    #[serde(default)]
+    pub beam_exit_diameter_m: f64,
+    /// Sub-rays sampling the beam footprint (1 = central ray only).
+    #[serde(default = "d_subrays")]
+    pub subrays: u32,
+    /// Pulse length (ns): returns closer than c·τ/2 merge into one (mixed pixels).
+    #[serde(default = "d_pulse_len")]
+    pub pulse_length_ns: f64,
+    /// Selectable pulse (measurement) rates.
+    pub pulse_rates_hz: Vec<f64>,
+    /// Pulse rate used when none is given.
+    pub default_pulse_rate_hz: f64,
+    /// Resolution used when none is given.
+    pub default_resolution: String,
+    /// Highest mirror (scan) frequency, if limited.
+    #[serde(default)]
+    pub max_scan_freq_hz: Option<f64>,
+    /// Highest head rotation speed (°/s), if limited.
+    #[serde(default)]
+    pub max_head_rotation_deg_s: Option<f64>,
+    /// Resolution settings.
+    pub resolutions: Vec<Resolution>,
+}
+
+const PRESETS: &[(&str, &str)] = &[
+    ("faro-focus-s150", include_str!("../presets/faro-focus-s150.toml")),
+    ("leica-rtc360", include_str!("../presets/leica-rtc360.toml")),
+    ("leica-p50", include_str!("../presets/leica-p50.toml")),
+    ("zf-imager-5016", include_str!("../presets/zf-imager-5016.toml")),
+];
+
+/// Names of the built-in presets.
+pub fn preset_names() -> Vec<&'static str> {
+    PRESETS.iter().map(|p| p.0).collect()
+}
+
+/// The TOML text of a preset (to copy and edit).
+pub fn preset_toml(name: &str) -> Option<&'static str> {
+    PRESETS.iter().find(|p| p.0 == name).map(|p| p.1)
+}
+
+/// A built-in preset by name.
+pub fn preset(name: &str) -> Result<ScannerSpec, ScannerError> {
+    let text = preset_toml(name).ok_or_else(|| ScannerError::UnknownPreset(name.to_string()))?;
+    ScannerSpec::from_toml(text, &format!("<preset {name}>"))
+}
+
+/// A preset name or a path to a scanner TOML file.
+pub fn load(name_or_path: &str) -> Result<ScannerSpec, ScannerError> {
+    if let Some(t) = preset_toml(name_or_path) {
+        return ScannerSpec::from_toml(t, name_or_path);
+    }
+    let p = std::path::Path::new(name_or_path);
+    if p.extension().is_some_and(|e| e == "toml") || p.exists() {
+        let text = std::fs::read_to_string(p).map_err(|e| ScannerError::File { path: name_or_path.into(), message: format!("cannot read: {e}") })?;
+        return ScannerSpec::from_toml(&text, name_or_path);
+    }
+    Err(ScannerError::UnknownPreset(name_or_path.to_string()))
+}
+
+impl ScannerSpec {
+    /// Parses and validates a scanner file.
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, ScannerError> {
+        let spec: ScannerSpec = toml::from_str(text).map_err(|e| ScannerError::File { path: path.into(), message: e.to_string() })?;
+        spec.validate().map_err(|m| ScannerError::File { path: path.into(), message: m })?;
+        Ok(spec)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let pos = |v: f64, n: &str| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("'{n}' must be a positive number, got {v}")) };
+        let nonneg = |v: f64, n: &str| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("'{n}' must be zero or positive, got {v}")) };
+        pos(self.horizontal_fov_deg, "horizontal_fov_deg")?;
+        pos(self.vertical_fov_deg, "vertical_fov_deg")?;
+        if self.horizontal_fov_deg > 360.0 || self.vertical_fov_deg > 360.0 {
+            return Err("fields of view cannot exceed 360°".into());
+        }
+        pos(self.max_range_m, "max_range_m")?;
+        nonneg(self.min_range_m, "min_range_m")?;
+        if self.min_range_m >= self.max_range_m {
+            return Err(format!("min_range_m ({}) must be below max_range_m ({})", self.min_range_m, self.max_range_m));
+        }
+        nonneg(self.range_noise_m, "range_noise_m")?;
+        nonneg(self.angular_accuracy_rad, "angular_accuracy_rad")?;
+        nonneg(self.beam_divergence_rad, "beam_divergence_rad")?;
+        nonneg(self.beam_exit_diameter_m, "beam_exit_diameter_m")?;
+        nonneg(self.ranging_error_m, "ranging_error_m")?;
+        pos(self.default_pulse_rate_hz, "default_pulse_rate_hz")?;
+        pos(self.range_noise_ref_range_m, "range_noise_ref_range_m")?;
+        pos(self.range_noise_ref_reflectance, "range_noise_ref_reflectance")?;
+        if self.subrays == 0 {
+            return Err("'subrays' must be at least 1".into());
+        }
+        if self.resolutions.is_empty() {
+            return Err("at least one entry in 'resolutions' is needed".into());
+        }
+        for r in &self.resolutions {
+            if r.points_per_360 < 8 {
+                return Err(format!("resolution '{}' has too few points_per_360 ({})", r.name, r.points_per_360));
+            }
+        }
+        if !self.resolutions.iter().any(|r| r.name == self.default_resolution) {
+            return Err(format!("default_resolution '{}' is not one of the resolutions", self.default_resolution));
+        }
+        Ok(())
+    }
+
+    /// True when the mirror sweeps over the zenith (vertical FOV above 180°).
+    pub fn panoramic(&self) -> bool {
+        self.vertical_fov_deg > 180.0
+    }
+
+    /// Range noise σ (m) for a return at `range` with reflectance `rho`, incidence cosine
+    /// `cos_inc`, at pulse rate `rate`: σ = σ_ref · √(P_ref/P) · √(rate/rate_ref) with the
+    /// Lambertian received power P ∝ ρ·cos α / R² (design/domain-notes.md §3.1), floored at
+    /// 10 % of σ_ref.
+    pub fn range_sigma(&self, range: f64, rho: f64, cos_inc: f64, rate: f64) -> f64 {
+        let p_ref = self.range_noise_ref_reflectance / (self.range_noise_ref_range_m * self.range_noise_ref_range_m);
+        let p = rho.max(1e-3) * cos_inc.clamp(0.087, 1.0) / (range * range).max(1e-6);
+        let rate_ref = self.range_noise_ref_rate_hz.unwrap_or(self.default_pulse_rate_hz);
+        (self.range_noise_m * (p_ref / p).sqrt() * (rate / rate_ref).sqrt()).max(0.1 * self.range_noise_m)
+    }
+}
+
+/// How the user sets the scan timing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Timing {
+    /// Vendor style: a named resolution setting (`1/5`); the pulse rate is given separately.
+    Resolution(String),
+    /// HELIOS++ style rates.
+    Rates {
+        /// Pulse frequency (Hz).
+        pulse_freq_hz: f64,
+        /// Mirror (scan) frequency: full mirror revolutions per second.
+        scan_freq_hz: f64,
+        /// Head rotation speed (°/s).
+        head_rotate_deg_s: f64,
+    },
+}
+
+/// The derived angular grid and timing of one scan.
+///
+/// Mirror line `l` is emitted at head angle `head_start + l·head_step`; its sample `j` at mirror
+/// angle `mirror_start + j·mirror_step` (0 = horizontal forward, π/2 = zenith, beyond π/2 the beam
+/// points behind the head). Pulse `(l, j)` is emitted at `l·line_period + j / pulse_rate`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScanGrid {
+    /// Mirror lines (head steps).
+    pub lines: u32,
+    /// Pulses per line inside the vertical FOV.
+    pub samples: u32,
+    /// Head angle of line 0 (rad, relative to the station heading).
+    pub head_start_rad: f64,
+    /// Head step per line (rad).
+    pub head_step_rad: f64,
+    /// Mirror angle of sample 0 (rad).
+    pub mirror_start_rad: f64,
+    /// Mirror step per pulse (rad).
+    pub mirror_step_rad: f64,
+    /// Pulse rate (Hz).
+    pub pulse_rate_hz: f64,
+    /// Time per mirror line (s) = 1 / scan frequency.
+    pub line_period_s: f64,
+    /// True when lines cover both sides of the head.
+    pub panoramic: bool,
+    /// The resolution setting name, or "rates".
+    pub setting: String,
+}
+
+impl ScanGrid {
+    /// Resolves user timing against a scanner; `hfov_deg` overrides the horizontal FOV.
+    pub fn resolve(spec: &ScannerSpec, timing: &Timing, pulse_rate_hz: Option<f64>) -> Result<ScanGrid, ScannerError> {
+        Self::resolve_fov(spec, timing, pulse_rate_hz, None)
+    }
+
+    /// As [`ScanGrid::resolve`] with an optional horizontal FOV (degrees) narrower than the scanner's.
+    pub fn resolve_fov(spec: &ScannerSpec, timing: &Timing, pulse_rate_hz: Option<f64>, hfov_deg: Option<f64>) -> Result<ScanGrid, ScannerError> {
+        let bad = |m: String| ScannerError::Settings { scanner: spec.name.clone(), message: m };
+        let hfov = hfov_deg.unwrap_or(spec.horizontal_fov_deg);
+        if !(hfov > 0.0 && hfov <= spec.horizontal_fov_deg) {
+            return Err(bad(format!("horizontal FOV must be in (0, {}]°, got {hfov}", spec.horizontal_fov_deg)));
+        }
+        let pan = spec.panoramic();
+        let vfov = spec.vertical_fov_deg.to_radians();
+        // Head turn needed: panoramic scanners see both sides per line.
+        let head_turn = if pan { (hfov / 2.0).to_radians() } else { hfov.to_radians() };
+        let center = if pan { PI / 2.0 } else { spec.vertical_center_deg.to_radians() };
+        match timing {
+            Timing::Resolution(name) => {
+                let r = spec.resolutions.iter().find(|r| &r.name == name).ok_or_else(|| {
+                    bad(format!(
+                        "resolution '{name}' is not supported; choose one of: {}",
+                        spec.resolutions.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ))
+                })?;
+                let rate = pulse_rate_hz.unwrap_or(spec.default_pulse_rate_hz);
+                if !spec.pulse_rates_hz.is_empty() && !spec.pulse_rates_hz.iter().any(|&p| (p - rate).abs() < 1e-6 * p) {
+                    return Err(bad(format!("pulse rate {rate} Hz is not selectable; choose one of {:?}", spec.pulse_rates_hz)));
+                }
+                let n = r.points_per_360 as f64;
+                let step = TAU / n;
+                let samples = if pan { 2 * (n * (vfov / 2.0) / TAU).round() as u32 } else { (n * vfov / TAU).round() as u32 };
+                let lines = (n * head_turn / TAU).round().max(1.0) as u32;
+                Ok(ScanGrid {
+                    lines,
+                    samples,
+                    head_start_rad: 0.0,
+                    head_step_rad: step,
+                    mirror_start_rad: center - (samples as f64 - 1.0) / 2.0 * step,
+                    mirror_step_rad: step,
+                    pulse_rate_hz: rate,
+                    line_period_s: n / rate,
+                    panoramic: pan,
+                    setting: name.clone(),
+                })
+            }
+            Timing::Rates { pulse_freq_hz, scan_freq_hz, head_rotate_deg_s } => {
+                let (pf, sf, hr) = (*pulse_freq_hz, *scan_freq_hz, *head_rotate_deg_s);
+                if !(pf.is_finite() && pf > 0.0) || !(sf.is_finite() && sf > 0.0) || !(hr.is_finite() && hr > 0.0) {
+                    return Err(bad(format!("pulse frequency ({pf}), scan frequency ({sf}) and head rotation ({hr} °/s) must all be positive")));
+                }
+                if let Some(m) = spec.max_scan_freq_hz {
+                    if sf > m {
+                        return Err(bad(format!("scan frequency {sf} Hz exceeds the scanner's maximum {m} Hz")));
+                    }
+                }
+                if let Some(m) = spec.max_head_rotation_deg_s {
+                    if hr > m {
+                        return Err(bad(format!("head rotation {hr} °/s exceeds the scanner's maximum {m} °/s")));
+                    }
+                }
+                let step = TAU * sf / pf;
+                let samples = (vfov / step).floor() as u32;
+                if samples < 1 {
+                    return Err(bad(format!("scan frequency {sf} Hz is too high for pulse frequency {pf} Hz: not one pulse per line in the {}° vertical FOV", spec.vertical_fov_deg)));
+                }
+                let head_step = (hr / sf).to_radians();
+                let lines = (head_turn / head_step).round() as u32;
+                if lines < 1 {
+                    return Err(bad(format!("head rotation {hr} °/s at {sf} Hz covers the FOV in less than one line")));
+                }
+                Ok(ScanGrid {
+                    lines,
+                    samples,
+                    head_start_rad: 0.0,
+                    head_step_rad: head_step,
+                    mirror_start_rad: center - (samples as f64 - 1.0) / 2.0 * step,
+                    mirror_step_rad: step,
+                    pulse_rate_hz: pf,
+                    line_period_s: 1.0 / sf,
+                    panoramic: pan,
+                    setting: "rates".into(),
+                })
+            }
+        }
+    }
+
+    /// Total pulses.
+    pub fn pulses(&self) -> u64 {
+        self.lines as u64 * self.samples as u64
+    }
+    /// Columns of the equivalent (azimuth × elevation) panorama.
+    pub fn panorama_columns(&self) -> u32 {
+        if self.panoramic { 2 * self.lines } else { self.lines }
+    }
+    /// Rows of the equivalent panorama.
+    pub fn panorama_rows(&self) -> u32 {
+        if self.panoramic { self.samples / 2 } else { self.samples }
+    }
+    /// Scan duration (s).
+    pub fn duration_s(&self) -> f64 {
+        self.lines as f64 * self.line_period_s
+    }
+    /// Point spacing (m) on a perpendicular surface at `range`, vertical and horizontal.
+    pub fn spacing_at(&self, range: f64) -> (f64, f64) {
+        (self.mirror_step_rad * range, self.head_step_rad * range)
+    }
+    /// Scan frequency (mirror revolutions per second).
+    pub fn scan_freq_hz(&self) -> f64 {
+        1.0 / self.line_period_s
+    }
+    /// Head angle (rad) of a line, including the station heading.
+    #[inline]
+    pub fn head_angle(&self, line: u32, heading_rad: f64) -> f64 {
+        heading_rad + self.head_start_rad + line as f64 * self.head_step_rad
+    }
+    /// Mirror angle (rad) of a sample.
+    #[inline]
+    pub fn mirror_angle(&self, sample: u32) -> f64 {
+        self.mirror_start_rad + sample as f64 * self.mirror_step_rad
+    }
+    /// Unit beam direction in the scanner frame (Z up) for a head and mirror angle.
+    #[inline]
+    pub fn direction_from_angles(head: f64, mirror: f64) -> DVec3 {
+        let (sm, cm) = mirror.sin_cos();
+        let (sh, ch) = head.sin_cos();
+        DVec3::new(cm * ch, cm * sh, sm)
+    }
+    /// Unit direction of pulse `(line, sample)`.
+    #[inline]
+    pub fn direction(&self, line: u32, sample: u32, heading_rad: f64) -> DVec3 {
+        Self::direction_from_angles(self.head_angle(line, heading_rad), self.mirror_angle(sample))
+    }
+    /// Emission time (s from scan start) of pulse `(line, sample)`.
+    #[inline]
+    pub fn pulse_time(&self, line: u32, sample: u32) -> f64 {
+        line as f64 * self.line_period_s + sample as f64 / self.pulse_rate_hz
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faro_grids() {
+        let s = preset("faro-focus-s150").unwrap();
+        let g = ScanGrid::resolve(&s, &Timing::Resolution("1/5".into()), None).unwrap();
+        assert_eq!((g.panorama_columns(), g.panorama_rows(), g.pulses()), (8192, 3413, 27_959_296));
+        // Spacing ≈ 7.7 mm at 10 m.
+        assert!((g.spacing_at(10.0).0 - 0.00767).abs() < 1e-4);
+        // Elevation span: symmetric about the zenith, lowest ≈ −60°.
+        let lowest = g.mirror_angle(0).to_degrees();
+        assert!((lowest + 60.0).abs() < 0.05, "{lowest}");
+        assert!((g.mirror_angle(g.samples - 1).to_degrees() - 240.0).abs() < 0.05);
+        for (r, n) in [("1/1", 40960), ("1/2", 20480), ("1/4", 10240), ("1/8", 5120), ("1/10", 4096), ("1/16", 2560), ("1/20", 2048), ("1/32", 1280)] {
+            let g = ScanGrid::resolve(&s, &Timing::Resolution(r.into()), None).unwrap();
+            assert_eq!(g.panorama_columns(), n);
+        }
+        assert!(matches!(ScanGrid::resolve(&s, &Timing::Resolution("1/3".into()), None), Err(ScannerError::Settings { .. })));
+        assert!(ScanGrid::resolve(&s, &Timing::Resolution("1/5".into()), Some(100_000.0)).is_err());
+    }
+
+    #[test]
+    fn helios_rates() {
+        let s = preset("faro-focus-s150").unwrap();
+        let g = ScanGrid::resolve(&s, &Timing::Rates { pulse_freq_hz: 122_000.0, scan_freq_hz: 16.0, head_rotate_deg_s: 1.29 }, None).unwrap();
+        let step = 360.0 * 16.0 / 122_000.0;
+        assert!((g.mirror_step_rad.to_degrees() - step).abs() < 1e-12);
+        assert_eq!(g.samples, (300.0 / step) as u32);
+        assert_eq!(g.lines, (180.0 / (1.29 / 16.0) as f64).round() as u32);
+        assert!((g.duration_s() - g.lines as f64 / 16.0).abs() < 1e-9);
+        assert!(ScanGrid::resolve(&s, &Timing::Rates { pulse_freq_hz: 10.0, scan_freq_hz: 16.0, head_rotate_deg_s: 1.0 }, None).is_err());
+        assert!(ScanGrid::resolve(&s, &Timing::Rates { pulse_freq_hz: 1e5, scan_freq_hz: 500.0, head_rotate_deg_s: 1.0 }, None).is_err());
+    }
+
+    #[test]
+    fn directions_cover_sphere_both_sides() {
+        let s = preset("faro-focus-s150").unwrap();
+        let g = ScanGrid::resolve(&s, &Timing::Resolution("1/32".into()), None).unwrap();
+        let d0 = g.direction(0, 0, 0.0);
+        assert!((d0.z - (-60f64).to_radians().sin()).abs() < 1e-2 && d0.x > 0.0);
+        let dl = g.direction(0, g.samples - 1, 0.0);
+        assert!(dl.x < 0.0, "last sample looks behind the head");
+        for p in presets_all() {
+            assert!(p.validate().is_ok());
+        }
+    }
+
+    fn presets_all() -> Vec<ScannerSpec> {
+        preset_names().into_iter().map(|n| preset(n).unwrap()).collect()
+    }
+
+    #[test]
+    fn bad_files_name_the_problem() {
+        let e = ScannerSpec::from_toml("name = 3", "x.toml").unwrap_err().to_string();
+        assert!(e.contains("x.toml") && e.contains("line"), "{e}");
+        let mut t = preset_toml("faro-focus-s150").unwrap().replace("min_range_m = 0.6", "min_range_m = 200.0");
+        assert!(ScannerSpec::from_toml(&t, "y.toml").unwrap_err().to_string().contains("min_range_m"));
+        t = preset_toml("faro-focus-s150").unwrap().replace("subrays = 19", "subrays = 19\nbogus = 1");
+        assert!(ScannerSpec::from_toml(&t, "z.toml").unwrap_err().to_string().contains("bogus"));
+    }
+
+    #[test]
+    fn noise_model_scales() {
+        let s = preset("faro-focus-s150").unwrap();
+        let r = s.default_pulse_rate_hz;
+        assert!((s.range_sigma(10.0, 0.9, 1.0, r) - 0.0003).abs() < 1e-12);
+        assert!((s.range_sigma(20.0, 0.9, 1.0, r) - 0.0006).abs() < 1e-12);
+        assert!(s.range_sigma(10.0, 0.9, 0.5, r) > 0.0004);
+        assert!((s.range_sigma(10.0, 0.9, 1.0, 4.0 * r) - 0.0006).abs() < 1e-12);
+    }
+}
