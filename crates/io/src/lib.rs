@@ -1,1 +1,182 @@
-//! placeholder
+//! Output side of bim2scan: the [`ScanPoint`] record, the [`PointSink`] trait and its writers
+//! (LAS 1.4 with Extra Bytes, binary PLY, XYZ), atomic files, JSON helpers.
+//!
+//! Writers stream: memory does not grow with the number of points. Every file is written to a
+//! temporary name beside its destination and renamed only by [`PointSink::finish`]; a sink
+//! dropped before that (error, Ctrl-C) removes its temporary file.
+//!
+//! ```
+//! use io::{create_sink, Format, ScanPoint, SinkHeader};
+//! let dir = std::env::temp_dir().join(format!("io-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("a.xyz");
+//! let mut sink = create_sink(Format::Xyz, &path, &SinkHeader::default()).unwrap();
+//! sink.write(&[ScanPoint::default()]).unwrap();
+//! assert_eq!(sink.finish().unwrap().points, 1);
+//! assert!(path.exists());
+//! ```
+#![deny(missing_docs)]
+
+use geom::DVec3;
+use std::path::{Path, PathBuf};
+
+mod atomic;
+pub mod writers;
+pub use atomic::{write_atomic, AtomicFile};
+
+/// Errors of the output side.
+#[derive(Debug, thiserror::Error)]
+pub enum IoError {
+    /// A file could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// Destination.
+        path: PathBuf,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// File.
+        path: PathBuf,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// Unknown output format.
+    #[error("unknown output format '{0}' (supported: las, ply, xyz)")]
+    UnknownFormat(String),
+}
+
+/// One simulated measurement.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ScanPoint {
+    /// Measured position, world coordinates (m).
+    pub position: DVec3,
+    /// Intensity (0–65535).
+    pub intensity: u16,
+    /// Pulse emission time (s since the start of the survey).
+    pub gps_time: f64,
+    /// Class id.
+    pub label: u16,
+    /// Instance id (0 = none).
+    pub instance: u32,
+    /// Measured range (m).
+    pub range: f32,
+    /// Incidence angle between beam and surface normal (degrees).
+    pub incidence_deg: f32,
+    /// Mirror elevation of the pulse (degrees, −90…90).
+    pub elevation_deg: f32,
+    /// Scan (station) index.
+    pub scan: u16,
+    /// Mirror line (head step) of the pulse.
+    pub line: u32,
+    /// Sample within the mirror line.
+    pub sample: u32,
+    /// Return number (1-based).
+    pub return_number: u8,
+    /// Number of returns of the pulse.
+    pub returns: u8,
+}
+
+/// What a writer needs to know before the first point.
+#[derive(Clone, Debug)]
+pub struct SinkHeader {
+    /// Coordinate offset (e.g. the scanner position): LAS stores integers relative to it.
+    pub offset: DVec3,
+    /// LAS scale (m per integer step).
+    pub scale: f64,
+    /// LAS file source id (the scan index).
+    pub source_id: u16,
+}
+
+impl Default for SinkHeader {
+    fn default() -> Self {
+        SinkHeader { offset: DVec3::ZERO, scale: 1e-5, source_id: 0 }
+    }
+}
+
+/// What a finished sink wrote.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SinkSummary {
+    /// File written.
+    pub path: PathBuf,
+    /// Points written.
+    pub points: u64,
+}
+
+/// A streaming destination of points (after pbrt's `Film`).
+pub trait PointSink: Send {
+    /// Appends points.
+    fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError>;
+    /// Completes the file and moves it to its final name.
+    fn finish(self: Box<Self>) -> Result<SinkSummary, IoError>;
+}
+
+/// Output point formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// LAS 1.4, point format 6, Extra Bytes.
+    Las,
+    /// Binary little-endian PLY.
+    Ply,
+    /// ASCII `x y z intensity label instance`.
+    Xyz,
+}
+
+impl Format {
+    /// File extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Las => "las",
+            Format::Ply => "ply",
+            Format::Xyz => "xyz",
+        }
+    }
+}
+
+impl std::str::FromStr for Format {
+    type Err = IoError;
+    fn from_str(s: &str) -> Result<Self, IoError> {
+        match s.to_ascii_lowercase().as_str() {
+            "las" => Ok(Format::Las),
+            "ply" => Ok(Format::Ply),
+            "xyz" | "txt" => Ok(Format::Xyz),
+            _ => Err(IoError::UnknownFormat(s.to_string())),
+        }
+    }
+}
+
+/// Opens a sink of `format` writing to `path`.
+pub fn create_sink(format: Format, path: &Path, header: &SinkHeader) -> Result<Box<dyn PointSink>, IoError> {
+    Ok(match format {
+        Format::Las => Box::new(writers::las::LasWriter::create(path, header)?),
+        Format::Ply => Box::new(writers::ply::PlyWriter::create(path)?),
+        Format::Xyz => Box::new(writers::xyz::XyzWriter::create(path)?),
+    })
+}
+
+/// SHA-256 of a file as lower-case hex.
+pub fn sha256_file(path: &Path) -> Result<String, IoError> {
+    use sha2::Digest;
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| IoError::Read { path: path.into(), source: e })?;
+    let mut h = sha2::Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| IoError::Read { path: path.into(), source: e })?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// Writes a value as pretty JSON, atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), IoError> {
+    let mut s = serde_json::to_string_pretty(value).expect("serialisable values");
+    s.push('\n');
+    write_atomic(path, s.as_bytes())
+}

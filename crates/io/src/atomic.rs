@@ -1,0 +1,73 @@
+use crate::IoError;
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+/// A file written under a temporary name and renamed on [`AtomicFile::commit`].
+/// Dropping it uncommitted deletes the temporary file.
+pub struct AtomicFile {
+    tmp: PathBuf,
+    dest: PathBuf,
+    w: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file beside `dest`.
+    pub fn create(dest: &Path) -> Result<Self, IoError> {
+        let name = dest.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
+        let tmp = dest.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+        let f = File::create(&tmp).map_err(|e| IoError::Write { path: dest.into(), source: e })?;
+        Ok(AtomicFile { tmp, dest: dest.into(), w: Some(BufWriter::with_capacity(1 << 20, f)) })
+    }
+    /// Destination path.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+    fn err(&self, e: std::io::Error) -> IoError {
+        IoError::Write { path: self.dest.clone(), source: e }
+    }
+    /// Appends bytes.
+    pub fn write_all(&mut self, b: &[u8]) -> Result<(), IoError> {
+        let r = self.w.as_mut().expect("writer present until commit").write_all(b);
+        r.map_err(|e| self.err(e))
+    }
+    /// Overwrites bytes at `offset` (flushing first), then returns to the end.
+    pub fn write_at(&mut self, offset: u64, b: &[u8]) -> Result<(), IoError> {
+        let w = self.w.as_mut().expect("writer present until commit");
+        let r = (|| {
+            w.flush()?;
+            let f = w.get_mut();
+            f.seek(SeekFrom::Start(offset))?;
+            f.write_all(b)?;
+            f.seek(SeekFrom::End(0))?;
+            Ok(())
+        })();
+        r.map_err(|e| self.err(e))
+    }
+    /// Flushes, syncs and renames to the destination.
+    pub fn commit(mut self) -> Result<PathBuf, IoError> {
+        let w = self.w.take().expect("writer present until commit");
+        let f = w.into_inner().map_err(|e| IoError::Write { path: self.dest.clone(), source: e.into_error() })?;
+        f.sync_all().map_err(|e| self.err(e))?;
+        drop(f);
+        std::fs::rename(&self.tmp, &self.dest).map_err(|e| self.err(e))?;
+        Ok(self.dest.clone())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.w.is_some() {
+            self.w = None;
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit()?;
+    Ok(())
+}

@@ -1,0 +1,298 @@
+//! LAS 1.4 writer: point data record format 6 plus Extra Bytes described in the Extra Bytes VLR.
+//!
+//! Per point: `classification` = class id (saturated at 255), `point_source_id` = scan index,
+//! GPS time = pulse time, intensity, return number/count, scan angle = mirror elevation, and the
+//! extra bytes listed in [`EXTRA_BYTES`].
+
+use crate::{AtomicFile, IoError, PointSink, ScanPoint, SinkHeader, SinkSummary};
+use geom::DVec3;
+use std::path::Path;
+
+/// LAS data type codes of the Extra Bytes VLR (LAS 1.4 R15, table 24).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExtraType {
+    /// u16 (code 3).
+    U16,
+    /// u32 (code 5).
+    U32,
+    /// f32 (code 9).
+    F32,
+}
+
+impl ExtraType {
+    /// Code in the VLR.
+    pub fn code(self) -> u8 {
+        match self {
+            ExtraType::U16 => 3,
+            ExtraType::U32 => 5,
+            ExtraType::F32 => 9,
+        }
+    }
+    /// Size in bytes.
+    pub fn size(self) -> usize {
+        match self {
+            ExtraType::U16 => 2,
+            ExtraType::U32 | ExtraType::F32 => 4,
+        }
+    }
+}
+
+/// The extra bytes of every point, in record order: (name, type, description).
+pub const EXTRA_BYTES: &[(&str, ExtraType, &str)] = &[
+    ("instance", ExtraType::U32, "instance id, see labels.json"),
+    ("label", ExtraType::U16, "class id (not saturated)"),
+    ("range", ExtraType::F32, "measured range [m]"),
+    ("incidence_angle", ExtraType::F32, "incidence angle [deg]"),
+    ("line", ExtraType::U32, "mirror line (scan column) index"),
+    ("sample", ExtraType::U32, "sample (scan row) index in line"),
+];
+
+const HEADER_SIZE: usize = 375;
+const BASE_RECORD: usize = 30;
+
+/// Bytes of one point record.
+pub fn record_length() -> usize {
+    BASE_RECORD + EXTRA_BYTES.iter().map(|e| e.1.size()).sum::<usize>()
+}
+
+fn extra_bytes_vlr() -> Vec<u8> {
+    let mut v = Vec::new();
+    let payload = EXTRA_BYTES.len() * 192;
+    v.extend_from_slice(&0u16.to_le_bytes()); // reserved
+    let mut uid = [0u8; 16];
+    uid[..9].copy_from_slice(b"LASF_Spec");
+    v.extend_from_slice(&uid);
+    v.extend_from_slice(&4u16.to_le_bytes()); // record id: extra bytes
+    v.extend_from_slice(&(payload as u16).to_le_bytes());
+    let mut desc = [0u8; 32];
+    desc[..11].copy_from_slice(b"Extra Bytes");
+    v.extend_from_slice(&desc);
+    for (name, ty, d) in EXTRA_BYTES {
+        let mut rec = [0u8; 192];
+        rec[2] = ty.code();
+        rec[3] = 0; // options: no no_data/min/max/scale/offset
+        rec[4..4 + name.len()].copy_from_slice(name.as_bytes());
+        let d = &d.as_bytes()[..d.len().min(31)];
+        rec[160..160 + d.len()].copy_from_slice(d);
+        v.extend_from_slice(&rec);
+    }
+    v
+}
+
+/// Streaming LAS 1.4 writer.
+pub struct LasWriter {
+    file: AtomicFile,
+    offset: DVec3,
+    inv_scale: f64,
+    scale: f64,
+    source_id: u16,
+    count: u64,
+    by_return: [u64; 15],
+    min: DVec3,
+    max: DVec3,
+    buf: Vec<u8>,
+    data_offset: u32,
+}
+
+impl LasWriter {
+    /// Creates the file (a temporary until `finish`).
+    pub fn create(path: &Path, h: &SinkHeader) -> Result<Self, IoError> {
+        let file = AtomicFile::create(path)?;
+        let vlr = extra_bytes_vlr();
+        let data_offset = (HEADER_SIZE + vlr.len()) as u32;
+        let mut w = LasWriter {
+            file,
+            offset: h.offset,
+            inv_scale: 1.0 / h.scale,
+            scale: h.scale,
+            source_id: h.source_id,
+            count: 0,
+            by_return: [0; 15],
+            min: DVec3::splat(f64::INFINITY),
+            max: DVec3::splat(f64::NEG_INFINITY),
+            buf: Vec::with_capacity(1 << 20),
+            data_offset,
+        };
+        let header = w.header();
+        w.file.write_all(&header)?;
+        w.file.write_all(&vlr)?;
+        Ok(w)
+    }
+
+    fn header(&self) -> Vec<u8> {
+        let mut h = Vec::with_capacity(HEADER_SIZE);
+        h.extend_from_slice(b"LASF");
+        h.extend_from_slice(&self.source_id.to_le_bytes());
+        h.extend_from_slice(&0u16.to_le_bytes()); // global encoding: GPS week time, no CRS
+        h.extend_from_slice(&[0u8; 16]); // project GUID
+        h.extend_from_slice(&[1u8, 4u8]);
+        let mut sys = [0u8; 32];
+        sys[..19].copy_from_slice(b"bim2scan simulation");
+        h.extend_from_slice(&sys);
+        let mut sw = [0u8; 32];
+        let s = format!("bim2scan {}", env!("CARGO_PKG_VERSION"));
+        sw[..s.len().min(31)].copy_from_slice(&s.as_bytes()[..s.len().min(31)]);
+        h.extend_from_slice(&sw);
+        h.extend_from_slice(&0u16.to_le_bytes()); // creation day (0: not set, keeps files reproducible)
+        h.extend_from_slice(&0u16.to_le_bytes()); // creation year
+        h.extend_from_slice(&(HEADER_SIZE as u16).to_le_bytes());
+        h.extend_from_slice(&self.data_offset.to_le_bytes());
+        h.extend_from_slice(&1u32.to_le_bytes()); // number of VLRs
+        h.push(6); // point data record format
+        h.extend_from_slice(&(record_length() as u16).to_le_bytes());
+        h.extend_from_slice(&0u32.to_le_bytes()); // legacy point count (0 for format 6)
+        h.extend_from_slice(&[0u8; 20]); // legacy points by return
+        for _ in 0..3 {
+            h.extend_from_slice(&self.scale.to_le_bytes());
+        }
+        for k in 0..3 {
+            h.extend_from_slice(&self.offset[k].to_le_bytes());
+        }
+        let (mn, mx) = if self.count == 0 { (DVec3::ZERO, DVec3::ZERO) } else { (self.min, self.max) };
+        for k in 0..3 {
+            h.extend_from_slice(&mx[k].to_le_bytes());
+            h.extend_from_slice(&mn[k].to_le_bytes());
+        }
+        h.extend_from_slice(&0u64.to_le_bytes()); // waveform
+        h.extend_from_slice(&0u64.to_le_bytes()); // first EVLR
+        h.extend_from_slice(&0u32.to_le_bytes()); // number of EVLRs
+        h.extend_from_slice(&self.count.to_le_bytes());
+        for r in self.by_return {
+            h.extend_from_slice(&r.to_le_bytes());
+        }
+        debug_assert_eq!(h.len(), HEADER_SIZE);
+        h
+    }
+
+    fn quantize(&self, v: f64, k: usize) -> i32 {
+        ((v - self.offset[k]) * self.inv_scale).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32
+    }
+}
+
+impl PointSink for LasWriter {
+    fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
+        self.buf.clear();
+        for p in points {
+            let q = [self.quantize(p.position.x, 0), self.quantize(p.position.y, 1), self.quantize(p.position.z, 2)];
+            // Bounds from the stored (quantised) values, as readers will see them.
+            let stored = DVec3::new(
+                q[0] as f64 * self.scale + self.offset.x,
+                q[1] as f64 * self.scale + self.offset.y,
+                q[2] as f64 * self.scale + self.offset.z,
+            );
+            self.min = self.min.min(stored);
+            self.max = self.max.max(stored);
+            for v in q {
+                self.buf.extend_from_slice(&v.to_le_bytes());
+            }
+            self.buf.extend_from_slice(&p.intensity.to_le_bytes());
+            let rn = p.return_number.clamp(1, 15);
+            let nr = p.returns.clamp(1, 15);
+            self.buf.push(rn | (nr << 4));
+            self.buf.push(0); // classification flags, channel, scan direction, edge
+            self.buf.push(p.label.min(255) as u8);
+            self.buf.push(0); // user data
+            let sa = (p.elevation_deg as f64 / 0.006).round().clamp(-30000.0, 30000.0) as i16;
+            self.buf.extend_from_slice(&sa.to_le_bytes());
+            self.buf.extend_from_slice(&p.scan.to_le_bytes());
+            self.buf.extend_from_slice(&p.gps_time.to_le_bytes());
+            self.buf.extend_from_slice(&p.instance.to_le_bytes());
+            self.buf.extend_from_slice(&p.label.to_le_bytes());
+            self.buf.extend_from_slice(&p.range.to_le_bytes());
+            self.buf.extend_from_slice(&p.incidence_deg.to_le_bytes());
+            self.buf.extend_from_slice(&p.line.to_le_bytes());
+            self.buf.extend_from_slice(&p.sample.to_le_bytes());
+            self.by_return[(rn - 1) as usize] += 1;
+        }
+        self.count += points.len() as u64;
+        let buf = std::mem::take(&mut self.buf);
+        let r = self.file.write_all(&buf);
+        self.buf = buf;
+        r
+    }
+
+    fn finish(mut self: Box<Self>) -> Result<SinkSummary, IoError> {
+        let header = self.header();
+        self.file.write_at(0, &header)?;
+        let count = self.count;
+        let path = self.file.dest().to_owned();
+        let LasWriter { file, .. } = *self;
+        file.commit()?;
+        Ok(SinkSummary { path, points: count })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roundtrip_through_las_crate() {
+        let dir = std::env::temp_dir().join(format!("las-rt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.las");
+        let off = DVec3::new(1000.0, 2000.0, 10.0);
+        let mut w: Box<dyn PointSink> = Box::new(LasWriter::create(&path, &SinkHeader { offset: off, scale: 1e-5, source_id: 3 }).unwrap());
+        let pts: Vec<ScanPoint> = (0..1000)
+            .map(|i| ScanPoint {
+                position: off + DVec3::new(i as f64 * 0.01, -(i as f64) * 0.02, 1.5),
+                intensity: i as u16 * 7,
+                gps_time: i as f64 * 1e-5,
+                label: (i % 300) as u16,
+                instance: 100_000 + i,
+                range: i as f32 * 0.5,
+                incidence_deg: (i % 90) as f32,
+                elevation_deg: -45.0,
+                scan: 3,
+                line: i / 10,
+                sample: i % 10,
+                return_number: 1,
+                returns: 1,
+            })
+            .collect();
+        w.write(&pts[..500]).unwrap();
+        w.write(&pts[500..]).unwrap();
+        assert!(!path.exists(), "the final name appears only after finish");
+        assert_eq!(w.finish().unwrap().points, 1000);
+        let mut r = las::Reader::from_path(&path).unwrap();
+        let h = r.header().clone();
+        assert_eq!(h.number_of_points(), 1000);
+        assert_eq!(h.version(), las::Version::new(1, 4));
+        assert_eq!(h.point_format().to_u8().unwrap(), 6);
+        assert_eq!(h.point_format().extra_bytes as usize, record_length() - 30);
+        let ours: Vec<las::Point> = r.read_all().unwrap().points().map(|p| p.unwrap()).collect();
+        for (p, q) in pts.iter().zip(&ours) {
+            assert!((q.x - p.position.x).abs() < 6e-6 && (q.y - p.position.y).abs() < 6e-6 && (q.z - p.position.z).abs() < 6e-6);
+            assert_eq!(q.intensity, p.intensity);
+            // The las crate reads class 12 as its 'overlap' flag (a LAS 1.2 legacy); the byte is ours.
+            let class = if q.is_overlap { 12 } else { u8::from(q.classification) };
+            assert_eq!(class, p.label.min(255) as u8);
+            assert_eq!(q.point_source_id, 3);
+            assert_eq!(q.gps_time, Some(p.gps_time));
+            let e = &q.extra_bytes;
+            assert_eq!(u32::from_le_bytes(e[0..4].try_into().unwrap()), p.instance);
+            assert_eq!(u16::from_le_bytes(e[4..6].try_into().unwrap()), p.label);
+            assert_eq!(f32::from_le_bytes(e[6..10].try_into().unwrap()), p.range);
+            assert_eq!(f32::from_le_bytes(e[10..14].try_into().unwrap()), p.incidence_deg);
+        }
+        // The Extra Bytes VLR names the fields.
+        let vlr = h.vlrs().iter().find(|v| v.user_id == "LASF_Spec" && v.record_id == 4).expect("extra bytes VLR");
+        assert_eq!(vlr.data.len(), 192 * EXTRA_BYTES.len());
+        assert_eq!(&vlr.data[4..12], b"instance");
+        assert_eq!(vlr.data[2], 5);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn dropped_writer_leaves_nothing() {
+        let dir = std::env::temp_dir().join(format!("las-drop-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.las");
+        {
+            let mut w = LasWriter::create(&path, &SinkHeader::default()).unwrap();
+            w.write(&[ScanPoint::default()]).unwrap();
+        }
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
