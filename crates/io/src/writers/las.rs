@@ -260,13 +260,14 @@ mod tests {
         assert_eq!(h.version(), las::Version::new(1, 4));
         assert_eq!(h.point_format().to_u8().unwrap(), 6);
         assert_eq!(h.point_format().extra_bytes as usize, record_length() - 30);
-        let ours: Vec<las::Point> = r.read_all().unwrap().points().map(|p| p.unwrap()).collect();
-        for (p, q) in pts.iter().zip(&ours) {
+        let pd = r.read_all().unwrap();
+        let ours: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
+        // Raw class bytes: the las crate's Point maps class 12 (legacy 'overlap') to 1.
+        let classes: Vec<u8> = pd.classification().collect();
+        for ((p, q), class) in pts.iter().zip(&ours).zip(classes) {
             assert!((q.x - p.position.x).abs() < 6e-6 && (q.y - p.position.y).abs() < 6e-6 && (q.z - p.position.z).abs() < 6e-6);
             assert_eq!(q.intensity, p.intensity);
-            // The las crate reads class 12 as its 'overlap' flag (a LAS 1.2 legacy); the byte is ours.
-            let class = if q.is_overlap { 12 } else { u8::from(q.classification) };
-            assert_eq!(class, p.label.min(255) as u8);
+                        assert_eq!(class, p.label.min(255) as u8);
             assert_eq!(q.point_source_id, 3);
             assert_eq!(q.gps_time, Some(p.gps_time));
             let e = &q.extra_bytes;
