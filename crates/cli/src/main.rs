@@ -1,0 +1,57 @@
+//! `bim2scan`: the command-line front end. Thin: parses arguments and calls the library crates.
+
+mod demo;
+mod scan;
+mod scanners;
+mod survey;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Labelled terrestrial laser scans from BIM/CAD models.
+#[derive(Parser)]
+#[command(name = "bim2scan", version, about, long_about = None)]
+struct Cli {
+    /// Worker threads (default: all cores; RAYON_NUM_THREADS is honoured).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Simulate a survey: scan a model from one or more positions.
+    Scan(scan::ScanArgs),
+    /// List scanner presets or show one with its derived grid.
+    Scanners(scanners::ScannersArgs),
+    /// Run the whole job on a built-in scene (no files needed).
+    Demo(demo::DemoArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+    }
+    let r = match cli.cmd {
+        Cmd::Scan(a) => scan::run(a),
+        Cmd::Scanners(a) => scanners::run(a),
+        Cmd::Demo(a) => demo::run(a),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if e.downcast_ref::<sim::SimError>().is_some_and(|s| matches!(s, sim::SimError::Interrupted)) {
+                eprintln!("interrupted: unfinished files were removed");
+                return ExitCode::from(130);
+            }
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

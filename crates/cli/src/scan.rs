@@ -1,0 +1,357 @@
+//! `bim2scan scan`: build a plan from a survey file and/or the command line, then run it.
+
+use crate::survey::{parse_position, ModelInput, Plan, SurveyFile};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Arguments of `scan`.
+#[derive(clap::Args, Debug, Default)]
+pub struct ScanArgs {
+    /// Survey file (TOML). Command-line options override its values.
+    pub survey: Option<PathBuf>,
+    /// Model file (repeat for several files forming one scene).
+    #[arg(long = "model", short = 'm')]
+    pub models: Vec<PathBuf>,
+    /// Up axis of the model files: z or y.
+    #[arg(long)]
+    pub up: Option<String>,
+    /// Scale from model units to metres.
+    #[arg(long)]
+    pub scale: Option<f64>,
+    /// Scanner preset or scanner TOML file.
+    #[arg(long)]
+    pub scanner: Option<String>,
+    /// Resolution setting as on the device (e.g. 1/5 for FARO).
+    #[arg(long)]
+    pub resolution: Option<String>,
+    /// Pulse (measurement) rate in Hz for the resolution setting.
+    #[arg(long)]
+    pub pulse_rate: Option<f64>,
+    /// HELIOS++-style pulse frequency (Hz); needs --scan-freq and --head-rotation.
+    #[arg(long)]
+    pub pulse_freq: Option<f64>,
+    /// HELIOS++-style mirror scan frequency (Hz).
+    #[arg(long)]
+    pub scan_freq: Option<f64>,
+    /// HELIOS++-style head rotation speed (deg/s).
+    #[arg(long)]
+    pub head_rotation: Option<f64>,
+    /// Horizontal field of view (degrees) if narrower than the scanner's.
+    #[arg(long)]
+    pub hfov: Option<f64>,
+    /// Scanner position X,Y,Z[,HEADING_DEG] (repeat for several scans).
+    #[arg(long = "position", short = 'p', allow_hyphen_values = true)]
+    pub positions: Vec<String>,
+    /// Random seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output format: las, ply or xyz.
+    #[arg(long)]
+    pub format: Option<String>,
+    /// Switch off every measurement error (exact first hit of the central ray).
+    #[arg(long)]
+    pub ideal: bool,
+    /// Sub-rays per pulse sampling the beam footprint (1 = central ray only).
+    #[arg(long)]
+    pub subrays: Option<u32>,
+    /// Also write merged.<ext> with all scans (point_source_id = scan index).
+    #[arg(long)]
+    pub merged: bool,
+    /// Output directory.
+    #[arg(long, short = 'o')]
+    pub out: Option<PathBuf>,
+}
+
+/// Builds the plan: survey file values, overridden by command-line values.
+pub fn plan(a: &ScanArgs) -> Result<Plan> {
+    let sf = match &a.survey {
+        Some(p) => {
+            if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) {
+                bail!("{}: HELIOS++ XML surveys are not supported yet; use a bim2scan survey TOML", p.display());
+            }
+            SurveyFile::load(p)?
+        }
+        None => SurveyFile::default(),
+    };
+    let mut models: Vec<ModelInput> = Vec::new();
+    let cli_up: Option<import::UpAxis> = a.up.as_deref().map(str::parse).transpose()?;
+    if a.models.is_empty() {
+        for m in &sf.model {
+            let up = match (&cli_up, &m.up) {
+                (Some(u), _) => *u,
+                (None, Some(u)) => u.parse()?,
+                _ => import::UpAxis::Z,
+            };
+            models.push(ModelInput { path: m.path.clone().into(), opts: import::ImportOptions { up, scale: a.scale.or(m.scale).unwrap_or(1.0) } });
+        }
+    } else {
+        for p in &a.models {
+            models.push(ModelInput { path: p.clone(), opts: import::ImportOptions { up: cli_up.unwrap_or_default(), scale: a.scale.unwrap_or(1.0) } });
+        }
+    }
+    if models.is_empty() {
+        bail!("no model given: use --model FILE or a survey file with [[model]] entries");
+    }
+    let sc = &sf.scanner;
+    let scanner_name = a.scanner.clone().or_else(|| sc.file.clone()).or_else(|| sc.preset.clone()).unwrap_or_else(|| "faro-focus-s150".into());
+    let spec = scanner::load(&scanner_name)?;
+    let pf = a.pulse_freq.or(sc.pulse_freq_hz);
+    let sfq = a.scan_freq.or(sc.scan_freq_hz);
+    let hr = a.head_rotation.or(sc.head_rotate_deg_s);
+    let resolution = a.resolution.clone().or_else(|| if a.pulse_freq.is_some() { None } else { sc.resolution.clone() });
+    let timing = match (resolution, pf, sfq, hr) {
+        (Some(r), None, None, None) => scanner::Timing::Resolution(r),
+        (None, Some(p), Some(s), Some(h)) => scanner::Timing::Rates { pulse_freq_hz: p, scan_freq_hz: s, head_rotate_deg_s: h },
+        (None, None, None, None) => scanner::Timing::Resolution(spec.default_resolution.clone()),
+        (Some(_), _, _, _) => bail!("give either --resolution or the rates --pulse-freq/--scan-freq/--head-rotation, not both"),
+        _ => bail!("HELIOS-style timing needs all three of --pulse-freq, --scan-freq and --head-rotation"),
+    };
+    let subrays = a.subrays.or(sc.subrays).unwrap_or(spec.subrays);
+    if subrays == 0 {
+        bail!("--subrays must be at least 1");
+    }
+    let mut stations = Vec::new();
+    if a.positions.is_empty() {
+        for (i, p) in sf.position.iter().enumerate() {
+            stations.push(sim::Station { index: i as u32, name: p.name.clone().unwrap_or_else(|| format!("scan_{i:03}")), position: geom::DVec3::from_array(p.xyz), heading_deg: p.heading_deg });
+        }
+    } else {
+        for (i, s) in a.positions.iter().enumerate() {
+            let (pos, h) = parse_position(s)?;
+            stations.push(sim::Station { index: i as u32, name: format!("scan_{i:03}"), position: pos, heading_deg: h });
+        }
+    }
+    if stations.is_empty() {
+        bail!("no scan position given: use --position X,Y,Z or [[position]] entries in the survey file");
+    }
+    if stations.len() > u16::MAX as usize {
+        bail!("at most {} positions per survey", u16::MAX);
+    }
+    let format: io::Format = a.format.clone().or(sf.format.clone()).unwrap_or_else(|| "las".into()).parse()?;
+    let out = a.out.clone().or(sf.out.clone().map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("scans"));
+    Ok(Plan {
+        models,
+        spec,
+        timing,
+        pulse_rate_hz: a.pulse_rate.or(sc.pulse_rate_hz),
+        hfov_deg: a.hfov.or(sc.hfov_deg),
+        subrays,
+        ideal: a.ideal || sf.ideal.unwrap_or(false),
+        seed: a.seed.or(sf.seed).unwrap_or(0),
+        format,
+        out,
+        merged: a.merged || sf.merged.unwrap_or(false),
+        stations,
+    })
+}
+
+/// Runs `scan`.
+pub fn run(a: ScanArgs) -> Result<()> {
+    let p = plan(&a)?;
+    let t0 = Instant::now();
+    let mut model = import::Model::default();
+    for m in &p.models {
+        let part = import::load(&m.path, &m.opts)?;
+        model.extend(part);
+    }
+    for w in model.warnings.iter().take(20) {
+        eprintln!("warning: {w}");
+    }
+    if model.warnings.len() > 20 {
+        eprintln!("warning: … {} more warnings", model.warnings.len() - 20);
+    }
+    eprintln!("loaded {} elements, {} triangles in {:.2} s", model.elements.len(), model.triangle_count(), t0.elapsed().as_secs_f64());
+    let summary = execute(&p, &model)?;
+    print_summary(&summary);
+    Ok(())
+}
+
+/// What a survey produced.
+pub struct Summary {
+    /// Output directory.
+    pub out: PathBuf,
+    /// (station name, file, points, pulses, seconds).
+    pub scans: Vec<(String, PathBuf, u64, u64, f64)>,
+    /// Points per class name.
+    pub class_points: BTreeMap<String, u64>,
+    /// Total points.
+    pub points: u64,
+}
+
+/// Prints a short summary.
+pub fn print_summary(s: &Summary) {
+    for (name, file, pts, pulses, secs) in &s.scans {
+        println!(
+            "{name}: {pts} points of {pulses} pulses -> {} ({:.2} s, {:.2} M pulses/s)",
+            file.display(),
+            secs,
+            *pulses as f64 / secs.max(1e-9) / 1e6
+        );
+    }
+    println!("class split ({} points):", s.points);
+    let mut v: Vec<_> = s.class_points.iter().collect();
+    v.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+    for (name, n) in v {
+        println!("  {:<32} {:>12} {:>6.2} %", name, n, 100.0 * *n as f64 / s.points.max(1) as f64);
+    }
+    println!("outputs in {}", s.out.display());
+}
+
+fn install_ctrlc() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let f = Arc::new(AtomicBool::new(false));
+        let g = f.clone();
+        let _ = ctrlc::set_handler(move || {
+            if g.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+        f
+    })
+    .clone()
+}
+
+/// Runs a plan on a loaded model: scans every station and writes the outputs.
+pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
+    let grid = scanner::ScanGrid::resolve_fov(&p.spec, &p.timing, p.pulse_rate_hz, p.hfov_deg)?;
+    let bounds = model.bounds();
+    for s in &p.stations {
+        if !bounds.contains(s.position) {
+            eprintln!(
+                "warning: position {} ({:.3}, {:.3}, {:.3}) lies outside the model's bounding box [{:.2}, {:.2}, {:.2}]-[{:.2}, {:.2}, {:.2}]",
+                s.name, s.position.x, s.position.y, s.position.z, bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z
+            );
+        }
+    }
+    let labelling = taxonomy::label_by_source(model);
+    let labels = sim::ElementLabels {
+        label: (0..model.elements.len()).map(|i| labelling.element_label(i)).collect(),
+        instance: (0..model.elements.len()).map(|i| labelling.element_instance(i)).collect(),
+    };
+    let tb = Instant::now();
+    let scene = scene::Scene::build(model);
+    let st = scene.stats();
+    eprintln!(
+        "scene: {} triangles, {} references, {} nodes, {:.1} bytes/triangle, built in {:.2} s",
+        st.triangles,
+        st.references,
+        st.nodes,
+        scene.memory_bytes() as f64 / st.triangles.max(1) as f64,
+        tb.elapsed().as_secs_f64()
+    );
+    eprintln!("{}", crate::scanners::describe_grid(&p.spec, &grid));
+    std::fs::create_dir_all(&p.out).with_context(|| format!("cannot create output directory {}", p.out.display()))?;
+    let mut cfg = sim::ScanConfig::new(p.spec.clone(), grid.clone(), p.seed);
+    cfg.ideal = p.ideal;
+    cfg.subrays = p.subrays;
+    let cancel = install_ctrlc();
+    let ext = p.format.extension();
+    let mut merged = if p.merged {
+        let first = p.stations[0].position;
+        Some(io::create_sink(p.format, &p.out.join(format!("merged.{ext}")), &io::SinkHeader { offset: first.round(), scale: 1e-5, source_id: 0 })?)
+    } else {
+        None
+    };
+    let mut scans = Vec::new();
+    let mut scan_json = Vec::new();
+    let mut class_counts: BTreeMap<u16, u64> = BTreeMap::new();
+    let mut time_offset = 0.0;
+    let mut total = 0u64;
+    for s in &p.stations {
+        let file = p.out.join(format!("scan_{:03}.{ext}", s.index));
+        let mut sink = io::create_sink(p.format, &file, &io::SinkHeader { offset: s.position.round(), scale: 1e-5, source_id: s.index as u16 })?;
+        let pb = ProgressBar::new(grid.pulses());
+        pb.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta}").expect("valid template").progress_chars("=> "));
+        pb.set_prefix(s.name.clone());
+        let mut merr: Option<io::IoError> = None;
+        let stats = sim::scan_station(
+            &scene,
+            &labels,
+            &cfg,
+            s,
+            time_offset,
+            &mut |pts| {
+                for q in pts {
+                    *class_counts.entry(q.label).or_default() += 1;
+                }
+                sink.write(pts)?;
+                if let Some(m) = merged.as_mut() {
+                    if let Err(e) = m.write(pts) {
+                        merr = Some(e);
+                    }
+                }
+                Ok(())
+            },
+            &|n| pb.inc(n),
+            &cancel,
+        );
+        pb.finish_and_clear();
+        let stats = stats?;
+        if let Some(e) = merr {
+            return Err(e.into());
+        }
+        let sum = sink.finish()?;
+        total += sum.points;
+        time_offset += grid.duration_s();
+        scan_json.push(json!({
+            "index": s.index,
+            "name": s.name,
+            "file": file.file_name().map(|f| f.to_string_lossy().to_string()),
+            "position": [s.position.x, s.position.y, s.position.z],
+            "heading_deg": s.heading_deg,
+            "pulses": stats.pulses,
+            "points": sum.points,
+            "rays": stats.rays,
+        }));
+        scans.push((s.name.clone(), file, sum.points, stats.pulses, stats.seconds));
+    }
+    let merged_json = match merged {
+        Some(m) => {
+            let s = m.finish()?;
+            json!({"file": s.path.file_name().map(|f| f.to_string_lossy().to_string()), "points": s.points})
+        }
+        None => serde_json::Value::Null,
+    };
+    // labels.json
+    io::write_json(&p.out.join("labels.json"), &labelling)?;
+    // manifest.json (no timings or dates: identical inputs give identical bytes)
+    let mut inputs = Vec::new();
+    for src in &model.sources {
+        let path = Path::new(&src.path);
+        let sha = if path.exists() { Some(io::sha256_file(path)?) } else { None };
+        inputs.push(json!({"path": src.path, "bytes": src.bytes, "sha256": sha}));
+    }
+    let (sv, sh) = grid.spacing_at(10.0);
+    let manifest = json!({
+        "tool": "bim2scan",
+        "version": env!("CARGO_PKG_VERSION"),
+        "inputs": inputs,
+        "model": {"elements": model.elements.len(), "triangles": model.triangle_count(),
+                   "bounds_min": bounds.min.to_array(), "bounds_max": bounds.max.to_array()},
+        "scanner": {
+            "spec": p.spec,
+            "timing": p.timing,
+            "grid": grid,
+            "derived": {"columns": grid.panorama_columns(), "rows": grid.panorama_rows(), "pulses": grid.pulses(),
+                        "duration_s": grid.duration_s(), "spacing_at_10m_m": [sv, sh], "scan_freq_hz": grid.scan_freq_hz()},
+            "subrays": if p.ideal { 1 } else { p.subrays },
+        },
+        "seed": p.seed,
+        "ideal": p.ideal,
+        "format": p.format,
+        "positions": p.stations,
+        "scans": scan_json,
+        "merged": merged_json,
+        "points": total,
+    });
+    io::write_json(&p.out.join("manifest.json"), &manifest)?;
+    let class_points = class_counts.into_iter().map(|(id, n)| (labelling.label_name(id).unwrap_or("unlabelled").to_string(), n)).collect();
+    Ok(Summary { out: p.out.clone(), scans, class_points, points: total })
+}

@@ -1,0 +1,156 @@
+//! The survey file (TOML) and its resolution into a runnable plan.
+
+use anyhow::{bail, Context, Result};
+use geom::DVec3;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// `[scanner]` table of a survey file.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ScannerSection {
+    /// Preset name.
+    pub preset: Option<String>,
+    /// Scanner TOML file (relative to the survey file).
+    pub file: Option<String>,
+    /// Vendor-style resolution setting.
+    pub resolution: Option<String>,
+    /// Pulse rate for the resolution setting.
+    pub pulse_rate_hz: Option<f64>,
+    /// HELIOS++-style pulse frequency.
+    pub pulse_freq_hz: Option<f64>,
+    /// HELIOS++-style scan frequency.
+    pub scan_freq_hz: Option<f64>,
+    /// HELIOS++-style head rotation speed.
+    pub head_rotate_deg_s: Option<f64>,
+    /// Horizontal FOV override (degrees).
+    pub hfov_deg: Option<f64>,
+    /// Sub-rays per pulse.
+    pub subrays: Option<u32>,
+}
+
+/// `[[model]]` entries.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    /// Model file (relative to the survey file).
+    pub path: String,
+    /// Up axis: "z" (default) or "y".
+    #[serde(default)]
+    pub up: Option<String>,
+    /// Unit scale to metres.
+    #[serde(default)]
+    pub scale: Option<f64>,
+}
+
+/// `[[position]]` entries.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PositionSection {
+    /// Optional name.
+    pub name: Option<String>,
+    /// Scanner centre (m).
+    pub xyz: [f64; 3],
+    /// Heading (degrees).
+    #[serde(default)]
+    pub heading_deg: f64,
+}
+
+/// A survey file.
+#[derive(Debug, Default, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SurveyFile {
+    /// Seed of all random effects.
+    pub seed: Option<u64>,
+    /// Output format: las, ply, xyz.
+    pub format: Option<String>,
+    /// Output directory (relative to the survey file).
+    pub out: Option<String>,
+    /// Also write one merged cloud of all scans.
+    pub merged: Option<bool>,
+    /// Switch measurement errors off.
+    pub ideal: Option<bool>,
+    /// Scanner settings.
+    #[serde(default)]
+    pub scanner: ScannerSection,
+    /// Models (one scene).
+    #[serde(default)]
+    pub model: Vec<ModelSection>,
+    /// Scan positions.
+    #[serde(default)]
+    pub position: Vec<PositionSection>,
+}
+
+impl SurveyFile {
+    /// Reads and parses a survey file, resolving relative paths against its directory.
+    pub fn load(path: &Path) -> Result<SurveyFile> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read survey file {}", path.display()))?;
+        let mut s: SurveyFile = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+        let base = path.parent().unwrap_or(Path::new(""));
+        let rel = |p: &str| -> String {
+            let pp = Path::new(p);
+            if pp.is_absolute() { p.to_string() } else { base.join(pp).display().to_string() }
+        };
+        for m in &mut s.model {
+            m.path = rel(&m.path);
+        }
+        if let Some(f) = &s.scanner.file {
+            s.scanner.file = Some(rel(f));
+        }
+        if let Some(o) = &s.out {
+            s.out = Some(rel(o));
+        }
+        Ok(s)
+    }
+}
+
+/// A model input of a plan.
+#[derive(Debug, Clone)]
+pub struct ModelInput {
+    /// File.
+    pub path: PathBuf,
+    /// Import options.
+    pub opts: import::ImportOptions,
+}
+
+/// A fully resolved survey.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Model files.
+    pub models: Vec<ModelInput>,
+    /// Scanner.
+    pub spec: scanner::ScannerSpec,
+    /// Timing.
+    pub timing: scanner::Timing,
+    /// Pulse rate for resolution timing.
+    pub pulse_rate_hz: Option<f64>,
+    /// Horizontal FOV override.
+    pub hfov_deg: Option<f64>,
+    /// Sub-rays.
+    pub subrays: u32,
+    /// Ideal mode.
+    pub ideal: bool,
+    /// Seed.
+    pub seed: u64,
+    /// Output format.
+    pub format: io::Format,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Write merged cloud.
+    pub merged: bool,
+    /// Stations.
+    pub stations: Vec<sim::Station>,
+}
+
+/// Parses `X,Y,Z[,HEADING]`.
+pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG in metres/degrees"))?;
+    if !(v.len() == 3 || v.len() == 4) || v.iter().any(|x| !x.is_finite()) {
+        bail!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG (finite numbers)");
+    }
+    Ok((DVec3::new(v[0], v[1], v[2]), v.get(3).copied().unwrap_or(0.0)))
+}
