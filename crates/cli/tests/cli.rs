@@ -1,0 +1,279 @@
+//! End-to-end tests of the `bim2scan` binary.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_bim2scan"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run bim2scan")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// A closed box room [-4,5]x[-3,4]x[-1.5,2.5] as OBJ, walls as groups with materials.
+fn box_room(dir: &Path) -> PathBuf {
+    let p = dir.join("room.obj");
+    let (a, b) = ([-4.0, -3.0, -1.5], [5.0, 4.0, 2.5]);
+    let mut s = String::from("# box room\n");
+    for i in 0..8 {
+        let x = if i & 1 == 0 { a[0] } else { b[0] };
+        let y = if i & 2 == 0 { a[1] } else { b[1] };
+        let z = if i & 4 == 0 { a[2] } else { b[2] };
+        s += &format!("v {x} {y} {z}\n");
+    }
+    s += "g floor\nusemtl concrete\nf 1 3 4 2\ng ceiling\nf 5 6 8 7\ng walls\nusemtl plaster\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+fn read_las(p: &Path) -> (las::Header, las::PointData) {
+    let mut r = las::Reader::from_path(p).unwrap();
+    let h = r.header().clone();
+    let pd = r.read_all().unwrap();
+    (h, pd)
+}
+
+#[test]
+fn ideal_box_room_scan_via_cli() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let out = t.path().join("out");
+    let o = run(&["scan", "--model", m.to_str().unwrap(), "--scanner", "faro-focus-s150", "--resolution", "1/32", "--position", "0.3,0.2,0.1", "--ideal", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (h, pd) = read_las(&out.join("scan_000.las"));
+    // 1/32: 1280 columns x 533 rows.
+    assert_eq!(h.number_of_points(), 1280 * 533);
+    let xs: Vec<f64> = pd.x().collect();
+    let ys: Vec<f64> = pd.y().collect();
+    let zs: Vec<f64> = pd.z().collect();
+    for i in 0..xs.len() {
+        let d = [xs[i] + 4.0, 5.0 - xs[i], ys[i] + 3.0, 4.0 - ys[i], zs[i] + 1.5, 2.5 - zs[i]];
+        let m = d.iter().fold(f64::INFINITY, |a, &b| a.min(b.abs()));
+        assert!(m < 1e-5, "point {i} ({}, {}, {}) is {m} m off the box", xs[i], ys[i], zs[i]);
+    }
+    // Labels: floor = concrete, ceiling = concrete (material still active), walls = plaster.
+    let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
+    let names: Vec<&str> = labels["labels"].as_array().unwrap().iter().map(|l| l["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["concrete", "plaster"]);
+    let inst = labels["instances"].as_array().unwrap();
+    assert_eq!(inst.len(), 3);
+    for i in inst {
+        for k in ["id", "label", "name", "source", "source_id"] {
+            assert!(i.get(k).is_some(), "instance key {k}");
+        }
+    }
+    // Every point's instance exists and its class matches.
+    let classes: Vec<u8> = pd.classification().collect();
+    let pts: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
+    for (p, c) in pts.iter().zip(classes) {
+        let id = u32::from_le_bytes(p.extra_bytes[0..4].try_into().unwrap());
+        let e = inst.iter().find(|i| i["id"].as_u64() == Some(id as u64)).expect("instance in labels.json");
+        assert_eq!(e["label"].as_u64().unwrap(), c as u64);
+    }
+    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(man["scans"][0]["points"].as_u64().unwrap(), 1280 * 533);
+    assert_eq!(man["inputs"][0]["sha256"].as_str().unwrap().len(), 64);
+    assert_eq!(man["scanner"]["derived"]["columns"].as_u64().unwrap(), 1280);
+}
+
+#[test]
+fn identical_bytes_across_threads_different_with_seed() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let mut outs = vec![];
+    for (threads, seed) in [("1", "7"), ("2", "7"), ("2", "8")] {
+        let out = t.path().join(format!("o{threads}_{seed}"));
+        let o = run(&["--threads", threads, "scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "-p", "1,1,0.5,30", "--seed", seed, "--merged", "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        outs.push(out);
+    }
+    for f in ["scan_000.las", "scan_001.las", "merged.las", "labels.json", "manifest.json"] {
+        assert_eq!(std::fs::read(outs[0].join(f)).unwrap(), std::fs::read(outs[1].join(f)).unwrap(), "{f} differs between thread counts");
+    }
+    assert_ne!(std::fs::read(outs[0].join("scan_000.las")).unwrap(), std::fs::read(outs[2].join("scan_000.las")).unwrap());
+    let (h, pd) = read_las(&outs[0].join("merged.las"));
+    let (h0, _) = read_las(&outs[0].join("scan_000.las"));
+    let (h1, _) = read_las(&outs[0].join("scan_001.las"));
+    assert_eq!(h.number_of_points(), h0.number_of_points() + h1.number_of_points());
+    let src: Vec<u16> = pd.point_source_id().collect();
+    assert_eq!(src.iter().filter(|&&s| s == 1).count() as u64, h1.number_of_points());
+}
+
+#[test]
+fn ply_and_xyz_outputs() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    for fmt in ["ply", "xyz"] {
+        let out = t.path().join(fmt);
+        let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "--ideal", "--format", fmt, "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let bytes = std::fs::read(out.join(format!("scan_000.{fmt}"))).unwrap();
+        if fmt == "xyz" {
+            let text = String::from_utf8(bytes).unwrap();
+            let mut lines = text.lines();
+            assert_eq!(lines.next().unwrap(), "x y z intensity label instance");
+            assert_eq!(lines.count(), 1280 * 533);
+        } else {
+            let text = String::from_utf8_lossy(&bytes);
+            assert!(text.contains(&format!("element vertex {:020}", 1280 * 533)));
+        }
+    }
+}
+
+#[test]
+fn survey_file_with_overrides() {
+    let t = tempfile::tempdir().unwrap();
+    box_room(t.path());
+    let survey = t.path().join("survey.toml");
+    std::fs::write(
+        &survey,
+        "seed = 3\nformat = \"xyz\"\nout = \"from_survey\"\n[scanner]\npreset = \"faro-focus-s150\"\nresolution = \"1/32\"\n[[model]]\npath = \"room.obj\"\n[[position]]\nxyz = [0.0, 0.0, 0.0]\n[[position]]\nname = \"second\"\nxyz = [1.0, 0.5, 0.0]\nheading_deg = 45.0\n",
+    )
+    .unwrap();
+    let o = run(&["scan", survey.to_str().unwrap(), "--format", "las"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = t.path().join("from_survey");
+    assert!(out.join("scan_000.las").exists() && out.join("scan_001.las").exists());
+    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(man["seed"].as_u64(), Some(3));
+    assert_eq!(man["positions"][1]["name"].as_str(), Some("second"));
+    // HELIOS-style rates instead of the resolution.
+    let out2 = t.path().join("rates");
+    let o = run(&["scan", survey.to_str().unwrap(), "--pulse-freq", "122000", "--scan-freq", "50", "--head-rotation", "20", "-o", out2.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out2.join("manifest.json")).unwrap()).unwrap();
+    let samples = (300.0f64 / (360.0 * 50.0 / 122000.0)).floor() as u64;
+    let lines = (180.0f64 / (20.0 / 50.0)).round() as u64;
+    assert_eq!(man["scanner"]["derived"]["pulses"].as_u64(), Some(samples * lines));
+}
+
+#[test]
+fn bad_inputs_fail_cleanly() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let bad = t.path().join("bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n").unwrap();
+    let empty = t.path().join("empty.obj");
+    std::fs::write(&empty, "# nothing\nv 0 0 0\n").unwrap();
+    let ms = m.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["-m", "/does/not/exist.obj", "-p", "0,0,0"], "/does/not/exist.obj"),
+        (vec!["-m", bad.to_str().unwrap(), "-p", "0,0,0"], "bad.obj:4"),
+        (vec!["-m", ms, "--scanner", "nope-9000", "-p", "0,0,0"], "nope-9000"),
+        (vec!["-m", ms, "--resolution", "1/3", "-p", "0,0,0"], "1/3"),
+        (vec!["-m", empty.to_str().unwrap(), "-p", "0,0,0"], "no triangles"),
+        (vec!["-m", ms, "-p", "0,0"], "position"),
+        (vec!["-m", ms], "position"),
+    ];
+    for (args, needle) in cases {
+        let out = t.path().join("never");
+        let mut a = vec!["scan"];
+        a.extend(args.iter());
+        a.extend(["-o", out.to_str().unwrap()]);
+        let o = run(&a);
+        assert!(!o.status.success(), "{a:?} should fail");
+        let e = stderr(&o);
+        assert!(e.contains(needle), "{a:?}: message {e:?} should mention {needle}");
+        assert!(!out.exists(), "{a:?} left output behind");
+    }
+    // Outside the model: a warning, not an error.
+    let out = t.path().join("outside");
+    let o = run(&["scan", "-m", ms, "--resolution", "1/32", "-p", "50,0,0", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(stderr(&o).contains("outside the model"), "{}", stderr(&o));
+}
+
+#[test]
+fn scanners_show_faro_grid() {
+    let o = run(&["scanners", "--show", "faro-focus-s150", "--resolution", "1/5"]);
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.contains("8192 columns x 3413 rows"), "{s}");
+    assert!(s.contains("27959296 pulses"), "{s}");
+    assert!(s.contains("7.67 mm"), "{s}");
+    let o = run(&["scanners"]);
+    let s = String::from_utf8_lossy(&o.stdout);
+    for p in ["faro-focus-s150", "leica-rtc360", "leica-p50", "zf-imager-5016"] {
+        assert!(s.contains(p));
+    }
+    // A user scanner file from a preset's TOML round-trips.
+    let o = run(&["scanners", "--show", "leica-rtc360", "--toml"]);
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("my.toml");
+    std::fs::write(&f, &o.stdout).unwrap();
+    let o = run(&["scanners", "--show", f.to_str().unwrap(), "--resolution", "12mm"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn interrupt_leaves_no_half_file() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let out = t.path().join("int");
+    let mut child = bin()
+        .args(["scan", "-m", m.to_str().unwrap(), "--resolution", "1/1", "-p", "0,0,0", "-o", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the output directory exists (scanning has started), then interrupt.
+    for _ in 0..200 {
+        if out.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let st = child.wait().unwrap();
+    assert!(!st.success());
+    let left: Vec<_> = std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn laspy_reads_our_las() {
+    let have = Command::new("python3").args(["-c", "import laspy"]).output().map(|o| o.status.success()).unwrap_or(false);
+    if !have {
+        if std::env::var("CI").is_ok() {
+            panic!("laspy must be installed in CI (see .ci/run)");
+        }
+        eprintln!("skipping: laspy not installed");
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let out = t.path().join("o");
+    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0.5,0.5,0.5", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success());
+    let las = out.join("scan_000.las");
+    let script = r#"
+import sys, json, laspy, numpy as np
+f = laspy.read(sys.argv[1])
+names = list(f.point_format.extra_dimension_names)
+print(json.dumps({"version": str(f.header.version), "format": f.header.point_format.id, "n": int(f.header.point_count),
+  "names": names, "instance_dtype": str(f["instance"].dtype), "range_dtype": str(f["range"].dtype),
+  "inst_set": sorted(set(int(i) for i in np.unique(f["instance"]))),
+  "range_err": float(np.max(np.abs(np.sqrt((f.x-0.5)**2+(f.y-0.5)**2+(f.z-0.5)**2) - f["range"]))),
+  "src": sorted(set(int(s) for s in np.unique(f.point_source_id))),
+  "cls": sorted(set(int(s) for s in np.unique(f.classification))),
+  "gps_monotonic": bool(np.all(np.diff(f.gps_time) > 0))}))
+"#;
+    let o = Command::new("python3").args(["-c", script, las.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["version"], "1.4");
+    assert_eq!(v["format"], 6);
+    assert_eq!(v["names"], serde_json::json!(["instance", "label", "range", "incidence_angle", "line", "sample"]));
+    assert_eq!(v["instance_dtype"], "uint32");
+    assert_eq!(v["range_dtype"], "float32");
+    assert_eq!(v["inst_set"], serde_json::json!([1, 2, 3]));
+    assert_eq!(v["cls"], serde_json::json!([1, 2]));
+    assert_eq!(v["src"], serde_json::json!([0]));
+    assert_eq!(v["gps_monotonic"], true);
+    // Range is the measured range; the point lies along the (noisy) direction at that range.
+    assert!(v["range_err"].as_f64().unwrap() < 1e-4, "{}", v["range_err"]);
+}
