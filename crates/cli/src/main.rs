@@ -1,5 +1,6 @@
 //! `bim2scan`: the command-line front end. Thin: parses arguments and calls the library crates.
 
+mod bench;
 mod demo;
 mod scan;
 mod scanners;
@@ -27,6 +28,8 @@ enum Cmd {
     Scanners(scanners::ScannersArgs),
     /// Run the whole job on a built-in scene (no files needed).
     Demo(demo::DemoArgs),
+    /// Measure scene build and ray casting speed.
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
         Cmd::Scan(a) => scan::run(a),
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
+        Cmd::Bench(a) => bench::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

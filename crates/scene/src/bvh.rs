@@ -312,9 +312,19 @@ fn slab(n: &Node, r: &PreparedRay, t_max: f32) -> Option<f32> {
 
 /// Closest hit: (t, reference index, u, v). Ties go to the lower global triangle index.
 #[inline]
-pub(crate) fn traverse(nodes: &[Node], tris: &[[Vec3; 3]], prims: &[u32], r: &PreparedRay, t_max: f32) -> Option<(f32, u32, f32, f32)> {
+pub(crate) fn traverse(nodes: &[Node], tris: &[[Vec3; 3]], prims: &[u32], r: &PreparedRay, t_max: f32, hint: Option<u32>) -> Option<(f32, u32, f32, f32)> {
     let mut best_t = t_max;
     let mut best: Option<(u32, f32, f32)> = None;
+    // Coherence: the previous ray's triangle often is this ray's; testing it first gives a
+    // tight distance bound that prunes the traversal. The result is unchanged.
+    if let Some(k) = hint {
+        if let Some(t) = tris.get(k as usize) {
+            if let Some(h) = intersect_triangle_watertight(r, t[0], t[1], t[2], 0.0, best_t) {
+                best_t = h.t;
+                best = Some((k, h.u, h.v));
+            }
+        }
+    }
     if tris.is_empty() {
         return None;
     }

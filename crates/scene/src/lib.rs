@@ -145,8 +145,14 @@ impl Scene {
 
     /// Nearest hit plus the index of the reference that produced it (for [`Scene::reference_triangle`]).
     pub fn cast_ref(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<(Hit, u32)> {
+        self.cast_ref_hint(origin, dir, t_max, None)
+    }
+
+    /// As [`Scene::cast_ref`], testing reference `hint` (e.g. the previous ray's) first. The
+    /// result is identical to a cast without hint; coherent rays get faster.
+    pub fn cast_ref_hint(&self, origin: Vec3, dir: Vec3, t_max: f32, hint: Option<u32>) -> Option<(Hit, u32)> {
         let r = PreparedRay::new(origin, dir);
-        let (best_t, best_ref, u, v) = bvh::traverse(&self.nodes, &self.leaf_tris, &self.leaf_prim, &r, t_max)?;
+        let (best_t, best_ref, u, v) = bvh::traverse(&self.nodes, &self.leaf_tris, &self.leaf_prim, &r, t_max, hint)?;
         let prim = self.leaf_prim[best_ref as usize];
         Some((Hit { t: best_t, prim, element: self.prim_element[prim as usize], u, v }, best_ref))
     }

@@ -97,3 +97,41 @@ fn empty_scene_has_no_hits() {
     let s = Scene::build(&import::Model::default());
     assert!(s.cast(Vec3::ZERO, Vec3::X, f32::INFINITY).is_none());
 }
+
+/// Many long parallel pipes (a pipe rack) inside a closed hall: every ray from inside hits,
+/// and the BVH agrees with brute force.
+#[test]
+fn pipe_rack_hall_matches_brute_force() {
+    let mut rng = Rng::new(77);
+    let mut meshes = Vec::new();
+    let mut hall = Mesh::default();
+    hall.push_box(DVec3::ZERO, DVec3::new(60.0, 40.0, 15.0));
+    meshes.push(hall);
+    for i in 0..3000 {
+        let mut m = Mesh::default();
+        let r = 0.02 + 0.2 * rng.uniform();
+        let z = 3.0 + (i % 5) as f64 * 1.8 + r;
+        let y = 4.0 + (i % 7) as f64 * 5.0 + rng.uniform() * 3.0;
+        let x0 = rng.uniform() * 40.0;
+        if i % 4 == 3 {
+            let p = DVec3::new(rng.uniform() * 60.0, rng.uniform() * 40.0, 1.0 + rng.uniform() * 12.0);
+            let d = DVec3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, 0.3 * (rng.uniform() - 0.5)).normalize() * 6.0;
+            m.push_cylinder(p, p + d, r, 16 + (i % 17) as u32);
+        } else {
+            m.push_cylinder(DVec3::new(x0, y, z), DVec3::new(x0 + 5.0 + rng.uniform() * 15.0, y, z), r, 16 + (i % 17) as u32);
+        }
+        meshes.push(m);
+    }
+    let model = model_of(meshes);
+    let tris = Triangles::from_model(&model);
+    let bf = BruteForce { tris: tris.clone() };
+    let s = Scene::from_triangles(tris);
+    let o = s.to_local(DVec3::new(30.37, 20.21, 1.5));
+    for i in 0..3000 {
+        let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32).normalize();
+        let a = bf.cast(o, d, f32::INFINITY);
+        let b = s.cast(o, d, f32::INFINITY);
+        assert!(a.is_some(), "ray {i} escaped the hall");
+        assert_eq!(a.map(|h| (h.prim, h.t.to_bits())), b.map(|h| (h.prim, h.t.to_bits())), "ray {i} dir {d:?}");
+    }
+}

@@ -129,13 +129,15 @@ impl Pulser<'_> {
         (t, cos_inc)
     }
 
-    fn cast(&self, o_world: DVec3, o_local: Vec3, dir: DVec3, t_max: f32) -> Option<SubHit> {
-        let (hit, r) = self.scene.cast_ref(o_local, dir.as_vec3(), t_max)?;
+    fn cast(&self, o_world: DVec3, o_local: Vec3, dir: DVec3, t_max: f32, hint: &mut Option<u32>) -> Option<SubHit> {
+        let res = self.scene.cast_ref_hint(o_local, dir.as_vec3(), t_max, *hint);
+        *hint = res.map(|r| r.1);
+        let (hit, r) = res?;
         let (t, cos_inc) = self.refine(r, o_world, dir, hit.t);
         Some(SubHit { t, weight: 1.0, element: hit.element, cos_inc })
     }
 
-    fn pulse(&self, line: u32, sample: u32, rays: &mut u64, hits: &mut Vec<SubHit>) -> Option<ScanPoint> {
+    fn pulse(&self, line: u32, sample: u32, rays: &mut u64, hits: &mut Vec<SubHit>, hints: &mut [Option<u32>]) -> Option<ScanPoint> {
         let cfg = self.cfg;
         let spec = &cfg.spec;
         let g = &cfg.grid;
@@ -147,19 +149,19 @@ impl Pulser<'_> {
         let mut rng = Rng::for_pulse(cfg.seed, self.station.index, line as u64 * g.samples as u64 + sample as u64);
         let (range, elem, cos_inc) = if cfg.ideal || cfg.subrays <= 1 {
             *rays += 1;
-            let h = self.cast(pos, self.origin_local, dir, t_max)?;
+            let h = self.cast(pos, self.origin_local, dir, t_max, &mut hints[0])?;
             (h.t, h.element, h.cos_inc)
         } else {
             let (u, v) = orthonormal_basis(dir);
             let half_div = spec.beam_divergence_rad / 2.0;
             let exit_r = spec.beam_exit_diameter_m / 2.0;
             hits.clear();
-            for s in &self.beam.rays {
+            for (s, hint) in self.beam.rays.iter().zip(hints.iter_mut()) {
                 let off = u * s.x + v * s.y;
                 let d = (dir + off * half_div).normalize();
                 let o = pos + off * exit_r;
                 *rays += 1;
-                if let Some(mut h) = self.cast(o, self.scene.to_local(o), d, t_max) {
+                if let Some(mut h) = self.cast(o, self.scene.to_local(o), d, t_max, hint) {
                     h.weight = s.weight;
                     // Range along the central axis.
                     h.t *= d.dot(dir);
@@ -278,6 +280,7 @@ pub fn scan_station(
                 let mut out = Vec::new();
                 let mut rays = 0u64;
                 let mut hits = Vec::with_capacity(64);
+                let mut hints = vec![None; p.beam.rays.len()];
                 let l0 = job * lines_per_job;
                 let l1 = (l0 + lines_per_job).min(g.lines);
                 for line in l0..l1 {
@@ -285,7 +288,7 @@ pub fn scan_station(
                         break;
                     }
                     for s in 0..g.samples {
-                        if let Some(pt) = p.pulse(line, s, &mut rays, &mut hits) {
+                        if let Some(pt) = p.pulse(line, s, &mut rays, &mut hits, &mut hints) {
                             out.push(pt);
                         }
                     }
