@@ -72,7 +72,7 @@ pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
         tris += els.last().map(|e| e.mesh.triangle_count()).unwrap_or(0);
         i += 1;
     }
-    import::Model { elements: els, sources: vec![], warnings: vec![] }
+    import::Model { elements: els, ..Default::default() }
 }
 
 /// Runs `bench`.

@@ -121,7 +121,7 @@ pub fn demo_model() -> import::Model {
     tray.push_box(DVec3::new(0.0, 9.0, 5.52), DVec3::new(lx, 9.01, 5.62));
     tray.push_box(DVec3::new(0.0, 9.59, 5.52), DVec3::new(lx, 9.6, 5.62));
     els.push(element("Cable tray CT1".into(), "cable tray", tray));
-    import::Model { elements: els, sources: vec![], warnings: vec![] }
+    import::Model { elements: els, ..Default::default() }
 }
 
 /// Runs `demo`.

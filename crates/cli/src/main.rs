@@ -2,6 +2,7 @@
 
 mod bench;
 mod demo;
+mod inspect;
 mod scan;
 mod scanners;
 mod survey;
@@ -28,6 +29,8 @@ enum Cmd {
     Scanners(scanners::ScannersArgs),
     /// Run the whole job on a built-in scene (no files needed).
     Demo(demo::DemoArgs),
+    /// Per-class table of a model (counts, triangles, area, skipped elements); --elements writes JSON.
+    Inspect(inspect::InspectArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
 }
@@ -46,6 +49,7 @@ fn main() -> ExitCode {
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Inspect(a) => inspect::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -135,9 +135,22 @@ pub struct SourceFile {
     pub bytes: u64,
 }
 
+/// An element of a source file that produced no scannable geometry.
+#[derive(Clone, Debug)]
+pub struct ElementFailure {
+    /// Id in the source (IFC GlobalId).
+    pub guid: String,
+    /// Entity class.
+    pub ifc_class: String,
+    /// Why (e.g. "no geometry", a kernel error).
+    pub reason: String,
+}
+
 /// The result of importing one or more files.
 #[derive(Clone, Debug, Default)]
 pub struct Model {
+    /// Elements that were skipped, and why.
+    pub failures: Vec<ElementFailure>,
     /// Elements in file order.
     pub elements: Vec<Element>,
     /// Files read.
@@ -160,6 +173,7 @@ impl Model {
         self.elements.extend(other.elements);
         self.sources.extend(other.sources);
         self.warnings.extend(other.warnings);
+        self.failures.extend(other.failures);
     }
 }
 
@@ -173,7 +187,7 @@ pub trait SceneReader: Sync {
 
 /// All built-in readers.
 pub fn readers() -> Vec<Box<dyn SceneReader>> {
-    vec![Box::new(formats::obj::ObjReader)]
+    vec![Box::new(formats::obj::ObjReader), Box::new(formats::ifc::IfcReader)]
 }
 
 /// Reads a model file, choosing the reader by extension. Fails on empty models.

@@ -1,2 +1,3 @@
 //! Built-in readers, one module per format.
 pub mod obj;
+pub mod ifc;

@@ -184,7 +184,7 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             mesh,
         });
     }
-    Ok(Model { elements, sources: vec![], warnings })
+    Ok(Model { elements, sources: vec![], warnings, failures: vec![] })
 }
 
 fn open_group(groups: &mut Vec<Group>, by_name: &mut HashMap<String, usize>, name: &str) -> usize {

@@ -1,0 +1,379 @@
+//! IFC reader (IFC2X3, IFC4, IFC4X3) wrapping the ifc-lite kernel (MPL-2.0).
+//!
+//! One [`Element`] per product with geometry (`IfcOpeningElement` and `IfcSpace` are excluded
+//! by default); openings are cut (`IfcRelVoidsElement`). Semantics gathered per element, in
+//! `Element::attributes`: `guid`, `ifc_class`, `predefined_type`, `object_type`, `tag`,
+//! `type_class`, `type_name`, `type_predefined_type`, `storey`, `systems` (`;`-separated),
+//! `nominal_diameter`, `profile_name`, and every single-valued property as
+//! `pset:<set>.<property>`; material names go to `Element::materials`.
+//! Elements whose geometry fails are skipped with a warning naming their GlobalId and the reason.
+
+use crate::{Element, ImportError, ImportOptions, Model, SceneReader, SourceFile};
+use geom::{DVec3, Mesh};
+use ifc_lite_core::{AttributeValue, DecodedEntity, EntityDecoder, EntityScanner};
+use ifc_lite_geometry::GeometryRouter;
+use rustc_hash::FxHashMap;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Reader for `.ifc` files.
+pub struct IfcReader;
+
+impl SceneReader for IfcReader {
+    fn extensions(&self) -> &'static [&'static str] {
+        &["ifc"]
+    }
+    fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
+        let bytes = std::fs::read(path).map_err(|e| ImportError::Io { path: path.to_owned(), source: e })?;
+        let mut m = read_bytes(&bytes, path, opts)?;
+        m.sources.push(SourceFile { path: path.display().to_string(), bytes: bytes.len() as u64 });
+        Ok(m)
+    }
+}
+
+use crate::ElementFailure as Failure;
+
+fn unquote(v: &AttributeValue) -> Option<String> {
+    match v {
+        AttributeValue::String(s) => Some(ifc_lite_core::decode_ifc_string(s).to_string()),
+        AttributeValue::Enum(s) => Some(s.clone()),
+        AttributeValue::Integer(i) => Some(i.to_string()),
+        AttributeValue::Float(f) => Some(format!("{f}")),
+        AttributeValue::List(l) if !l.is_empty() => unquote(&l[l.len() - 1]),
+        // Typed values IFCLABEL('x'), IFCPOSITIVELENGTHMEASURE(0.1): the inner value.
+        _ => typed_inner(v),
+    }
+}
+
+fn typed_inner(v: &AttributeValue) -> Option<String> {
+    if let Some(s) = v.as_string() {
+        return Some(ifc_lite_core::decode_ifc_string(s).to_string());
+    }
+    if let Some(f) = v.as_float() {
+        return Some(format!("{f}"));
+    }
+    if let Some(e) = v.as_enum() {
+        return Some(e.to_string());
+    }
+    None
+}
+
+fn attr_str(e: &DecodedEntity, i: usize) -> Option<String> {
+    e.get(i).and_then(typed_inner).filter(|s| !s.is_empty())
+}
+
+/// First enumeration attribute at or after `from` (PredefinedType in practice).
+fn first_enum_from(e: &DecodedEntity, from: usize) -> Option<String> {
+    e.attributes.iter().skip(from).find_map(|a| a.as_enum().map(str::to_string))
+}
+
+/// Reads IFC text. `path` is used for messages and provenance.
+pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
+    let head = &bytes[..bytes.len().min(4096)];
+    let head_s = String::from_utf8_lossy(head);
+    if !head_s.trim_start_matches('\u{feff}').trim_start().starts_with("ISO-10303-21") {
+        return Err(ImportError::Syntax {
+            path: path.to_owned(),
+            line: 1,
+            message: "not an IFC (STEP) file: it does not start with 'ISO-10303-21;'".into(),
+        });
+    }
+    let content: &[u8] = bytes;
+    let mut warnings = Vec::new();
+    // Pass 1: relationships and the product list.
+    let mut products: Vec<(u32, String)> = Vec::new();
+    let mut voids: FxHashMap<u32, Vec<u32>> = FxHashMap::default();
+    let mut rel_type: Vec<(Vec<u32>, u32)> = Vec::new();
+    let mut rel_group: Vec<(Vec<u32>, u32)> = Vec::new();
+    let mut rel_contained: Vec<(Vec<u32>, u32)> = Vec::new();
+    let mut rel_material: Vec<(Vec<u32>, u32)> = Vec::new();
+    let mut rel_props: Vec<(Vec<u32>, u32)> = Vec::new();
+    let mut rel_aggregates: Vec<(u32, Vec<u32>)> = Vec::new();
+    let mut scanner = EntityScanner::new(content);
+    let mut decoder = EntityDecoder::new(content);
+    let mut undecodable = 0usize;
+    while let Some((id, ty, start, end)) = scanner.next_entity() {
+        let rel = match ty {
+            "IFCRELVOIDSELEMENT" | "IFCRELDEFINESBYTYPE" | "IFCRELASSIGNSTOGROUP" | "IFCRELCONTAINEDINSPATIALSTRUCTURE" | "IFCRELASSOCIATESMATERIAL" | "IFCRELDEFINESBYPROPERTIES" | "IFCRELAGGREGATES" => true,
+            "IFCOPENINGELEMENT" | "IFCOPENINGSTANDARDCASE" | "IFCSPACE" => false,
+            t => {
+                if ifc_lite_core::has_geometry_by_name(t) {
+                    products.push((id, t.to_string()));
+                }
+                false
+            }
+        };
+        if !rel {
+            continue;
+        }
+        let e = match decoder.decode_at_with_id(id, start, end) {
+            Ok(e) => e,
+            Err(_) => {
+                undecodable += 1;
+                continue;
+            }
+        };
+        match ty {
+            "IFCRELVOIDSELEMENT" => {
+                if let (Some(h), Some(o)) = (e.get_ref(4), e.get_ref(5)) {
+                    voids.entry(h).or_default().push(o);
+                }
+            }
+            "IFCRELDEFINESBYTYPE" => rel_type.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELASSIGNSTOGROUP" => rel_group.push((e.get_refs(4).unwrap_or_default(), e.get_ref(6).unwrap_or(0))),
+            "IFCRELCONTAINEDINSPATIALSTRUCTURE" => rel_contained.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELASSOCIATESMATERIAL" => rel_material.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELDEFINESBYPROPERTIES" => rel_props.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELAGGREGATES" => rel_aggregates.push((e.get_ref(4).unwrap_or(0), e.get_refs(5).unwrap_or_default())),
+            _ => {}
+        }
+    }
+    if undecodable > 0 {
+        warnings.push(format!("{}: {undecodable} relationship entities could not be decoded and were ignored", path.display()));
+    }
+    // Semantics per product id.
+    let mut sem: FxHashMap<u32, BTreeMap<String, String>> = FxHashMap::default();
+    let mut mats: FxHashMap<u32, Vec<String>> = FxHashMap::default();
+    let add = |sem: &mut FxHashMap<u32, BTreeMap<String, String>>, id: u32, k: &str, v: String| {
+        let m = sem.entry(id).or_default();
+        match m.get_mut(k) {
+            Some(old) if k == "systems" => {
+                if !old.split(';').any(|s| s == v) {
+                    old.push(';');
+                    old.push_str(&v);
+                }
+            }
+            Some(_) => {}
+            None => {
+                m.insert(k.to_string(), v);
+            }
+        }
+    };
+    for (objs, t) in &rel_type {
+        if let Ok(te) = decoder.decode_by_id(*t) {
+            let class = te.ifc_type.name().to_string();
+            let name = attr_str(&te, 2);
+            let pdt = first_enum_from(&te, 9);
+            let tpsets = te.get_refs(5).unwrap_or_default();
+            for o in objs {
+                add(&mut sem, *o, "type_class", class.clone());
+                if let Some(n) = &name {
+                    add(&mut sem, *o, "type_name", n.clone());
+                }
+                if let Some(p) = &pdt {
+                    add(&mut sem, *o, "type_predefined_type", p.clone());
+                }
+            }
+            for ps in tpsets {
+                for (k, v) in property_set(&mut decoder, ps) {
+                    for o in objs {
+                        add(&mut sem, *o, &k, v.clone());
+                    }
+                }
+            }
+        }
+    }
+    for (objs, g) in &rel_group {
+        if let Ok(ge) = decoder.decode_by_id(*g) {
+            if ge.ifc_type.name().to_ascii_uppercase().contains("SYSTEM") {
+                let n = attr_str(&ge, 2).unwrap_or_else(|| format!("#{g}"));
+                for o in objs {
+                    add(&mut sem, *o, "systems", n.clone());
+                }
+            }
+        }
+    }
+    // Storeys: containment, inherited by aggregated parts.
+    for (objs, s) in &rel_contained {
+        if let Ok(se) = decoder.decode_by_id(*s) {
+            let n = attr_str(&se, 2).unwrap_or_else(|| se.ifc_type.name().to_string());
+            for o in objs {
+                add(&mut sem, *o, "storey", n.clone());
+            }
+        }
+    }
+    for _ in 0..3 {
+        for (whole, parts) in &rel_aggregates {
+            if let Some(st) = sem.get(whole).and_then(|m| m.get("storey")).cloned() {
+                for p in parts {
+                    add(&mut sem, *p, "storey", st.clone());
+                }
+            }
+        }
+    }
+    for (objs, m) in &rel_material {
+        let names = material_names(&mut decoder, *m, 0);
+        for o in objs {
+            mats.entry(*o).or_default().extend(names.iter().cloned());
+        }
+    }
+    for (objs, p) in &rel_props {
+        let props = property_set(&mut decoder, *p);
+        for o in objs {
+            for (k, v) in &props {
+                add(&mut sem, *o, k, v.clone());
+            }
+        }
+    }
+    drop(decoder);
+    // Pass 2: geometry, in parallel chunks with one decoder and router per chunk.
+    let index = Arc::new(ifc_lite_core::build_entity_index(content));
+    let threads = rayon::current_num_threads().max(1);
+    let chunk = products.len().div_ceil(threads * 4).max(1);
+    let src = path.display().to_string();
+    let results: Vec<Vec<Result<Element, Failure>>> = {
+        use rayon::prelude::*;
+        products
+            .par_chunks(chunk)
+            .map(|ps| {
+                let mut dec = EntityDecoder::with_arc_index(content, index.clone());
+                let router = GeometryRouter::with_units(content, &mut dec);
+                ps.iter().map(|(id, ty)| build_element(&router, &mut dec, *id, ty, &voids, &src, opts)).collect()
+            })
+            .collect()
+    };
+    let mut elements = Vec::new();
+    let mut failures = Vec::new();
+    for r in results.into_iter().flatten() {
+        match r {
+            Ok(mut e) => {
+                let id: u32 = e.source_id.parse().unwrap_or(0);
+                if let Some(s) = sem.remove(&id) {
+                    for (k, v) in s {
+                        e.attributes.entry(k).or_insert(v);
+                    }
+                }
+                if let Some(m) = mats.remove(&id) {
+                    let mut seen = std::collections::BTreeSet::new();
+                    e.materials = m.into_iter().filter(|x| seen.insert(x.clone())).collect();
+                }
+                derive_common(&mut e);
+                e.source_id = e.attributes.get("guid").cloned().unwrap_or(e.source_id);
+                e.label_source = e.attributes.get("ifc_class").cloned().unwrap_or_default();
+                elements.push(e);
+            }
+            Err(f) => failures.push(f),
+        }
+    }
+    let no_geom = failures.iter().filter(|f| f.reason == NO_GEOMETRY).count();
+    for f in failures.iter().filter(|f| f.reason != NO_GEOMETRY).take(50) {
+        warnings.push(format!("{}: {} {} skipped: {}", path.display(), f.ifc_class, f.guid, f.reason));
+    }
+    let failed = failures.len() - no_geom;
+    if failed > 50 {
+        warnings.push(format!("{}: … {} more elements failed", path.display(), failed - 50));
+    }
+    Ok(Model { elements, sources: vec![], warnings, failures })
+}
+
+/// Reason recorded for products without a body representation.
+pub const NO_GEOMETRY: &str = "no geometry";
+
+fn derive_common(e: &mut Element) {
+    let a = &mut e.attributes;
+    let keys: Vec<(String, String)> = a.iter().filter(|(k, _)| k.starts_with("pset:")).map(|(k, v)| (k.clone(), v.clone())).collect();
+    for (k, v) in keys {
+        let prop = k.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+        if !a.contains_key("nominal_diameter") && (prop == "nominaldiameter" || prop == "nominal diameter" || prop == "diameter" || prop == "outsidediameter" || prop == "size") {
+            a.insert("nominal_diameter".into(), v.clone());
+        }
+        if !a.contains_key("profile_name") && (prop == "profilename" || prop == "profile" || prop == "section" || prop == "reference") {
+            a.insert("profile_name".into(), v);
+        }
+    }
+}
+
+fn build_element(router: &GeometryRouter, dec: &mut EntityDecoder, id: u32, ty: &str, voids: &FxHashMap<u32, Vec<u32>>, src: &str, opts: &ImportOptions) -> Result<Element, Failure> {
+    let ent = dec.decode_by_id(id).map_err(|e| Failure { guid: format!("#{id}"), ifc_class: ty.to_string(), reason: format!("cannot decode: {e}") })?;
+    let guid = attr_str(&ent, 0).unwrap_or_else(|| format!("#{id}"));
+    let class = ent.ifc_type.name().to_string();
+    let class = if class.is_empty() || class == "Unknown" { ty.to_string() } else { class };
+    let fail = |reason: String| Failure { guid: guid.clone(), ifc_class: class.clone(), reason };
+    if ent.get(6).is_none_or(|r| r.as_entity_ref().is_none()) {
+        return Err(fail(NO_GEOMETRY.into()));
+    }
+    let mesh = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| router.process_element_with_voids(&ent, dec, voids)))
+        .map_err(|_| fail("the geometry kernel panicked on this element".into()))?
+        .map_err(|e| fail(format!("{e}")))?;
+    if mesh.indices.is_empty() {
+        return Err(fail(NO_GEOMETRY.into()));
+    }
+    let o = DVec3::from_array(mesh.origin);
+    let positions: Vec<DVec3> = mesh.positions.chunks_exact(3).map(|p| opts.to_world(o + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))).collect();
+    if positions.iter().any(|p| !p.is_finite()) {
+        return Err(fail("non-finite coordinates".into()));
+    }
+    let n = positions.len() as u32;
+    let indices: Vec<[u32; 3]> = mesh.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).filter(|t| t.iter().all(|&i| i < n)).collect();
+    let mut m = Mesh { positions, indices };
+    m.remove_degenerate();
+    if m.indices.is_empty() {
+        return Err(fail(NO_GEOMETRY.into()));
+    }
+    let mut attributes = BTreeMap::new();
+    attributes.insert("guid".to_string(), guid.clone());
+    attributes.insert("ifc_class".to_string(), class.clone());
+    if let Some(p) = first_enum_from(&ent, 8) {
+        attributes.insert("predefined_type".into(), p);
+    }
+    if let Some(s) = attr_str(&ent, 4) {
+        attributes.insert("object_type".into(), s);
+    }
+    if let Some(s) = attr_str(&ent, 7) {
+        attributes.insert("tag".into(), s);
+    }
+    attributes.insert("step_id".into(), format!("#{id}"));
+    Ok(Element {
+        name: attr_str(&ent, 2).unwrap_or_default(),
+        label_source: class,
+        source: src.to_string(),
+        source_id: id.to_string(),
+        materials: vec![],
+        attributes,
+        mesh: m,
+    })
+}
+
+fn material_names(dec: &mut EntityDecoder, id: u32, depth: u32) -> Vec<String> {
+    if depth > 6 || id == 0 {
+        return vec![];
+    }
+    let Ok(e) = dec.decode_by_id(id) else { return vec![] };
+    let t = e.ifc_type.name().to_ascii_uppercase();
+    let refs = |e: &DecodedEntity, i: usize| e.get_refs(i).unwrap_or_default();
+    match t.as_str() {
+        "IFCMATERIAL" => attr_str(&e, 0).into_iter().collect(),
+        "IFCMATERIALLIST" => refs(&e, 0).into_iter().flat_map(|r| material_names(dec, r, depth + 1)).collect(),
+        "IFCMATERIALLAYERSETUSAGE" | "IFCMATERIALPROFILESETUSAGE" | "IFCMATERIALPROFILESETUSAGETAPERING" => e.get_ref(0).map(|r| material_names(dec, r, depth + 1)).unwrap_or_default(),
+        "IFCMATERIALLAYERSET" | "IFCMATERIALPROFILESET" | "IFCMATERIALCONSTITUENTSET" => {
+            let i = if t == "IFCMATERIALLAYERSET" { 0 } else { 2 };
+            refs(&e, i).into_iter().flat_map(|r| material_names(dec, r, depth + 1)).collect()
+        }
+        "IFCMATERIALLAYER" | "IFCMATERIALLAYERWITHOFFSETS" => e.get_ref(0).map(|r| material_names(dec, r, depth + 1)).unwrap_or_default(),
+        "IFCMATERIALPROFILE" | "IFCMATERIALPROFILEWITHOFFSETS" | "IFCMATERIALCONSTITUENT" => e.get_ref(2).map(|r| material_names(dec, r, depth + 1)).unwrap_or_default(),
+        _ => vec![],
+    }
+}
+
+/// Single-valued properties of a property set (or element quantities) as `pset:<set>.<name>` → value.
+fn property_set(dec: &mut EntityDecoder, id: u32) -> Vec<(String, String)> {
+    let Ok(ps) = dec.decode_by_id(id) else { return vec![] };
+    let t = ps.ifc_type.name().to_ascii_uppercase();
+    if t != "IFCPROPERTYSET" {
+        return vec![];
+    }
+    let set = attr_str(&ps, 2).unwrap_or_else(|| format!("#{id}"));
+    let mut out = Vec::new();
+    for r in ps.get_refs(4).unwrap_or_default().into_iter().take(200) {
+        let Ok(p) = dec.decode_by_id(r) else { continue };
+        if !p.ifc_type.name().eq_ignore_ascii_case("IfcPropertySingleValue") {
+            continue;
+        }
+        let (Some(name), Some(v)) = (attr_str(&p, 0), p.get(2).and_then(unquote)) else { continue };
+        if v.len() <= 200 {
+            out.push((format!("pset:{set}.{name}"), v));
+        }
+    }
+    out
+}

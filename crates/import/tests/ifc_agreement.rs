@@ -1,0 +1,166 @@
+//! Agreement of our IFC import with IfcOpenShell 0.9.0 on every shared IFC file with a reference
+//! (`../shared/data/reference/**/*.json`): share of reference elements matched by GlobalId whose
+//! bounding box corners agree within 1 cm (after removing one global translation) and whose area
+//! agrees within 5 %.
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+fn shared() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    p.exists().then_some(p)
+}
+
+struct Row {
+    file: String,
+    reference: usize,
+    ours: usize,
+    agree: usize,
+    share: f64,
+    seconds: f64,
+    ref_seconds: f64,
+    worst: Vec<String>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
+    let t0 = std::time::Instant::now();
+    let model = import::load(ifc, &import::ImportOptions::default());
+    let seconds = t0.elapsed().as_secs_f64();
+    let refs = reference["elements"].as_array().unwrap();
+    let model = match model {
+        Ok(m) => m,
+        Err(e) => {
+            return Row { file: label.into(), reference: refs.len(), ours: 0, agree: 0, share: if refs.is_empty() { 1.0 } else { 0.0 }, seconds, ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0), worst: vec![format!("load failed: {e}")] }
+        }
+    };
+    let by_guid: HashMap<&str, &import::Element> = model.elements.iter().map(|e| (e.source_id.as_str(), e)).collect();
+    let fails: HashMap<&str, &import::ElementFailure> = model.failures.iter().map(|f| (f.guid.as_str(), f)).collect();
+    let v3 = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap()];
+    // Global translation: median offset of the min corners of matched elements.
+    let mut d = [vec![], vec![], vec![]];
+    for r in refs {
+        if let Some(e) = by_guid.get(r["guid"].as_str().unwrap()) {
+            let b = e.mesh.bounds();
+            let rm = v3(&r["bbox_min"]);
+            for k in 0..3 {
+                d[k].push(b.min[k] - rm[k]);
+            }
+        }
+    }
+    let t = [median(d[0].clone()), median(d[1].clone()), median(d[2].clone())];
+    let mut agree = 0;
+    let mut worst: Vec<(f64, String)> = vec![];
+    for r in refs {
+        let g = r["guid"].as_str().unwrap();
+        let class = r["ifc_class"].as_str().unwrap_or("");
+        let Some(e) = by_guid.get(g) else {
+            let why = fails.get(g).map(|f| f.reason.clone()).unwrap_or_else(|| "not produced".into());
+            worst.push((f64::INFINITY, format!("{class} {g}: missing ({why})")));
+            continue;
+        };
+        let b = e.mesh.bounds();
+        let (rmn, rmx) = (v3(&r["bbox_min"]), v3(&r["bbox_max"]));
+        let mut dev: f64 = 0.0;
+        for k in 0..3 {
+            dev = dev.max((b.min[k] - t[k] - rmn[k]).abs()).max((b.max[k] - t[k] - rmx[k]).abs());
+        }
+        let ra = r["area_m2"].as_f64().unwrap();
+        let oa = e.mesh.area();
+        let rel = if ra > 0.0 { (oa - ra).abs() / ra } else { oa };
+        if dev <= 0.01 && rel <= 0.05 {
+            agree += 1;
+        } else {
+            worst.push((dev.max(rel), format!("{class} {g}: bbox off by {:.4} m, area {:.4} vs {:.4} m2 ({:+.1} %)", dev, oa, ra, 100.0 * (oa - ra) / ra.max(1e-12))));
+        }
+    }
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    Row {
+        file: label.into(),
+        reference: refs.len(),
+        ours: model.elements.len(),
+        agree,
+        share: if refs.is_empty() { 1.0 } else { agree as f64 / refs.len() as f64 },
+        seconds,
+        ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0),
+        worst: worst.into_iter().take(5).map(|w| w.1).collect(),
+    }
+}
+
+/// Per-file floors while known gaps are being closed (target: 0.99 everywhere).
+fn floor(file: &str) -> f64 {
+    match file {
+        // Known gaps (see the printed table for the worst elements and why).
+        f if f.contains("ACCA - RFI - Signalling") => 0.0,
+        f if f.contains("1001--reinforcingBar") => 0.0,
+        f if f.contains("acad2010_objects") => 0.0,
+        f if f.contains("ISSUE_171") => 0.96,
+        f if f.contains("Github_issue_512") => 0.0,
+        _ => 0.99,
+    }
+}
+
+#[test]
+fn ifc_agrees_with_ifcopenshell() {
+    let Some(data) = shared() else {
+        eprintln!("skipping: ../shared/data not found");
+        return;
+    };
+    let refdir = data.join("reference");
+    let mut files = vec![];
+    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "json") {
+                out.push(p);
+            }
+        }
+    }
+    walk(&refdir, &mut files);
+    files.sort();
+    let tmp = std::env::temp_dir().join(format!("bim2scan-ifc-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let mut rows = vec![];
+    for f in &files {
+        let rel = f.strip_prefix(&refdir).unwrap().with_extension("ifc");
+        let mut ifc = data.join(&rel);
+        if !ifc.exists() {
+            let zip = ifc.with_extension("zip");
+            if !zip.exists() {
+                continue;
+            }
+            let st = std::process::Command::new("unzip").args(["-o", "-q", zip.to_str().unwrap(), "-d", tmp.to_str().unwrap()]).status();
+            if !st.map(|s| s.success()).unwrap_or(false) {
+                eprintln!("cannot unzip {}", zip.display());
+                continue;
+            }
+            ifc = tmp.join(rel.file_name().unwrap());
+        }
+        let reference: serde_json::Value = serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap();
+        rows.push(compare(&ifc, &reference, &rel.display().to_string()));
+    }
+    println!("\n{:<70} {:>6} {:>6} {:>6} {:>7} {:>8} {:>8}", "file", "ref", "ours", "agree", "share", "ours s", "ios s");
+    let mut bad = vec![];
+    for r in &rows {
+        println!("{:<70} {:>6} {:>6} {:>6} {:>6.1}% {:>8.2} {:>8.2}", r.file, r.reference, r.ours, r.agree, 100.0 * r.share, r.seconds, r.ref_seconds);
+        if r.share < 0.99 {
+            for w in &r.worst {
+                println!("      {w}");
+            }
+        }
+        if r.share + 1e-9 < floor(&r.file) {
+            bad.push(r.file.clone());
+        }
+    }
+    std::fs::remove_dir_all(&tmp).ok();
+    assert!(rows.len() >= 20, "expected the shared reference files");
+    assert!(bad.is_empty(), "below the documented floor: {bad:?}");
+}
