@@ -20,6 +20,9 @@ pub struct InspectArgs {
     /// Unit scale to metres.
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
+    /// Tessellation density of curved surfaces: lowest, low, medium, high, highest.
+    #[arg(long, default_value = "high")]
+    curve_quality: String,
 }
 
 /// Per-element JSON in the schema of `shared/data/reference/*.json`, plus semantics.
@@ -54,8 +57,8 @@ pub fn element_json(e: &import::Element) -> serde_json::Value {
 /// Runs `inspect`.
 pub fn run(a: InspectArgs) -> Result<()> {
     let t0 = Instant::now();
-    let opts = import::ImportOptions { up: a.up.parse()?, scale: a.scale };
-    let model = import::load(&a.model, &opts)?;
+    let opts = import::ImportOptions { up: a.up.parse()?, scale: a.scale, curve_quality: a.curve_quality.parse()? };
+    let model = import::load_allow_empty(&a.model, &opts)?;
     let secs = t0.elapsed().as_secs_f64();
     let mut table: BTreeMap<String, (usize, usize, f64, usize)> = BTreeMap::new();
     for e in &model.elements {

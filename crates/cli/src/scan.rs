@@ -24,6 +24,9 @@ pub struct ScanArgs {
     /// Scale from model units to metres.
     #[arg(long)]
     pub scale: Option<f64>,
+    /// Tessellation density of curved surfaces: lowest, low, medium, high (default), highest.
+    #[arg(long)]
+    pub curve_quality: Option<String>,
     /// Scanner preset or scanner TOML file.
     #[arg(long)]
     pub scanner: Option<String>,
@@ -81,6 +84,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     };
     let mut models: Vec<ModelInput> = Vec::new();
     let cli_up: Option<import::UpAxis> = a.up.as_deref().map(str::parse).transpose()?;
+    let cli_cq: Option<import::CurveQuality> = a.curve_quality.as_deref().map(str::parse).transpose()?;
     if a.models.is_empty() {
         for m in &sf.model {
             let up = match (&cli_up, &m.up) {
@@ -88,11 +92,20 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
                 (None, Some(u)) => u.parse()?,
                 _ => import::UpAxis::Z,
             };
-            models.push(ModelInput { path: m.path.clone().into(), opts: import::ImportOptions { up, scale: a.scale.or(m.scale).unwrap_or(1.0) } });
+            models.push(ModelInput { path: m.path.clone().into(), opts: import::ImportOptions {
+                    up,
+                    scale: a.scale.or(m.scale).unwrap_or(1.0),
+                    curve_quality: match (cli_cq, &m.curve_quality) {
+                        (Some(c), _) => c,
+                        (None, Some(c)) => c.parse()?,
+                        _ => Default::default(),
+                    },
+                },
+            });
         }
     } else {
         for p in &a.models {
-            models.push(ModelInput { path: p.clone(), opts: import::ImportOptions { up: cli_up.unwrap_or_default(), scale: a.scale.unwrap_or(1.0) } });
+            models.push(ModelInput { path: p.clone(), opts: import::ImportOptions { up: cli_up.unwrap_or_default(), scale: a.scale.unwrap_or(1.0), curve_quality: cli_cq.unwrap_or_default() } });
         }
     }
     if models.is_empty() {

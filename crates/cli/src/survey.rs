@@ -41,6 +41,9 @@ pub struct ModelSection {
     /// Unit scale to metres.
     #[serde(default)]
     pub scale: Option<f64>,
+    /// Curved-surface tessellation: lowest, low, medium, high, highest.
+    #[serde(default)]
+    pub curve_quality: Option<String>,
 }
 
 /// `[[position]]` entries.

@@ -80,18 +80,53 @@ impl std::str::FromStr for UpAxis {
     }
 }
 
+/// Tessellation density of curved surfaces (IFC arcs, circles, B-splines). Each step doubles
+/// the segment count; `high` keeps chord errors below 1 cm on plant-sized pipes and vessels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CurveQuality {
+    /// Quarter density.
+    Lowest,
+    /// Half density.
+    Low,
+    /// The kernel's default density.
+    Medium,
+    /// Double density (default).
+    #[default]
+    High,
+    /// Quadruple density.
+    Highest,
+}
+
+impl std::str::FromStr for CurveQuality {
+    type Err = ImportError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s.to_ascii_lowercase().as_str() {
+            "lowest" => CurveQuality::Lowest,
+            "low" => CurveQuality::Low,
+            "medium" => CurveQuality::Medium,
+            "high" => CurveQuality::High,
+            "highest" => CurveQuality::Highest,
+            _ => return Err(ImportError::Option(format!("curve quality must be lowest|low|medium|high|highest, got '{s}'"))),
+        })
+    }
+}
+
 /// Options common to every reader.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ImportOptions {
     /// Up axis of the file.
     pub up: UpAxis,
-    /// Factor from file units to metres.
+    /// Factor from file units to metres (applied after the file's own units, e.g. IFC's).
     pub scale: f64,
+    /// Tessellation density of curved surfaces.
+    #[serde(default)]
+    pub curve_quality: CurveQuality,
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        ImportOptions { up: UpAxis::Z, scale: 1.0 }
+        ImportOptions { up: UpAxis::Z, scale: 1.0, curve_quality: CurveQuality::High }
     }
 }
 
@@ -192,6 +227,15 @@ pub fn readers() -> Vec<Box<dyn SceneReader>> {
 
 /// Reads a model file, choosing the reader by extension. Fails on empty models.
 pub fn load(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
+    let model = load_allow_empty(path, opts)?;
+    if model.triangle_count() == 0 {
+        return Err(ImportError::Empty { path: path.to_owned() });
+    }
+    Ok(model)
+}
+
+/// As [`load`], but an empty model is not an error (for inspection).
+pub fn load_allow_empty(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
     if !(opts.scale.is_finite() && opts.scale > 0.0) {
         return Err(ImportError::Option(format!("scale must be a positive number, got {}", opts.scale)));
     }
@@ -210,9 +254,5 @@ pub fn load(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
             supported: rs.iter().flat_map(|r| r.extensions().iter()).copied().collect::<Vec<_>>().join(", "),
         }
     })?;
-    let model = reader.read(path, opts)?;
-    if model.triangle_count() == 0 {
-        return Err(ImportError::Empty { path: path.to_owned() });
-    }
-    Ok(model)
+    reader.read(path, opts)
 }

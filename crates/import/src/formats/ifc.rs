@@ -79,8 +79,18 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             message: "not an IFC (STEP) file: it does not start with 'ISO-10303-21;'".into(),
         });
     }
-    let content: &[u8] = bytes;
     let mut warnings = Vec::new();
+    // Compatibility patches applied to a copy of the text (offsets are consistent in both passes):
+    // IFC2x3 files whose products reference the supertype IfcProductRepresentation (same
+    // attributes as IfcProductDefinitionShape), as AutoCAD Architecture 2010 writes them.
+    let patched;
+    let content: &[u8] = if memfind(bytes, b"IFCPRODUCTREPRESENTATION(").is_some() {
+        patched = replace_all(bytes, b"IFCPRODUCTREPRESENTATION(", b"IFCPRODUCTDEFINITIONSHAPE(");
+        warnings.push(format!("{}: IfcProductRepresentation read as IfcProductDefinitionShape", path.display()));
+        &patched
+    } else {
+        bytes
+    };
     // Pass 1: relationships and the product list.
     let mut products: Vec<(u32, String)> = Vec::new();
     let mut voids: FxHashMap<u32, Vec<u32>> = FxHashMap::default();
@@ -228,7 +238,8 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             .par_chunks(chunk)
             .map(|ps| {
                 let mut dec = EntityDecoder::with_arc_index(content, index.clone());
-                let router = GeometryRouter::with_units(content, &mut dec);
+                let mut router = GeometryRouter::with_units(content, &mut dec);
+                router.set_tessellation_quality(quality(opts.curve_quality));
                 ps.iter().map(|(id, ty)| build_element(&router, &mut dec, *id, ty, &voids, &src, opts)).collect()
             })
             .collect()
@@ -285,6 +296,9 @@ fn derive_common(e: &mut Element) {
 }
 
 fn build_element(router: &GeometryRouter, dec: &mut EntityDecoder, id: u32, ty: &str, voids: &FxHashMap<u32, Vec<u32>>, src: &str, opts: &ImportOptions) -> Result<Element, Failure> {
+    if std::env::var_os("BIM2SCAN_IFC_TRACE").is_some() {
+        eprintln!("ifc: #{id} {ty}");
+    }
     let ent = dec.decode_by_id(id).map_err(|e| Failure { guid: format!("#{id}"), ifc_class: ty.to_string(), reason: format!("cannot decode: {e}") })?;
     let guid = attr_str(&ent, 0).unwrap_or_else(|| format!("#{id}"));
     let class = ent.ifc_type.name().to_string();
@@ -293,6 +307,8 @@ fn build_element(router: &GeometryRouter, dec: &mut EntityDecoder, id: u32, ty: 
     if ent.get(6).is_none_or(|r| r.as_entity_ref().is_none()) {
         return Err(fail(NO_GEOMETRY.into()));
     }
+    // Bound pathological boolean cascades per element (ifc-lite's deterministic budget).
+    ifc_lite_geometry::kernel::budget::begin_element();
     let mesh = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| router.process_element_with_voids(&ent, dec, voids)))
         .map_err(|_| fail("the geometry kernel panicked on this element".into()))?
         .map_err(|e| fail(format!("{e}")))?;
@@ -376,4 +392,35 @@ fn property_set(dec: &mut EntityDecoder, id: u32) -> Vec<(String, String)> {
         }
     }
     out
+}
+
+fn memfind(h: &[u8], n: &[u8]) -> Option<usize> {
+    h.windows(n.len()).position(|w| w == n)
+}
+
+fn replace_all(h: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(h.len() + h.len() / 100);
+    let mut i = 0;
+    while i < h.len() {
+        if h[i..].starts_with(from) {
+            out.extend_from_slice(to);
+            i += from.len();
+        } else {
+            out.push(h[i]);
+            i += 1;
+        }
+    }
+    out
+}
+
+fn quality(q: crate::CurveQuality) -> ifc_lite_geometry::TessellationQuality {
+    use crate::CurveQuality as C;
+    use ifc_lite_geometry::TessellationQuality as T;
+    match q {
+        C::Lowest => T::Lowest,
+        C::Low => T::Low,
+        C::Medium => T::Medium,
+        C::High => T::High,
+        C::Highest => T::Highest,
+    }
 }

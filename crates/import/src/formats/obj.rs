@@ -218,7 +218,7 @@ mod tests {
 
     #[test]
     fn y_up_and_scale() {
-        let o = ImportOptions { up: crate::UpAxis::Y, scale: 0.001 };
+        let o = ImportOptions { up: crate::UpAxis::Y, scale: 0.001, ..Default::default() };
         let m = parse("v 0 0 0\nv 1000 0 0\nv 0 1000 0\nf 1 2 3\n".as_bytes(), Path::new("t.obj"), &o).unwrap();
         let b = m.elements[0].mesh.bounds();
         assert!((b.max.z - 1.0).abs() < 1e-12 && b.max.y.abs() < 1e-12);
