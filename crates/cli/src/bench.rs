@@ -97,7 +97,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution(a.resolution.clone()), None)?;
     let mut cfg = sim::ScanConfig::new(spec, grid.clone(), 1);
     cfg.subrays = a.subrays;
-    let labels = sim::ElementLabels { label: vec![1; model.elements.len()], instance: (1..=model.elements.len() as u32).collect() };
+    let labels = sim::ElementLabels { label: vec![1; model.elements.len()], instance: (1..=model.elements.len() as u32).collect(), classes: vec![[1, 1, 1]; model.elements.len()] };
     let station = sim::Station { index: 0, name: "bench".into(), position: pos, heading_deg: 0.0 };
     let cancel = AtomicBool::new(false);
     let mut points = 0u64;

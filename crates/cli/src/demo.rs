@@ -147,6 +147,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
         out: a.out.clone(),
         merged: true,
         stations,
+        taxonomy: taxonomy::Taxonomy::default_taxonomy(),
+        label_level: 2,
+        split_level: None,
     };
     println!("bim2scan demo: built-in plant ({} elements, {} triangles), FARO Focus S 150 at {}, {} positions", model.elements.len(), model.triangle_count(), a.resolution, plan.stations.len());
     let s = execute(&plan, &model)?;

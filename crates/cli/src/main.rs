@@ -1,6 +1,7 @@
 //! `bim2scan`: the command-line front end. Thin: parses arguments and calls the library crates.
 
 mod bench;
+mod classify;
 mod demo;
 mod inspect;
 mod scan;
@@ -31,6 +32,8 @@ enum Cmd {
     Demo(demo::DemoArgs),
     /// Per-class table of a model (counts, triangles, area, skipped elements); --elements writes JSON.
     Inspect(inspect::InspectArgs),
+    /// Classify a model's elements with the taxonomy (counts, unmatched patterns, --explain GUID).
+    Classify(classify::ClassifyArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
 }
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),
     };
     match r {

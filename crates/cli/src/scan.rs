@@ -69,6 +69,23 @@ pub struct ScanArgs {
     /// Output directory.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
+    /// Taxonomy file (TOML) replacing the built-in one.
+    #[arg(long)]
+    pub taxonomy: Option<PathBuf>,
+    /// Taxonomy level written to LAS `classification` (1, 2 or 3).
+    #[arg(long)]
+    pub label_level: Option<u8>,
+    /// Also write one cloud per class of this level (1, 2 or 3) into DIR/classes_l<N>/.
+    #[arg(long)]
+    pub split_level: Option<u8>,
+}
+
+/// Loads the taxonomy named on the command line or in a survey, or the built-in one.
+pub fn load_taxonomy(path: Option<&Path>) -> Result<taxonomy::Taxonomy> {
+    Ok(match path {
+        Some(p) => taxonomy::Taxonomy::load(p)?,
+        None => taxonomy::Taxonomy::default_taxonomy(),
+    })
 }
 
 /// Builds the plan: survey file values, overridden by command-line values.
@@ -148,7 +165,21 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     }
     let format: io::Format = a.format.clone().or(sf.format.clone()).unwrap_or_else(|| "las".into()).parse()?;
     let out = a.out.clone().or(sf.out.clone().map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("scans"));
+    let tax_path = a.taxonomy.clone().or(sf.taxonomy.clone().map(PathBuf::from));
+    let taxonomy = load_taxonomy(tax_path.as_deref())?;
+    let label_level = a.label_level.or(sf.label_level).unwrap_or(2);
+    let split_level = a.split_level.or(sf.split_level);
+    for (n, v) in [("label level", Some(label_level)), ("split level", split_level)] {
+        if let Some(v) = v {
+            if !(1..=3).contains(&v) {
+                bail!("{n} must be 1, 2 or 3, got {v}");
+            }
+        }
+    }
     Ok(Plan {
+        taxonomy,
+        label_level,
+        split_level,
         models,
         spec,
         timing,
@@ -207,7 +238,7 @@ pub fn print_summary(s: &Summary) {
             *pulses as f64 / secs.max(1e-9) / 1e6
         );
     }
-    println!("class split ({} points):", s.points);
+    println!("class split by L1 craft ({} points):", s.points);
     let mut v: Vec<_> = s.class_points.iter().collect();
     v.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
     for (name, n) in v {
@@ -243,10 +274,17 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             );
         }
     }
-    let labelling = taxonomy::label_by_source(model);
+    let labelling = p.taxonomy.classify_level(model, p.label_level);
+    if !labelling.decisions.is_empty() {
+        eprintln!("{} elements matched no rule and were classified by their shape (see `bim2scan classify`):", labelling.decisions.len());
+        for d in labelling.decisions.iter().take(10) {
+            eprintln!("  {} -> {} ({:?})", d.name, d.class, d.guess);
+        }
+    }
     let labels = sim::ElementLabels {
         label: (0..model.elements.len()).map(|i| labelling.element_label(i)).collect(),
         instance: (0..model.elements.len()).map(|i| labelling.element_instance(i)).collect(),
+        classes: (0..model.elements.len()).map(|i| labelling.element_classes(i)).collect(),
     };
     let tb = Instant::now();
     let scene = scene::Scene::build(model);
@@ -275,6 +313,12 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut scans = Vec::new();
     let mut scan_json = Vec::new();
     let mut class_counts: BTreeMap<u16, u64> = BTreeMap::new();
+    let mut split: BTreeMap<u16, Box<dyn io::PointSink>> = BTreeMap::new();
+    let split_dir = p.split_level.map(|l| p.out.join(format!("classes_l{l}")));
+    if let Some(d) = &split_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    let mut split_err: Option<io::IoError> = None;
     let mut time_offset = 0.0;
     let mut total = 0u64;
     for s in &p.stations {
@@ -292,7 +336,30 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             time_offset,
             &mut |pts| {
                 for q in pts {
-                    *class_counts.entry(q.label).or_default() += 1;
+                    *class_counts.entry(q.classes[0]).or_default() += 1;
+                }
+                if let (Some(level), Some(dir)) = (p.split_level, &split_dir) {
+                    let mut groups: BTreeMap<u16, Vec<io::ScanPoint>> = BTreeMap::new();
+                    for q in pts {
+                        groups.entry(q.classes[(level - 1) as usize]).or_default().push(*q);
+                    }
+                    for (c, g) in groups {
+                        if !split.contains_key(&c) {
+                            let name = p.taxonomy.class_name(level, c).unwrap_or("unlabelled");
+                            match io::create_sink(p.format, &dir.join(format!("{name}.{ext}")), &io::SinkHeader { offset: p.stations[0].position.round(), scale: 1e-5, source_id: 0 }) {
+                                Ok(sk) => {
+                                    split.insert(c, sk);
+                                }
+                                Err(e) => {
+                                    split_err = Some(e);
+                                    continue;
+                                }
+                            }
+                        }
+                        if let Err(e) = split.get_mut(&c).expect("inserted").write(&g) {
+                            split_err = Some(e);
+                        }
+                    }
                 }
                 sink.write(pts)?;
                 if let Some(m) = merged.as_mut() {
@@ -307,7 +374,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         );
         pb.finish_and_clear();
         let stats = stats?;
-        if let Some(e) = merr {
+        if let Some(e) = merr.or(split_err.take()) {
             return Err(e.into());
         }
         let sum = sink.finish()?;
@@ -332,6 +399,11 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         }
         None => serde_json::Value::Null,
     };
+    let mut split_json = vec![];
+    for (c, s) in split {
+        let sum = s.finish()?;
+        split_json.push(json!({"class": c, "name": p.split_level.and_then(|l| p.taxonomy.class_name(l, c)), "file": sum.path.strip_prefix(&p.out).unwrap_or(&sum.path).display().to_string(), "points": sum.points}));
+    }
     // labels.json
     io::write_json(&p.out.join("labels.json"), &labelling)?;
     // manifest.json (no timings or dates: identical inputs give identical bytes)
@@ -362,9 +434,12 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         "positions": p.stations,
         "scans": scan_json,
         "merged": merged_json,
+        "taxonomy": p.taxonomy.source,
+        "label_level": p.label_level,
+        "split": {"level": p.split_level, "files": split_json},
         "points": total,
     });
     io::write_json(&p.out.join("manifest.json"), &manifest)?;
-    let class_points = class_counts.into_iter().map(|(id, n)| (labelling.label_name(id).unwrap_or("unlabelled").to_string(), n)).collect();
+    let class_points = class_counts.into_iter().map(|(id, n)| (labelling.class_name(1, id).unwrap_or("unlabelled").to_string(), n)).collect();
     Ok(Summary { out: p.out.clone(), scans, class_points, points: total })
 }

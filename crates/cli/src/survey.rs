@@ -73,6 +73,12 @@ pub struct SurveyFile {
     pub merged: Option<bool>,
     /// Switch measurement errors off.
     pub ideal: Option<bool>,
+    /// Taxonomy file (relative to the survey file); default: the built-in one.
+    pub taxonomy: Option<String>,
+    /// Taxonomy level written to LAS classification (1-3, default 2).
+    pub label_level: Option<u8>,
+    /// Also write one cloud per class of this level (1-3).
+    pub split_level: Option<u8>,
     /// Scanner settings.
     #[serde(default)]
     pub scanner: ScannerSection,
@@ -102,6 +108,9 @@ impl SurveyFile {
         }
         if let Some(o) = &s.out {
             s.out = Some(rel(o));
+        }
+        if let Some(t) = &s.taxonomy {
+            s.taxonomy = Some(rel(t));
         }
         Ok(s)
     }
@@ -143,6 +152,12 @@ pub struct Plan {
     pub merged: bool,
     /// Stations.
     pub stations: Vec<sim::Station>,
+    /// Taxonomy.
+    pub taxonomy: taxonomy::Taxonomy,
+    /// Level written to LAS classification.
+    pub label_level: u8,
+    /// Per-class split outputs at this level.
+    pub split_level: Option<u8>,
 }
 
 /// Parses `X,Y,Z[,HEADING]`.

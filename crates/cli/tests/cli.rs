@@ -55,24 +55,33 @@ fn ideal_box_room_scan_via_cli() {
         let m = d.iter().fold(f64::INFINITY, |a, &b| a.min(b.abs()));
         assert!(m < 1e-5, "point {i} ({}, {}, {}) is {m} m off the box", xs[i], ys[i], zs[i]);
     }
-    // Labels: floor = concrete, ceiling = concrete (material still active), walls = plaster.
     let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
-    let names: Vec<&str> = labels["labels"].as_array().unwrap().iter().map(|l| l["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["concrete", "plaster"]);
+    assert!(!labels["labels"].as_array().unwrap().is_empty());
+    let classes_json = labels["classes"].as_array().unwrap();
+    for c in classes_json {
+        for k in ["level", "id", "name", "parent", "color"] {
+            assert!(c.get(k).is_some(), "class key {k}");
+        }
+    }
     let inst = labels["instances"].as_array().unwrap();
     assert_eq!(inst.len(), 3);
     for i in inst {
-        for k in ["id", "label", "name", "source", "source_id"] {
+        for k in ["id", "label", "name", "source", "source_id", "guid", "ifc_class", "type", "systems", "class_l1", "class_l2", "class_l3"] {
             assert!(i.get(k).is_some(), "instance key {k}");
         }
+        assert_eq!(i["label"], i["class_l2"], "LAS classification holds level 2 by default");
     }
-    // Every point's instance exists and its class matches.
+    // Every point's instance exists and its classes match its element's.
     let classes: Vec<u8> = pd.classification().collect();
     let pts: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
     for (p, c) in pts.iter().zip(classes) {
         let id = u32::from_le_bytes(p.extra_bytes[0..4].try_into().unwrap());
         let e = inst.iter().find(|i| i["id"].as_u64() == Some(id as u64)).expect("instance in labels.json");
         assert_eq!(e["label"].as_u64().unwrap(), c as u64);
+        for (k, key) in ["class_l1", "class_l2", "class_l3"].iter().enumerate() {
+            let v = u16::from_le_bytes(p.extra_bytes[4 + 2 * k..6 + 2 * k].try_into().unwrap());
+            assert_eq!(e[*key].as_u64().unwrap(), v as u64);
+        }
     }
     let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(man["scans"][0]["points"].as_u64().unwrap(), 1280 * 533);
@@ -115,7 +124,7 @@ fn ply_and_xyz_outputs() {
         if fmt == "xyz" {
             let text = String::from_utf8(bytes).unwrap();
             let mut lines = text.lines();
-            assert_eq!(lines.next().unwrap(), "x y z intensity label instance");
+            assert_eq!(lines.next().unwrap(), "x y z intensity label instance class_l1 class_l2 class_l3");
             assert_eq!(lines.count(), 1280 * 533);
         } else {
             let text = String::from_utf8_lossy(&bytes);
@@ -267,11 +276,15 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["version"], "1.4");
     assert_eq!(v["format"], 6);
-    assert_eq!(v["names"], serde_json::json!(["instance", "label", "range", "incidence_angle", "line", "sample"]));
+    assert_eq!(v["names"], serde_json::json!(["instance", "class_l1", "class_l2", "class_l3", "range", "incidence_angle", "line", "sample"]));
     assert_eq!(v["instance_dtype"], "uint32");
     assert_eq!(v["range_dtype"], "float32");
     assert_eq!(v["inst_set"], serde_json::json!([1, 2, 3]));
-    assert_eq!(v["cls"], serde_json::json!([1, 2]));
+    let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
+    let mut want: Vec<u64> = labels["instances"].as_array().unwrap().iter().map(|i| i["class_l2"].as_u64().unwrap()).collect();
+    want.sort();
+    want.dedup();
+    assert_eq!(v["cls"], serde_json::json!(want));
     assert_eq!(v["src"], serde_json::json!([0]));
     assert_eq!(v["gps_monotonic"], true);
     // Range is the measured range; the point lies along the (noisy) direction at that range.

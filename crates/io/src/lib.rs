@@ -57,8 +57,10 @@ pub struct ScanPoint {
     pub intensity: u16,
     /// Pulse emission time (s since the start of the survey).
     pub gps_time: f64,
-    /// Class id.
+    /// Class id at the level chosen for LAS `classification`.
     pub label: u16,
+    /// Class ids at levels 1, 2 and 3 of the taxonomy.
+    pub classes: [u16; 3],
     /// Instance id (0 = none).
     pub instance: u32,
     /// Measured range (m).

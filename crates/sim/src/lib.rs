@@ -51,6 +51,8 @@ pub struct ElementLabels {
     pub label: Vec<u16>,
     /// Instance id per element.
     pub instance: Vec<u32>,
+    /// Class ids (L1, L2, L3) per element.
+    pub classes: Vec<[u16; 3]>,
 }
 
 /// Everything that fixes the output of a scan besides the scene and station.
@@ -221,6 +223,7 @@ impl Pulser<'_> {
             gps_time: self.time_offset + g.pulse_time(line, sample),
             label: self.labels.label.get(ei).copied().unwrap_or(0),
             instance: self.labels.instance.get(ei).copied().unwrap_or(0),
+            classes: self.labels.classes.get(ei).copied().unwrap_or([0; 3]),
             range: measured as f32,
             incidence_deg: cos_inc.clamp(0.0, 1.0).acos().to_degrees() as f32,
             elevation_deg: elevation as f32,

@@ -11,7 +11,7 @@ fn model(meshes: Vec<Mesh>) -> import::Model {
 }
 
 fn labels(n: usize) -> ElementLabels {
-    ElementLabels { label: (0..n).map(|i| i as u16 + 1).collect(), instance: (0..n).map(|i| i as u32 + 1).collect() }
+    ElementLabels { label: (0..n).map(|i| i as u16 + 1).collect(), instance: (0..n).map(|i| i as u32 + 1).collect(), classes: (0..n).map(|i| [1, i as u16 + 1, 100]).collect() }
 }
 
 fn run(scene: &Scene, cfg: &ScanConfig, st: &Station, n: usize) -> Vec<ScanPoint> {

@@ -40,7 +40,9 @@ impl ExtraType {
 /// The extra bytes of every point, in record order: (name, type, description).
 pub const EXTRA_BYTES: &[(&str, ExtraType, &str)] = &[
     ("instance", ExtraType::U32, "instance id, see labels.json"),
-    ("label", ExtraType::U16, "class id (not saturated)"),
+    ("class_l1", ExtraType::U16, "class id, taxonomy level 1"),
+    ("class_l2", ExtraType::U16, "class id, taxonomy level 2"),
+    ("class_l3", ExtraType::U16, "class id, taxonomy level 3"),
     ("range", ExtraType::F32, "measured range [m]"),
     ("incidence_angle", ExtraType::F32, "incidence angle [deg]"),
     ("line", ExtraType::U32, "mirror line (scan column) index"),
@@ -197,7 +199,9 @@ impl PointSink for LasWriter {
             self.buf.extend_from_slice(&p.scan.to_le_bytes());
             self.buf.extend_from_slice(&p.gps_time.to_le_bytes());
             self.buf.extend_from_slice(&p.instance.to_le_bytes());
-            self.buf.extend_from_slice(&p.label.to_le_bytes());
+            for c in p.classes {
+                self.buf.extend_from_slice(&c.to_le_bytes());
+            }
             self.buf.extend_from_slice(&p.range.to_le_bytes());
             self.buf.extend_from_slice(&p.incidence_deg.to_le_bytes());
             self.buf.extend_from_slice(&p.line.to_le_bytes());
@@ -239,6 +243,7 @@ mod tests {
                 intensity: i as u16 * 7,
                 gps_time: i as f64 * 1e-5,
                 label: (i % 300) as u16,
+                classes: [(i % 7) as u16, (i % 300) as u16, 1000 + i as u16],
                 instance: 100_000 + i,
                 range: i as f32 * 0.5,
                 incidence_deg: (i % 90) as f32,
@@ -272,9 +277,11 @@ mod tests {
             assert_eq!(q.gps_time, Some(p.gps_time));
             let e = &q.extra_bytes;
             assert_eq!(u32::from_le_bytes(e[0..4].try_into().unwrap()), p.instance);
-            assert_eq!(u16::from_le_bytes(e[4..6].try_into().unwrap()), p.label);
-            assert_eq!(f32::from_le_bytes(e[6..10].try_into().unwrap()), p.range);
-            assert_eq!(f32::from_le_bytes(e[10..14].try_into().unwrap()), p.incidence_deg);
+            for k in 0..3 {
+                assert_eq!(u16::from_le_bytes(e[4 + 2 * k..6 + 2 * k].try_into().unwrap()), p.classes[k]);
+            }
+            assert_eq!(f32::from_le_bytes(e[10..14].try_into().unwrap()), p.range);
+            assert_eq!(f32::from_le_bytes(e[14..18].try_into().unwrap()), p.incidence_deg);
         }
         // The Extra Bytes VLR names the fields.
         let vlr = h.vlrs().iter().find(|v| v.user_id == "LASF_Spec" && v.record_id == 4).expect("extra bytes VLR");

@@ -12,6 +12,9 @@ pub const PROPERTIES: &[(&str, &str)] = &[
     ("double", "gps_time"),
     ("ushort", "label"),
     ("uint", "instance"),
+    ("ushort", "class_l1"),
+    ("ushort", "class_l2"),
+    ("ushort", "class_l3"),
     ("float", "range"),
     ("float", "incidence_angle"),
     ("ushort", "scan"),
@@ -64,6 +67,9 @@ impl PointSink for PlyWriter {
             b.extend_from_slice(&p.gps_time.to_le_bytes());
             b.extend_from_slice(&p.label.to_le_bytes());
             b.extend_from_slice(&p.instance.to_le_bytes());
+            for c in p.classes {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
             b.extend_from_slice(&p.range.to_le_bytes());
             b.extend_from_slice(&p.incidence_deg.to_le_bytes());
             b.extend_from_slice(&p.scan.to_le_bytes());
@@ -104,7 +110,7 @@ mod tests {
         let text = String::from_utf8_lossy(&bytes);
         let end = text.find("end_header\n").unwrap() + "end_header\n".len();
         assert!(text.contains(&format!("element vertex {:020}\n", 3)));
-        let rec: usize = 8 * 3 + 2 + 8 + 2 + 4 + 4 + 4 + 2 + 4 + 4 + 1 + 1;
+        let rec: usize = 8 * 3 + 2 + 8 + 2 + 4 + 6 + 4 + 4 + 2 + 4 + 4 + 1 + 1;
         assert_eq!(bytes.len() - end, 3 * rec);
         assert_eq!(f64::from_le_bytes(bytes[end + 8..end + 16].try_into().unwrap()), 2.0);
         std::fs::remove_dir_all(&dir).ok();

@@ -1,11 +1,11 @@
-//! ASCII XYZ writer: a header line, then `x y z intensity label instance` per point.
+//! ASCII XYZ writer: a header line, then `x y z intensity label instance class_l1 class_l2 class_l3` per point.
 
 use crate::{AtomicFile, IoError, PointSink, ScanPoint, SinkSummary};
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// The header line.
-pub const HEADER: &str = "x y z intensity label instance\n";
+pub const HEADER: &str = "x y z intensity label instance class_l1 class_l2 class_l3\n";
 
 /// Streaming XYZ writer.
 pub struct XyzWriter {
@@ -27,7 +27,11 @@ impl PointSink for XyzWriter {
     fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
         self.buf.clear();
         for p in points {
-            let _ = writeln!(self.buf, "{:.5} {:.5} {:.5} {} {} {}", p.position.x, p.position.y, p.position.z, p.intensity, p.label, p.instance);
+            let _ = writeln!(
+                self.buf,
+                "{:.5} {:.5} {:.5} {} {} {} {} {} {}",
+                p.position.x, p.position.y, p.position.z, p.intensity, p.label, p.instance, p.classes[0], p.classes[1], p.classes[2]
+            );
         }
         self.count += points.len() as u64;
         let buf = std::mem::take(&mut self.buf);
