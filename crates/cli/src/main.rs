@@ -3,6 +3,7 @@
 mod bench;
 mod classify;
 mod demo;
+mod generate;
 mod inspect;
 mod scan;
 mod scanners;
@@ -34,6 +35,8 @@ enum Cmd {
     Inspect(inspect::InspectArgs),
     /// Classify a model's elements with the taxonomy (counts, unmatched patterns, --explain GUID).
     Classify(classify::ClassifyArgs),
+    /// Generate a synthetic process plant (IFC4) and its survey: `generate plant --size small --out plant.ifc`.
+    Generate(generate::GenerateArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
 }
@@ -52,6 +55,7 @@ fn main() -> ExitCode {
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),
     };
