@@ -14,7 +14,7 @@ pub struct DemoArgs {
     #[arg(long, short = 'o', default_value = "demo_out")]
     out: PathBuf,
     /// Resolution setting of the FARO preset.
-    #[arg(long, default_value = "1/20")]
+    #[arg(long, default_value = "1/16")]
     resolution: String,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
@@ -127,13 +127,31 @@ pub fn demo_model() -> import::Model {
 /// Runs `demo`.
 pub fn run(a: DemoArgs) -> Result<()> {
     let t0 = Instant::now();
-    let model = demo_model();
+    std::fs::create_dir_all(&a.out)?;
+    // 1. Generate a medium plant (IFC4) and read it back through the IFC importer.
+    let mut params = crate::generate::params("medium", a.seed, None)?;
+    params.positions = 6;
+    let plant = plantgen::generate(&params);
+    let ifc_path = a.out.join("plant.ifc");
+    io::write_atomic(&ifc_path, plant.ifc.as_bytes())?;
+    io::write_atomic(&a.out.join("plant.survey.toml"), plantgen::survey_toml(&plant, "plant.ifc", &a.resolution, a.seed).as_bytes())?;
+    let model = import::load(&ifc_path, &import::ImportOptions::default())?;
+    println!(
+        "bim2scan demo: generated plant {} ({} elements, {} triangles), FARO Focus S 150 at {}, {} positions",
+        ifc_path.display(),
+        model.elements.len(),
+        model.triangle_count(),
+        a.resolution,
+        plant.positions.len()
+    );
     let spec = scanner::preset("faro-focus-s150")?;
-    let stations = [(3.0, 5.0), (15.0, 5.0), (27.0, 5.0), (16.5, 11.5)]
+    let stations = plant
+        .positions
         .iter()
         .enumerate()
-        .map(|(i, (x, y))| sim::Station { index: i as u32, name: format!("scan_{i:03}"), position: DVec3::new(*x, *y, 1.5), heading_deg: 0.0 })
+        .map(|(i, p)| sim::Station { index: i as u32, name: p.name.clone(), position: p.xyz, heading_deg: 0.0 })
         .collect();
+    let scans = a.out.join("scans");
     let plan = Plan {
         models: vec![],
         subrays: 1,
@@ -144,16 +162,19 @@ pub fn run(a: DemoArgs) -> Result<()> {
         ideal: false,
         seed: a.seed,
         format: io::Format::Las,
-        out: a.out.clone(),
-        merged: true,
+        out: scans.clone(),
+        merged: false,
         stations,
         taxonomy: taxonomy::Taxonomy::default_taxonomy(),
         label_level: 2,
         split_level: None,
     };
-    println!("bim2scan demo: built-in plant ({} elements, {} triangles), FARO Focus S 150 at {}, {} positions", model.elements.len(), model.triangle_count(), a.resolution, plan.stations.len());
     let s = execute(&plan, &model)?;
     print_summary(&s);
-    println!("done in {:.1} s. Labels: {}/labels.json, manifest: {}/manifest.json", t0.elapsed().as_secs_f64(), a.out.display(), a.out.display());
+    // 2. Evaluate the clouds against the model.
+    let clouds: Vec<PathBuf> = s.scans.iter().map(|x| x.1.clone()).collect();
+    let report = crate::eval::evaluate(&crate::eval::EvalRequest { clouds, model: Some(model), reference: None, radius: 0.05, coverage_distance: 0.01, out: a.out.join("report"), labels: Some(scans.join("labels.json")) })?;
+    println!("evaluation: {}", report.display());
+    println!("done in {:.1} s. Scans: {}, labels: {}/labels.json, report: {}", t0.elapsed().as_secs_f64(), scans.display(), scans.display(), report.display());
     Ok(())
 }

@@ -391,3 +391,93 @@ pub(crate) fn traverse(nodes: &[Node], tris: &[[Vec3; 3]], prims: &[u32], r: &Pr
         }
     }
 }
+
+/// Closest point on triangle `abc` to `p` (Ericson, Real-Time Collision Detection 5.1.5), in f64.
+pub fn closest_on_triangle(p: geom::DVec3, a: geom::DVec3, b: geom::DVec3, c: geom::DVec3) -> geom::DVec3 {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(ap);
+    let d2 = ac.dot(ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let d3 = ab.dot(bp);
+    let d4 = ac.dot(bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(cp);
+    let d6 = ac.dot(cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+fn box_dist2(n: &Node, p: Vec3) -> f32 {
+    let mn = Vec3::from_array(n.min);
+    let mx = Vec3::from_array(n.max);
+    let d = (mn - p).max(p - mx).max(Vec3::ZERO);
+    d.length_squared()
+}
+
+/// Nearest reference to `p` within `max_d`: (distance, reference index, closest point), f64 local.
+pub(crate) fn nearest(nodes: &[Node], tris: &[[Vec3; 3]], p: geom::DVec3, max_d: f64) -> Option<(f64, u32, geom::DVec3)> {
+    if tris.is_empty() {
+        return None;
+    }
+    let pf = p.as_vec3();
+    let mut best_d2 = max_d * max_d;
+    let mut best: Option<(u32, geom::DVec3)> = None;
+    let mut stack: Vec<(u32, f32)> = Vec::with_capacity(64);
+    stack.push((0, box_dist2(&nodes[0], pf)));
+    // Box distances are in f32; pad so rounding never prunes the true nearest.
+    let pad = |d2: f64| (d2.sqrt() + 1e-4).powi(2);
+    while let Some((ni, bd2)) = stack.pop() {
+        if bd2 as f64 > pad(best_d2) {
+            continue;
+        }
+        let n = &nodes[ni as usize];
+        if n.count > 0 {
+            for k in n.index as usize..(n.index + n.count) as usize {
+                let t = &tris[k];
+                let q = closest_on_triangle(p, t[0].as_dvec3(), t[1].as_dvec3(), t[2].as_dvec3());
+                let d2 = (q - p).length_squared();
+                if d2 < best_d2 || (d2 == best_d2 && best.is_some_and(|b| (k as u32) < b.0)) {
+                    best_d2 = d2;
+                    best = Some((k as u32, q));
+                }
+            }
+        } else {
+            let l = ni + 1;
+            let r = n.index;
+            let dl = box_dist2(&nodes[l as usize], pf);
+            let dr = box_dist2(&nodes[r as usize], pf);
+            // Push the farther first so the nearer is explored first.
+            if dl <= dr {
+                stack.push((r, dr));
+                stack.push((l, dl));
+            } else {
+                stack.push((l, dl));
+                stack.push((r, dr));
+            }
+        }
+    }
+    best.map(|(k, q)| (best_d2.sqrt(), k, q))
+}

@@ -23,7 +23,7 @@
 #![deny(missing_docs)]
 
 mod bvh;
-pub use bvh::BuildStats;
+pub use bvh::{closest_on_triangle, BuildStats};
 
 use geom::{intersect_triangle_watertight, Aabb, DVec3, PreparedRay, Vec3};
 
@@ -40,6 +40,21 @@ pub struct Hit {
     pub u: f32,
     /// Barycentric v.
     pub v: f32,
+}
+
+/// The nearest surface point of a query point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearestHit {
+    /// Unsigned distance (m).
+    pub distance: f64,
+    /// Signed distance: negative behind the triangle (against its winding normal).
+    pub signed: f64,
+    /// Element index.
+    pub element: u32,
+    /// Triangle index.
+    pub prim: u32,
+    /// Closest point (world).
+    pub point: DVec3,
 }
 
 /// A ray query interface, after pbrt's `Primitive::Intersect/IntersectP`.
@@ -155,6 +170,18 @@ impl Scene {
         let (best_t, best_ref, u, v) = bvh::traverse(&self.nodes, &self.leaf_tris, &self.leaf_prim, &r, t_max, hint)?;
         let prim = self.leaf_prim[best_ref as usize];
         Some((Hit { t: best_t, prim, element: self.prim_element[prim as usize], u, v }, best_ref))
+    }
+
+    /// Nearest surface point to world point `p` within `max_d` (m): (distance, element,
+    /// signed distance — positive on the side the triangle's winding faces, closest point in world).
+    pub fn nearest(&self, p: DVec3, max_d: f64) -> Option<NearestHit> {
+        let local = p - self.origin;
+        let (d, r, q) = bvh::nearest(&self.nodes, &self.leaf_tris, local, max_d)?;
+        let t = self.leaf_tris[r as usize];
+        let n = (t[1] - t[0]).as_dvec3().cross((t[2] - t[0]).as_dvec3());
+        let side = (local - q).dot(n);
+        let prim = self.leaf_prim[r as usize];
+        Some(NearestHit { distance: d, signed: if side < 0.0 { -d } else { d }, element: self.prim_element[prim as usize], prim, point: q + self.origin })
     }
 
     /// The vertices (local) of reference `r`.

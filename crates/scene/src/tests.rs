@@ -135,3 +135,27 @@ fn pipe_rack_hall_matches_brute_force() {
         assert_eq!(a.map(|h| (h.prim, h.t.to_bits())), b.map(|h| (h.prim, h.t.to_bits())), "ray {i} dir {d:?}");
     }
 }
+
+#[test]
+fn nearest_matches_brute_force() {
+    let model = random_scene(11, 300);
+    let tris = Triangles::from_model(&model);
+    let s = Scene::from_triangles(tris.clone());
+    let mut rng = Rng::new(5);
+    for _ in 0..3000 {
+        let p = DVec3::new(rng.uniform() * 30.0 - 15.0, rng.uniform() * 30.0 - 15.0, rng.uniform() * 10.0 - 5.0);
+        let local = p - tris.origin;
+        let bf = tris.tris.iter().map(|t| (closest_on_triangle(local, t[0].as_dvec3(), t[1].as_dvec3(), t[2].as_dvec3()) - local).length()).fold(f64::INFINITY, f64::min);
+        let h = s.nearest(p, 100.0).unwrap();
+        assert!((h.distance - bf).abs() < 1e-9, "{} vs {}", h.distance, bf);
+    }
+    // A point 0.25 m in front of a unit box face.
+    let mut b = Mesh::default();
+    b.push_box(DVec3::ZERO, DVec3::ONE);
+    let s = Scene::build(&model_of(vec![b]));
+    let h = s.nearest(DVec3::new(0.5, 0.5, 1.25), 10.0).unwrap();
+    assert!((h.signed - 0.25).abs() < 1e-9);
+    let h = s.nearest(DVec3::new(0.5, 0.5, 0.9), 10.0).unwrap();
+    assert!((h.signed + 0.1).abs() < 1e-6, "{}", h.signed);
+    assert!(s.nearest(DVec3::new(5.0, 5.0, 5.0), 1.0).is_none());
+}
