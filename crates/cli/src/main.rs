@@ -3,6 +3,7 @@
 mod bench;
 mod classify;
 mod demo;
+mod eval;
 mod generate;
 mod inspect;
 mod scan;
@@ -37,6 +38,8 @@ enum Cmd {
     Classify(classify::ClassifyArgs),
     /// Generate a synthetic process plant (IFC4) and its survey: `generate plant --size small --out plant.ifc`.
     Generate(generate::GenerateArgs),
+    /// Evaluate clouds: density, distance to model, coverage, class split, pipe sections; report.html.
+    Eval(eval::EvalArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
 }
@@ -55,6 +58,7 @@ fn main() -> ExitCode {
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Eval(a) => eval::run(a),
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),

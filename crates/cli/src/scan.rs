@@ -440,6 +440,17 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         "points": total,
     });
     io::write_json(&p.out.join("manifest.json"), &manifest)?;
+    let total_pts = class_counts.values().sum::<u64>().max(1) as f64;
+    let bars: Vec<(String, f64, String)> = class_counts
+        .iter()
+        .map(|(&id, &n)| {
+            let c = p.taxonomy.class(1, id);
+            (c.map(|c| c.name.clone()).unwrap_or_else(|| "unlabelled".into()), 100.0 * n as f64 / total_pts, c.map(|c| c.color.clone()).unwrap_or_else(|| "#808080".into()))
+        })
+        .collect();
+    if let Err(e) = eval::plot::bars(&p.out.join("class_split_l1.png"), "Class split of the scans (L1 craft)", "% of points", &bars) {
+        eprintln!("warning: could not draw class_split_l1.png: {e}");
+    }
     let class_points = class_counts.into_iter().map(|(id, n)| (labelling.class_name(1, id).unwrap_or("unlabelled").to_string(), n)).collect();
     Ok(Summary { out: p.out.clone(), scans, class_points, points: total })
 }

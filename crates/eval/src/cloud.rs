@@ -87,7 +87,7 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
             off += size;
         }
     }
-    let base = h.point_format().len() as usize;
+    let base = h.point_format().len() as usize - h.point_format().extra_bytes as usize;
     let origin = {
         let b = h.bounds();
         DVec3::new(((b.min.x + b.max.x) / 2.0).round(), ((b.min.y + b.max.y) / 2.0).round(), ((b.min.z + b.max.z) / 2.0).round())

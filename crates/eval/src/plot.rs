@@ -57,17 +57,10 @@ pub fn bars(path: &Path, title: &str, ylabel: &str, items: &[(String, f64, Strin
     let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let n = items.len();
-    let mut ch = ChartBuilder::on(&root).caption(title, ("sans-serif", 22)).margin(15).x_label_area_size(110).y_label_area_size(70).build_cartesian_2d(0.0..n as f64, 0.0..maxv * 1.1).map_err(e)?;
-    let names: Vec<String> = items.iter().map(|i| i.0.clone()).collect();
-    ch.configure_mesh()
-        .y_desc(ylabel)
-        .x_labels(n)
-        .x_label_formatter(&|x| names.get(x.floor() as usize).cloned().unwrap_or_default())
-        .x_label_style(("sans-serif", 12).into_font().transform(FontTransform::Rotate90))
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(e)?;
+    let mut ch = ChartBuilder::on(&root).caption(title, ("sans-serif", 22)).margin(15).x_label_area_size(10).y_label_area_size(70).build_cartesian_2d(0.0..n as f64, 0.0..maxv * 1.1).map_err(e)?;
+    ch.configure_mesh().y_desc(ylabel).disable_x_mesh().x_labels(0).label_style(("sans-serif", 13)).draw().map_err(e)?;
     ch.draw_series(items.iter().enumerate().map(|(i, (_, v, c))| Rectangle::new([(i as f64 + 0.1, 0.0), (i as f64 + 0.9, *v)], hex(c).filled()))).map_err(e)?;
+    ch.draw_series(items.iter().enumerate().map(|(i, (name, v, _))| Text::new(format!("{name} {v:.1}"), (i as f64 + 0.12, *v + maxv * 0.02), ("sans-serif", 12)))).map_err(e)?;
     root.present().map_err(e)
 }
 

@@ -1,0 +1,66 @@
+//! `bim2scan eval`.
+
+use anyhow::Result;
+pub use eval::{evaluate, EvalRequest};
+use std::path::PathBuf;
+
+/// Arguments of `eval`.
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// Point clouds (LAS/LAZ, PLY, XYZ).
+    #[arg(required = true)]
+    clouds: Vec<PathBuf>,
+    /// The model the clouds were scanned from (distance to model, coverage, pipe sections).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// A real scan of the same plant to compare with.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Density radius (m).
+    #[arg(long, default_value_t = 0.05)]
+    radius: f64,
+    /// Coverage distance (m).
+    #[arg(long, default_value_t = 0.01)]
+    coverage_distance: f64,
+    /// labels.json of the scans (class names and colours); default: beside the first cloud.
+    #[arg(long)]
+    labels: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, short = 'o')]
+    out: PathBuf,
+}
+
+/// Runs `eval`.
+pub fn run(a: EvalArgs) -> Result<()> {
+    if !(a.radius > 0.0 && a.radius.is_finite()) || !(a.coverage_distance > 0.0) {
+        anyhow::bail!("--radius and --coverage-distance must be positive");
+    }
+    for c in &a.clouds {
+        if !c.exists() {
+            anyhow::bail!("cloud file {} not found", c.display());
+        }
+    }
+    let model = match &a.model {
+        Some(m) => Some(import::load(m, &import::ImportOptions::default())?),
+        None => None,
+    };
+    let labels = a.labels.clone().or_else(|| a.clouds[0].parent().map(|d| d.join("labels.json")).filter(|p| p.exists()));
+    let t0 = std::time::Instant::now();
+    let report = evaluate(&EvalRequest { clouds: a.clouds.clone(), model, reference: a.reference.clone(), radius: a.radius, coverage_distance: a.coverage_distance, out: a.out.clone(), labels })?;
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(a.out.join("metrics.json"))?)?;
+    for c in m["clouds"].as_array().into_iter().flatten() {
+        println!(
+            "{}: {} points, density median {:.0} pts/m² (r = {} m), distance to model median {}",
+            c["path"].as_str().unwrap_or(""),
+            c["points"],
+            c["density"]["median"].as_f64().unwrap_or(0.0),
+            a.radius,
+            c["distance_to_model"]["median"].as_f64().map(|x| format!("{x:.2e} m")).unwrap_or_else(|| "-".into())
+        );
+    }
+    if let Some(s) = m["coverage"]["share"].as_f64() {
+        println!("coverage: {:.1} % of the model surface within {} m", 100.0 * s, a.coverage_distance);
+    }
+    println!("report: {} (metrics.json, report.md beside it), {:.1} s", report.display(), t0.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! The generated plant end to end: generate → IfcOpenShell opens it → classify (no unmatched) →
+//! scan its survey → eval, with metrics cross-checked against scipy where available.
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_bim2scan"))
+}
+
+fn python_has(module: &str) -> bool {
+    let ok = Command::new("python3").args(["-c", &format!("import {module}")]).output().map(|o| o.status.success()).unwrap_or(false);
+    if !ok && std::env::var("CI").is_ok() {
+        panic!("python module {module} must be installed in CI (see .ci/run)");
+    }
+    ok
+}
+
+fn ok(mut c: Command) -> String {
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{:?} failed: {}", c, String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+#[test]
+fn generated_plant_end_to_end() {
+    let t = tempfile::tempdir().unwrap();
+    let ifc = t.path().join("plant.ifc");
+    let mut c = bin();
+    c.args(["generate", "plant", "--size", "small", "--seed", "3", "--out", ifc.to_str().unwrap(), "--resolution", "1/32"]);
+    ok(c);
+    let survey = t.path().join("plant.survey.toml");
+    assert!(survey.exists());
+    // Deterministic by seed.
+    let ifc2 = t.path().join("again.ifc");
+    let mut c = bin();
+    c.args(["generate", "plant", "--size", "small", "--seed", "3", "--out", ifc2.to_str().unwrap()]);
+    ok(c);
+    assert_eq!(std::fs::read(&ifc).unwrap(), std::fs::read(&ifc2).unwrap());
+    // Every element classified by rules.
+    let mut c = bin();
+    c.args(["classify", ifc.to_str().unwrap()]);
+    let out = ok(c);
+    assert!(out.contains("unmatched: none"), "{out}");
+    for craft in ["structure", "piping", "hvac", "electrical_instrumentation", "equipment"] {
+        assert!(out.contains(craft), "{craft} missing in\n{out}");
+    }
+    // IfcOpenShell opens it and finds the same products with geometry.
+    if python_has("ifcopenshell") {
+        let script = r#"
+import sys, ifcopenshell, ifcopenshell.geom
+f = ifcopenshell.open(sys.argv[1])
+s = ifcopenshell.geom.settings()
+it = ifcopenshell.geom.iterator(s, f)
+n = 0
+if it.initialize():
+    while True:
+        n += 1
+        if not it.next(): break
+print(f.schema, n, len(f.by_type("IfcPipeSegment")), len(f.by_type("IfcDistributionSystem")))
+"#;
+        let o = Command::new("python3").args(["-c", script, ifc.to_str().unwrap()]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = String::from_utf8_lossy(&o.stdout);
+        let v: Vec<&str> = s.split_whitespace().collect();
+        assert_eq!(v[0], "IFC4");
+        let inspect = {
+            let mut c = bin();
+            c.args(["inspect", ifc.to_str().unwrap()]);
+            ok(c)
+        };
+        let ours: usize = inspect.split_whitespace().nth(1).unwrap().parse().unwrap();
+        assert_eq!(v[1].parse::<usize>().unwrap(), ours, "IfcOpenShell shapes vs our elements");
+        assert!(v[2].parse::<usize>().unwrap() > 3 && v[3].parse::<usize>().unwrap() > 2);
+    }
+    // Scan the generated survey, then evaluate.
+    let scans = t.path().join("scans");
+    let mut c = bin();
+    c.args(["scan", survey.to_str().unwrap(), "--out", scans.to_str().unwrap(), "--split-level", "1"]);
+    ok(c);
+    assert!(scans.join("class_split_l1.png").exists());
+    assert!(scans.join("classes_l1").join("piping.las").exists());
+    let rep = t.path().join("report");
+    let mut c = bin();
+    c.args(["eval", scans.join("scan_000.las").to_str().unwrap(), "--model", ifc.to_str().unwrap(), "--out", rep.to_str().unwrap()]);
+    ok(c);
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
+    let c0 = &m["clouds"][0];
+    for k in ["path", "points", "density", "distance_to_model", "coverage", "class_split"] {
+        assert!(!c0[k].is_null(), "metrics key {k}");
+    }
+    for k in ["radius", "median", "p25", "p75", "mean"] {
+        assert!(c0["density"][k].is_number(), "density.{k}");
+    }
+    for k in ["median", "p25", "p75", "mean", "max"] {
+        assert!(c0["distance_to_model"][k].is_number(), "distance_to_model.{k}");
+    }
+    // Noise-level distances: the default realism keeps points within millimetres of the model.
+    assert!(c0["distance_to_model"]["median"].as_f64().unwrap() < 0.005);
+    let html = std::fs::read_to_string(rep.join("report.html")).unwrap();
+    assert!(html.contains("data:image/png;base64,"));
+    assert!(rep.join("report.md").exists());
+    if python_has("laspy") && python_has("scipy") {
+        let script = r#"
+import sys, json, laspy, numpy as np
+from scipy.spatial import cKDTree
+f = laspy.read(sys.argv[1])
+p = np.vstack([f.x, f.y, f.z]).T
+t = cKDTree(p)
+r = 0.05
+idx = np.arange(0, len(p), max(1, len(p)//4000))
+counts = np.array([len(t.query_ball_point(p[i], r)) for i in idx])
+print(json.dumps({"n": int(len(p)), "median_sample": float(np.median(counts / (np.pi * r * r)))}))
+"#;
+        let o = Command::new("python3").args(["-c", script, scans.join("scan_000.las").to_str().unwrap()]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["n"].as_u64(), c0["points"].as_u64());
+        let ours = c0["density"]["median"].as_f64().unwrap();
+        let theirs = v["median_sample"].as_f64().unwrap();
+        assert!((ours - theirs).abs() / theirs < 0.1, "density median {ours} vs scipy sample median {theirs}");
+    }
+    let _ = Path::new("");
+}
