@@ -222,7 +222,13 @@ pub trait SceneReader: Sync {
 
 /// All built-in readers.
 pub fn readers() -> Vec<Box<dyn SceneReader>> {
-    vec![Box::new(formats::obj::ObjReader), Box::new(formats::ifc::IfcReader)]
+    vec![
+        Box::new(formats::obj::ObjReader),
+        Box::new(formats::ifc::IfcReader),
+        Box::new(formats::mesh::StlReader),
+        Box::new(formats::mesh::PlyReader),
+        Box::new(formats::mesh::GltfReader),
+    ]
 }
 
 /// Reads a model file, choosing the reader by extension. Fails on empty models.
