@@ -289,4 +289,18 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
     assert_eq!(v["gps_monotonic"], true);
     // Range is the measured range; the point lies along the (noisy) direction at that range.
     assert!(v["range_err"].as_f64().unwrap() < 1e-4, "{}", v["range_err"]);
+    // LAZ: laspy (lazrs backend) reads the same points.
+    let out2 = t.path().join("z");
+    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0.5,0.5,0.5", "--format", "laz", "-o", out2.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cmp = r#"
+import sys, laspy, numpy as np
+a = laspy.read(sys.argv[1]); b = laspy.read(sys.argv[2])
+assert len(a.points) == len(b.points) and len(a.points) > 0
+for d in ["X", "Y", "Z", "intensity", "classification", "gps_time", "instance", "class_l1", "class_l2", "class_l3", "range"]:
+    assert np.array_equal(np.asarray(a[d]), np.asarray(b[d])), d
+print("same")
+"#;
+    let o = Command::new("python3").args(["-c", cmp, las.to_str().unwrap(), out2.join("scan_000.laz").to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -44,7 +44,7 @@ pub enum IoError {
         source: std::io::Error,
     },
     /// Unknown output format.
-    #[error("unknown output format '{0}' (supported: las, ply, xyz)")]
+    #[error("unknown output format '{0}' (supported: las, laz, ply, xyz)")]
     UnknownFormat(String),
 }
 
@@ -121,6 +121,8 @@ pub trait PointSink: Send {
 pub enum Format {
     /// LAS 1.4, point format 6, Extra Bytes.
     Las,
+    /// LAZ (LASzip-compressed LAS 1.4, same fields), compressed in parallel.
+    Laz,
     /// Binary little-endian PLY.
     Ply,
     /// ASCII `x y z intensity label instance`.
@@ -132,6 +134,7 @@ impl Format {
     pub fn extension(self) -> &'static str {
         match self {
             Format::Las => "las",
+            Format::Laz => "laz",
             Format::Ply => "ply",
             Format::Xyz => "xyz",
         }
@@ -143,6 +146,7 @@ impl std::str::FromStr for Format {
     fn from_str(s: &str) -> Result<Self, IoError> {
         match s.to_ascii_lowercase().as_str() {
             "las" => Ok(Format::Las),
+            "laz" => Ok(Format::Laz),
             "ply" => Ok(Format::Ply),
             "xyz" | "txt" => Ok(Format::Xyz),
             _ => Err(IoError::UnknownFormat(s.to_string())),
@@ -154,6 +158,7 @@ impl std::str::FromStr for Format {
 pub fn create_sink(format: Format, path: &Path, header: &SinkHeader) -> Result<Box<dyn PointSink>, IoError> {
     Ok(match format {
         Format::Las => Box::new(writers::las::LasWriter::create(path, header)?),
+        Format::Laz => Box::new(writers::las::LasWriter::create_laz(path, header)?),
         Format::Ply => Box::new(writers::ply::PlyWriter::create(path)?),
         Format::Xyz => Box::new(writers::xyz::XyzWriter::create(path)?),
     })

@@ -81,9 +81,16 @@ fn extra_bytes_vlr() -> Vec<u8> {
     v
 }
 
-/// Streaming LAS 1.4 writer.
+enum Out {
+    Plain(AtomicFile),
+    Laz(Box<laz::ParLasZipCompressor<AtomicFile>>, Vec<u8>),
+}
+
+/// Streaming LAS 1.4 / LAZ writer.
 pub struct LasWriter {
-    file: AtomicFile,
+    out: Option<Out>,
+    compressed: bool,
+    dest: std::path::PathBuf,
     offset: DVec3,
     inv_scale: f64,
     scale: f64,
@@ -96,14 +103,48 @@ pub struct LasWriter {
     data_offset: u32,
 }
 
+fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
+    IoError::Write { path: path.into(), source: std::io::Error::other(e.to_string()) }
+}
+
 impl LasWriter {
-    /// Creates the file (a temporary until `finish`).
+    /// Creates a LAS file (a temporary until `finish`).
     pub fn create(path: &Path, h: &SinkHeader) -> Result<Self, IoError> {
-        let file = AtomicFile::create(path)?;
-        let vlr = extra_bytes_vlr();
-        let data_offset = (HEADER_SIZE + vlr.len()) as u32;
+        Self::create_with(path, h, false)
+    }
+
+    /// Creates a LAZ file (LASzip, fixed chunks compressed in parallel).
+    pub fn create_laz(path: &Path, h: &SinkHeader) -> Result<Self, IoError> {
+        Self::create_with(path, h, true)
+    }
+
+    fn create_with(path: &Path, h: &SinkHeader, compressed: bool) -> Result<Self, IoError> {
+        let mut file = AtomicFile::create(path)?;
+        let mut vlrs = extra_bytes_vlr();
+        let lazvlr = if compressed {
+            let items = laz::LazItemRecordBuilder::default_for_point_format_id(6, (record_length() - BASE_RECORD) as u16).map_err(|e| other(path, e))?;
+            let v = laz::LazVlr::from_laz_items(items);
+            let mut payload = Vec::new();
+            v.write_to(&mut payload).map_err(|e| IoError::Write { path: path.into(), source: e })?;
+            vlrs.extend_from_slice(&0u16.to_le_bytes());
+            let mut uid = [0u8; 16];
+            uid[..14].copy_from_slice(b"laszip encoded");
+            vlrs.extend_from_slice(&uid);
+            vlrs.extend_from_slice(&22204u16.to_le_bytes());
+            vlrs.extend_from_slice(&(payload.len() as u16).to_le_bytes());
+            let mut desc = [0u8; 32];
+            desc[..18].copy_from_slice(b"https://laszip.org");
+            vlrs.extend_from_slice(&desc);
+            vlrs.extend_from_slice(&payload);
+            Some(v)
+        } else {
+            None
+        };
+        let data_offset = (HEADER_SIZE + vlrs.len()) as u32;
         let mut w = LasWriter {
-            file,
+            out: None,
+            compressed,
+            dest: path.to_owned(),
             offset: h.offset,
             inv_scale: 1.0 / h.scale,
             scale: h.scale,
@@ -116,8 +157,12 @@ impl LasWriter {
             data_offset,
         };
         let header = w.header();
-        w.file.write_all(&header)?;
-        w.file.write_all(&vlr)?;
+        file.write_all(&header)?;
+        file.write_all(&vlrs)?;
+        w.out = Some(match lazvlr {
+            None => Out::Plain(file),
+            Some(v) => Out::Laz(Box::new(laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?), Vec::new()),
+        });
         Ok(w)
     }
 
@@ -139,8 +184,8 @@ impl LasWriter {
         h.extend_from_slice(&0u16.to_le_bytes()); // creation year
         h.extend_from_slice(&(HEADER_SIZE as u16).to_le_bytes());
         h.extend_from_slice(&self.data_offset.to_le_bytes());
-        h.extend_from_slice(&1u32.to_le_bytes()); // number of VLRs
-        h.push(6); // point data record format
+        h.extend_from_slice(&(if self.compressed { 2u32 } else { 1u32 }).to_le_bytes()); // number of VLRs
+        h.push(if self.compressed { 6 | 0x80 } else { 6 }); // point data record format (bit 7: LASzip)
         h.extend_from_slice(&(record_length() as u16).to_le_bytes());
         h.extend_from_slice(&0u32.to_le_bytes()); // legacy point count (0 for format 6)
         h.extend_from_slice(&[0u8; 20]); // legacy points by return
@@ -209,20 +254,37 @@ impl PointSink for LasWriter {
             self.by_return[(rn - 1) as usize] += 1;
         }
         self.count += points.len() as u64;
-        let buf = std::mem::take(&mut self.buf);
-        let r = self.file.write_all(&buf);
-        self.buf = buf;
-        r
+        let dest = self.dest.clone();
+        match self.out.as_mut().expect("open until finish") {
+            Out::Plain(f) => f.write_all(&self.buf),
+            Out::Laz(c, pending) => {
+                pending.extend_from_slice(&self.buf);
+                // Enough for several chunks: compress them in parallel.
+                if pending.len() >= 16 * 50_000 * record_length() {
+                    c.compress_many(pending).map_err(|e| IoError::Write { path: dest, source: e })?;
+                    pending.clear();
+                }
+                Ok(())
+            }
+        }
     }
 
     fn finish(mut self: Box<Self>) -> Result<SinkSummary, IoError> {
         let header = self.header();
-        self.file.write_at(0, &header)?;
-        let count = self.count;
-        let path = self.file.dest().to_owned();
-        let LasWriter { file, .. } = *self;
+        let path = self.dest.clone();
+        let mut file = match self.out.take().expect("open until finish") {
+            Out::Plain(f) => f,
+            Out::Laz(mut c, pending) => {
+                if !pending.is_empty() {
+                    c.compress_many(&pending).map_err(|e| IoError::Write { path: path.clone(), source: e })?;
+                }
+                c.done().map_err(|e| other(&path, e))?;
+                c.into_inner()
+            }
+        };
+        file.write_at(0, &header)?;
         file.commit()?;
-        Ok(SinkSummary { path, points: count })
+        Ok(SinkSummary { path, points: self.count })
     }
 }
 
@@ -288,6 +350,50 @@ mod tests {
         assert_eq!(vlr.data.len(), 192 * EXTRA_BYTES.len());
         assert_eq!(&vlr.data[4..12], b"instance");
         assert_eq!(vlr.data[2], 5);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn laz_roundtrip_equals_las() {
+        let dir = std::env::temp_dir().join(format!("laz-rt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let h = SinkHeader { offset: DVec3::new(10.0, 20.0, 0.0), scale: 1e-5, source_id: 1 };
+        let pts: Vec<ScanPoint> = (0..300_000u32)
+            .map(|i| ScanPoint {
+                position: DVec3::new(10.0 + (i % 1000) as f64 * 0.003, 20.0 + (i / 1000) as f64 * 0.004, (i % 7) as f64 * 0.1),
+                intensity: (i % 65535) as u16,
+                gps_time: i as f64 * 1e-6,
+                label: (i % 40) as u16,
+                classes: [(i % 6) as u16 + 1, (i % 40) as u16, 100 + (i % 9) as u16],
+                instance: i / 10,
+                range: i as f32 * 1e-3,
+                incidence_deg: (i % 90) as f32,
+                elevation_deg: 10.0,
+                scan: 1,
+                line: i / 1000,
+                sample: i % 1000,
+                return_number: 1,
+                returns: 1,
+            })
+            .collect();
+        for (name, laz) in [("a.las", false), ("a.laz", true)] {
+            let mut w: Box<dyn PointSink> = Box::new(if laz { LasWriter::create_laz(&dir.join(name), &h) } else { LasWriter::create(&dir.join(name), &h) }.unwrap());
+            for c in pts.chunks(70_000) {
+                w.write(c).unwrap();
+            }
+            w.finish().unwrap();
+        }
+        let read = |n: &str| {
+            let mut r = las::Reader::from_path(dir.join(n)).unwrap();
+            let pd = r.read_all().unwrap();
+            let v: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
+            v
+        };
+        let a = read("a.las");
+        let b = read("a.laz");
+        assert_eq!(a.len(), pts.len());
+        assert_eq!(a, b);
+        assert!(std::fs::metadata(dir.join("a.laz")).unwrap().len() < std::fs::metadata(dir.join("a.las")).unwrap().len() / 2);
         std::fs::remove_dir_all(&dir).ok();
     }
 
