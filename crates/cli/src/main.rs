@@ -2,6 +2,7 @@
 
 mod bench;
 mod classify;
+mod convert;
 mod demo;
 mod eval;
 mod generate;
@@ -40,6 +41,8 @@ enum Cmd {
     Generate(generate::GenerateArgs),
     /// Evaluate clouds: density, distance to model, coverage, class split, pipe sections; report.html.
     Eval(eval::EvalArgs),
+    /// Write the triangulated, labelled scene as a mesh (.ply, .obj, .glb).
+    Convert(convert::ConvertArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
 }
@@ -58,6 +61,7 @@ fn main() -> ExitCode {
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Convert(a) => convert::run(a),
         Cmd::Eval(a) => eval::run(a),
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),

@@ -72,6 +72,26 @@ print(f.schema, n, len(f.by_type("IfcPipeSegment")), len(f.by_type("IfcDistribut
         assert_eq!(v[1].parse::<usize>().unwrap(), ours, "IfcOpenShell shapes vs our elements");
         assert!(v[2].parse::<usize>().unwrap() > 3 && v[3].parse::<usize>().unwrap() > 2);
     }
+    // Convert to meshes and read them back (ours; trimesh for GLB where available).
+    for ext in ["ply", "obj", "glb"] {
+        let mp = t.path().join(format!("plant.{ext}"));
+        let mut c = bin();
+        c.args(["convert", ifc.to_str().unwrap(), "--out", mp.to_str().unwrap()]);
+        ok(c);
+        let mut c = bin();
+        c.args(["inspect", mp.to_str().unwrap()]);
+        let out = ok(c);
+        let tris: usize = out.split_whitespace().nth(3).unwrap().parse().unwrap();
+        let mut c = bin();
+        c.args(["inspect", ifc.to_str().unwrap()]);
+        let ifc_tris: usize = ok(c).split_whitespace().nth(3).unwrap().parse().unwrap();
+        assert_eq!(tris, ifc_tris, "{ext}: triangles after round trip");
+    }
+    if python_has("trimesh") {
+        let o = Command::new("python3").args(["-c", "import sys, trimesh; s = trimesh.load(sys.argv[1]); print(len(s.geometry))", t.path().join("plant.glb").to_str().unwrap()]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).trim().parse::<usize>().unwrap() > 10);
+    }
     // Scan the generated survey, then evaluate.
     let scans = t.path().join("scans");
     let mut c = bin();
