@@ -60,6 +60,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         format: io::Format::Las,
         out: scans.clone(),
         merged: false,
+        subsample_voxel: None,
         stations,
         taxonomy: taxonomy::Taxonomy::default_taxonomy(),
         label_level: 2,

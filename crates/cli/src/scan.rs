@@ -66,6 +66,9 @@ pub struct ScanArgs {
     /// Also write merged.<ext> with all scans (point_source_id = scan index).
     #[arg(long)]
     pub merged: bool,
+    /// Voxel size (m) for uniform subsampling of the merged cloud (first point per voxel, in scan order).
+    #[arg(long)]
+    pub subsample_voxel: Option<f64>,
     /// Output directory.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
@@ -190,7 +193,11 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         seed: a.seed.or(sf.seed).unwrap_or(0),
         format,
         out,
-        merged: a.merged || sf.merged.unwrap_or(false),
+        merged: a.merged || sf.merged.unwrap_or(false) || a.subsample_voxel.or(sf.subsample_voxel).is_some(),
+        subsample_voxel: match a.subsample_voxel.or(sf.subsample_voxel) {
+            Some(v) if !(v > 0.0 && v.is_finite()) => bail!("--subsample-voxel must be a positive size in metres, got {v}"),
+            v => v,
+        },
         stations,
     })
 }
@@ -304,6 +311,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     cfg.subrays = p.subrays;
     let cancel = install_ctrlc();
     let ext = p.format.extension();
+    let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut merged = if p.merged {
         let first = p.stations[0].position;
         Some(io::create_sink(p.format, &p.out.join(format!("merged.{ext}")), &io::SinkHeader { offset: first.round(), scale: 1e-5, source_id: 0 })?)
@@ -363,7 +371,18 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 }
                 sink.write(pts)?;
                 if let Some(m) = merged.as_mut() {
-                    if let Err(e) = m.write(pts) {
+                    let r = match p.subsample_voxel {
+                        None => m.write(pts),
+                        Some(v) => {
+                            let kept: Vec<io::ScanPoint> = pts
+                                .iter()
+                                .filter(|q| voxels.insert(((q.position.x / v).floor() as i64, (q.position.y / v).floor() as i64, (q.position.z / v).floor() as i64)))
+                                .copied()
+                                .collect();
+                            m.write(&kept)
+                        }
+                    };
+                    if let Err(e) = r {
                         merr = Some(e);
                     }
                 }
@@ -395,7 +414,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let merged_json = match merged {
         Some(m) => {
             let s = m.finish()?;
-            json!({"file": s.path.file_name().map(|f| f.to_string_lossy().to_string()), "points": s.points})
+            json!({"file": s.path.file_name().map(|f| f.to_string_lossy().to_string()), "points": s.points, "subsample_voxel_m": p.subsample_voxel})
         }
         None => serde_json::Value::Null,
     };

@@ -71,6 +71,8 @@ pub struct SurveyFile {
     pub out: Option<String>,
     /// Also write one merged cloud of all scans.
     pub merged: Option<bool>,
+    /// Voxel size (m) subsampling the merged cloud.
+    pub subsample_voxel: Option<f64>,
     /// Switch measurement errors off.
     pub ideal: Option<bool>,
     /// Taxonomy file (relative to the survey file); default: the built-in one.
@@ -150,6 +152,8 @@ pub struct Plan {
     pub out: PathBuf,
     /// Write merged cloud.
     pub merged: bool,
+    /// Voxel subsampling of the merged cloud.
+    pub subsample_voxel: Option<f64>,
     /// Stations.
     pub stations: Vec<sim::Station>,
     /// Taxonomy.
