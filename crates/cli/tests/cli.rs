@@ -110,16 +110,16 @@ fn identical_bytes_across_threads_different_with_seed() {
     assert_eq!(h.number_of_points(), h0.number_of_points() + h1.number_of_points());
     let src: Vec<u16> = pd.point_source_id().collect();
     assert_eq!(src.iter().filter(|&&s| s == 1).count() as u64, h1.number_of_points());
-    // Voxel subsampling: at most one point per 10 cm voxel, and fewer points.
+    // Voxel subsampling: at most one point per 13 cm voxel (faces of the room are not on voxel planes), and fewer points.
     let out = t.path().join("vox");
-    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "-p", "1,1,0.5", "--subsample-voxel", "0.1", "-o", out.to_str().unwrap()]);
+    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "-p", "1,1,0.5", "--subsample-voxel", "0.13", "-o", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (hv, pdv) = read_las(&out.join("merged.las"));
     assert!(hv.number_of_points() < h.number_of_points() && hv.number_of_points() > 1000);
     let mut keys = std::collections::HashSet::new();
     let mut dup = 0;
     for ((x, y), z) in pdv.x().zip(pdv.y()).zip(pdv.z()) {
-        if !keys.insert(((x / 0.1).floor() as i64, (y / 0.1).floor() as i64, (z / 0.1).floor() as i64)) {
+        if !keys.insert(((x / 0.13).floor() as i64, (y / 0.13).floor() as i64, (z / 0.13).floor() as i64)) {
             dup += 1;
         }
     }
