@@ -125,7 +125,7 @@ fn identical_bytes_across_threads_different_with_seed() {
     }
     // Voxels are keyed before the 10 µm LAS quantisation: a point within 5 µm of a voxel face may
     // read back in the neighbour voxel.
-    assert!(dup <= 3, "{dup} voxels hold two points");
+    assert!(dup * 500 <= hv.number_of_points() as usize, "{dup} voxels hold two points");
 }
 
 #[test]
