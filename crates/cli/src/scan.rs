@@ -314,7 +314,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut merged = if p.merged {
         let first = p.stations[0].position;
-        Some(io::create_sink(p.format, &p.out.join(format!("merged.{ext}")), &io::SinkHeader { offset: first.round(), scale: 1e-5, source_id: 0 })?)
+        Some(io::create_sink(p.format, &p.out.join(format!("merged.{ext}")), &io::SinkHeader { offset: first.round(), scale: 1e-5, source_id: 0, pose: None })?)
     } else {
         None
     };
@@ -331,7 +331,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut total = 0u64;
     for s in &p.stations {
         let file = p.out.join(format!("scan_{:03}.{ext}", s.index));
-        let mut sink = io::create_sink(p.format, &file, &io::SinkHeader { offset: s.position.round(), scale: 1e-5, source_id: s.index as u16 })?;
+        let mut sink = io::create_sink(p.format, &file, &io::SinkHeader { offset: s.position.round(), scale: 1e-5, source_id: s.index as u16, pose: Some((s.position, s.heading_deg)) })?;
         let pb = ProgressBar::new(grid.pulses());
         pb.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta}").expect("valid template").progress_chars("=> "));
         pb.set_prefix(s.name.clone());
@@ -354,7 +354,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                     for (c, g) in groups {
                         if !split.contains_key(&c) {
                             let name = p.taxonomy.class_name(level, c).unwrap_or("unlabelled");
-                            match io::create_sink(p.format, &dir.join(format!("{name}.{ext}")), &io::SinkHeader { offset: p.stations[0].position.round(), scale: 1e-5, source_id: 0 }) {
+                            match io::create_sink(p.format, &dir.join(format!("{name}.{ext}")), &io::SinkHeader { offset: p.stations[0].position.round(), scale: 1e-5, source_id: 0, pose: None }) {
                                 Ok(sk) => {
                                     split.insert(c, sk);
                                 }

@@ -260,6 +260,43 @@ fn interrupt_leaves_no_half_file() {
 }
 
 #[test]
+fn pye57_reads_our_e57() {
+    let have = Command::new("python3").args(["-c", "import pye57"]).output().map(|o| o.status.success()).unwrap_or(false);
+    if !have {
+        if std::env::var("CI").is_ok() {
+            panic!("pye57 must be installed in CI (see .ci/run)");
+        }
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let out = t.path().join("e");
+    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0.5,0.25,0.1,30", "--ideal", "--format", "e57", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let script = r#"
+import sys, json, pye57, numpy as np
+e = pye57.E57(sys.argv[1])
+h = e.get_header(0)
+d = e.read_scan(0, ignore_missing_fields=True, intensity=True, row_column=True)
+w = e.read_scan(0, ignore_missing_fields=True, transform=True)
+x, y, z = w["cartesianX"], w["cartesianY"], w["cartesianZ"]
+m = np.minimum.reduce([np.abs(x + 4), np.abs(5 - x), np.abs(y + 3), np.abs(4 - y), np.abs(z + 1.5), np.abs(2.5 - z)])
+print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(float, h.translation)), "maxoff": float(m.max()),
+  "rows": int(d["rowIndex"].max()), "cols": int(d["columnIndex"].max())}))
+"#;
+    let o = Command::new("python3").args(["-c", script, out.join("scan_000.e57").to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["scans"], 1);
+    assert_eq!(v["n"], 1280 * 533);
+    assert_eq!(v["t"], serde_json::json!([0.5, 0.25, 0.1]));
+    // With the pose applied, every point lies on the room's walls.
+    assert!(v["maxoff"].as_f64().unwrap() < 1e-5, "{}", v["maxoff"]);
+    assert_eq!(v["rows"], 1065);
+    assert_eq!(v["cols"], 639);
+}
+
+#[test]
 fn laspy_reads_our_las() {
     let have = Command::new("python3").args(["-c", "import laspy"]).output().map(|o| o.status.success()).unwrap_or(false);
     if !have {

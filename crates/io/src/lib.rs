@@ -44,7 +44,7 @@ pub enum IoError {
         source: std::io::Error,
     },
     /// Unknown output format.
-    #[error("unknown output format '{0}' (supported: las, laz, ply, xyz)")]
+    #[error("unknown output format '{0}' (supported: las, laz, ply, xyz, e57)")]
     UnknownFormat(String),
 }
 
@@ -90,11 +90,13 @@ pub struct SinkHeader {
     pub scale: f64,
     /// LAS file source id (the scan index).
     pub source_id: u16,
+    /// Scanner position and heading (degrees) of a single-scan file (E57 stores points in the scanner frame).
+    pub pose: Option<(DVec3, f64)>,
 }
 
 impl Default for SinkHeader {
     fn default() -> Self {
-        SinkHeader { offset: DVec3::ZERO, scale: 1e-5, source_id: 0 }
+        SinkHeader { offset: DVec3::ZERO, scale: 1e-5, source_id: 0, pose: None }
     }
 }
 
@@ -125,8 +127,10 @@ pub enum Format {
     Laz,
     /// Binary little-endian PLY.
     Ply,
-    /// ASCII `x y z intensity label instance`.
+    /// ASCII `x y z intensity label instance class_l1 class_l2 class_l3`.
     Xyz,
+    /// E57 (one Data3D per scan, scanner frame + pose, labels as the `bim2scan` extension).
+    E57,
 }
 
 impl Format {
@@ -137,6 +141,7 @@ impl Format {
             Format::Laz => "laz",
             Format::Ply => "ply",
             Format::Xyz => "xyz",
+            Format::E57 => "e57",
         }
     }
 }
@@ -149,6 +154,7 @@ impl std::str::FromStr for Format {
             "laz" => Ok(Format::Laz),
             "ply" => Ok(Format::Ply),
             "xyz" | "txt" => Ok(Format::Xyz),
+            "e57" => Ok(Format::E57),
             _ => Err(IoError::UnknownFormat(s.to_string())),
         }
     }
@@ -161,6 +167,7 @@ pub fn create_sink(format: Format, path: &Path, header: &SinkHeader) -> Result<B
         Format::Laz => Box::new(writers::las::LasWriter::create_laz(path, header)?),
         Format::Ply => Box::new(writers::ply::PlyWriter::create(path)?),
         Format::Xyz => Box::new(writers::xyz::XyzWriter::create(path)?),
+        Format::E57 => Box::new(writers::e57::E57Writer::create(path, header.pose)?),
     })
 }
 

@@ -298,7 +298,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.las");
         let off = DVec3::new(1000.0, 2000.0, 10.0);
-        let mut w: Box<dyn PointSink> = Box::new(LasWriter::create(&path, &SinkHeader { offset: off, scale: 1e-5, source_id: 3 }).unwrap());
+        let mut w: Box<dyn PointSink> = Box::new(LasWriter::create(&path, &SinkHeader { offset: off, scale: 1e-5, source_id: 3, pose: None }).unwrap());
         let pts: Vec<ScanPoint> = (0..1000)
             .map(|i| ScanPoint {
                 position: off + DVec3::new(i as f64 * 0.01, -(i as f64) * 0.02, 1.5),
@@ -357,7 +357,7 @@ mod tests {
     fn laz_roundtrip_equals_las() {
         let dir = std::env::temp_dir().join(format!("laz-rt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let h = SinkHeader { offset: DVec3::new(10.0, 20.0, 0.0), scale: 1e-5, source_id: 1 };
+        let h = SinkHeader { offset: DVec3::new(10.0, 20.0, 0.0), scale: 1e-5, source_id: 1, pose: None };
         let pts: Vec<ScanPoint> = (0..300_000u32)
             .map(|i| ScanPoint {
                 position: DVec3::new(10.0 + (i % 1000) as f64 * 0.003, 20.0 + (i / 1000) as f64 * 0.004, (i % 7) as f64 * 0.1),
