@@ -35,7 +35,8 @@ pub fn run(a: ConvertArgs) -> Result<()> {
     Ok(())
 }
 
-fn ply(m: &import::Model, l: &taxonomy::Labelling) -> Vec<u8> {
+/// Binary PLY of a labelled model (per-face class_l1/2/3 and instance).
+pub fn ply(m: &import::Model, l: &taxonomy::Labelling) -> Vec<u8> {
     let nv: usize = m.elements.iter().map(|e| e.mesh.positions.len()).sum();
     let nf = m.triangle_count();
     let mut out = format!(

@@ -61,6 +61,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         out: scans.clone(),
         merged: false,
         subsample_voxel: None,
+        realism: crate::survey::Realism::Scanner,
         stations,
         taxonomy: taxonomy::Taxonomy::default_taxonomy(),
         label_level: 2,

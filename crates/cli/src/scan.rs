@@ -1,6 +1,6 @@
 //! `bim2scan scan`: build a plan from a survey file and/or the command line, then run it.
 
-use crate::survey::{parse_position, ModelInput, Plan, SurveyFile};
+use crate::survey::{parse_position, ModelInput, Plan, Realism, SurveyFile};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -66,6 +66,10 @@ pub struct ScanArgs {
     /// Also write merged.<ext> with all scans (point_source_id = scan index).
     #[arg(long)]
     pub merged: bool,
+    /// Realism: none (no measurement errors), scanner (default: the scanner's errors) or full
+    /// (plus as-built deviation of the model and per-scan registration error).
+    #[arg(long)]
+    pub realism: Option<String>,
     /// Voxel size (m) for uniform subsampling of the merged cloud (first point per voxel, in scan order).
     #[arg(long)]
     pub subsample_voxel: Option<f64>,
@@ -189,7 +193,8 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         pulse_rate_hz: a.pulse_rate.or(sc.pulse_rate_hz),
         hfov_deg: a.hfov.or(sc.hfov_deg),
         subrays,
-        ideal: a.ideal || sf.ideal.unwrap_or(false),
+        realism: a.realism.clone().or(sf.realism.clone()).map(|s| s.parse()).transpose()?.unwrap_or(Realism::Scanner),
+        ideal: a.ideal || sf.ideal.unwrap_or(false) || a.realism.as_deref().or(sf.realism.as_deref()).is_some_and(|r| r.eq_ignore_ascii_case("none")),
         seed: a.seed.or(sf.seed).unwrap_or(0),
         format,
         out,
@@ -281,7 +286,20 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             );
         }
     }
-    let labelling = p.taxonomy.classify_level(model, p.label_level);
+    let mut labelling = p.taxonomy.classify_level(model, p.label_level);
+    let as_built_model;
+    let mut realism_json = json!({"mode": p.realism});
+    let model = if p.realism == Realism::Full {
+        let clear: Vec<geom::DVec3> = p.stations.iter().map(|s| s.position).collect();
+        let (m2, kept, rep) = taxonomy::asbuilt::as_built(model, &labelling, &p.taxonomy, &taxonomy::asbuilt::AsBuiltParams::default(), p.seed, &clear);
+        eprintln!("as-built deviation: {} elements moved (RMS {:.1} mm), {} removed, {} clutter objects added", rep.moved, rep.rms_translation_m * 1e3, rep.removed, rep.clutter);
+        realism_json["as_built"] = json!({"report": rep, "params": taxonomy::asbuilt::AsBuiltParams::default(), "kept_elements": kept.len(), "model": "as_built.ply"});
+        as_built_model = m2;
+        labelling = p.taxonomy.classify_level(&as_built_model, p.label_level);
+        &as_built_model
+    } else {
+        model
+    };
     if !labelling.decisions.is_empty() {
         eprintln!("{} elements matched no rule and were classified by their shape (see `bim2scan classify`):", labelling.decisions.len());
         for d in labelling.decisions.iter().take(10) {
@@ -306,6 +324,10 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     );
     eprintln!("{}", crate::scanners::describe_grid(&p.spec, &grid));
     std::fs::create_dir_all(&p.out).with_context(|| format!("cannot create output directory {}", p.out.display()))?;
+    if p.realism == Realism::Full {
+        io::write_atomic(&p.out.join("as_built.ply"), &crate::convert::ply(model, &labelling))?;
+    }
+    let mut registration = vec![];
     let mut cfg = sim::ScanConfig::new(p.spec.clone(), grid.clone(), p.seed);
     cfg.ideal = p.ideal;
     cfg.subrays = p.subrays;
@@ -336,6 +358,17 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         pb.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta}").expect("valid template").progress_chars("=> "));
         pb.set_prefix(s.name.clone());
         let mut merr: Option<io::IoError> = None;
+        // Registration error of this scan (pose noise), applied to its points: σ 2 mm, 0.005° tilt, 0.01° heading.
+        let reg = if p.realism == Realism::Full {
+            let mut r = geom::Rng::new(geom::mix64(p.seed ^ 0x4E6_1571 ^ s.index as u64));
+            let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * 0.002;
+            let (ax, ay, az) = ((r.normal() * 0.005).to_radians(), (r.normal() * 0.005).to_radians(), (r.normal() * 0.01).to_radians());
+            registration.push(json!({"scan": s.index, "translation_m": t.to_array(), "rotation_deg": [ax.to_degrees(), ay.to_degrees(), az.to_degrees()]}));
+            Some((geom::DMat3::from_rotation_z(az) * geom::DMat3::from_rotation_y(ay) * geom::DMat3::from_rotation_x(ax), t))
+        } else {
+            None
+        };
+        let mut reg_buf: Vec<io::ScanPoint> = vec![];
         let stats = sim::scan_station(
             &scene,
             &labels,
@@ -343,6 +376,18 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             s,
             time_offset,
             &mut |pts| {
+                let pts: &[io::ScanPoint] = match reg {
+                    Some((rot, t)) => {
+                        reg_buf.clear();
+                        reg_buf.extend(pts.iter().map(|q| {
+                            let mut q = *q;
+                            q.position = s.position + rot * (q.position - s.position) + t;
+                            q
+                        }));
+                        &reg_buf
+                    }
+                    None => pts,
+                };
                 for q in pts {
                     *class_counts.entry(q.classes[0]).or_default() += 1;
                 }
@@ -454,6 +499,8 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         "scans": scan_json,
         "merged": merged_json,
         "taxonomy": p.taxonomy.source,
+        "realism": realism_json,
+        "registration": registration,
         "label_level": p.label_level,
         "split": {"level": p.split_level, "files": split_json},
         "points": total,

@@ -73,6 +73,8 @@ pub struct SurveyFile {
     pub merged: Option<bool>,
     /// Voxel size (m) subsampling the merged cloud.
     pub subsample_voxel: Option<f64>,
+    /// Realism: none, scanner (default) or full.
+    pub realism: Option<String>,
     /// Switch measurement errors off.
     pub ideal: Option<bool>,
     /// Taxonomy file (relative to the survey file); default: the built-in one.
@@ -154,6 +156,8 @@ pub struct Plan {
     pub merged: bool,
     /// Voxel subsampling of the merged cloud.
     pub subsample_voxel: Option<f64>,
+    /// Realism level.
+    pub realism: Realism,
     /// Stations.
     pub stations: Vec<sim::Station>,
     /// Taxonomy.
@@ -175,4 +179,29 @@ pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
         bail!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG (finite numbers)");
     }
     Ok((DVec3::new(v[0], v[1], v[2]), v.get(3).copied().unwrap_or(0.0)))
+}
+
+/// How realistic the simulation is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Realism {
+    /// No measurement errors (as `--ideal`).
+    None,
+    /// The scanner's measurement errors (default).
+    Scanner,
+    /// Scanner errors plus as-built deviation of the model (moved/removed elements, clutter) and
+    /// per-scan registration error.
+    Full,
+}
+
+impl std::str::FromStr for Realism {
+    type Err = anyhow::Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Ok(match s.to_ascii_lowercase().as_str() {
+            "none" => Realism::None,
+            "scanner" => Realism::Scanner,
+            "full" => Realism::Full,
+            _ => bail!("realism must be none, scanner or full, got '{s}'"),
+        })
+    }
 }

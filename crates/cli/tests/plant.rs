@@ -139,5 +139,30 @@ print(json.dumps({"n": int(len(p)), "median_sample": float(np.median(counts / (n
         let theirs = v["median_sample"].as_f64().unwrap();
         assert!((ours - theirs).abs() / theirs < 0.1, "density median {ours} vs scipy sample median {theirs}");
     }
+    // Realism levels: none < scanner < full in distance to the as-planned model.
+    let mut medians = vec![];
+    for r in ["none", "scanner", "full"] {
+        let d = t.path().join(format!("r_{r}"));
+        let mut c = bin();
+        c.args(["scan", survey.to_str().unwrap(), "--realism", r, "--out", d.to_str().unwrap()]);
+        ok(c);
+        let e = t.path().join(format!("e_{r}"));
+        let mut c = bin();
+        c.args(["eval", d.join("scan_000.las").to_str().unwrap(), "--model", ifc.to_str().unwrap(), "--out", e.to_str().unwrap()]);
+        ok(c);
+        let m: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("metrics.json")).unwrap()).unwrap();
+        medians.push(m["clouds"][0]["distance_to_model"]["median"].as_f64().unwrap());
+        if r == "full" {
+            let man: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("manifest.json")).unwrap()).unwrap();
+            assert!(man["realism"]["as_built"]["report"]["moved"].as_u64().unwrap() > 10);
+            assert_eq!(man["registration"].as_array().unwrap().len(), man["scans"].as_array().unwrap().len());
+            assert!(d.join("as_built.ply").exists());
+            let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("labels.json")).unwrap()).unwrap();
+            let n_clutter = man["realism"]["as_built"]["report"]["clutter"].as_u64().unwrap() as usize;
+            let found = labels["instances"].as_array().unwrap().iter().filter(|i| i["source"] == "<as-built clutter>").count();
+            assert_eq!(found, n_clutter);
+        }
+    }
+    assert!(medians[0] < medians[1] && medians[1] < medians[2], "{medians:?}");
     let _ = Path::new("");
 }

@@ -23,6 +23,7 @@
 mod classify;
 mod file;
 mod shape;
+pub mod asbuilt;
 
 pub use classify::{Decision, Instance, Labelling};
 pub use file::{Class, Rule, Taxonomy, TaxonomyError};
