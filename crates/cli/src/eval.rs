@@ -7,7 +7,7 @@ use std::path::PathBuf;
 /// Arguments of `eval`.
 #[derive(clap::Args)]
 pub struct EvalArgs {
-    /// Point clouds (LAS/LAZ, PLY, XYZ).
+    /// Point clouds (LAS/LAZ, PLY, XYZ, E57).
     #[arg(required = true)]
     clouds: Vec<PathBuf>,
     /// The model the clouds were scanned from (distance to model, coverage, pipe sections).

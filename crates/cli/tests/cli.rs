@@ -294,6 +294,14 @@ print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(
     assert!(v["maxoff"].as_f64().unwrap() < 1e-5, "{}", v["maxoff"]);
     assert_eq!(v["rows"], 1065);
     assert_eq!(v["cols"], 639);
+    // Our eval reads the E57 back (pose applied) with its labels.
+    let rep = t.path().join("rep");
+    let o = run(&["eval", out.join("scan_000.e57").to_str().unwrap(), "--model", m.to_str().unwrap(), "-o", rep.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mj: serde_json::Value = serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(mj["clouds"][0]["points"], 1280 * 533);
+    assert!(mj["clouds"][0]["distance_to_model"]["max"].as_f64().unwrap() < 1e-5);
+    assert!(mj["coverage"]["per_class"].as_array().is_some_and(|a| !a.is_empty()));
 }
 
 #[test]

@@ -145,19 +145,27 @@ pub enum EvalError {
 
 struct ClassInfo {
     names: BTreeMap<(u8, u16), (String, String)>,
+    /// (L1, L2) class ids of each instance id.
+    instance_classes: BTreeMap<u32, [u16; 2]>,
 }
 
 impl ClassInfo {
     fn load(p: Option<&Path>) -> ClassInfo {
         let mut names = BTreeMap::new();
+        let mut instance_classes = BTreeMap::new();
         if let Some(v) = p.and_then(|p| std::fs::read(p).ok()).and_then(|b| serde_json::from_slice::<Value>(&b).ok()) {
             for c in v["classes"].as_array().into_iter().flatten() {
                 if let (Some(l), Some(id), Some(n)) = (c["level"].as_u64(), c["id"].as_u64(), c["name"].as_str()) {
                     names.insert((l as u8, id as u16), (n.to_string(), c["color"].as_str().unwrap_or("#808080").to_string()));
                 }
             }
+            for i in v["instances"].as_array().into_iter().flatten() {
+                if let (Some(id), Some(a), Some(b)) = (i["id"].as_u64(), i["class_l1"].as_u64(), i["class_l2"].as_u64()) {
+                    instance_classes.insert(id as u32, [a as u16, b as u16]);
+                }
+            }
         }
-        ClassInfo { names }
+        ClassInfo { names, instance_classes }
     }
     fn name(&self, level: u8, id: u16) -> String {
         self.names.get(&(level, id)).map(|x| x.0.clone()).unwrap_or_else(|| if id == 0 { "unlabelled".into() } else { format!("class {id}") })
@@ -231,7 +239,19 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
             let e = &model.elements[i];
             json!({"element": i, "instance": i + 1, "name": e.name, "guid": e.attributes.get("guid"), "ifc_class": e.attributes.get("ifc_class"), "area_m2": a, "share": s})
         }).collect();
-        coverage_json = json!({"distance": req.coverage_distance, "share": if sa > 0.0 { ca / sa } else { 0.0 }, "area_m2": sa, "covered_m2": ca, "least_covered": least_json});
+        // Per class (levels 1 and 2), when labels.json maps instances (element index + 1) to classes.
+        let mut per_class: BTreeMap<(u8, u16), (f64, f64)> = BTreeMap::new();
+        for (i, c) in cov.iter().enumerate() {
+            if let Some(cl) = info.instance_classes.get(&(i as u32 + 1)) {
+                for (lv, id) in [(1u8, cl[0]), (2u8, cl[1])] {
+                    let e = per_class.entry((lv, id)).or_default();
+                    e.0 += c.0;
+                    e.1 += c.1;
+                }
+            }
+        }
+        let per_class_json: Vec<Value> = per_class.iter().map(|(&(lv, id), &(a, c))| json!({"level": lv, "id": id, "name": info.name(lv, id), "area_m2": a, "share": if a > 0.0 { c / a } else { 0.0 }})).collect();
+        coverage_json = json!({"distance": req.coverage_distance, "share": if sa > 0.0 { ca / sa } else { 0.0 }, "area_m2": sa, "covered_m2": ca, "per_class": per_class_json, "least_covered": least_json});
         for cj in &mut cloud_json {
             cj["coverage"] = json!({"distance": req.coverage_distance, "share": if sa > 0.0 { ca / sa } else { 0.0 }, "scope": "all clouds together"});
         }

@@ -13,7 +13,7 @@
 //! ```
 #![deny(missing_docs)]
 
-pub use glam::{DMat3, DMat4, DVec3, Vec3};
+pub use glam::{DMat3, DMat4, DQuat, DVec3, Vec3};
 
 mod aabb;
 mod mesh;
