@@ -288,7 +288,9 @@ fn c2c(a: &Cloud, b: &Cloud) -> Stats {
 }
 
 fn cloud_metrics(c: &Cloud, scene: Option<&scene::Scene>, req: &EvalRequest, info: &ClassInfo, tag: &str, images: &mut Vec<(String, String)>) -> Value {
+    let t0 = std::time::Instant::now();
     let dens = density(c, req.radius);
+    eprintln!("{}: density of {} points in {:.2} s", c.path, c.len(), t0.elapsed().as_secs_f64());
     let mut dv = dens.clone();
     let ds = stats(&mut dv);
     let _ = plot::histogram(&req.out.join(format!("{tag}_density_hist.png")), &format!("Surface density, r = {} m", req.radius), "points per m²", &dens, 60);
@@ -317,7 +319,9 @@ fn cloud_metrics(c: &Cloud, scene: Option<&scene::Scene>, req: &EvalRequest, inf
     let _ = plot::bars(&req.out.join(format!("{tag}_class_split.png")), "Class split (L1)", "% of points", &items);
     images.push((format!("{tag}_class_split.png"), format!("{}: class split", c.path)));
     if let Some(s) = scene {
+        let t0 = std::time::Instant::now();
         let d = distance_to_model(c, s, 5.0);
+        eprintln!("{}: distance to model of {} points in {:.2} s", c.path, c.len(), t0.elapsed().as_secs_f64());
         let mut un: Vec<f64> = d.iter().map(|x| x.0).filter(|x| x.is_finite()).collect();
         let mut sg: Vec<f64> = d.iter().map(|x| x.1).filter(|x| x.is_finite()).collect();
         let unv = un.clone();
