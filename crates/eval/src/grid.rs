@@ -94,3 +94,80 @@ impl<'a> Grid<'a> {
         (d <= max).then_some(d)
     }
 }
+
+/// Exact neighbour counts within `r` for every point (the point itself included), processed cell
+/// by cell on a grid of cell size r/2: cells entirely inside a point's sphere are counted without
+/// visiting their points, so dense regions (near the scanner) stay cheap.
+pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
+    use rayon::prelude::*;
+    let cell = r / 2.0;
+    let key = |p: &[f32; 3]| ((p[0] / cell).floor() as i32, (p[1] / cell).floor() as i32, (p[2] / cell).floor() as i32);
+    let mut order: Vec<u32> = (0..pts.len() as u32).collect();
+    order.par_sort_unstable_by_key(|&i| (key(&pts[i as usize]), i));
+    let mut cells: FxHashMap<(i32, i32, i32), (u32, u32)> = FxHashMap::default();
+    let mut keys = vec![];
+    let mut i = 0;
+    while i < order.len() {
+        let k = key(&pts[order[i] as usize]);
+        let mut j = i + 1;
+        while j < order.len() && key(&pts[order[j] as usize]) == k {
+            j += 1;
+        }
+        cells.insert(k, (i as u32, (j - i) as u32));
+        keys.push(k);
+        i = j;
+    }
+    let r2 = r * r;
+    let results: Vec<Vec<(u32, u32)>> = keys
+        .par_iter()
+        .map(|&k| {
+            let (s, n) = cells[&k];
+            let mut nb: Vec<((f32, f32, f32), (f32, f32, f32), u32, u32)> = Vec::with_capacity(125);
+            for dx in -2..=2 {
+                for dy in -2..=2 {
+                    for dz in -2..=2 {
+                        let kk = (k.0 + dx, k.1 + dy, k.2 + dz);
+                        if let Some(&(s2, n2)) = cells.get(&kk) {
+                            let mn = (kk.0 as f32 * cell, kk.1 as f32 * cell, kk.2 as f32 * cell);
+                            nb.push((mn, (mn.0 + cell, mn.1 + cell, mn.2 + cell), s2, n2));
+                        }
+                    }
+                }
+            }
+            let mut out = Vec::with_capacity(n as usize);
+            for &pi in &order[s as usize..(s + n) as usize] {
+                let q = pts[pi as usize];
+                let mut c = 0u32;
+                for &(mn, mx, s2, n2) in &nb {
+                    let dmin = |a: f32, lo: f32, hi: f32| if a < lo { lo - a } else if a > hi { a - hi } else { 0.0 };
+                    let dmax = |a: f32, lo: f32, hi: f32| (a - lo).abs().max((a - hi).abs());
+                    let near = dmin(q[0], mn.0, mx.0).powi(2) + dmin(q[1], mn.1, mx.1).powi(2) + dmin(q[2], mn.2, mx.2).powi(2);
+                    if near > r2 {
+                        continue;
+                    }
+                    // A margin keeps the shortcut exact under f32 rounding.
+                    let far = dmax(q[0], mn.0, mx.0).powi(2) + dmax(q[1], mn.1, mx.1).powi(2) + dmax(q[2], mn.2, mx.2).powi(2);
+                    if far < r2 * (1.0 - 1e-5) {
+                        c += n2;
+                        continue;
+                    }
+                    for &j in &order[s2 as usize..(s2 + n2) as usize] {
+                        let p = pts[j as usize];
+                        if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2) <= r2 {
+                            c += 1;
+                        }
+                    }
+                }
+                out.push((pi, c));
+            }
+            out
+        })
+        .collect();
+    let mut counts = vec![0u32; pts.len()];
+    for v in results {
+        for (i, c) in v {
+            counts[i as usize] = c;
+        }
+    }
+    counts
+}

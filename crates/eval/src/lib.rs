@@ -55,9 +55,8 @@ pub fn stats(v: &mut [f64]) -> Stats {
 
 /// Per-point surface density (points per m²) at radius `r`.
 pub fn density(c: &Cloud, r: f64) -> Vec<f64> {
-    let g = grid::Grid::new(&c.xyz, r as f32);
     let area = std::f64::consts::PI * r * r;
-    c.xyz.par_iter().map(|&p| g.count_within(p, r as f32) as f64 / area).collect()
+    grid::count_all_within(&c.xyz, r as f32).into_iter().map(|n| n as f64 / area).collect()
 }
 
 /// Per-point (unsigned, signed) distance to the model, searched up to `max_d`.
