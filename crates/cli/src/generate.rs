@@ -32,6 +32,9 @@ pub struct GenerateArgs {
     /// Override: equipment items per rack side.
     #[arg(long)]
     equipment: Option<u32>,
+    /// Override: rack sides with equipment (1 or 2).
+    #[arg(long)]
+    sides: Option<u32>,
     /// Override: scan positions.
     #[arg(long)]
     positions: Option<u32>,
@@ -51,6 +54,7 @@ pub fn params(size: &str, seed: u64, a: Option<&GenerateArgs>) -> Result<plantge
         p.pipes_per_tier = a.pipes_per_tier.unwrap_or(p.pipes_per_tier).clamp(1, 40);
         p.equipment_per_side = a.equipment.unwrap_or(p.equipment_per_side).clamp(0, 100);
         p.positions = a.positions.unwrap_or(p.positions).clamp(1, 10_000);
+        p.sides = a.sides.unwrap_or(p.sides).clamp(1, 2);
     }
     Ok(p)
 }

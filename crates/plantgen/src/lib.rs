@@ -58,6 +58,8 @@ pub struct PlantParams {
     pub pipes_per_tier: u32,
     /// Equipment items per rack side.
     pub equipment_per_side: u32,
+    /// Rack sides with equipment (1 or 2).
+    pub sides: u32,
     /// Scan positions to propose.
     pub positions: u32,
 }
@@ -71,7 +73,8 @@ impl PlantParams {
             Size::Large => (3, 18, 3, 10, 9, 16),
             Size::Paper => (3, 18, 3, 10, 9, 28),
         };
-        PlantParams { seed, racks, bays, tiers, pipes_per_tier: ppt, equipment_per_side: eq, positions: pos }
+        let sides = if size == Size::Small { 1 } else { 2 };
+        PlantParams { seed, racks, bays, tiers, pipes_per_tier: ppt, equipment_per_side: eq, sides, positions: pos }
     }
 }
 
@@ -326,7 +329,7 @@ pub fn generate(p: &PlantParams) -> Plant {
         }
         gen.systems.push((format!("Power distribution T{}", rk + 1), "ELECTRICAL".into(), tray_ids));
         // Equipment on both sides, connected to the lowest tier.
-        for side in [-1.0f64, 1.0] {
+        for side in [-1.0f64, 1.0].into_iter().take(p.sides.clamp(1, 2) as usize) {
             for e in 0..p.equipment_per_side {
                 let x = 3.0 + e as f64 * (rack_len - 6.0).max(1.0) / (p.equipment_per_side.max(2) - 1).max(1) as f64;
                 let x = (x / bay).floor() * bay + bay / 2.0;
