@@ -246,7 +246,7 @@ pub fn scan_station(
     cfg: &ScanConfig,
     station: &Station,
     time_offset: f64,
-    sink: &mut dyn FnMut(&[ScanPoint]) -> Result<(), io::IoError>,
+    sink: &mut (dyn FnMut(&[ScanPoint]) -> Result<(), io::IoError> + Send),
     progress: &(dyn Fn(u64) + Sync),
     cancel: &AtomicBool,
 ) -> Result<ScanStats, SimError> {
@@ -271,45 +271,73 @@ pub fn scan_station(
     let jobs = g.lines.div_ceil(lines_per_job);
     let batch = (rayon::current_num_threads() as u32 * 4).max(8);
     let mut stats = ScanStats { pulses: g.pulses(), ..Default::default() };
-    let mut j0 = 0;
-    while j0 < jobs {
-        if cancel.load(Ordering::Relaxed) {
-            return Err(SimError::Interrupted);
-        }
-        let j1 = (j0 + batch).min(jobs);
-        let results: Vec<(Vec<ScanPoint>, u64)> = (j0..j1)
-            .into_par_iter()
-            .map(|job| {
-                let mut out = Vec::new();
-                let mut rays = 0u64;
-                let mut hits = Vec::with_capacity(64);
-                let mut hints = vec![None; p.beam.rays.len()];
-                let l0 = job * lines_per_job;
-                let l1 = (l0 + lines_per_job).min(g.lines);
-                for line in l0..l1 {
-                    if cancel.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    for s in 0..g.samples {
-                        if let Some(pt) = p.pulse(line, s, &mut rays, &mut hits, &mut hints) {
-                            out.push(pt);
+    // The sink runs on its own thread, fed in job order through a bounded channel, so writing
+    // overlaps with ray casting; the order (and so the bytes written) does not change.
+    let outcome: Result<(), SimError> = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(4);
+        let writer = scope.spawn(move || -> Result<(), io::IoError> {
+            for pts in rx {
+                sink(&pts)?;
+            }
+            Ok(())
+        });
+        let mut j0 = 0;
+        let mut res: Result<(), SimError> = Ok(());
+        while j0 < jobs {
+            if cancel.load(Ordering::Relaxed) {
+                res = Err(SimError::Interrupted);
+                break;
+            }
+            let j1 = (j0 + batch).min(jobs);
+            let results: Vec<(Vec<ScanPoint>, u64)> = (j0..j1)
+                .into_par_iter()
+                .map(|job| {
+                    let mut out = Vec::new();
+                    let mut rays = 0u64;
+                    let mut hits = Vec::with_capacity(64);
+                    let mut hints = vec![None; p.beam.rays.len()];
+                    let l0 = job * lines_per_job;
+                    let l1 = (l0 + lines_per_job).min(g.lines);
+                    for line in l0..l1 {
+                        if cancel.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        for s in 0..g.samples {
+                            if let Some(pt) = p.pulse(line, s, &mut rays, &mut hits, &mut hints) {
+                                out.push(pt);
+                            }
                         }
                     }
+                    progress(((l1 - l0) * g.samples) as u64);
+                    (out, rays)
+                })
+                .collect();
+            if cancel.load(Ordering::Relaxed) {
+                res = Err(SimError::Interrupted);
+                break;
+            }
+            let mut closed = false;
+            for (pts, rays) in results {
+                stats.points += pts.len() as u64;
+                stats.rays += rays;
+                if tx.send(pts).is_err() {
+                    closed = true;
+                    break;
                 }
-                progress(((l1 - l0) * g.samples) as u64);
-                (out, rays)
-            })
-            .collect();
-        if cancel.load(Ordering::Relaxed) {
-            return Err(SimError::Interrupted);
+            }
+            if closed {
+                break;
+            }
+            j0 = j1;
         }
-        for (pts, rays) in results {
-            stats.points += pts.len() as u64;
-            stats.rays += rays;
-            sink(&pts)?;
+        drop(tx);
+        let w = writer.join().expect("the sink thread does not panic");
+        match (res, w) {
+            (_, Err(e)) => Err(SimError::Sink(e)),
+            (r, Ok(())) => r,
         }
-        j0 = j1;
-    }
+    });
+    outcome?;
     stats.seconds = t0.elapsed().as_secs_f64();
     Ok(stats)
 }
