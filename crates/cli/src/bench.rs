@@ -35,7 +35,12 @@ pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
     let (lx, ly, lz) = (60.0, 40.0, 15.0);
     let mut room = Mesh::default();
     room.push_box(DVec3::new(0.0, 0.0, 0.0), DVec3::new(lx, ly, lz));
-    els.push(import::Element { name: "hall".into(), label_source: "structure".into(), mesh: room, ..Default::default() });
+    els.push(import::Element {
+        name: "hall".into(),
+        label_source: "structure".into(),
+        mesh: room,
+        ..Default::default()
+    });
     let mut tris = 12;
     let mut i = 0;
     while tris < target_tris {
@@ -51,28 +56,61 @@ pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
             let (a, b) = if kind < 6 {
                 let y = 4.0 + rack as f64 * 8.0 + rng.uniform() * 3.0;
                 let x0 = rng.uniform() * 40.0;
-                (DVec3::new(x0, y, z), DVec3::new(x0 + 5.0 + rng.uniform() * 15.0, y, z))
+                (
+                    DVec3::new(x0, y, z),
+                    DVec3::new(x0 + 5.0 + rng.uniform() * 15.0, y, z),
+                )
             } else if kind == 6 {
                 let x = rng.uniform() * lx;
                 let y = rng.uniform() * ly;
-                (DVec3::new(x, y, 0.5), DVec3::new(x, y, 0.5 + 2.0 + rng.uniform() * 10.0))
+                (
+                    DVec3::new(x, y, 0.5),
+                    DVec3::new(x, y, 0.5 + 2.0 + rng.uniform() * 10.0),
+                )
             } else {
-                let p = DVec3::new(rng.uniform() * lx, rng.uniform() * ly, 1.0 + rng.uniform() * 12.0);
-                let d = DVec3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, 0.3 * (rng.uniform() - 0.5)).normalize() * (2.0 + rng.uniform() * 6.0);
+                let p = DVec3::new(
+                    rng.uniform() * lx,
+                    rng.uniform() * ly,
+                    1.0 + rng.uniform() * 12.0,
+                );
+                let d = DVec3::new(
+                    rng.uniform() - 0.5,
+                    rng.uniform() - 0.5,
+                    0.3 * (rng.uniform() - 0.5),
+                )
+                .normalize()
+                    * (2.0 + rng.uniform() * 6.0);
                 (p, p + d)
             };
             m.push_cylinder(a, b, r, seg);
-            els.push(import::Element { name: format!("pipe {i}"), label_source: "pipe".into(), mesh: m, ..Default::default() });
+            els.push(import::Element {
+                name: format!("pipe {i}"),
+                label_source: "pipe".into(),
+                mesh: m,
+                ..Default::default()
+            });
         } else {
             let c = DVec3::new(rng.uniform() * lx, rng.uniform() * ly, rng.uniform() * 12.0);
-            let s = DVec3::new(0.2 + rng.uniform() * 2.0, 0.2 + rng.uniform() * 2.0, 0.2 + rng.uniform() * 2.0);
+            let s = DVec3::new(
+                0.2 + rng.uniform() * 2.0,
+                0.2 + rng.uniform() * 2.0,
+                0.2 + rng.uniform() * 2.0,
+            );
             m.push_box(c, c + s);
-            els.push(import::Element { name: format!("box {i}"), label_source: "equipment".into(), mesh: m, ..Default::default() });
+            els.push(import::Element {
+                name: format!("box {i}"),
+                label_source: "equipment".into(),
+                mesh: m,
+                ..Default::default()
+            });
         }
         tris += els.last().map(|e| e.mesh.triangle_count()).unwrap_or(0);
         i += 1;
     }
-    import::Model { elements: els, ..Default::default() }
+    import::Model {
+        elements: els,
+        ..Default::default()
+    }
 }
 
 /// Runs `bench`.
@@ -94,17 +132,39 @@ pub fn run(a: BenchArgs) -> Result<()> {
         None => DVec3::new(b.center().x + 0.37, b.center().y + 0.21, b.min.z + 1.5),
     };
     let spec = scanner::load(&a.scanner)?;
-    let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution(a.resolution.clone()), None)?;
+    let grid = scanner::ScanGrid::resolve(
+        &spec,
+        &scanner::Timing::Resolution(a.resolution.clone()),
+        None,
+    )?;
     let mut cfg = sim::ScanConfig::new(spec, grid.clone(), 1);
     cfg.subrays = a.subrays;
-    let labels = sim::ElementLabels { label: vec![1; model.elements.len()], instance: (1..=model.elements.len() as u32).collect(), classes: vec![[1, 1, 1]; model.elements.len()] };
-    let station = sim::Station { index: 0, name: "bench".into(), position: pos, heading_deg: 0.0 };
+    let labels = sim::ElementLabels {
+        label: vec![1; model.elements.len()],
+        instance: (1..=model.elements.len() as u32).collect(),
+        classes: vec![[1, 1, 1]; model.elements.len()],
+    };
+    let station = sim::Station {
+        index: 0,
+        name: "bench".into(),
+        position: pos,
+        heading_deg: 0.0,
+    };
     let cancel = AtomicBool::new(false);
     let mut points = 0u64;
-    let stats = sim::scan_station(&scene, &labels, &cfg, &station, 0.0, &mut |p| {
-        points += p.len() as u64;
-        Ok(())
-    }, &|_| {}, &cancel)?;
+    let stats = sim::scan_station(
+        &scene,
+        &labels,
+        &cfg,
+        &station,
+        0.0,
+        &mut |p| {
+            points += p.len() as u64;
+            Ok(())
+        },
+        &|_| {},
+        &cancel,
+    )?;
     {
         // Diagnostics: raw central-ray hits of the grid.
         let o = scene.to_local(pos);
@@ -120,11 +180,33 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 }
             }
         }
-        println!("diagnostics (every 49th pulse): {miss} misses, {near} closer than the minimum range");
+        println!(
+            "diagnostics (every 49th pulse): {miss} misses, {near} closer than the minimum range"
+        );
     }
-    println!("model: {} elements, {} triangles (load/generate {:.2} s)", model.elements.len(), st.triangles, load_s);
-    println!("build: {:.3} s, {} references ({:.2}/triangle), {} nodes, {:.1} bytes/triangle", build_s, st.references, st.references as f64 / st.triangles.max(1) as f64, st.nodes, scene.memory_bytes() as f64 / st.triangles.max(1) as f64);
-    println!("scan: {} at {}, {} pulses, {} sub-rays, {} points, {:.2} s", a.scanner, a.resolution, stats.pulses, a.subrays, points, stats.seconds);
-    println!("speed: {:.3} M pulses/s, {:.3} M rays/s on {} threads", stats.pulses as f64 / stats.seconds / 1e6, stats.rays as f64 / stats.seconds / 1e6, threads);
+    println!(
+        "model: {} elements, {} triangles (load/generate {:.2} s)",
+        model.elements.len(),
+        st.triangles,
+        load_s
+    );
+    println!(
+        "build: {:.3} s, {} references ({:.2}/triangle), {} nodes, {:.1} bytes/triangle",
+        build_s,
+        st.references,
+        st.references as f64 / st.triangles.max(1) as f64,
+        st.nodes,
+        scene.memory_bytes() as f64 / st.triangles.max(1) as f64
+    );
+    println!(
+        "scan: {} at {}, {} pulses, {} sub-rays, {} points, {:.2} s",
+        a.scanner, a.resolution, stats.pulses, a.subrays, points, stats.seconds
+    );
+    println!(
+        "speed: {:.3} M pulses/s, {:.3} M rays/s on {} threads",
+        stats.pulses as f64 / stats.seconds / 1e6,
+        stats.rays as f64 / stats.seconds / 1e6,
+        threads
+    );
     Ok(())
 }

@@ -47,12 +47,25 @@ pub fn run(a: ClassifyArgs) -> Result<()> {
     let tax = crate::scan::load_taxonomy(a.taxonomy.as_deref())?;
     let model = import::load_allow_empty(&a.model, &import::ImportOptions::default())?;
     if let Some(g) = &a.explain {
-        let Some((i, e)) = model.elements.iter().enumerate().find(|(_, e)| e.attributes.get("guid") == Some(g) || &e.source_id == g || &e.name == g) else {
-            bail!("no element with GlobalId/id/name '{g}' in {}", a.model.display());
+        let Some((i, e)) = model.elements.iter().enumerate().find(|(_, e)| {
+            e.attributes.get("guid") == Some(g) || &e.source_id == g || &e.name == g
+        }) else {
+            bail!(
+                "no element with GlobalId/id/name '{g}' in {}",
+                a.model.display()
+            );
         };
         let l = tax.classify(&model);
         let inst = &l.instances[i];
-        println!("element {} '{}' ({})", g, e.name, e.attributes.get("ifc_class").map(String::as_str).unwrap_or("-"));
+        println!(
+            "element {} '{}' ({})",
+            g,
+            e.name,
+            e.attributes
+                .get("ifc_class")
+                .map(String::as_str)
+                .unwrap_or("-")
+        );
         for line in tax.explain(e) {
             println!("  {line}");
         }
@@ -76,9 +89,18 @@ pub fn run(a: ClassifyArgs) -> Result<()> {
             c.1 += model.elements[i].mesh.triangle_count();
         }
         println!("level {level}:");
-        println!("  {:<6} {:<32} {:>9} {:>11}", "id", "class", "elements", "triangles");
+        println!(
+            "  {:<6} {:<32} {:>9} {:>11}",
+            "id", "class", "elements", "triangles"
+        );
         for (id, (n, t)) in counts {
-            println!("  {:<6} {:<32} {:>9} {:>11}", id, tax.class_name(level, id).unwrap_or("?"), n, t);
+            println!(
+                "  {:<6} {:<32} {:>9} {:>11}",
+                id,
+                tax.class_name(level, id).unwrap_or("?"),
+                n,
+                t
+            );
         }
     }
     let mut by_rule: BTreeMap<&str, usize> = BTreeMap::new();
@@ -92,13 +114,22 @@ pub fn run(a: ClassifyArgs) -> Result<()> {
     if l.decisions.is_empty() {
         println!("unmatched: none (every element matched a rule)");
     } else {
-        println!("unmatched: {} elements matched no rule; classified by shape, grouped by name pattern:", l.decisions.len());
+        println!(
+            "unmatched: {} elements matched no rule; classified by shape, grouped by name pattern:",
+            l.decisions.len()
+        );
         let mut groups: BTreeMap<String, Vec<&taxonomy::Decision>> = BTreeMap::new();
         for d in &l.decisions {
             groups.entry(pattern(&d.name)).or_default().push(d);
         }
         for (p, ds) in groups {
-            println!("  {:>6} x '{}' -> {} (e.g. {:?})", ds.len(), p, ds[0].class, ds[0].guess);
+            println!(
+                "  {:>6} x '{}' -> {} (e.g. {:?})",
+                ds.len(),
+                p,
+                ds[0].class,
+                ds[0].guess
+            );
         }
         println!("write rules for these patterns in a taxonomy file (see `bim2scan classify --print-default`).");
     }

@@ -23,7 +23,12 @@ pub fn run(a: ConvertArgs) -> Result<()> {
     let model = import::load(&a.model, &import::ImportOptions::default())?;
     let tax = crate::scan::load_taxonomy(a.taxonomy.as_deref())?;
     let l = tax.classify(&model);
-    let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = a
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let bytes: Vec<u8> = match ext.as_str() {
         "ply" => ply(&model, &l),
         "obj" => obj(&model, &l, &tax).into_bytes(),
@@ -31,7 +36,12 @@ pub fn run(a: ConvertArgs) -> Result<()> {
         _ => bail!("{}: output must end in .ply, .obj or .glb", a.out.display()),
     };
     io::write_atomic(&a.out, &bytes)?;
-    println!("{}: {} elements, {} triangles", a.out.display(), model.elements.len(), model.triangle_count());
+    println!(
+        "{}: {} elements, {} triangles",
+        a.out.display(),
+        model.elements.len(),
+        model.triangle_count()
+    );
     Ok(())
 }
 
@@ -73,14 +83,29 @@ fn obj(m: &import::Model, l: &taxonomy::Labelling, tax: &taxonomy::Taxonomy) -> 
     let mut base = 1usize;
     for (i, e) in m.elements.iter().enumerate() {
         let c = l.element_classes(i);
-        let name = format!("{} [{}]", e.name, e.attributes.get("guid").unwrap_or(&e.source_id)).replace(['\n', '\r'], " ");
+        let name = format!(
+            "{} [{}]",
+            e.name,
+            e.attributes.get("guid").unwrap_or(&e.source_id)
+        )
+        .replace(['\n', '\r'], " ");
         let _ = writeln!(s, "o {name}");
         for p in &e.mesh.positions {
             let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
         }
-        let _ = writeln!(s, "usemtl {}", tax.class_name(2, c[1]).unwrap_or("unlabelled"));
+        let _ = writeln!(
+            s,
+            "usemtl {}",
+            tax.class_name(2, c[1]).unwrap_or("unlabelled")
+        );
         for t in &e.mesh.indices {
-            let _ = writeln!(s, "f {} {} {}", t[0] as usize + base, t[1] as usize + base, t[2] as usize + base);
+            let _ = writeln!(
+                s,
+                "f {} {} {}",
+                t[0] as usize + base,
+                t[1] as usize + base,
+                t[2] as usize + base
+            );
         }
         base += e.mesh.positions.len();
     }
@@ -103,7 +128,9 @@ fn glb(m: &import::Model, l: &taxonomy::Labelling) -> Result<Vec<u8>> {
                 bin.extend_from_slice(&q[k].to_le_bytes());
             }
         }
-        views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}));
+        views.push(
+            json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}),
+        );
         accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5126, "count": e.mesh.positions.len(), "type": "VEC3", "min": mn, "max": mx}));
         let ioff = bin.len();
         for t in &e.mesh.indices {

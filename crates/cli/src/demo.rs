@@ -30,7 +30,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let plant = plantgen::generate(&params);
     let ifc_path = a.out.join("plant.ifc");
     io::write_atomic(&ifc_path, plant.ifc.as_bytes())?;
-    io::write_atomic(&a.out.join("plant.survey.toml"), plantgen::survey_toml(&plant, "plant.ifc", &a.resolution, a.seed).as_bytes())?;
+    io::write_atomic(
+        &a.out.join("plant.survey.toml"),
+        plantgen::survey_toml(&plant, "plant.ifc", &a.resolution, a.seed).as_bytes(),
+    )?;
     let model = import::load(&ifc_path, &import::ImportOptions::default())?;
     println!(
         "bim2scan demo: generated plant {} ({} elements, {} triangles), FARO Focus S 150 at {}, {} positions",
@@ -45,7 +48,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .positions
         .iter()
         .enumerate()
-        .map(|(i, p)| sim::Station { index: i as u32, name: p.name.clone(), position: p.xyz, heading_deg: 0.0 })
+        .map(|(i, p)| sim::Station {
+            index: i as u32,
+            name: p.name.clone(),
+            position: p.xyz,
+            heading_deg: 0.0,
+        })
         .collect();
     let scans = a.out.join("scans");
     let plan = Plan {
@@ -71,8 +79,22 @@ pub fn run(a: DemoArgs) -> Result<()> {
     print_summary(&s);
     // 2. Evaluate the clouds against the model.
     let clouds: Vec<PathBuf> = s.scans.iter().map(|x| x.1.clone()).collect();
-    let report = crate::eval::evaluate(&crate::eval::EvalRequest { clouds, model: Some(model), reference: None, radius: 0.05, coverage_distance: 0.01, out: a.out.join("report"), labels: Some(scans.join("labels.json")) })?;
+    let report = crate::eval::evaluate(&crate::eval::EvalRequest {
+        clouds,
+        model: Some(model),
+        reference: None,
+        radius: 0.05,
+        coverage_distance: 0.01,
+        out: a.out.join("report"),
+        labels: Some(scans.join("labels.json")),
+    })?;
     println!("evaluation: {}", report.display());
-    println!("done in {:.1} s. Scans: {}, labels: {}/labels.json, report: {}", t0.elapsed().as_secs_f64(), scans.display(), scans.display(), report.display());
+    println!(
+        "done in {:.1} s. Scans: {}, labels: {}/labels.json, report: {}",
+        t0.elapsed().as_secs_f64(),
+        scans.display(),
+        scans.display(),
+        report.display()
+    );
     Ok(())
 }

@@ -44,9 +44,22 @@ pub fn run(a: EvalArgs) -> Result<()> {
         Some(m) => Some(import::load(m, &import::ImportOptions::default())?),
         None => None,
     };
-    let labels = a.labels.clone().or_else(|| a.clouds[0].parent().map(|d| d.join("labels.json")).filter(|p| p.exists()));
+    let labels = a.labels.clone().or_else(|| {
+        a.clouds[0]
+            .parent()
+            .map(|d| d.join("labels.json"))
+            .filter(|p| p.exists())
+    });
     let t0 = std::time::Instant::now();
-    let report = evaluate(&EvalRequest { clouds: a.clouds.clone(), model, reference: a.reference.clone(), radius: a.radius, coverage_distance: a.coverage_distance, out: a.out.clone(), labels })?;
+    let report = evaluate(&EvalRequest {
+        clouds: a.clouds.clone(),
+        model,
+        reference: a.reference.clone(),
+        radius: a.radius,
+        coverage_distance: a.coverage_distance,
+        out: a.out.clone(),
+        labels,
+    })?;
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(a.out.join("metrics.json"))?)?;
     for c in m["clouds"].as_array().into_iter().flatten() {
         println!(
@@ -55,12 +68,23 @@ pub fn run(a: EvalArgs) -> Result<()> {
             c["points"],
             c["density"]["median"].as_f64().unwrap_or(0.0),
             a.radius,
-            c["distance_to_model"]["median"].as_f64().map(|x| format!("{x:.2e} m")).unwrap_or_else(|| "-".into())
+            c["distance_to_model"]["median"]
+                .as_f64()
+                .map(|x| format!("{x:.2e} m"))
+                .unwrap_or_else(|| "-".into())
         );
     }
     if let Some(s) = m["coverage"]["share"].as_f64() {
-        println!("coverage: {:.1} % of the model surface within {} m", 100.0 * s, a.coverage_distance);
+        println!(
+            "coverage: {:.1} % of the model surface within {} m",
+            100.0 * s,
+            a.coverage_distance
+        );
     }
-    println!("report: {} (metrics.json, report.md beside it), {:.1} s", report.display(), t0.elapsed().as_secs_f64());
+    println!(
+        "report: {} (metrics.json, report.md beside it), {:.1} s",
+        report.display(),
+        t0.elapsed().as_secs_f64()
+    );
     Ok(())
 }

@@ -62,17 +62,39 @@ pub fn params(size: &str, seed: u64, a: Option<&GenerateArgs>) -> Result<plantge
 /// Runs `generate`.
 pub fn run(a: GenerateArgs) -> Result<()> {
     if a.what != "plant" {
-        anyhow::bail!("unknown generator '{}': only `bim2scan generate plant` exists", a.what);
+        anyhow::bail!(
+            "unknown generator '{}': only `bim2scan generate plant` exists",
+            a.what
+        );
     }
     let p = params(&a.size, a.seed, Some(&a))?;
     let plant = plantgen::generate(&p);
-    io::write_atomic(&a.out, plant.ifc.as_bytes()).with_context(|| format!("writing {}", a.out.display()))?;
-    let stem = a.out.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "plant".into());
+    io::write_atomic(&a.out, plant.ifc.as_bytes())
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    let stem = a
+        .out
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "plant".into());
     let survey = a.out.with_file_name(format!("{stem}.survey.toml"));
-    let file_name = a.out.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    io::write_atomic(&survey, plantgen::survey_toml(&plant, &file_name, &a.resolution, a.seed).as_bytes())?;
+    let file_name = a
+        .out
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    io::write_atomic(
+        &survey,
+        plantgen::survey_toml(&plant, &file_name, &a.resolution, a.seed).as_bytes(),
+    )?;
     let n: usize = plant.counts.values().sum();
-    println!("{}: {} products ({:?}), {} scan positions; survey {}", a.out.display(), n, p, plant.positions.len(), survey.display());
+    println!(
+        "{}: {} products ({:?}), {} scan positions; survey {}",
+        a.out.display(),
+        n,
+        p,
+        plant.positions.len(),
+        survey.display()
+    );
     for (c, k) in &plant.counts {
         println!("  {c:<28} {k:>7}");
     }

@@ -57,12 +57,20 @@ pub fn element_json(e: &import::Element) -> serde_json::Value {
 /// Runs `inspect`.
 pub fn run(a: InspectArgs) -> Result<()> {
     let t0 = Instant::now();
-    let opts = import::ImportOptions { up: a.up.parse()?, scale: a.scale, curve_quality: a.curve_quality.parse()? };
+    let opts = import::ImportOptions {
+        up: a.up.parse()?,
+        scale: a.scale,
+        curve_quality: a.curve_quality.parse()?,
+    };
     let model = import::load_allow_empty(&a.model, &opts)?;
     let secs = t0.elapsed().as_secs_f64();
     let mut table: BTreeMap<String, (usize, usize, f64, usize)> = BTreeMap::new();
     for e in &model.elements {
-        let c = e.attributes.get("ifc_class").cloned().unwrap_or_else(|| e.label_source.clone());
+        let c = e
+            .attributes
+            .get("ifc_class")
+            .cloned()
+            .unwrap_or_else(|| e.label_source.clone());
         let r = table.entry(c).or_default();
         r.0 += 1;
         r.1 += e.mesh.triangle_count();
@@ -71,8 +79,17 @@ pub fn run(a: InspectArgs) -> Result<()> {
     for f in &model.failures {
         table.entry(f.ifc_class.clone()).or_default().3 += 1;
     }
-    println!("{}: {} elements, {} triangles, loaded in {:.2} s", a.model.display(), model.elements.len(), model.triangle_count(), secs);
-    println!("{:<36} {:>8} {:>10} {:>12} {:>8}", "class", "count", "triangles", "area m2", "skipped");
+    println!(
+        "{}: {} elements, {} triangles, loaded in {:.2} s",
+        a.model.display(),
+        model.elements.len(),
+        model.triangle_count(),
+        secs
+    );
+    println!(
+        "{:<36} {:>8} {:>10} {:>12} {:>8}",
+        "class", "count", "triangles", "area m2", "skipped"
+    );
     for (c, (n, t, ar, f)) in &table {
         println!("{:<36} {:>8} {:>10} {:>12.2} {:>8}", c, n, t, ar, f);
     }
@@ -91,8 +108,15 @@ pub fn run(a: InspectArgs) -> Result<()> {
     }
     if let Some(p) = a.elements {
         let els: Vec<_> = model.elements.iter().map(element_json).collect();
-        let fails: Vec<_> = model.failures.iter().map(|f| json!({"guid": f.guid, "ifc_class": f.ifc_class, "reason": f.reason})).collect();
-        io::write_json(&p, &json!({"source": a.model.display().to_string(), "seconds": secs, "elements": els, "failed": fails}))?;
+        let fails: Vec<_> = model
+            .failures
+            .iter()
+            .map(|f| json!({"guid": f.guid, "ifc_class": f.ifc_class, "reason": f.reason}))
+            .collect();
+        io::write_json(
+            &p,
+            &json!({"source": a.model.display().to_string(), "seconds": secs, "elements": els, "failed": fails}),
+        )?;
         println!("elements written to {}", p.display());
     }
     Ok(())

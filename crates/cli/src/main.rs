@@ -61,7 +61,9 @@ fn main() -> ExitCode {
             eprintln!("error: --threads must be at least 1");
             return ExitCode::from(2);
         }
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
     }
     let r = match cli.cmd {
         Cmd::Scan(a) => scan::run(a),
@@ -77,7 +79,9 @@ fn main() -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            if e.downcast_ref::<sim::SimError>().is_some_and(|s| matches!(s, sim::SimError::Interrupted)) {
+            if e.downcast_ref::<sim::SimError>()
+                .is_some_and(|s| matches!(s, sim::SimError::Interrupted))
+            {
                 eprintln!("interrupted: unfinished files were removed");
                 return ExitCode::from(130);
             }

@@ -100,7 +100,10 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     let sf = match &a.survey {
         Some(p) => {
             if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) {
-                bail!("{}: HELIOS++ XML surveys are not supported yet; use a bim2scan survey TOML", p.display());
+                bail!(
+                    "{}: HELIOS++ XML surveys are not supported yet; use a bim2scan survey TOML",
+                    p.display()
+                );
             }
             SurveyFile::load(p)?
         }
@@ -108,7 +111,8 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     };
     let mut models: Vec<ModelInput> = Vec::new();
     let cli_up: Option<import::UpAxis> = a.up.as_deref().map(str::parse).transpose()?;
-    let cli_cq: Option<import::CurveQuality> = a.curve_quality.as_deref().map(str::parse).transpose()?;
+    let cli_cq: Option<import::CurveQuality> =
+        a.curve_quality.as_deref().map(str::parse).transpose()?;
     if a.models.is_empty() {
         for m in &sf.model {
             let up = match (&cli_up, &m.up) {
@@ -116,7 +120,9 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
                 (None, Some(u)) => u.parse()?,
                 _ => import::UpAxis::Z,
             };
-            models.push(ModelInput { path: m.path.clone().into(), opts: import::ImportOptions {
+            models.push(ModelInput {
+                path: m.path.clone().into(),
+                opts: import::ImportOptions {
                     up,
                     scale: a.scale.or(m.scale).unwrap_or(1.0),
                     curve_quality: match (cli_cq, &m.curve_quality) {
@@ -129,19 +135,37 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         }
     } else {
         for p in &a.models {
-            models.push(ModelInput { path: p.clone(), opts: import::ImportOptions { up: cli_up.unwrap_or_default(), scale: a.scale.unwrap_or(1.0), curve_quality: cli_cq.unwrap_or_default() } });
+            models.push(ModelInput {
+                path: p.clone(),
+                opts: import::ImportOptions {
+                    up: cli_up.unwrap_or_default(),
+                    scale: a.scale.unwrap_or(1.0),
+                    curve_quality: cli_cq.unwrap_or_default(),
+                },
+            });
         }
     }
     if models.is_empty() {
         bail!("no model given: use --model FILE or a survey file with [[model]] entries");
     }
     let sc = &sf.scanner;
-    let scanner_name = a.scanner.clone().or_else(|| sc.file.clone()).or_else(|| sc.preset.clone()).unwrap_or_else(|| "faro-focus-s150".into());
+    let scanner_name = a
+        .scanner
+        .clone()
+        .or_else(|| sc.file.clone())
+        .or_else(|| sc.preset.clone())
+        .unwrap_or_else(|| "faro-focus-s150".into());
     let spec = scanner::load(&scanner_name)?;
     let pf = a.pulse_freq.or(sc.pulse_freq_hz);
     let sfq = a.scan_freq.or(sc.scan_freq_hz);
     let hr = a.head_rotation.or(sc.head_rotate_deg_s);
-    let resolution = a.resolution.clone().or_else(|| if a.pulse_freq.is_some() { None } else { sc.resolution.clone() });
+    let resolution = a.resolution.clone().or_else(|| {
+        if a.pulse_freq.is_some() {
+            None
+        } else {
+            sc.resolution.clone()
+        }
+    });
     let timing = match (resolution, pf, sfq, hr) {
         (Some(r), None, None, None) => scanner::Timing::Resolution(r),
         (None, Some(p), Some(s), Some(h)) => scanner::Timing::Rates { pulse_freq_hz: p, scan_freq_hz: s, head_rotate_deg_s: h },
@@ -156,12 +180,22 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     let mut stations = Vec::new();
     if a.positions.is_empty() {
         for (i, p) in sf.position.iter().enumerate() {
-            stations.push(sim::Station { index: i as u32, name: p.name.clone().unwrap_or_else(|| format!("scan_{i:03}")), position: geom::DVec3::from_array(p.xyz), heading_deg: p.heading_deg });
+            stations.push(sim::Station {
+                index: i as u32,
+                name: p.name.clone().unwrap_or_else(|| format!("scan_{i:03}")),
+                position: geom::DVec3::from_array(p.xyz),
+                heading_deg: p.heading_deg,
+            });
         }
     } else {
         for (i, s) in a.positions.iter().enumerate() {
             let (pos, h) = parse_position(s)?;
-            stations.push(sim::Station { index: i as u32, name: format!("scan_{i:03}"), position: pos, heading_deg: h });
+            stations.push(sim::Station {
+                index: i as u32,
+                name: format!("scan_{i:03}"),
+                position: pos,
+                heading_deg: h,
+            });
         }
     }
     if stations.is_empty() {
@@ -170,13 +204,28 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     if stations.len() > u16::MAX as usize {
         bail!("at most {} positions per survey", u16::MAX);
     }
-    let format: io::Format = a.format.clone().or(sf.format.clone()).unwrap_or_else(|| "las".into()).parse()?;
-    let out = a.out.clone().or(sf.out.clone().map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("scans"));
-    let tax_path = a.taxonomy.clone().or(sf.taxonomy.clone().map(PathBuf::from));
+    let format: io::Format = a
+        .format
+        .clone()
+        .or(sf.format.clone())
+        .unwrap_or_else(|| "las".into())
+        .parse()?;
+    let out = a
+        .out
+        .clone()
+        .or(sf.out.clone().map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("scans"));
+    let tax_path = a
+        .taxonomy
+        .clone()
+        .or(sf.taxonomy.clone().map(PathBuf::from));
     let taxonomy = load_taxonomy(tax_path.as_deref())?;
     let label_level = a.label_level.or(sf.label_level).unwrap_or(2);
     let split_level = a.split_level.or(sf.split_level);
-    for (n, v) in [("label level", Some(label_level)), ("split level", split_level)] {
+    for (n, v) in [
+        ("label level", Some(label_level)),
+        ("split level", split_level),
+    ] {
         if let Some(v) = v {
             if !(1..=3).contains(&v) {
                 bail!("{n} must be 1, 2 or 3, got {v}");
@@ -193,14 +242,29 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         pulse_rate_hz: a.pulse_rate.or(sc.pulse_rate_hz),
         hfov_deg: a.hfov.or(sc.hfov_deg),
         subrays,
-        realism: a.realism.clone().or(sf.realism.clone()).map(|s| s.parse()).transpose()?.unwrap_or(Realism::Scanner),
-        ideal: a.ideal || sf.ideal.unwrap_or(false) || a.realism.as_deref().or(sf.realism.as_deref()).is_some_and(|r| r.eq_ignore_ascii_case("none")),
+        realism: a
+            .realism
+            .clone()
+            .or(sf.realism.clone())
+            .map(|s| s.parse())
+            .transpose()?
+            .unwrap_or(Realism::Scanner),
+        ideal: a.ideal
+            || sf.ideal.unwrap_or(false)
+            || a.realism
+                .as_deref()
+                .or(sf.realism.as_deref())
+                .is_some_and(|r| r.eq_ignore_ascii_case("none")),
         seed: a.seed.or(sf.seed).unwrap_or(0),
         format,
         out,
-        merged: a.merged || sf.merged.unwrap_or(false) || a.subsample_voxel.or(sf.subsample_voxel).is_some(),
+        merged: a.merged
+            || sf.merged.unwrap_or(false)
+            || a.subsample_voxel.or(sf.subsample_voxel).is_some(),
         subsample_voxel: match a.subsample_voxel.or(sf.subsample_voxel) {
-            Some(v) if !(v > 0.0 && v.is_finite()) => bail!("--subsample-voxel must be a positive size in metres, got {v}"),
+            Some(v) if !(v > 0.0 && v.is_finite()) => {
+                bail!("--subsample-voxel must be a positive size in metres, got {v}")
+            }
             v => v,
         },
         stations,
@@ -222,7 +286,12 @@ pub fn run(a: ScanArgs) -> Result<()> {
     if model.warnings.len() > 20 {
         eprintln!("warning: … {} more warnings", model.warnings.len() - 20);
     }
-    eprintln!("loaded {} elements, {} triangles in {:.2} s", model.elements.len(), model.triangle_count(), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "loaded {} elements, {} triangles in {:.2} s",
+        model.elements.len(),
+        model.triangle_count(),
+        t0.elapsed().as_secs_f64()
+    );
     let summary = execute(&p, &model)?;
     print_summary(&summary);
     Ok(())
@@ -254,7 +323,12 @@ pub fn print_summary(s: &Summary) {
     let mut v: Vec<_> = s.class_points.iter().collect();
     v.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
     for (name, n) in v {
-        println!("  {:<32} {:>12} {:>6.2} %", name, n, 100.0 * *n as f64 / s.points.max(1) as f64);
+        println!(
+            "  {:<32} {:>12} {:>6.2} %",
+            name,
+            n,
+            100.0 * *n as f64 / s.points.max(1) as f64
+        );
     }
     println!("outputs in {}", s.out.display());
 }
@@ -291,7 +365,14 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut realism_json = json!({"mode": p.realism});
     let model = if p.realism == Realism::Full {
         let clear: Vec<geom::DVec3> = p.stations.iter().map(|s| s.position).collect();
-        let (m2, kept, rep) = taxonomy::asbuilt::as_built(model, &labelling, &p.taxonomy, &taxonomy::asbuilt::AsBuiltParams::default(), p.seed, &clear);
+        let (m2, kept, rep) = taxonomy::asbuilt::as_built(
+            model,
+            &labelling,
+            &p.taxonomy,
+            &taxonomy::asbuilt::AsBuiltParams::default(),
+            p.seed,
+            &clear,
+        );
         eprintln!("as-built deviation: {} elements moved (RMS {:.1} mm), {} removed, {} clutter objects added", rep.moved, rep.rms_translation_m * 1e3, rep.removed, rep.clutter);
         realism_json["as_built"] = json!({"report": rep, "params": taxonomy::asbuilt::AsBuiltParams::default(), "kept_elements": kept.len(), "model": "as_built.ply"});
         as_built_model = m2;
@@ -307,9 +388,15 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         }
     }
     let labels = sim::ElementLabels {
-        label: (0..model.elements.len()).map(|i| labelling.element_label(i)).collect(),
-        instance: (0..model.elements.len()).map(|i| labelling.element_instance(i)).collect(),
-        classes: (0..model.elements.len()).map(|i| labelling.element_classes(i)).collect(),
+        label: (0..model.elements.len())
+            .map(|i| labelling.element_label(i))
+            .collect(),
+        instance: (0..model.elements.len())
+            .map(|i| labelling.element_instance(i))
+            .collect(),
+        classes: (0..model.elements.len())
+            .map(|i| labelling.element_classes(i))
+            .collect(),
     };
     let tb = Instant::now();
     let scene = scene::Scene::build(model);
@@ -323,9 +410,13 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         tb.elapsed().as_secs_f64()
     );
     eprintln!("{}", crate::scanners::describe_grid(&p.spec, &grid));
-    std::fs::create_dir_all(&p.out).with_context(|| format!("cannot create output directory {}", p.out.display()))?;
+    std::fs::create_dir_all(&p.out)
+        .with_context(|| format!("cannot create output directory {}", p.out.display()))?;
     if p.realism == Realism::Full {
-        io::write_atomic(&p.out.join("as_built.ply"), &crate::convert::ply(model, &labelling))?;
+        io::write_atomic(
+            &p.out.join("as_built.ply"),
+            &crate::convert::ply(model, &labelling),
+        )?;
     }
     let mut registration = vec![];
     let mut cfg = sim::ScanConfig::new(p.spec.clone(), grid.clone(), p.seed);
@@ -336,7 +427,16 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut merged = if p.merged {
         let first = p.stations[0].position;
-        Some(io::create_sink(p.format, &p.out.join(format!("merged.{ext}")), &io::SinkHeader { offset: first.round(), scale: 1e-5, source_id: 0, pose: None })?)
+        Some(io::create_sink(
+            p.format,
+            &p.out.join(format!("merged.{ext}")),
+            &io::SinkHeader {
+                offset: first.round(),
+                scale: 1e-5,
+                source_id: 0,
+                pose: None,
+            },
+        )?)
     } else {
         None
     };
@@ -353,18 +453,42 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut total = 0u64;
     for s in &p.stations {
         let file = p.out.join(format!("scan_{:03}.{ext}", s.index));
-        let mut sink = io::create_sink(p.format, &file, &io::SinkHeader { offset: s.position.round(), scale: 1e-5, source_id: s.index as u16, pose: Some((s.position, s.heading_deg)) })?;
+        let mut sink = io::create_sink(
+            p.format,
+            &file,
+            &io::SinkHeader {
+                offset: s.position.round(),
+                scale: 1e-5,
+                source_id: s.index as u16,
+                pose: Some((s.position, s.heading_deg)),
+            },
+        )?;
         let pb = ProgressBar::new(grid.pulses());
-        pb.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta}").expect("valid template").progress_chars("=> "));
+        pb.set_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
         pb.set_prefix(s.name.clone());
         let mut merr: Option<io::IoError> = None;
         // Registration error of this scan (pose noise), applied to its points: σ 2 mm, 0.005° tilt, 0.01° heading.
         let reg = if p.realism == Realism::Full {
             let mut r = geom::Rng::new(geom::mix64(p.seed ^ 0x4E6_1571 ^ s.index as u64));
             let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * 0.002;
-            let (ax, ay, az) = ((r.normal() * 0.005).to_radians(), (r.normal() * 0.005).to_radians(), (r.normal() * 0.01).to_radians());
+            let (ax, ay, az) = (
+                (r.normal() * 0.005).to_radians(),
+                (r.normal() * 0.005).to_radians(),
+                (r.normal() * 0.01).to_radians(),
+            );
             registration.push(json!({"scan": s.index, "translation_m": t.to_array(), "rotation_deg": [ax.to_degrees(), ay.to_degrees(), az.to_degrees()]}));
-            Some((geom::DMat3::from_rotation_z(az) * geom::DMat3::from_rotation_y(ay) * geom::DMat3::from_rotation_x(ax), t))
+            Some((
+                geom::DMat3::from_rotation_z(az)
+                    * geom::DMat3::from_rotation_y(ay)
+                    * geom::DMat3::from_rotation_x(ax),
+                t,
+            ))
         } else {
             None
         };
@@ -394,12 +518,24 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 if let (Some(level), Some(dir)) = (p.split_level, &split_dir) {
                     let mut groups: BTreeMap<u16, Vec<io::ScanPoint>> = BTreeMap::new();
                     for q in pts {
-                        groups.entry(q.classes[(level - 1) as usize]).or_default().push(*q);
+                        groups
+                            .entry(q.classes[(level - 1) as usize])
+                            .or_default()
+                            .push(*q);
                     }
                     for (c, g) in groups {
                         if !split.contains_key(&c) {
                             let name = p.taxonomy.class_name(level, c).unwrap_or("unlabelled");
-                            match io::create_sink(p.format, &dir.join(format!("{name}.{ext}")), &io::SinkHeader { offset: p.stations[0].position.round(), scale: 1e-5, source_id: 0, pose: None }) {
+                            match io::create_sink(
+                                p.format,
+                                &dir.join(format!("{name}.{ext}")),
+                                &io::SinkHeader {
+                                    offset: p.stations[0].position.round(),
+                                    scale: 1e-5,
+                                    source_id: 0,
+                                    pose: None,
+                                },
+                            ) {
                                 Ok(sk) => {
                                     split.insert(c, sk);
                                 }
@@ -421,7 +557,13 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                         Some(v) => {
                             let kept: Vec<io::ScanPoint> = pts
                                 .iter()
-                                .filter(|q| voxels.insert(((q.position.x / v).floor() as i64, (q.position.y / v).floor() as i64, (q.position.z / v).floor() as i64)))
+                                .filter(|q| {
+                                    voxels.insert((
+                                        (q.position.x / v).floor() as i64,
+                                        (q.position.y / v).floor() as i64,
+                                        (q.position.z / v).floor() as i64,
+                                    ))
+                                })
                                 .copied()
                                 .collect();
                             m.write(&kept)
@@ -454,7 +596,13 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             "points": sum.points,
             "rays": stats.rays,
         }));
-        scans.push((s.name.clone(), file, sum.points, stats.pulses, stats.seconds));
+        scans.push((
+            s.name.clone(),
+            file,
+            sum.points,
+            stats.pulses,
+            stats.seconds,
+        ));
     }
     let merged_json = match merged {
         Some(m) => {
@@ -474,7 +622,11 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut inputs = Vec::new();
     for src in &model.sources {
         let path = Path::new(&src.path);
-        let sha = if path.exists() { Some(io::sha256_file(path)?) } else { None };
+        let sha = if path.exists() {
+            Some(io::sha256_file(path)?)
+        } else {
+            None
+        };
         inputs.push(json!({"path": src.path, "bytes": src.bytes, "sha256": sha}));
     }
     let (sv, sh) = grid.spacing_at(10.0);
@@ -511,12 +663,39 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         .iter()
         .map(|(&id, &n)| {
             let c = p.taxonomy.class(1, id);
-            (c.map(|c| c.name.clone()).unwrap_or_else(|| "unlabelled".into()), 100.0 * n as f64 / total_pts, c.map(|c| c.color.clone()).unwrap_or_else(|| "#808080".into()))
+            (
+                c.map(|c| c.name.clone())
+                    .unwrap_or_else(|| "unlabelled".into()),
+                100.0 * n as f64 / total_pts,
+                c.map(|c| c.color.clone())
+                    .unwrap_or_else(|| "#808080".into()),
+            )
         })
         .collect();
-    if let Err(e) = eval::plot::bars(&p.out.join("class_split_l1.png"), "Class split of the scans (L1 craft)", "% of points", &bars) {
+    if let Err(e) = eval::plot::bars(
+        &p.out.join("class_split_l1.png"),
+        "Class split of the scans (L1 craft)",
+        "% of points",
+        &bars,
+    ) {
         eprintln!("warning: could not draw class_split_l1.png: {e}");
     }
-    let class_points = class_counts.into_iter().map(|(id, n)| (labelling.class_name(1, id).unwrap_or("unlabelled").to_string(), n)).collect();
-    Ok(Summary { out: p.out.clone(), scans, class_points, points: total })
+    let class_points = class_counts
+        .into_iter()
+        .map(|(id, n)| {
+            (
+                labelling
+                    .class_name(1, id)
+                    .unwrap_or("unlabelled")
+                    .to_string(),
+                n,
+            )
+        })
+        .collect();
+    Ok(Summary {
+        out: p.out.clone(),
+        scans,
+        class_points,
+        points: total,
+    })
 }

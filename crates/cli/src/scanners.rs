@@ -72,9 +72,14 @@ pub fn run(a: ScannersArgs) -> Result<()> {
                 }
                 return Ok(());
             }
-            let res = a.resolution.unwrap_or_else(|| spec.default_resolution.clone());
+            let res = a
+                .resolution
+                .unwrap_or_else(|| spec.default_resolution.clone());
             let g = ScanGrid::resolve(&spec, &Timing::Resolution(res.clone()), a.pulse_rate)?;
-            println!("{} — {}\nsource: {}\nresolution: {}", spec.name, spec.description, spec.source, res);
+            println!(
+                "{} — {}\nsource: {}\nresolution: {}",
+                spec.name, spec.description, spec.source, res
+            );
             println!("{}", describe_grid(&spec, &g));
             println!(
                 "noise: range sigma {} mm at {} m ({}% reflectance), ranging error +-{} mm, angular {:.1} urad; beam divergence {} mrad, exit {} mm, {} sub-rays",

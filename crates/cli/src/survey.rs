@@ -97,12 +97,18 @@ pub struct SurveyFile {
 impl SurveyFile {
     /// Reads and parses a survey file, resolving relative paths against its directory.
     pub fn load(path: &Path) -> Result<SurveyFile> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read survey file {}", path.display()))?;
-        let mut s: SurveyFile = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read survey file {}", path.display()))?;
+        let mut s: SurveyFile =
+            toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
         let base = path.parent().unwrap_or(Path::new(""));
         let rel = |p: &str| -> String {
             let pp = Path::new(p);
-            if pp.is_absolute() { p.to_string() } else { base.join(pp).display().to_string() }
+            if pp.is_absolute() {
+                p.to_string()
+            } else {
+                base.join(pp).display().to_string()
+            }
         };
         for m in &mut s.model {
             m.path = rel(&m.path);
@@ -174,11 +180,16 @@ pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
         .split(',')
         .map(|t| t.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .with_context(|| format!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG in metres/degrees"))?;
+        .with_context(|| {
+            format!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG in metres/degrees")
+        })?;
     if !(v.len() == 3 || v.len() == 4) || v.iter().any(|x| !x.is_finite()) {
         bail!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG (finite numbers)");
     }
-    Ok((DVec3::new(v[0], v[1], v[2]), v.get(3).copied().unwrap_or(0.0)))
+    Ok((
+        DVec3::new(v[0], v[1], v[2]),
+        v.get(3).copied().unwrap_or(0.0),
+    ))
 }
 
 /// How realistic the simulation is.

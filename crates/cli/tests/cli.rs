@@ -42,7 +42,20 @@ fn ideal_box_room_scan_via_cli() {
     let t = tempfile::tempdir().unwrap();
     let m = box_room(t.path());
     let out = t.path().join("out");
-    let o = run(&["scan", "--model", m.to_str().unwrap(), "--scanner", "faro-focus-s150", "--resolution", "1/32", "--position", "0.3,0.2,0.1", "--ideal", "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        "--model",
+        m.to_str().unwrap(),
+        "--scanner",
+        "faro-focus-s150",
+        "--resolution",
+        "1/32",
+        "--position",
+        "0.3,0.2,0.1",
+        "--ideal",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (h, pd) = read_las(&out.join("scan_000.las"));
     // 1/32: 1280 columns x 533 rows.
@@ -51,11 +64,25 @@ fn ideal_box_room_scan_via_cli() {
     let ys: Vec<f64> = pd.y().collect();
     let zs: Vec<f64> = pd.z().collect();
     for i in 0..xs.len() {
-        let d = [xs[i] + 4.0, 5.0 - xs[i], ys[i] + 3.0, 4.0 - ys[i], zs[i] + 1.5, 2.5 - zs[i]];
+        let d = [
+            xs[i] + 4.0,
+            5.0 - xs[i],
+            ys[i] + 3.0,
+            4.0 - ys[i],
+            zs[i] + 1.5,
+            2.5 - zs[i],
+        ];
         let m = d.iter().fold(f64::INFINITY, |a, &b| a.min(b.abs()));
-        assert!(m < 1e-5, "point {i} ({}, {}, {}) is {m} m off the box", xs[i], ys[i], zs[i]);
+        assert!(
+            m < 1e-5,
+            "point {i} ({}, {}, {}) is {m} m off the box",
+            xs[i],
+            ys[i],
+            zs[i]
+        );
     }
-    let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
+    let labels: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
     assert!(!labels["labels"].as_array().unwrap().is_empty());
     let classes_json = labels["classes"].as_array().unwrap();
     for c in classes_json {
@@ -66,24 +93,44 @@ fn ideal_box_room_scan_via_cli() {
     let inst = labels["instances"].as_array().unwrap();
     assert_eq!(inst.len(), 3);
     for i in inst {
-        for k in ["id", "label", "name", "source", "source_id", "guid", "ifc_class", "type", "systems", "class_l1", "class_l2", "class_l3"] {
+        for k in [
+            "id",
+            "label",
+            "name",
+            "source",
+            "source_id",
+            "guid",
+            "ifc_class",
+            "type",
+            "systems",
+            "class_l1",
+            "class_l2",
+            "class_l3",
+        ] {
             assert!(i.get(k).is_some(), "instance key {k}");
         }
-        assert_eq!(i["label"], i["class_l2"], "LAS classification holds level 2 by default");
+        assert_eq!(
+            i["label"], i["class_l2"],
+            "LAS classification holds level 2 by default"
+        );
     }
     // Every point's instance exists and its classes match its element's.
     let classes: Vec<u8> = pd.classification().collect();
     let pts: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
     for (p, c) in pts.iter().zip(classes) {
         let id = u32::from_le_bytes(p.extra_bytes[0..4].try_into().unwrap());
-        let e = inst.iter().find(|i| i["id"].as_u64() == Some(id as u64)).expect("instance in labels.json");
+        let e = inst
+            .iter()
+            .find(|i| i["id"].as_u64() == Some(id as u64))
+            .expect("instance in labels.json");
         assert_eq!(e["label"].as_u64().unwrap(), c as u64);
         for (k, key) in ["class_l1", "class_l2", "class_l3"].iter().enumerate() {
             let v = u16::from_le_bytes(p.extra_bytes[4 + 2 * k..6 + 2 * k].try_into().unwrap());
             assert_eq!(e[*key].as_u64().unwrap(), v as u64);
         }
     }
-    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(man["scans"][0]["points"].as_u64().unwrap(), 1280 * 533);
     assert_eq!(man["inputs"][0]["sha256"].as_str().unwrap().len(), 64);
     assert_eq!(man["scanner"]["derived"]["columns"].as_u64().unwrap(), 1280);
@@ -96,36 +143,93 @@ fn identical_bytes_across_threads_different_with_seed() {
     let mut outs = vec![];
     for (threads, seed) in [("1", "7"), ("2", "7"), ("2", "8")] {
         let out = t.path().join(format!("o{threads}_{seed}"));
-        let o = run(&["--threads", threads, "scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "-p", "1,1,0.5,30", "--seed", seed, "--merged", "-o", out.to_str().unwrap()]);
+        let o = run(&[
+            "--threads",
+            threads,
+            "scan",
+            "-m",
+            m.to_str().unwrap(),
+            "--resolution",
+            "1/32",
+            "-p",
+            "0,0,0",
+            "-p",
+            "1,1,0.5,30",
+            "--seed",
+            seed,
+            "--merged",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         outs.push(out);
     }
-    for f in ["scan_000.las", "scan_001.las", "merged.las", "labels.json", "manifest.json"] {
-        assert_eq!(std::fs::read(outs[0].join(f)).unwrap(), std::fs::read(outs[1].join(f)).unwrap(), "{f} differs between thread counts");
+    for f in [
+        "scan_000.las",
+        "scan_001.las",
+        "merged.las",
+        "labels.json",
+        "manifest.json",
+    ] {
+        assert_eq!(
+            std::fs::read(outs[0].join(f)).unwrap(),
+            std::fs::read(outs[1].join(f)).unwrap(),
+            "{f} differs between thread counts"
+        );
     }
-    assert_ne!(std::fs::read(outs[0].join("scan_000.las")).unwrap(), std::fs::read(outs[2].join("scan_000.las")).unwrap());
+    assert_ne!(
+        std::fs::read(outs[0].join("scan_000.las")).unwrap(),
+        std::fs::read(outs[2].join("scan_000.las")).unwrap()
+    );
     let (h, pd) = read_las(&outs[0].join("merged.las"));
     let (h0, _) = read_las(&outs[0].join("scan_000.las"));
     let (h1, _) = read_las(&outs[0].join("scan_001.las"));
-    assert_eq!(h.number_of_points(), h0.number_of_points() + h1.number_of_points());
+    assert_eq!(
+        h.number_of_points(),
+        h0.number_of_points() + h1.number_of_points()
+    );
     let src: Vec<u16> = pd.point_source_id().collect();
-    assert_eq!(src.iter().filter(|&&s| s == 1).count() as u64, h1.number_of_points());
+    assert_eq!(
+        src.iter().filter(|&&s| s == 1).count() as u64,
+        h1.number_of_points()
+    );
     // Voxel subsampling: at most one point per 13 cm voxel (faces of the room are not on voxel planes), and fewer points.
     let out = t.path().join("vox");
-    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "-p", "1,1,0.5", "--subsample-voxel", "0.13", "-o", out.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        "-m",
+        m.to_str().unwrap(),
+        "--resolution",
+        "1/32",
+        "-p",
+        "0,0,0",
+        "-p",
+        "1,1,0.5",
+        "--subsample-voxel",
+        "0.13",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (hv, pdv) = read_las(&out.join("merged.las"));
     assert!(hv.number_of_points() < h.number_of_points() && hv.number_of_points() > 1000);
     let mut keys = std::collections::HashSet::new();
     let mut dup = 0;
     for ((x, y), z) in pdv.x().zip(pdv.y()).zip(pdv.z()) {
-        if !keys.insert(((x / 0.13).floor() as i64, (y / 0.13).floor() as i64, (z / 0.13).floor() as i64)) {
+        if !keys.insert((
+            (x / 0.13).floor() as i64,
+            (y / 0.13).floor() as i64,
+            (z / 0.13).floor() as i64,
+        )) {
             dup += 1;
         }
     }
     // Voxels are keyed before the 10 µm LAS quantisation: a point within 5 µm of a voxel face may
     // read back in the neighbour voxel.
-    assert!(dup * 500 <= hv.number_of_points() as usize, "{dup} voxels hold two points");
+    assert!(
+        dup * 500 <= hv.number_of_points() as usize,
+        "{dup} voxels hold two points"
+    );
 }
 
 #[test]
@@ -134,13 +238,29 @@ fn ply_and_xyz_outputs() {
     let m = box_room(t.path());
     for fmt in ["ply", "xyz"] {
         let out = t.path().join(fmt);
-        let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0,0,0", "--ideal", "--format", fmt, "-o", out.to_str().unwrap()]);
+        let o = run(&[
+            "scan",
+            "-m",
+            m.to_str().unwrap(),
+            "--resolution",
+            "1/32",
+            "-p",
+            "0,0,0",
+            "--ideal",
+            "--format",
+            fmt,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let bytes = std::fs::read(out.join(format!("scan_000.{fmt}"))).unwrap();
         if fmt == "xyz" {
             let text = String::from_utf8(bytes).unwrap();
             let mut lines = text.lines();
-            assert_eq!(lines.next().unwrap(), "x y z intensity label instance class_l1 class_l2 class_l3");
+            assert_eq!(
+                lines.next().unwrap(),
+                "x y z intensity label instance class_l1 class_l2 class_l3"
+            );
             assert_eq!(lines.count(), 1280 * 533);
         } else {
             let text = String::from_utf8_lossy(&bytes);
@@ -163,17 +283,33 @@ fn survey_file_with_overrides() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = t.path().join("from_survey");
     assert!(out.join("scan_000.las").exists() && out.join("scan_001.las").exists());
-    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(man["seed"].as_u64(), Some(3));
     assert_eq!(man["positions"][1]["name"].as_str(), Some("second"));
     // HELIOS-style rates instead of the resolution.
     let out2 = t.path().join("rates");
-    let o = run(&["scan", survey.to_str().unwrap(), "--pulse-freq", "122000", "--scan-freq", "50", "--head-rotation", "20", "-o", out2.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        survey.to_str().unwrap(),
+        "--pulse-freq",
+        "122000",
+        "--scan-freq",
+        "50",
+        "--head-rotation",
+        "20",
+        "-o",
+        out2.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(out2.join("manifest.json")).unwrap()).unwrap();
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out2.join("manifest.json")).unwrap()).unwrap();
     let samples = (300.0f64 / (360.0 * 50.0 / 122000.0)).floor() as u64;
     let lines = (180.0f64 / (20.0 / 50.0)).round() as u64;
-    assert_eq!(man["scanner"]["derived"]["pulses"].as_u64(), Some(samples * lines));
+    assert_eq!(
+        man["scanner"]["derived"]["pulses"].as_u64(),
+        Some(samples * lines)
+    );
 }
 
 #[test]
@@ -186,11 +322,23 @@ fn bad_inputs_fail_cleanly() {
     std::fs::write(&empty, "# nothing\nv 0 0 0\n").unwrap();
     let ms = m.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["-m", "/does/not/exist.obj", "-p", "0,0,0"], "/does/not/exist.obj"),
-        (vec!["-m", bad.to_str().unwrap(), "-p", "0,0,0"], "bad.obj:4"),
-        (vec!["-m", ms, "--scanner", "nope-9000", "-p", "0,0,0"], "nope-9000"),
+        (
+            vec!["-m", "/does/not/exist.obj", "-p", "0,0,0"],
+            "/does/not/exist.obj",
+        ),
+        (
+            vec!["-m", bad.to_str().unwrap(), "-p", "0,0,0"],
+            "bad.obj:4",
+        ),
+        (
+            vec!["-m", ms, "--scanner", "nope-9000", "-p", "0,0,0"],
+            "nope-9000",
+        ),
         (vec!["-m", ms, "--resolution", "1/3", "-p", "0,0,0"], "1/3"),
-        (vec!["-m", empty.to_str().unwrap(), "-p", "0,0,0"], "no triangles"),
+        (
+            vec!["-m", empty.to_str().unwrap(), "-p", "0,0,0"],
+            "no triangles",
+        ),
         (vec!["-m", ms, "-p", "0,0"], "position"),
         (vec!["-m", ms], "position"),
     ];
@@ -202,19 +350,38 @@ fn bad_inputs_fail_cleanly() {
         let o = run(&a);
         assert!(!o.status.success(), "{a:?} should fail");
         let e = stderr(&o);
-        assert!(e.contains(needle), "{a:?}: message {e:?} should mention {needle}");
+        assert!(
+            e.contains(needle),
+            "{a:?}: message {e:?} should mention {needle}"
+        );
         assert!(!out.exists(), "{a:?} left output behind");
     }
     // Outside the model: a warning, not an error.
     let out = t.path().join("outside");
-    let o = run(&["scan", "-m", ms, "--resolution", "1/32", "-p", "50,0,0", "-o", out.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        "-m",
+        ms,
+        "--resolution",
+        "1/32",
+        "-p",
+        "50,0,0",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success());
     assert!(stderr(&o).contains("outside the model"), "{}", stderr(&o));
 }
 
 #[test]
 fn scanners_show_faro_grid() {
-    let o = run(&["scanners", "--show", "faro-focus-s150", "--resolution", "1/5"]);
+    let o = run(&[
+        "scanners",
+        "--show",
+        "faro-focus-s150",
+        "--resolution",
+        "1/5",
+    ]);
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("8192 columns x 3413 rows"), "{s}");
@@ -222,7 +389,12 @@ fn scanners_show_faro_grid() {
     assert!(s.contains("7.67 mm"), "{s}");
     let o = run(&["scanners"]);
     let s = String::from_utf8_lossy(&o.stdout);
-    for p in ["faro-focus-s150", "leica-rtc360", "leica-p50", "zf-imager-5016"] {
+    for p in [
+        "faro-focus-s150",
+        "leica-rtc360",
+        "leica-p50",
+        "zf-imager-5016",
+    ] {
         assert!(s.contains(p));
     }
     // A user scanner file from a preset's TOML round-trips.
@@ -230,7 +402,13 @@ fn scanners_show_faro_grid() {
     let t = tempfile::tempdir().unwrap();
     let f = t.path().join("my.toml");
     std::fs::write(&f, &o.stdout).unwrap();
-    let o = run(&["scanners", "--show", f.to_str().unwrap(), "--resolution", "12mm"]);
+    let o = run(&[
+        "scanners",
+        "--show",
+        f.to_str().unwrap(),
+        "--resolution",
+        "12mm",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -240,7 +418,17 @@ fn interrupt_leaves_no_half_file() {
     let m = box_room(t.path());
     let out = t.path().join("int");
     let mut child = bin()
-        .args(["scan", "-m", m.to_str().unwrap(), "--resolution", "1/1", "-p", "0,0,0", "-o", out.to_str().unwrap()])
+        .args([
+            "scan",
+            "-m",
+            m.to_str().unwrap(),
+            "--resolution",
+            "1/1",
+            "-p",
+            "0,0,0",
+            "-o",
+            out.to_str().unwrap(),
+        ])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -252,16 +440,24 @@ fn interrupt_leaves_no_half_file() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
     let st = child.wait().unwrap();
     assert!(!st.success());
-    let left: Vec<_> = std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .map(|d| d.flatten().map(|e| e.file_name()).collect())
+        .unwrap_or_default();
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 #[test]
 fn pye57_reads_our_e57() {
-    let have = Command::new("python3").args(["-c", "import pye57"]).output().map(|o| o.status.success()).unwrap_or(false);
+    let have = Command::new("python3")
+        .args(["-c", "import pye57"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
     if !have {
         if std::env::var("CI").is_ok() {
             panic!("pye57 must be installed in CI (see .ci/run)");
@@ -271,7 +467,20 @@ fn pye57_reads_our_e57() {
     let t = tempfile::tempdir().unwrap();
     let m = box_room(t.path());
     let out = t.path().join("e");
-    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0.5,0.25,0.1,30", "--ideal", "--format", "e57", "-o", out.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        "-m",
+        m.to_str().unwrap(),
+        "--resolution",
+        "1/32",
+        "-p",
+        "0.5,0.25,0.1,30",
+        "--ideal",
+        "--format",
+        "e57",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let script = r#"
 import sys, json, pye57, numpy as np
@@ -284,7 +493,10 @@ m = np.minimum.reduce([np.abs(x + 4), np.abs(5 - x), np.abs(y + 3), np.abs(4 - y
 print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(float, h.translation)), "maxoff": float(m.max()),
   "rows": int(d["rowIndex"].max()), "cols": int(d["columnIndex"].max())}))
 "#;
-    let o = Command::new("python3").args(["-c", script, out.join("scan_000.e57").to_str().unwrap()]).output().unwrap();
+    let o = Command::new("python3")
+        .args(["-c", script, out.join("scan_000.e57").to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["scans"], 1);
@@ -296,17 +508,36 @@ print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(
     assert_eq!(v["cols"], 639);
     // Our eval reads the E57 back (pose applied) with its labels.
     let rep = t.path().join("rep");
-    let o = run(&["eval", out.join("scan_000.e57").to_str().unwrap(), "--model", m.to_str().unwrap(), "-o", rep.to_str().unwrap()]);
+    let o = run(&[
+        "eval",
+        out.join("scan_000.e57").to_str().unwrap(),
+        "--model",
+        m.to_str().unwrap(),
+        "-o",
+        rep.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let mj: serde_json::Value = serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
+    let mj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(mj["clouds"][0]["points"], 1280 * 533);
-    assert!(mj["clouds"][0]["distance_to_model"]["max"].as_f64().unwrap() < 1e-5);
-    assert!(mj["coverage"]["per_class"].as_array().is_some_and(|a| !a.is_empty()));
+    assert!(
+        mj["clouds"][0]["distance_to_model"]["max"]
+            .as_f64()
+            .unwrap()
+            < 1e-5
+    );
+    assert!(mj["coverage"]["per_class"]
+        .as_array()
+        .is_some_and(|a| !a.is_empty()));
 }
 
 #[test]
 fn laspy_reads_our_las() {
-    let have = Command::new("python3").args(["-c", "import laspy"]).output().map(|o| o.status.success()).unwrap_or(false);
+    let have = Command::new("python3")
+        .args(["-c", "import laspy"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
     if !have {
         if std::env::var("CI").is_ok() {
             panic!("laspy must be installed in CI (see .ci/run)");
@@ -317,7 +548,17 @@ fn laspy_reads_our_las() {
     let t = tempfile::tempdir().unwrap();
     let m = box_room(t.path());
     let out = t.path().join("o");
-    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0.5,0.5,0.5", "-o", out.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        "-m",
+        m.to_str().unwrap(),
+        "--resolution",
+        "1/32",
+        "-p",
+        "0.5,0.5,0.5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success());
     let las = out.join("scan_000.las");
     let script = r#"
@@ -332,27 +573,64 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
   "cls": sorted(set(int(s) for s in np.unique(f.classification))),
   "gps_monotonic": bool(np.all(np.diff(f.gps_time) > 0))}))
 "#;
-    let o = Command::new("python3").args(["-c", script, las.to_str().unwrap()]).output().unwrap();
+    let o = Command::new("python3")
+        .args(["-c", script, las.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["version"], "1.4");
     assert_eq!(v["format"], 6);
-    assert_eq!(v["names"], serde_json::json!(["instance", "class_l1", "class_l2", "class_l3", "range", "incidence_angle", "line", "sample"]));
+    assert_eq!(
+        v["names"],
+        serde_json::json!([
+            "instance",
+            "class_l1",
+            "class_l2",
+            "class_l3",
+            "range",
+            "incidence_angle",
+            "line",
+            "sample"
+        ])
+    );
     assert_eq!(v["instance_dtype"], "uint32");
     assert_eq!(v["range_dtype"], "float32");
     assert_eq!(v["inst_set"], serde_json::json!([1, 2, 3]));
-    let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
-    let mut want: Vec<u64> = labels["instances"].as_array().unwrap().iter().map(|i| i["class_l2"].as_u64().unwrap()).collect();
+    let labels: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();
+    let mut want: Vec<u64> = labels["instances"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["class_l2"].as_u64().unwrap())
+        .collect();
     want.sort();
     want.dedup();
     assert_eq!(v["cls"], serde_json::json!(want));
     assert_eq!(v["src"], serde_json::json!([0]));
     assert_eq!(v["gps_monotonic"], true);
     // Range is the measured range; the point lies along the (noisy) direction at that range.
-    assert!(v["range_err"].as_f64().unwrap() < 1e-4, "{}", v["range_err"]);
+    assert!(
+        v["range_err"].as_f64().unwrap() < 1e-4,
+        "{}",
+        v["range_err"]
+    );
     // LAZ: laspy (lazrs backend) reads the same points.
     let out2 = t.path().join("z");
-    let o = run(&["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32", "-p", "0.5,0.5,0.5", "--format", "laz", "-o", out2.to_str().unwrap()]);
+    let o = run(&[
+        "scan",
+        "-m",
+        m.to_str().unwrap(),
+        "--resolution",
+        "1/32",
+        "-p",
+        "0.5,0.5,0.5",
+        "--format",
+        "laz",
+        "-o",
+        out2.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let cmp = r#"
 import sys, laspy, numpy as np
@@ -362,6 +640,14 @@ for d in ["X", "Y", "Z", "intensity", "classification", "gps_time", "instance", 
     assert np.array_equal(np.asarray(a[d]), np.asarray(b[d])), d
 print("same")
 "#;
-    let o = Command::new("python3").args(["-c", cmp, las.to_str().unwrap(), out2.join("scan_000.laz").to_str().unwrap()]).output().unwrap();
+    let o = Command::new("python3")
+        .args([
+            "-c",
+            cmp,
+            las.to_str().unwrap(),
+            out2.join("scan_000.laz").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

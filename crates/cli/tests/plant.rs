@@ -8,7 +8,11 @@ fn bin() -> Command {
 }
 
 fn python_has(module: &str) -> bool {
-    let ok = Command::new("python3").args(["-c", &format!("import {module}")]).output().map(|o| o.status.success()).unwrap_or(false);
+    let ok = Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
     if !ok && std::env::var("CI").is_ok() {
         panic!("python module {module} must be installed in CI (see .ci/run)");
     }
@@ -17,7 +21,12 @@ fn python_has(module: &str) -> bool {
 
 fn ok(mut c: Command) -> String {
     let o = c.output().unwrap();
-    assert!(o.status.success(), "{:?} failed: {}", c, String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{:?} failed: {}",
+        c,
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).to_string()
 }
 
@@ -26,14 +35,34 @@ fn generated_plant_end_to_end() {
     let t = tempfile::tempdir().unwrap();
     let ifc = t.path().join("plant.ifc");
     let mut c = bin();
-    c.args(["generate", "plant", "--size", "small", "--seed", "3", "--out", ifc.to_str().unwrap(), "--resolution", "1/32"]);
+    c.args([
+        "generate",
+        "plant",
+        "--size",
+        "small",
+        "--seed",
+        "3",
+        "--out",
+        ifc.to_str().unwrap(),
+        "--resolution",
+        "1/32",
+    ]);
     ok(c);
     let survey = t.path().join("plant.survey.toml");
     assert!(survey.exists());
     // Deterministic by seed.
     let ifc2 = t.path().join("again.ifc");
     let mut c = bin();
-    c.args(["generate", "plant", "--size", "small", "--seed", "3", "--out", ifc2.to_str().unwrap()]);
+    c.args([
+        "generate",
+        "plant",
+        "--size",
+        "small",
+        "--seed",
+        "3",
+        "--out",
+        ifc2.to_str().unwrap(),
+    ]);
     ok(c);
     assert_eq!(std::fs::read(&ifc).unwrap(), std::fs::read(&ifc2).unwrap());
     // Every element classified by rules.
@@ -41,7 +70,13 @@ fn generated_plant_end_to_end() {
     c.args(["classify", ifc.to_str().unwrap()]);
     let out = ok(c);
     assert!(out.contains("unmatched: none"), "{out}");
-    for craft in ["structure", "piping", "hvac", "electrical_instrumentation", "equipment"] {
+    for craft in [
+        "structure",
+        "piping",
+        "hvac",
+        "electrical_instrumentation",
+        "equipment",
+    ] {
         assert!(out.contains(craft), "{craft} missing in\n{out}");
     }
     // IfcOpenShell opens it and finds the same products with geometry.
@@ -58,7 +93,10 @@ if it.initialize():
         if not it.next(): break
 print(f.schema, n, len(f.by_type("IfcPipeSegment")), len(f.by_type("IfcDistributionSystem")))
 "#;
-        let o = Command::new("python3").args(["-c", script, ifc.to_str().unwrap()]).output().unwrap();
+        let o = Command::new("python3")
+            .args(["-c", script, ifc.to_str().unwrap()])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let s = String::from_utf8_lossy(&o.stdout);
         let v: Vec<&str> = s.split_whitespace().collect();
@@ -69,14 +107,23 @@ print(f.schema, n, len(f.by_type("IfcPipeSegment")), len(f.by_type("IfcDistribut
             ok(c)
         };
         let ours: usize = inspect.split_whitespace().nth(1).unwrap().parse().unwrap();
-        assert_eq!(v[1].parse::<usize>().unwrap(), ours, "IfcOpenShell shapes vs our elements");
+        assert_eq!(
+            v[1].parse::<usize>().unwrap(),
+            ours,
+            "IfcOpenShell shapes vs our elements"
+        );
         assert!(v[2].parse::<usize>().unwrap() > 3 && v[3].parse::<usize>().unwrap() > 2);
     }
     // Convert to meshes and read them back (ours; trimesh for GLB where available).
     for ext in ["ply", "obj", "glb"] {
         let mp = t.path().join(format!("plant.{ext}"));
         let mut c = bin();
-        c.args(["convert", ifc.to_str().unwrap(), "--out", mp.to_str().unwrap()]);
+        c.args([
+            "convert",
+            ifc.to_str().unwrap(),
+            "--out",
+            mp.to_str().unwrap(),
+        ]);
         ok(c);
         let mut c = bin();
         c.args(["inspect", mp.to_str().unwrap()]);
@@ -88,31 +135,69 @@ print(f.schema, n, len(f.by_type("IfcPipeSegment")), len(f.by_type("IfcDistribut
         assert_eq!(tris, ifc_tris, "{ext}: triangles after round trip");
     }
     if python_has("trimesh") {
-        let o = Command::new("python3").args(["-c", "import sys, trimesh; s = trimesh.load(sys.argv[1]); print(len(s.geometry))", t.path().join("plant.glb").to_str().unwrap()]).output().unwrap();
+        let o = Command::new("python3")
+            .args([
+                "-c",
+                "import sys, trimesh; s = trimesh.load(sys.argv[1]); print(len(s.geometry))",
+                t.path().join("plant.glb").to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        assert!(String::from_utf8_lossy(&o.stdout).trim().parse::<usize>().unwrap() > 10);
+        assert!(
+            String::from_utf8_lossy(&o.stdout)
+                .trim()
+                .parse::<usize>()
+                .unwrap()
+                > 10
+        );
     }
     // Scan the generated survey, then evaluate.
     let scans = t.path().join("scans");
     let mut c = bin();
-    c.args(["scan", survey.to_str().unwrap(), "--out", scans.to_str().unwrap(), "--split-level", "1"]);
+    c.args([
+        "scan",
+        survey.to_str().unwrap(),
+        "--out",
+        scans.to_str().unwrap(),
+        "--split-level",
+        "1",
+    ]);
     ok(c);
     assert!(scans.join("class_split_l1.png").exists());
     assert!(scans.join("classes_l1").join("piping.las").exists());
     let rep = t.path().join("report");
     let mut c = bin();
-    c.args(["eval", scans.join("scan_000.las").to_str().unwrap(), "--model", ifc.to_str().unwrap(), "--out", rep.to_str().unwrap()]);
+    c.args([
+        "eval",
+        scans.join("scan_000.las").to_str().unwrap(),
+        "--model",
+        ifc.to_str().unwrap(),
+        "--out",
+        rep.to_str().unwrap(),
+    ]);
     ok(c);
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
     let c0 = &m["clouds"][0];
-    for k in ["path", "points", "density", "distance_to_model", "coverage", "class_split"] {
+    for k in [
+        "path",
+        "points",
+        "density",
+        "distance_to_model",
+        "coverage",
+        "class_split",
+    ] {
         assert!(!c0[k].is_null(), "metrics key {k}");
     }
     for k in ["radius", "median", "p25", "p75", "mean"] {
         assert!(c0["density"][k].is_number(), "density.{k}");
     }
     for k in ["median", "p25", "p75", "mean", "max"] {
-        assert!(c0["distance_to_model"][k].is_number(), "distance_to_model.{k}");
+        assert!(
+            c0["distance_to_model"][k].is_number(),
+            "distance_to_model.{k}"
+        );
     }
     // Noise-level distances: the default realism keeps points within millimetres of the model.
     assert!(c0["distance_to_model"]["median"].as_f64().unwrap() < 0.005);
@@ -131,38 +216,83 @@ idx = np.arange(0, len(p), max(1, len(p)//4000))
 counts = np.array([len(t.query_ball_point(p[i], r)) for i in idx])
 print(json.dumps({"n": int(len(p)), "median_sample": float(np.median(counts / (np.pi * r * r)))}))
 "#;
-        let o = Command::new("python3").args(["-c", script, scans.join("scan_000.las").to_str().unwrap()]).output().unwrap();
+        let o = Command::new("python3")
+            .args(["-c", script, scans.join("scan_000.las").to_str().unwrap()])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert_eq!(v["n"].as_u64(), c0["points"].as_u64());
         let ours = c0["density"]["median"].as_f64().unwrap();
         let theirs = v["median_sample"].as_f64().unwrap();
-        assert!((ours - theirs).abs() / theirs < 0.1, "density median {ours} vs scipy sample median {theirs}");
+        assert!(
+            (ours - theirs).abs() / theirs < 0.1,
+            "density median {ours} vs scipy sample median {theirs}"
+        );
     }
     // Realism levels: none < scanner < full in distance to the as-planned model.
     let mut medians = vec![];
     for r in ["none", "scanner", "full"] {
         let d = t.path().join(format!("r_{r}"));
         let mut c = bin();
-        c.args(["scan", survey.to_str().unwrap(), "--realism", r, "--out", d.to_str().unwrap()]);
+        c.args([
+            "scan",
+            survey.to_str().unwrap(),
+            "--realism",
+            r,
+            "--out",
+            d.to_str().unwrap(),
+        ]);
         ok(c);
         let e = t.path().join(format!("e_{r}"));
         let mut c = bin();
-        c.args(["eval", d.join("scan_000.las").to_str().unwrap(), "--model", ifc.to_str().unwrap(), "--out", e.to_str().unwrap()]);
+        c.args([
+            "eval",
+            d.join("scan_000.las").to_str().unwrap(),
+            "--model",
+            ifc.to_str().unwrap(),
+            "--out",
+            e.to_str().unwrap(),
+        ]);
         ok(c);
-        let m: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("metrics.json")).unwrap()).unwrap();
-        medians.push(m["clouds"][0]["distance_to_model"]["median"].as_f64().unwrap());
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(e.join("metrics.json")).unwrap()).unwrap();
+        medians.push(
+            m["clouds"][0]["distance_to_model"]["median"]
+                .as_f64()
+                .unwrap(),
+        );
         if r == "full" {
-            let man: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("manifest.json")).unwrap()).unwrap();
-            assert!(man["realism"]["as_built"]["report"]["moved"].as_u64().unwrap() > 10);
-            assert_eq!(man["registration"].as_array().unwrap().len(), man["scans"].as_array().unwrap().len());
+            let man: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(d.join("manifest.json")).unwrap()).unwrap();
+            assert!(
+                man["realism"]["as_built"]["report"]["moved"]
+                    .as_u64()
+                    .unwrap()
+                    > 10
+            );
+            assert_eq!(
+                man["registration"].as_array().unwrap().len(),
+                man["scans"].as_array().unwrap().len()
+            );
             assert!(d.join("as_built.ply").exists());
-            let labels: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("labels.json")).unwrap()).unwrap();
-            let n_clutter = man["realism"]["as_built"]["report"]["clutter"].as_u64().unwrap() as usize;
-            let found = labels["instances"].as_array().unwrap().iter().filter(|i| i["source"] == "<as-built clutter>").count();
+            let labels: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(d.join("labels.json")).unwrap()).unwrap();
+            let n_clutter = man["realism"]["as_built"]["report"]["clutter"]
+                .as_u64()
+                .unwrap() as usize;
+            let found = labels["instances"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|i| i["source"] == "<as-built clutter>")
+                .count();
             assert_eq!(found, n_clutter);
         }
     }
-    assert!(medians[0] < medians[1] && medians[1] < medians[2], "{medians:?}");
+    assert!(
+        medians[0] < medians[1] && medians[1] < medians[2],
+        "{medians:?}"
+    );
     let _ = Path::new("");
 }

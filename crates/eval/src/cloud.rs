@@ -50,18 +50,28 @@ pub enum CloudError {
 }
 
 fn bad(path: &Path, m: impl std::fmt::Display) -> CloudError {
-    CloudError::Bad { path: path.display().to_string(), message: m.to_string() }
+    CloudError::Bad {
+        path: path.display().to_string(),
+        message: m.to_string(),
+    }
 }
 
 /// Reads a cloud by extension: .las/.laz, .ply (binary little endian, ours or any with x y z), .xyz/.txt.
 pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "las" | "laz" => read_las(path),
         "ply" => read_ply(path),
         "xyz" | "txt" => read_xyz(path),
         "e57" => read_e57(path),
-        _ => Err(bad(path, format!("unsupported cloud format '{ext}' (las, laz, ply, xyz, e57)"))),
+        _ => Err(bad(
+            path,
+            format!("unsupported cloud format '{ext}' (las, laz, ply, xyz, e57)"),
+        )),
     }
 }
 
@@ -71,11 +81,17 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
     let n = h.number_of_points() as usize;
     // Extra bytes layout from the VLR.
     let mut offsets: std::collections::HashMap<String, (usize, u8)> = Default::default();
-    if let Some(v) = h.vlrs().iter().find(|v| v.user_id == "LASF_Spec" && v.record_id == 4) {
+    if let Some(v) = h
+        .vlrs()
+        .iter()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+    {
         let mut off = 0usize;
         for rec in v.data.chunks_exact(192) {
             let ty = rec[2];
-            let name = String::from_utf8_lossy(&rec[4..36]).trim_end_matches('\0').to_string();
+            let name = String::from_utf8_lossy(&rec[4..36])
+                .trim_end_matches('\0')
+                .to_string();
             let size = match ty {
                 1 | 2 => 1,
                 3 | 4 => 2,
@@ -91,9 +107,17 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
     let base = h.point_format().len() as usize - h.point_format().extra_bytes as usize;
     let origin = {
         let b = h.bounds();
-        DVec3::new(((b.min.x + b.max.x) / 2.0).round(), ((b.min.y + b.max.y) / 2.0).round(), ((b.min.z + b.max.z) / 2.0).round())
+        DVec3::new(
+            ((b.min.x + b.max.x) / 2.0).round(),
+            ((b.min.y + b.max.y) / 2.0).round(),
+            ((b.min.z + b.max.z) / 2.0).round(),
+        )
     };
-    let mut c = Cloud { path: path.display().to_string(), origin, ..Default::default() };
+    let mut c = Cloud {
+        path: path.display().to_string(),
+        origin,
+        ..Default::default()
+    };
     c.xyz.reserve(n);
     c.classes.reserve(n);
     c.instance.reserve(n);
@@ -110,16 +134,28 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
         let raw = pd.raw_bytes();
         let cls: Vec<u8> = pd.classification().collect();
         for ((x, y), (z, k)) in pd.x().zip(pd.y()).zip(pd.z().zip(0..)) {
-            c.xyz.push([(x - origin.x) as f32, (y - origin.y) as f32, (z - origin.z) as f32]);
+            c.xyz.push([
+                (x - origin.x) as f32,
+                (y - origin.y) as f32,
+                (z - origin.z) as f32,
+            ]);
             let rec = &raw[k * rl..(k + 1) * rl];
             let eb = &rec[base.min(rec.len())..];
-            let u16at = |o: Option<(usize, u8)>| o.and_then(|(off, _)| eb.get(off..off + 2)).map(|b| u16::from_le_bytes([b[0], b[1]])).unwrap_or(0);
+            let u16at = |o: Option<(usize, u8)>| {
+                o.and_then(|(off, _)| eb.get(off..off + 2))
+                    .map(|b| u16::from_le_bytes([b[0], b[1]]))
+                    .unwrap_or(0)
+            };
             if c.has_taxonomy {
                 c.classes.push([u16at(cl[0]), u16at(cl[1]), u16at(cl[2])]);
             } else {
                 c.classes.push([0, cls[k] as u16, 0]);
             }
-            c.instance.push(inst.and_then(|(off, _)| eb.get(off..off + 4)).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).unwrap_or(0));
+            c.instance.push(
+                inst.and_then(|(off, _)| eb.get(off..off + 4))
+                    .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .unwrap_or(0),
+            );
         }
     }
     Ok(c)
@@ -127,16 +163,27 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
 
 fn read_e57(path: &Path) -> Result<Cloud, CloudError> {
     let mut r = e57::E57Reader::from_file(path).map_err(|e| bad(path, e))?;
-    let mut c = Cloud { path: path.display().to_string(), ..Default::default() };
+    let mut c = Cloud {
+        path: path.display().to_string(),
+        ..Default::default()
+    };
     let mut first = true;
     for pc in r.pointclouds() {
         let ext: Vec<Option<usize>> = ["class_l1", "class_l2", "class_l3", "instance"]
             .iter()
-            .map(|n| pc.prototype.iter().position(|rec| matches!(&rec.name, e57::RecordName::Unknown { name, .. } if name == n)))
+            .map(|n| {
+                pc.prototype.iter().position(
+                    |rec| matches!(&rec.name, e57::RecordName::Unknown { name, .. } if name == n),
+                )
+            })
             .collect();
         c.has_taxonomy = ext[..3].iter().all(|x| x.is_some());
         let idx = |n: e57::RecordName| pc.prototype.iter().position(|rec| rec.name == n);
-        let (ix, iy, iz) = (idx(e57::RecordName::CartesianX), idx(e57::RecordName::CartesianY), idx(e57::RecordName::CartesianZ));
+        let (ix, iy, iz) = (
+            idx(e57::RecordName::CartesianX),
+            idx(e57::RecordName::CartesianY),
+            idx(e57::RecordName::CartesianZ),
+        );
         let (Some(ix), Some(iy), Some(iz)) = (ix, iy, iz) else {
             return Err(bad(path, "only cartesian E57 point clouds are read"));
         };
@@ -148,16 +195,23 @@ fn read_e57(path: &Path) -> Result<Cloud, CloudError> {
                 e57::RecordValue::Double(x) => *x,
                 e57::RecordValue::Integer(x) => *x as f64,
                 e57::RecordValue::ScaledInteger(x) => match rec.data_type {
-                    e57::RecordDataType::ScaledInteger { scale, offset, .. } => *x as f64 * scale + offset,
+                    e57::RecordDataType::ScaledInteger { scale, offset, .. } => {
+                        *x as f64 * scale + offset
+                    }
                     _ => *x as f64,
                 },
             }
         };
         for p in rd.by_ref() {
             let p = p.map_err(|e| bad(path, e))?;
-            let mut w = DVec3::new(num(&p[ix], &pc.prototype[ix]), num(&p[iy], &pc.prototype[iy]), num(&p[iz], &pc.prototype[iz]));
+            let mut w = DVec3::new(
+                num(&p[ix], &pc.prototype[ix]),
+                num(&p[iy], &pc.prototype[iy]),
+                num(&p[iz], &pc.prototype[iz]),
+            );
             if let Some(t) = &t {
-                let q = geom::DQuat::from_xyzw(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w);
+                let q =
+                    geom::DQuat::from_xyzw(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w);
                 w = q * w + DVec3::new(t.translation.x, t.translation.y, t.translation.z);
             }
             if first {
@@ -176,7 +230,10 @@ fn read_e57(path: &Path) -> Result<Cloud, CloudError> {
 
 fn read_xyz(path: &Path) -> Result<Cloud, CloudError> {
     let text = std::fs::read_to_string(path).map_err(|e| bad(path, e))?;
-    let mut c = Cloud { path: path.display().to_string(), ..Default::default() };
+    let mut c = Cloud {
+        path: path.display().to_string(),
+        ..Default::default()
+    };
     let mut header: Vec<String> = vec![];
     let mut first = true;
     for (ln, line) in text.lines().enumerate() {
@@ -200,9 +257,32 @@ fn read_xyz(path: &Path) -> Result<Cloud, CloudError> {
         if c.xyz.is_empty() {
             c.origin = DVec3::new(v[0].round(), v[1].round(), v[2].round());
         }
-        c.xyz.push([(v[0] - c.origin.x) as f32, (v[1] - c.origin.y) as f32, (v[2] - c.origin.z) as f32]);
-        let col = |name: &str| header.iter().position(|h| h == name).and_then(|i| v.get(i)).map(|x| *x as u32).unwrap_or(0);
-        c.classes.push([col("class_l1") as u16, if header.is_empty() { 0 } else { col("class_l2").max(if header.iter().any(|h| h == "class_l2") { 0 } else { col("label") }) as u16 }, col("class_l3") as u16]);
+        c.xyz.push([
+            (v[0] - c.origin.x) as f32,
+            (v[1] - c.origin.y) as f32,
+            (v[2] - c.origin.z) as f32,
+        ]);
+        let col = |name: &str| {
+            header
+                .iter()
+                .position(|h| h == name)
+                .and_then(|i| v.get(i))
+                .map(|x| *x as u32)
+                .unwrap_or(0)
+        };
+        c.classes.push([
+            col("class_l1") as u16,
+            if header.is_empty() {
+                0
+            } else {
+                col("class_l2").max(if header.iter().any(|h| h == "class_l2") {
+                    0
+                } else {
+                    col("label")
+                }) as u16
+            },
+            col("class_l3") as u16,
+        ]);
         c.instance.push(col("instance"));
     }
     c.has_taxonomy = header.iter().any(|h| h == "class_l1");
@@ -211,7 +291,11 @@ fn read_xyz(path: &Path) -> Result<Cloud, CloudError> {
 
 fn read_ply(path: &Path) -> Result<Cloud, CloudError> {
     let bytes = std::fs::read(path).map_err(|e| bad(path, e))?;
-    let end = bytes.windows(11).position(|w| w == b"end_header\n").ok_or_else(|| bad(path, "no end_header"))? + 11;
+    let end = bytes
+        .windows(11)
+        .position(|w| w == b"end_header\n")
+        .ok_or_else(|| bad(path, "no end_header"))?
+        + 11;
     let head = String::from_utf8_lossy(&bytes[..end]).to_string();
     if !head.contains("binary_little_endian") {
         return Err(bad(path, "only binary little-endian PLY is read"));
@@ -269,8 +353,18 @@ fn read_ply(path: &Path) -> Result<Cloud, CloudError> {
         }
     };
     let (ox, oy, oz) = (off("x"), off("y"), off("z"));
-    let (c1, c2, c3, ins, lab) = (off("class_l1"), off("class_l2"), off("class_l3"), off("instance"), off("label"));
-    let mut c = Cloud { path: path.display().to_string(), has_taxonomy: c1.is_some(), ..Default::default() };
+    let (c1, c2, c3, ins, lab) = (
+        off("class_l1"),
+        off("class_l2"),
+        off("class_l3"),
+        off("instance"),
+        off("label"),
+    );
+    let mut c = Cloud {
+        path: path.display().to_string(),
+        has_taxonomy: c1.is_some(),
+        ..Default::default()
+    };
     for i in 0..n {
         let r = &bytes[end + i * rec..end + (i + 1) * rec];
         let p = DVec3::new(get(r, &ox), get(r, &oy), get(r, &oz));
@@ -279,8 +373,13 @@ fn read_ply(path: &Path) -> Result<Cloud, CloudError> {
         }
         let q = p - c.origin;
         c.xyz.push([q.x as f32, q.y as f32, q.z as f32]);
-        let l2 = if c2.is_some() { get(r, &c2) } else { get(r, &lab) };
-        c.classes.push([get(r, &c1) as u16, l2 as u16, get(r, &c3) as u16]);
+        let l2 = if c2.is_some() {
+            get(r, &c2)
+        } else {
+            get(r, &lab)
+        };
+        c.classes
+            .push([get(r, &c1) as u16, l2 as u16, get(r, &c3) as u16]);
         c.instance.push(get(r, &ins) as u32);
     }
     Ok(c)

@@ -14,7 +14,13 @@ impl<'a> Grid<'a> {
     /// Builds the grid.
     pub fn new(pts: &'a [[f32; 3]], cell: f32) -> Self {
         use rayon::prelude::*;
-        let key = |p: &[f32; 3]| ((p[0] / cell).floor() as i32, (p[1] / cell).floor() as i32, (p[2] / cell).floor() as i32);
+        let key = |p: &[f32; 3]| {
+            (
+                (p[0] / cell).floor() as i32,
+                (p[1] / cell).floor() as i32,
+                (p[2] / cell).floor() as i32,
+            )
+        };
         let mut order: Vec<u32> = (0..pts.len() as u32).collect();
         order.par_sort_unstable_by_key(|&i| {
             let k = key(&pts[i as usize]);
@@ -31,21 +37,32 @@ impl<'a> Grid<'a> {
             cells.insert(k, (i as u32, (j - i) as u32));
             i = j;
         }
-        Grid { pts, cell, order, cells }
+        Grid {
+            pts,
+            cell,
+            order,
+            cells,
+        }
     }
 
     /// Calls `f(index, distance²)` for every point within `r` (≤ cell size) of `q`.
     pub fn for_each_within(&self, q: [f32; 3], r: f32, mut f: impl FnMut(u32, f32)) {
         let r2 = r * r;
         let c = self.cell;
-        let k = ((q[0] / c).floor() as i32, (q[1] / c).floor() as i32, (q[2] / c).floor() as i32);
+        let k = (
+            (q[0] / c).floor() as i32,
+            (q[1] / c).floor() as i32,
+            (q[2] / c).floor() as i32,
+        );
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
                     if let Some(&(s, n)) = self.cells.get(&(k.0 + dx, k.1 + dy, k.2 + dz)) {
                         for &i in &self.order[s as usize..(s + n) as usize] {
                             let p = self.pts[i as usize];
-                            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                            let d2 = (p[0] - q[0]).powi(2)
+                                + (p[1] - q[1]).powi(2)
+                                + (p[2] - q[2]).powi(2);
                             if d2 <= r2 {
                                 f(i, d2);
                             }
@@ -66,7 +83,11 @@ impl<'a> Grid<'a> {
     /// Distance to the nearest point within `max` (searching rings of cells), if any.
     pub fn nearest(&self, q: [f32; 3], max: f32) -> Option<f32> {
         let c = self.cell;
-        let k = ((q[0] / c).floor() as i32, (q[1] / c).floor() as i32, (q[2] / c).floor() as i32);
+        let k = (
+            (q[0] / c).floor() as i32,
+            (q[1] / c).floor() as i32,
+            (q[2] / c).floor() as i32,
+        );
         let rings = (max / c).ceil() as i32 + 1;
         let mut best = f32::INFINITY;
         for ring in 0..=rings {
@@ -82,7 +103,9 @@ impl<'a> Grid<'a> {
                         if let Some(&(s, n)) = self.cells.get(&(k.0 + dx, k.1 + dy, k.2 + dz)) {
                             for &i in &self.order[s as usize..(s + n) as usize] {
                                 let p = self.pts[i as usize];
-                                let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                                let d2 = (p[0] - q[0]).powi(2)
+                                    + (p[1] - q[1]).powi(2)
+                                    + (p[2] - q[2]).powi(2);
                                 best = best.min(d2);
                             }
                         }
@@ -101,7 +124,13 @@ impl<'a> Grid<'a> {
 pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
     use rayon::prelude::*;
     let cell = r / 2.0;
-    let key = |p: &[f32; 3]| ((p[0] / cell).floor() as i32, (p[1] / cell).floor() as i32, (p[2] / cell).floor() as i32);
+    let key = |p: &[f32; 3]| {
+        (
+            (p[0] / cell).floor() as i32,
+            (p[1] / cell).floor() as i32,
+            (p[2] / cell).floor() as i32,
+        )
+    };
     let mut order: Vec<u32> = (0..pts.len() as u32).collect();
     order.par_sort_unstable_by_key(|&i| (key(&pts[i as usize]), i));
     let mut cells: FxHashMap<(i32, i32, i32), (u32, u32)> = FxHashMap::default();
@@ -139,21 +168,35 @@ pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
                 let q = pts[pi as usize];
                 let mut c = 0u32;
                 for &(mn, mx, s2, n2) in &nb {
-                    let dmin = |a: f32, lo: f32, hi: f32| if a < lo { lo - a } else if a > hi { a - hi } else { 0.0 };
+                    let dmin = |a: f32, lo: f32, hi: f32| {
+                        if a < lo {
+                            lo - a
+                        } else if a > hi {
+                            a - hi
+                        } else {
+                            0.0
+                        }
+                    };
                     let dmax = |a: f32, lo: f32, hi: f32| (a - lo).abs().max((a - hi).abs());
-                    let near = dmin(q[0], mn.0, mx.0).powi(2) + dmin(q[1], mn.1, mx.1).powi(2) + dmin(q[2], mn.2, mx.2).powi(2);
+                    let near = dmin(q[0], mn.0, mx.0).powi(2)
+                        + dmin(q[1], mn.1, mx.1).powi(2)
+                        + dmin(q[2], mn.2, mx.2).powi(2);
                     if near > r2 {
                         continue;
                     }
                     // A margin keeps the shortcut exact under f32 rounding.
-                    let far = dmax(q[0], mn.0, mx.0).powi(2) + dmax(q[1], mn.1, mx.1).powi(2) + dmax(q[2], mn.2, mx.2).powi(2);
+                    let far = dmax(q[0], mn.0, mx.0).powi(2)
+                        + dmax(q[1], mn.1, mx.1).powi(2)
+                        + dmax(q[2], mn.2, mx.2).powi(2);
                     if far < r2 * (1.0 - 1e-5) {
                         c += n2;
                         continue;
                     }
                     for &j in &order[s2 as usize..(s2 + n2) as usize] {
                         let p = pts[j as usize];
-                        if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2) <= r2 {
+                        if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+                            <= r2
+                        {
                             c += 1;
                         }
                     }

@@ -50,29 +50,61 @@ pub fn stats(v: &mut [f64]) -> Stats {
         let (i, t) = (pos.floor() as usize, pos.fract());
         v[i] * (1.0 - t) + v[(i + 1).min(v.len() - 1)] * t
     };
-    Stats { n: v.len(), median: q(0.5), p25: q(0.25), p75: q(0.75), mean: v.iter().sum::<f64>() / v.len() as f64, max: v[v.len() - 1] }
+    Stats {
+        n: v.len(),
+        median: q(0.5),
+        p25: q(0.25),
+        p75: q(0.75),
+        mean: v.iter().sum::<f64>() / v.len() as f64,
+        max: v[v.len() - 1],
+    }
 }
 
 /// Per-point surface density (points per m²) at radius `r`.
 pub fn density(c: &Cloud, r: f64) -> Vec<f64> {
     let area = std::f64::consts::PI * r * r;
-    grid::count_all_within(&c.xyz, r as f32).into_iter().map(|n| n as f64 / area).collect()
+    grid::count_all_within(&c.xyz, r as f32)
+        .into_iter()
+        .map(|n| n as f64 / area)
+        .collect()
 }
 
 /// Per-point (unsigned, signed) distance to the model, searched up to `max_d`.
 pub fn distance_to_model(c: &Cloud, scene: &scene::Scene, max_d: f64) -> Vec<(f64, f64)> {
-    (0..c.len()).into_par_iter().map(|i| scene.nearest(c.world(i), max_d).map(|h| (h.distance, h.signed)).unwrap_or((f64::NAN, f64::NAN))).collect()
+    (0..c.len())
+        .into_par_iter()
+        .map(|i| {
+            scene
+                .nearest(c.world(i), max_d)
+                .map(|h| (h.distance, h.signed))
+                .unwrap_or((f64::NAN, f64::NAN))
+        })
+        .collect()
 }
 
 /// Coverage of each element: (sampled area, covered area) from uniform surface samples.
-pub fn coverage(model: &import::Model, clouds: &[&Cloud], d: f64, max_samples: usize, seed: u64) -> Vec<(f64, f64)> {
+pub fn coverage(
+    model: &import::Model,
+    clouds: &[&Cloud],
+    d: f64,
+    max_samples: usize,
+    seed: u64,
+) -> Vec<(f64, f64)> {
     // One shared frame: the first cloud's origin.
-    let Some(first) = clouds.first() else { return vec![(0.0, 0.0); model.elements.len()] };
+    let Some(first) = clouds.first() else {
+        return vec![(0.0, 0.0); model.elements.len()];
+    };
     let origin = first.origin;
     let mut pts: Vec<[f32; 3]> = Vec::with_capacity(clouds.iter().map(|c| c.len()).sum());
     for c in clouds {
         let off = c.origin - origin;
-        pts.extend(c.xyz.iter().map(|p| [p[0] + off.x as f32, p[1] + off.y as f32, p[2] + off.z as f32]));
+        pts.extend(c.xyz.iter().map(|p| {
+            [
+                p[0] + off.x as f32,
+                p[1] + off.y as f32,
+                p[2] + off.z as f32,
+            ]
+        }));
     }
     let g = grid::Grid::new(&pts, d.max(0.005) as f32);
     let total_area: f64 = model.elements.iter().map(|e| e.mesh.area()).sum();
@@ -98,13 +130,19 @@ pub fn coverage(model: &import::Model, clouds: &[&Cloud], d: f64, max_samples: u
                     let p = a + (b - a) * u + (cc - a) * v - origin;
                     sampled += 1.0;
                     let mut hit = false;
-                    g.for_each_within([p.x as f32, p.y as f32, p.z as f32], d as f32, |_, _| hit = true);
+                    g.for_each_within([p.x as f32, p.y as f32, p.z as f32], d as f32, |_, _| {
+                        hit = true
+                    });
                     if hit {
                         covered += 1.0;
                     }
                 }
             }
-            let w = if sampled > 0.0 { e.mesh.area() / sampled } else { 0.0 };
+            let w = if sampled > 0.0 {
+                e.mesh.area() / sampled
+            } else {
+                0.0
+            };
             (sampled * w, covered * w)
         })
         .collect()
@@ -152,25 +190,55 @@ impl ClassInfo {
     fn load(p: Option<&Path>) -> ClassInfo {
         let mut names = BTreeMap::new();
         let mut instance_classes = BTreeMap::new();
-        if let Some(v) = p.and_then(|p| std::fs::read(p).ok()).and_then(|b| serde_json::from_slice::<Value>(&b).ok()) {
+        if let Some(v) = p
+            .and_then(|p| std::fs::read(p).ok())
+            .and_then(|b| serde_json::from_slice::<Value>(&b).ok())
+        {
             for c in v["classes"].as_array().into_iter().flatten() {
-                if let (Some(l), Some(id), Some(n)) = (c["level"].as_u64(), c["id"].as_u64(), c["name"].as_str()) {
-                    names.insert((l as u8, id as u16), (n.to_string(), c["color"].as_str().unwrap_or("#808080").to_string()));
+                if let (Some(l), Some(id), Some(n)) =
+                    (c["level"].as_u64(), c["id"].as_u64(), c["name"].as_str())
+                {
+                    names.insert(
+                        (l as u8, id as u16),
+                        (
+                            n.to_string(),
+                            c["color"].as_str().unwrap_or("#808080").to_string(),
+                        ),
+                    );
                 }
             }
             for i in v["instances"].as_array().into_iter().flatten() {
-                if let (Some(id), Some(a), Some(b)) = (i["id"].as_u64(), i["class_l1"].as_u64(), i["class_l2"].as_u64()) {
+                if let (Some(id), Some(a), Some(b)) = (
+                    i["id"].as_u64(),
+                    i["class_l1"].as_u64(),
+                    i["class_l2"].as_u64(),
+                ) {
                     instance_classes.insert(id as u32, [a as u16, b as u16]);
                 }
             }
         }
-        ClassInfo { names, instance_classes }
+        ClassInfo {
+            names,
+            instance_classes,
+        }
     }
     fn name(&self, level: u8, id: u16) -> String {
-        self.names.get(&(level, id)).map(|x| x.0.clone()).unwrap_or_else(|| if id == 0 { "unlabelled".into() } else { format!("class {id}") })
+        self.names
+            .get(&(level, id))
+            .map(|x| x.0.clone())
+            .unwrap_or_else(|| {
+                if id == 0 {
+                    "unlabelled".into()
+                } else {
+                    format!("class {id}")
+                }
+            })
     }
     fn color(&self, level: u8, id: u16) -> String {
-        self.names.get(&(level, id)).map(|x| x.1.clone()).unwrap_or_else(|| "#808080".into())
+        self.names
+            .get(&(level, id))
+            .map(|x| x.1.clone())
+            .unwrap_or_else(|| "#808080".into())
     }
 }
 
@@ -209,7 +277,10 @@ fn pca_axis(pts: &[DVec3]) -> (DVec3, DVec3) {
 
 /// Runs the evaluation and writes `metrics.json`, plots and reports into `req.out`. Returns the report path.
 pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
-    std::fs::create_dir_all(&req.out).map_err(|e| io::IoError::Write { path: req.out.clone(), source: e })?;
+    std::fs::create_dir_all(&req.out).map_err(|e| io::IoError::Write {
+        path: req.out.clone(),
+        source: e,
+    })?;
     let info = ClassInfo::load(req.labels.as_deref());
     let scene = req.model.as_ref().map(scene::Scene::build);
     let mut clouds = vec![];
@@ -232,7 +303,12 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         let refs: Vec<&Cloud> = clouds.iter().collect();
         let cov = coverage(model, &refs, req.coverage_distance, 2_000_000, 7);
         let (sa, ca): (f64, f64) = cov.iter().fold((0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
-        let mut least: Vec<(usize, f64, f64)> = cov.iter().enumerate().filter(|(_, c)| c.0 > 0.5).map(|(i, c)| (i, c.1 / c.0, c.0)).collect();
+        let mut least: Vec<(usize, f64, f64)> = cov
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.0 > 0.5)
+            .map(|(i, c)| (i, c.1 / c.0, c.0))
+            .collect();
         least.sort_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)));
         let least_json: Vec<Value> = least.iter().take(20).map(|&(i, s, a)| {
             let e = &model.elements[i];
@@ -255,14 +331,25 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
             cj["coverage"] = json!({"distance": req.coverage_distance, "share": if sa > 0.0 { ca / sa } else { 0.0 }, "scope": "all clouds together"});
         }
         // Pipe sections: the largest pipe elements.
-        all_pipes = pipe_sections(model, &clouds, scene.as_ref().expect("scene with model"), &req.out, &mut images, 3);
+        all_pipes = pipe_sections(
+            model,
+            &clouds,
+            scene.as_ref().expect("scene with model"),
+            &req.out,
+            &mut images,
+            3,
+        );
     }
     // Reference comparison.
     let mut reference_json = Value::Null;
     if let Some(rp) = &req.reference {
         let rc = read_cloud(rp)?;
         let rm = cloud_metrics(&rc, scene.as_ref(), req, &info, "reference", &mut images);
-        let (ab, ba) = if let Some(c0) = clouds.first() { (c2c(c0, &rc), c2c(&rc, c0)) } else { (Stats::default(), Stats::default()) };
+        let (ab, ba) = if let Some(c0) = clouds.first() {
+            (c2c(c0, &rc), c2c(&rc, c0))
+        } else {
+            (Stats::default(), Stats::default())
+        };
         reference_json = json!({"metrics": rm, "cloud_to_reference": ab, "reference_to_cloud": ba});
     }
     let metrics = json!({
@@ -282,21 +369,70 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
 fn c2c(a: &Cloud, b: &Cloud) -> Stats {
     let off = a.origin - b.origin;
     let g = grid::Grid::new(&b.xyz, 0.1);
-    let mut d: Vec<f64> = a.xyz.par_iter().map(|p| g.nearest([p[0] + off.x as f32, p[1] + off.y as f32, p[2] + off.z as f32], 2.0).map(|x| x as f64).unwrap_or(f64::NAN)).filter(|x| x.is_finite()).collect();
+    let mut d: Vec<f64> = a
+        .xyz
+        .par_iter()
+        .map(|p| {
+            g.nearest(
+                [
+                    p[0] + off.x as f32,
+                    p[1] + off.y as f32,
+                    p[2] + off.z as f32,
+                ],
+                2.0,
+            )
+            .map(|x| x as f64)
+            .unwrap_or(f64::NAN)
+        })
+        .filter(|x| x.is_finite())
+        .collect();
     stats(&mut d)
 }
 
-fn cloud_metrics(c: &Cloud, scene: Option<&scene::Scene>, req: &EvalRequest, info: &ClassInfo, tag: &str, images: &mut Vec<(String, String)>) -> Value {
+fn cloud_metrics(
+    c: &Cloud,
+    scene: Option<&scene::Scene>,
+    req: &EvalRequest,
+    info: &ClassInfo,
+    tag: &str,
+    images: &mut Vec<(String, String)>,
+) -> Value {
     let t0 = std::time::Instant::now();
     let dens = density(c, req.radius);
-    eprintln!("{}: density of {} points in {:.2} s", c.path, c.len(), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "{}: density of {} points in {:.2} s",
+        c.path,
+        c.len(),
+        t0.elapsed().as_secs_f64()
+    );
     let mut dv = dens.clone();
     let ds = stats(&mut dv);
-    let _ = plot::histogram(&req.out.join(format!("{tag}_density_hist.png")), &format!("Surface density, r = {} m", req.radius), "points per m²", &dens, 60);
-    images.push((format!("{tag}_density_hist.png"), format!("{}: density histogram", c.path)));
-    let xy: Vec<(f64, f64)> = (0..c.len()).map(|i| (c.xyz[i][0] as f64, c.xyz[i][1] as f64)).collect();
-    let _ = plot::map(&req.out.join(format!("{tag}_density_map.png")), "density (points/m², top view)", &xy, &dens, ds.p25 * 0.5, ds.p75 * 1.5);
-    images.push((format!("{tag}_density_map.png"), format!("{}: density map", c.path)));
+    let _ = plot::histogram(
+        &req.out.join(format!("{tag}_density_hist.png")),
+        &format!("Surface density, r = {} m", req.radius),
+        "points per m²",
+        &dens,
+        60,
+    );
+    images.push((
+        format!("{tag}_density_hist.png"),
+        format!("{}: density histogram", c.path),
+    ));
+    let xy: Vec<(f64, f64)> = (0..c.len())
+        .map(|i| (c.xyz[i][0] as f64, c.xyz[i][1] as f64))
+        .collect();
+    let _ = plot::map(
+        &req.out.join(format!("{tag}_density_map.png")),
+        "density (points/m², top view)",
+        &xy,
+        &dens,
+        ds.p25 * 0.5,
+        ds.p75 * 1.5,
+    );
+    images.push((
+        format!("{tag}_density_map.png"),
+        format!("{}: density map", c.path),
+    ));
     // Per L1 class density.
     let mut per_class: BTreeMap<u16, Vec<f64>> = BTreeMap::new();
     for (i, d) in dens.iter().enumerate() {
@@ -314,13 +450,35 @@ fn cloud_metrics(c: &Cloud, scene: Option<&scene::Scene>, req: &EvalRequest, inf
     for cl in &c.classes {
         *l1.entry(cl[0]).or_default() += 1;
     }
-    let items: Vec<(String, f64, String)> = l1.iter().map(|(&k, &n)| (info.name(1, k), 100.0 * n as f64 / c.len().max(1) as f64, info.color(1, k))).collect();
-    let _ = plot::bars(&req.out.join(format!("{tag}_class_split.png")), "Class split (L1)", "% of points", &items);
-    images.push((format!("{tag}_class_split.png"), format!("{}: class split", c.path)));
+    let items: Vec<(String, f64, String)> = l1
+        .iter()
+        .map(|(&k, &n)| {
+            (
+                info.name(1, k),
+                100.0 * n as f64 / c.len().max(1) as f64,
+                info.color(1, k),
+            )
+        })
+        .collect();
+    let _ = plot::bars(
+        &req.out.join(format!("{tag}_class_split.png")),
+        "Class split (L1)",
+        "% of points",
+        &items,
+    );
+    images.push((
+        format!("{tag}_class_split.png"),
+        format!("{}: class split", c.path),
+    ));
     if let Some(s) = scene {
         let t0 = std::time::Instant::now();
         let d = distance_to_model(c, s, 5.0);
-        eprintln!("{}: distance to model of {} points in {:.2} s", c.path, c.len(), t0.elapsed().as_secs_f64());
+        eprintln!(
+            "{}: distance to model of {} points in {:.2} s",
+            c.path,
+            c.len(),
+            t0.elapsed().as_secs_f64()
+        );
         let mut un: Vec<f64> = d.iter().map(|x| x.0).filter(|x| x.is_finite()).collect();
         let mut sg: Vec<f64> = d.iter().map(|x| x.1).filter(|x| x.is_finite()).collect();
         let unv = un.clone();
@@ -335,21 +493,70 @@ fn cloud_metrics(c: &Cloud, scene: Option<&scene::Scene>, req: &EvalRequest, inf
         let pc: Vec<Value> = per_class.into_iter().map(|(k, mut v)| json!({"level": 1, "id": k, "name": info.name(1, k), "stats": stats(&mut v)})).collect();
         out["distance_to_model"] = json!({"median": st.median, "p25": st.p25, "p75": st.p75, "mean": st.mean, "max": st.max, "n": st.n, "signed": ss, "per_class_l1": pc, "beyond_5m": d.len() - st.n});
         let logd: Vec<f64> = unv.iter().map(|x| x.max(1e-9).log10()).collect();
-        let _ = plot::histogram(&req.out.join(format!("{tag}_distance_hist.png")), "Distance to model", "log10(distance / m)", &logd, 60);
-        images.push((format!("{tag}_distance_hist.png"), format!("{}: distance to model histogram", c.path)));
+        let _ = plot::histogram(
+            &req.out.join(format!("{tag}_distance_hist.png")),
+            "Distance to model",
+            "log10(distance / m)",
+            &logd,
+            60,
+        );
+        images.push((
+            format!("{tag}_distance_hist.png"),
+            format!("{}: distance to model histogram", c.path),
+        ));
         let dd: Vec<f64> = d.iter().map(|x| x.0).collect();
-        let _ = plot::map(&req.out.join(format!("{tag}_distance_map.png")), "distance to model (m, top view)", &xy, &dd, 0.0, (st.p75 * 3.0).max(1e-6));
-        images.push((format!("{tag}_distance_map.png"), format!("{}: distance map", c.path)));
+        let _ = plot::map(
+            &req.out.join(format!("{tag}_distance_map.png")),
+            "distance to model (m, top view)",
+            &xy,
+            &dd,
+            0.0,
+            (st.p75 * 3.0).max(1e-6),
+        );
+        images.push((
+            format!("{tag}_distance_map.png"),
+            format!("{}: distance map", c.path),
+        ));
     }
     out
 }
 
-fn pipe_sections(model: &import::Model, clouds: &[Cloud], scene: &scene::Scene, out: &Path, images: &mut Vec<(String, String)>, n: usize) -> Vec<Value> {
-    let is_pipe = |e: &import::Element| e.attributes.get("ifc_class").is_some_and(|c| c == "IfcPipeSegment" || c == "IfcFlowSegment") || e.label_source.to_ascii_lowercase().contains("pipe");
-    let mut pipes: Vec<(usize, f64)> = model.elements.iter().enumerate().filter(|(_, e)| is_pipe(e)).map(|(i, e)| (i, e.mesh.area())).collect();
+fn pipe_sections(
+    model: &import::Model,
+    clouds: &[Cloud],
+    scene: &scene::Scene,
+    out: &Path,
+    images: &mut Vec<(String, String)>,
+    n: usize,
+) -> Vec<Value> {
+    let is_pipe = |e: &import::Element| {
+        e.attributes
+            .get("ifc_class")
+            .is_some_and(|c| c == "IfcPipeSegment" || c == "IfcFlowSegment")
+            || e.label_source.to_ascii_lowercase().contains("pipe")
+    };
+    let mut pipes: Vec<(usize, f64)> = model
+        .elements
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| is_pipe(e))
+        .map(|(i, e)| (i, e.mesh.area()))
+        .collect();
     pipes.sort_by(|a, b| b.1.total_cmp(&a.1));
     // Pick the most-scanned among the largest candidates.
-    let mut counts: Vec<(usize, usize)> = pipes.iter().take(40).map(|&(i, _)| (i, clouds.iter().map(|c| c.instance.iter().filter(|&&x| x as usize == i + 1).count()).sum())).collect();
+    let mut counts: Vec<(usize, usize)> = pipes
+        .iter()
+        .take(40)
+        .map(|&(i, _)| {
+            (
+                i,
+                clouds
+                    .iter()
+                    .map(|c| c.instance.iter().filter(|&&x| x as usize == i + 1).count())
+                    .sum(),
+            )
+        })
+        .collect();
     counts.sort_by(|a, b| b.1.cmp(&a.1));
     let mut res = vec![];
     for &(ei, npts) in counts.iter().take(n) {
@@ -359,7 +566,15 @@ fn pipe_sections(model: &import::Model, clouds: &[Cloud], scene: &scene::Scene, 
         let e = &model.elements[ei];
         let (c, axis) = pca_axis(&e.mesh.positions);
         let (u, v) = geom::orthonormal_basis(axis);
-        let radius = e.mesh.positions.iter().map(|p| { let d = *p - c; (d - axis * d.dot(axis)).length() }).fold(0.0, f64::max);
+        let radius = e
+            .mesh
+            .positions
+            .iter()
+            .map(|p| {
+                let d = *p - c;
+                (d - axis * d.dot(axis)).length()
+            })
+            .fold(0.0, f64::max);
         let mut pts2 = vec![];
         let mut circ = vec![];
         let mut mesh_d = vec![];
@@ -379,10 +594,30 @@ fn pipe_sections(model: &import::Model, clouds: &[Cloud], scene: &scene::Scene, 
             }
         }
         let tag = format!("pipe{}", res.len());
-        let _ = plot::section(&out.join(format!("{tag}_section.png")), &format!("{} — cross-section", e.name), &pts2, radius);
-        images.push((format!("{tag}_section.png"), format!("pipe {}: points projected on the cross-section (red: ideal circle)", e.name)));
-        let _ = plot::histogram(&out.join(format!("{tag}_residuals.png")), &format!("{}: radial residual vs ideal circle", e.name), "m", &circ, 50);
-        images.push((format!("{tag}_residuals.png"), format!("pipe {}: residuals against the ideal circle", e.name)));
+        let _ = plot::section(
+            &out.join(format!("{tag}_section.png")),
+            &format!("{} — cross-section", e.name),
+            &pts2,
+            radius,
+        );
+        images.push((
+            format!("{tag}_section.png"),
+            format!(
+                "pipe {}: points projected on the cross-section (red: ideal circle)",
+                e.name
+            ),
+        ));
+        let _ = plot::histogram(
+            &out.join(format!("{tag}_residuals.png")),
+            &format!("{}: radial residual vs ideal circle", e.name),
+            "m",
+            &circ,
+            50,
+        );
+        images.push((
+            format!("{tag}_residuals.png"),
+            format!("pipe {}: residuals against the ideal circle", e.name),
+        ));
         let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
         let mut cs = circ.clone();
         let mut ms = mesh_d.clone();
@@ -395,9 +630,24 @@ fn pipe_sections(model: &import::Model, clouds: &[Cloud], scene: &scene::Scene, 
 fn write_reports(out: &Path, m: &Value, images: &[(String, String)]) -> Result<(), EvalError> {
     use base64::Engine;
     let mut md = String::from("# bim2scan evaluation report\n\n");
-    let f = |v: &Value| v.as_f64().map(|x| if x.abs() >= 100.0 { format!("{x:.0}") } else if x.abs() >= 0.01 { format!("{x:.4}") } else { format!("{x:.3e}") }).unwrap_or_else(|| "-".into());
+    let f = |v: &Value| {
+        v.as_f64()
+            .map(|x| {
+                if x.abs() >= 100.0 {
+                    format!("{x:.0}")
+                } else if x.abs() >= 0.01 {
+                    format!("{x:.4}")
+                } else {
+                    format!("{x:.3e}")
+                }
+            })
+            .unwrap_or_else(|| "-".into())
+    };
     md.push_str("| cloud | points | density median (pts/m²) | p25 | p75 | distance median (m) | p75 | max | coverage |\n|---|---|---|---|---|---|---|---|---|\n");
-    let mut rows: Vec<&Value> = m["clouds"].as_array().map(|a| a.iter().collect()).unwrap_or_default();
+    let mut rows: Vec<&Value> = m["clouds"]
+        .as_array()
+        .map(|a| a.iter().collect())
+        .unwrap_or_default();
     if !m["reference"].is_null() {
         rows.push(&m["reference"]["metrics"]);
     }
@@ -425,21 +675,47 @@ fn write_reports(out: &Path, m: &Value, images: &[(String, String)]) -> Result<(
     if let Some(c) = m["coverage"].as_object() {
         md.push_str(&format!("\n## Coverage\n\n{:.1} % of the model's surface has a point within {} m.\n\nLeast covered elements:\n\n| element | class | area m² | covered |\n|---|---|---|---|\n", 100.0 * c["share"].as_f64().unwrap_or(0.0), c["distance"]));
         for e in c["least_covered"].as_array().into_iter().flatten().take(10) {
-            md.push_str(&format!("| {} | {} | {:.2} | {:.1} % |\n", e["name"].as_str().unwrap_or(""), e["ifc_class"].as_str().unwrap_or(""), e["area_m2"].as_f64().unwrap_or(0.0), 100.0 * e["share"].as_f64().unwrap_or(0.0)));
+            md.push_str(&format!(
+                "| {} | {} | {:.2} | {:.1} % |\n",
+                e["name"].as_str().unwrap_or(""),
+                e["ifc_class"].as_str().unwrap_or(""),
+                e["area_m2"].as_f64().unwrap_or(0.0),
+                100.0 * e["share"].as_f64().unwrap_or(0.0)
+            ));
         }
     }
     if let Some(p) = m["pipe_sections"].as_array() {
         if !p.is_empty() {
             md.push_str("\n## Pipe cross-sections\n\n| pipe | radius m | points | RMS vs circle (m) | RMS vs mesh (m) |\n|---|---|---|---|---|\n");
             for x in p {
-                md.push_str(&format!("| {} | {} | {} | {} | {} |\n", x["name"].as_str().unwrap_or(""), f(&x["radius"]), x["points"], f(&x["residual_circle"]["rms"]), f(&x["residual_mesh"]["rms"])));
+                md.push_str(&format!(
+                    "| {} | {} | {} | {} | {} |\n",
+                    x["name"].as_str().unwrap_or(""),
+                    f(&x["radius"]),
+                    x["points"],
+                    f(&x["residual_circle"]["rms"]),
+                    f(&x["residual_mesh"]["rms"])
+                ));
             }
         }
     }
-    md.push_str("\n## Class split\n\n| cloud | level | class | points | share |\n|---|---|---|---|---|\n");
+    md.push_str(
+        "\n## Class split\n\n| cloud | level | class | points | share |\n|---|---|---|---|---|\n",
+    );
     for c in m["clouds"].as_array().into_iter().flatten() {
-        for s in c["class_split"].as_array().into_iter().flatten().filter(|s| s["level"] == 1) {
-            md.push_str(&format!("| {} | 1 | {} | {} | {:.1} % |\n", c["path"].as_str().unwrap_or(""), s["name"].as_str().unwrap_or(""), s["points"], 100.0 * s["share"].as_f64().unwrap_or(0.0)));
+        for s in c["class_split"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter(|s| s["level"] == 1)
+        {
+            md.push_str(&format!(
+                "| {} | 1 | {} | {} | {:.1} % |\n",
+                c["path"].as_str().unwrap_or(""),
+                s["name"].as_str().unwrap_or(""),
+                s["points"],
+                100.0 * s["share"].as_f64().unwrap_or(0.0)
+            ));
         }
     }
     md.push_str("\n## Plots\n\n");
@@ -497,7 +773,10 @@ fn write_reports(out: &Path, m: &Value, images: &[(String, String)]) -> Result<(
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 #[cfg(test)]

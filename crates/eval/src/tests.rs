@@ -3,7 +3,17 @@ use geom::Mesh;
 
 fn cloud_of(pts: Vec<DVec3>) -> Cloud {
     let n = pts.len();
-    Cloud { path: "t".into(), origin: DVec3::ZERO, xyz: pts.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(), classes: vec![[1, 1, 1]; n], instance: vec![1; n], has_taxonomy: true }
+    Cloud {
+        path: "t".into(),
+        origin: DVec3::ZERO,
+        xyz: pts
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect(),
+        classes: vec![[1, 1, 1]; n],
+        instance: vec![1; n],
+        has_taxonomy: true,
+    }
 }
 
 #[test]
@@ -21,27 +31,46 @@ fn density_of_a_regular_grid_is_analytic() {
     // Lattice points with i²+j² ≤ 25.5: 81 (Gauss circle N(5)); r avoids points exactly on the sphere.
     let centre = 100 * 200 + 100;
     let expect = 81.0 / (std::f64::consts::PI * 0.0505 * 0.0505);
-    assert!((d[centre] - expect).abs() < 1e-6 * expect, "{} vs {}", d[centre], expect);
+    assert!(
+        (d[centre] - expect).abs() < 1e-6 * expect,
+        "{} vs {}",
+        d[centre],
+        expect
+    );
 }
 
 #[test]
 fn density_matches_brute_force_on_random_cloud() {
     let mut rng = Rng::new(3);
-    let pts: Vec<DVec3> = (0..3000).map(|_| DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 0.2)).collect();
+    let pts: Vec<DVec3> = (0..3000)
+        .map(|_| DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 0.2))
+        .collect();
     let c = cloud_of(pts.clone());
     let r = 0.07;
     let d = density(&c, r);
     for i in (0..pts.len()).step_by(37) {
-        let n = c.xyz.iter().filter(|q| {
-            let p = c.xyz[i];
-            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2) <= (r as f32).powi(2)
-        }).count();
+        let n = c
+            .xyz
+            .iter()
+            .filter(|q| {
+                let p = c.xyz[i];
+                (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)
+                    <= (r as f32).powi(2)
+            })
+            .count();
         assert_eq!((d[i] * std::f64::consts::PI * r * r).round(), n as f64);
     }
 }
 
 fn model_of(m: Mesh) -> import::Model {
-    import::Model { elements: vec![import::Element { mesh: m, name: "e".into(), ..Default::default() }], ..Default::default() }
+    import::Model {
+        elements: vec![import::Element {
+            mesh: m,
+            name: "e".into(),
+            ..Default::default()
+        }],
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -50,12 +79,25 @@ fn distance_to_analytic_surfaces() {
     b.push_box(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0));
     let model = model_of(b);
     let s = scene::Scene::build(&model);
-    let pts = vec![DVec3::new(1.0, 1.0, 2.3), DVec3::new(1.0, 1.0, 1.9), DVec3::new(-0.5, 1.0, 1.0), DVec3::new(3.0, 3.0, 1.0)];
+    let pts = vec![
+        DVec3::new(1.0, 1.0, 2.3),
+        DVec3::new(1.0, 1.0, 1.9),
+        DVec3::new(-0.5, 1.0, 1.0),
+        DVec3::new(3.0, 3.0, 1.0),
+    ];
     let c = cloud_of(pts);
     let d = distance_to_model(&c, &s, 10.0);
-    let want = [(0.3, 0.3), (0.1, -0.1), (0.5, 0.5), (2f64.sqrt(), 2f64.sqrt())];
+    let want = [
+        (0.3, 0.3),
+        (0.1, -0.1),
+        (0.5, 0.5),
+        (2f64.sqrt(), 2f64.sqrt()),
+    ];
     for (g, w) in d.iter().zip(want) {
-        assert!((g.0 - w.0).abs() < 1e-5 && (g.1 - w.1).abs() < 1e-5, "{g:?} vs {w:?}");
+        assert!(
+            (g.0 - w.0).abs() < 1e-5 && (g.1 - w.1).abs() < 1e-5,
+            "{g:?} vs {w:?}"
+        );
     }
     // Cylinder: a point at distance 0.5 from the axis of a 256-gon of radius 1 lies ≈0.5 inside.
     let mut cy = Mesh::default();
@@ -73,13 +115,32 @@ fn coverage_of_box_scanned_from_inside() {
     room.push_box(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0));
     let mut hidden = Mesh::default();
     hidden.push_box(DVec3::new(5.0, 5.0, 5.0), DVec3::new(6.0, 6.0, 6.0));
-    let model = import::Model { elements: vec![import::Element { mesh: room, ..Default::default() }, import::Element { mesh: hidden, ..Default::default() }], ..Default::default() };
+    let model = import::Model {
+        elements: vec![
+            import::Element {
+                mesh: room,
+                ..Default::default()
+            },
+            import::Element {
+                mesh: hidden,
+                ..Default::default()
+            },
+        ],
+        ..Default::default()
+    };
     let mut pts = vec![];
     let n = 200;
     for i in 0..=n {
         for j in 0..=n {
             let (u, v) = (2.0 * i as f64 / n as f64, 2.0 * j as f64 / n as f64);
-            for p in [DVec3::new(u, v, 0.0), DVec3::new(u, v, 2.0), DVec3::new(0.0, u, v), DVec3::new(2.0, u, v), DVec3::new(u, 0.0, v), DVec3::new(u, 2.0, v)] {
+            for p in [
+                DVec3::new(u, v, 0.0),
+                DVec3::new(u, v, 2.0),
+                DVec3::new(0.0, u, v),
+                DVec3::new(2.0, u, v),
+                DVec3::new(u, 0.0, v),
+                DVec3::new(u, 2.0, v),
+            ] {
                 pts.push(p);
             }
         }
@@ -98,10 +159,12 @@ fn pipe_section_on_polygon_shows_sagitta() {
     let mut m = Mesh::default();
     m.push_cylinder(DVec3::ZERO, DVec3::new(0.0, 0.0, 5.0), r, 12);
     let s = scene::Scene::build(&model_of(m));
-    let pts: Vec<DVec3> = (0..720).map(|k| {
-        let a = (k as f64 / 720.0) * std::f64::consts::TAU;
-        DVec3::new(r * a.cos(), r * a.sin(), 2.5)
-    }).collect();
+    let pts: Vec<DVec3> = (0..720)
+        .map(|k| {
+            let a = (k as f64 / 720.0) * std::f64::consts::TAU;
+            DVec3::new(r * a.cos(), r * a.sin(), 2.5)
+        })
+        .collect();
     let c = cloud_of(pts);
     let d = distance_to_model(&c, &s, 1.0);
     let sag = r * (1.0 - (std::f64::consts::PI / 12.0).cos());

@@ -13,7 +13,10 @@ pub struct Aabb {
 impl Aabb {
     /// An empty box (grows to the first point added).
     pub fn empty() -> Self {
-        Aabb { min: DVec3::splat(f64::INFINITY), max: DVec3::splat(f64::NEG_INFINITY) }
+        Aabb {
+            min: DVec3::splat(f64::INFINITY),
+            max: DVec3::splat(f64::NEG_INFINITY),
+        }
     }
     /// True when no point was added.
     pub fn is_empty(&self) -> bool {
@@ -26,7 +29,10 @@ impl Aabb {
     }
     /// Union of two boxes.
     pub fn union(&self, o: &Aabb) -> Aabb {
-        Aabb { min: self.min.min(o.min), max: self.max.max(o.max) }
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
     }
     /// Size along each axis.
     pub fn extent(&self) -> DVec3 {

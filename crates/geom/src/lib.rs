@@ -41,7 +41,13 @@ mod tests {
     use super::*;
     #[test]
     fn basis_is_orthonormal() {
-        for n in [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::Z, DVec3::new(1.0, -2.0, 0.3).normalize()] {
+        for n in [
+            DVec3::X,
+            DVec3::Y,
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::new(1.0, -2.0, 0.3).normalize(),
+        ] {
             let (t, b) = orthonormal_basis(n);
             assert!((t.length() - 1.0).abs() < 1e-12);
             assert!((b.length() - 1.0).abs() < 1e-12);

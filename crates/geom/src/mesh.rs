@@ -23,7 +23,11 @@ impl Mesh {
     /// The three corners of triangle `i`.
     pub fn triangle(&self, i: usize) -> [DVec3; 3] {
         let [a, b, c] = self.indices[i];
-        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
     }
     /// Total surface area.
     pub fn area(&self) -> f64 {
@@ -48,7 +52,12 @@ impl Mesh {
     pub fn append(&mut self, other: &Mesh) {
         let base = self.positions.len() as u32;
         self.positions.extend_from_slice(&other.positions);
-        self.indices.extend(other.indices.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        self.indices.extend(
+            other
+                .indices
+                .iter()
+                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+        );
     }
     /// Applies `f` to every vertex.
     pub fn transform(&mut self, f: impl Fn(DVec3) -> DVec3) {
@@ -81,7 +90,14 @@ impl Mesh {
                 if i & 4 == 0 { min.z } else { max.z },
             ));
         }
-        const F: [[u32; 4]; 6] = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        const F: [[u32; 4]; 6] = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
         for q in F {
             self.indices.push([base + q[0], base + q[1], base + q[2]]);
             self.indices.push([base + q[0], base + q[2], base + q[3]]);
@@ -94,7 +110,8 @@ impl Mesh {
             let th = std::f64::consts::PI * i as f64 / rings as f64;
             for j in 0..seg {
                 let ph = std::f64::consts::TAU * j as f64 / seg as f64;
-                self.positions.push(c + r * DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()));
+                self.positions
+                    .push(c + r * DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()));
             }
         }
         for i in 0..rings {
@@ -129,7 +146,12 @@ impl Mesh {
         let cb = ca + 1;
         for j in 0..seg {
             let k = (j + 1) % seg;
-            let (a0, b0, a1, b1) = (base + 2 * j, base + 2 * j + 1, base + 2 * k, base + 2 * k + 1);
+            let (a0, b0, a1, b1) = (
+                base + 2 * j,
+                base + 2 * j + 1,
+                base + 2 * k,
+                base + 2 * k + 1,
+            );
             self.indices.push([a0, a1, b1]);
             self.indices.push([a0, b1, b0]);
             self.indices.push([ca, a1, a0]);

@@ -36,20 +36,47 @@ impl PreparedRay {
     /// Prepares a ray. `dir` must not be zero.
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
         let a = dir.abs();
-        let kz = if a.x > a.y { if a.x > a.z { 0 } else { 2 } } else if a.y > a.z { 1 } else { 2 };
+        let kz = if a.x > a.y {
+            if a.x > a.z {
+                0
+            } else {
+                2
+            }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
         let mut kx = (kz + 1) % 3;
         let mut ky = (kx + 1) % 3;
         if dir[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
         let sz = 1.0 / dir[kz];
-        PreparedRay { origin, dir, inv_dir: dir.recip(), kx, ky, kz, sx: dir[kx] * sz, sy: dir[ky] * sz, sz }
+        PreparedRay {
+            origin,
+            dir,
+            inv_dir: dir.recip(),
+            kx,
+            ky,
+            kz,
+            sx: dir[kx] * sz,
+            sy: dir[ky] * sz,
+            sz,
+        }
     }
 }
 
 /// Watertight ray/triangle intersection in `(t_min, t_max)`; both faces count.
 #[inline]
-pub fn intersect_triangle_watertight(r: &PreparedRay, p0: Vec3, p1: Vec3, p2: Vec3, t_min: f32, t_max: f32) -> Option<TriHit> {
+pub fn intersect_triangle_watertight(
+    r: &PreparedRay,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+    t_min: f32,
+    t_max: f32,
+) -> Option<TriHit> {
     let a = p0 - r.origin;
     let b = p1 - r.origin;
     let c = p2 - r.origin;
@@ -65,7 +92,9 @@ pub fn intersect_triangle_watertight(r: &PreparedRay, p0: Vec3, p1: Vec3, p2: Ve
     let mut w = bx * ay - by * ax;
     if u == 0.0 || v == 0.0 || w == 0.0 {
         // Fall back to double precision on edges, as the paper prescribes.
-        let (cxd, cyd, bxd, byd, axd, ayd) = (cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64);
+        let (cxd, cyd, bxd, byd, axd, ayd) = (
+            cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64,
+        );
         u = (cxd * byd - cyd * bxd) as f32;
         v = (axd * cyd - ayd * cxd) as f32;
         w = (bxd * ayd - byd * axd) as f32;
@@ -86,7 +115,11 @@ pub fn intersect_triangle_watertight(r: &PreparedRay, p0: Vec3, p1: Vec3, p2: Ve
     if !(t > t_min && t < t_max) {
         return None;
     }
-    Some(TriHit { t, u: v * inv, v: w * inv })
+    Some(TriHit {
+        t,
+        u: v * inv,
+        v: w * inv,
+    })
 }
 
 #[cfg(test)]
@@ -96,21 +129,43 @@ mod tests {
     #[test]
     fn hits_centre_and_misses_outside() {
         let r = PreparedRay::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z);
-        let h = intersect_triangle_watertight(&r, Vec3::ZERO, Vec3::X, Vec3::Y, 0.0, f32::INFINITY).unwrap();
+        let h = intersect_triangle_watertight(&r, Vec3::ZERO, Vec3::X, Vec3::Y, 0.0, f32::INFINITY)
+            .unwrap();
         assert!((h.t - 1.0).abs() < 1e-6);
         assert!((h.u - 0.2).abs() < 1e-6 && (h.v - 0.2).abs() < 1e-6);
         let r = PreparedRay::new(Vec3::new(0.7, 0.7, -1.0), Vec3::Z);
-        assert!(intersect_triangle_watertight(&r, Vec3::ZERO, Vec3::X, Vec3::Y, 0.0, f32::INFINITY).is_none());
+        assert!(intersect_triangle_watertight(
+            &r,
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            0.0,
+            f32::INFINITY
+        )
+        .is_none());
         // Behind the origin: no hit.
         let r = PreparedRay::new(Vec3::new(0.2, 0.2, 1.0), Vec3::Z);
-        assert!(intersect_triangle_watertight(&r, Vec3::ZERO, Vec3::X, Vec3::Y, 0.0, f32::INFINITY).is_none());
+        assert!(intersect_triangle_watertight(
+            &r,
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            0.0,
+            f32::INFINITY
+        )
+        .is_none());
     }
 
     /// Rays through a shared edge hit exactly one of two triangles forming a quad
     /// (or both, only when the ray passes exactly through the edge: never zero).
     #[test]
     fn shared_edge_never_leaks() {
-        let p = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.3), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, -0.2)];
+        let p = [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.3),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, -0.2),
+        ];
         let mut s = 12345u64;
         for _ in 0..200_000 {
             s = crate::mix64(s);
@@ -119,8 +174,10 @@ mod tests {
             let q = p[0] + (p[2] - p[0]) * f;
             let o = Vec3::new(0.37, -0.21, 5.0);
             let r = PreparedRay::new(o, q - o);
-            let a = intersect_triangle_watertight(&r, p[0], p[1], p[2], 0.0, f32::INFINITY).is_some();
-            let b = intersect_triangle_watertight(&r, p[0], p[2], p[3], 0.0, f32::INFINITY).is_some();
+            let a =
+                intersect_triangle_watertight(&r, p[0], p[1], p[2], 0.0, f32::INFINITY).is_some();
+            let b =
+                intersect_triangle_watertight(&r, p[0], p[2], p[3], 0.0, f32::INFINITY).is_some();
             assert!(a || b, "ray leaked through the shared edge at f={f}");
         }
     }

@@ -31,7 +31,9 @@ impl Rng {
     }
     /// The stream of one pulse of one station.
     pub fn for_pulse(seed: u64, station: u32, pulse: u64) -> Self {
-        Rng::new(mix64(seed ^ mix64(((station as u64) << 40) ^ pulse ^ 0xA076_1D64_78BD_642F)))
+        Rng::new(mix64(
+            seed ^ mix64(((station as u64) << 40) ^ pulse ^ 0xA076_1D64_78BD_642F),
+        ))
     }
     /// Next 64 random bits.
     #[inline]

@@ -75,7 +75,9 @@ impl std::str::FromStr for UpAxis {
         match s.to_ascii_lowercase().as_str() {
             "z" => Ok(UpAxis::Z),
             "y" => Ok(UpAxis::Y),
-            _ => Err(ImportError::Option(format!("up axis must be 'y' or 'z', got '{s}'"))),
+            _ => Err(ImportError::Option(format!(
+                "up axis must be 'y' or 'z', got '{s}'"
+            ))),
         }
     }
 }
@@ -107,7 +109,11 @@ impl std::str::FromStr for CurveQuality {
             "medium" => CurveQuality::Medium,
             "high" => CurveQuality::High,
             "highest" => CurveQuality::Highest,
-            _ => return Err(ImportError::Option(format!("curve quality must be lowest|low|medium|high|highest, got '{s}'"))),
+            _ => {
+                return Err(ImportError::Option(format!(
+                    "curve quality must be lowest|low|medium|high|highest, got '{s}'"
+                )))
+            }
         })
     }
 }
@@ -126,7 +132,11 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        ImportOptions { up: UpAxis::Z, scale: 1.0, curve_quality: CurveQuality::High }
+        ImportOptions {
+            up: UpAxis::Z,
+            scale: 1.0,
+            curve_quality: CurveQuality::High,
+        }
     }
 }
 
@@ -201,7 +211,9 @@ impl Model {
     }
     /// Bounding box of all elements.
     pub fn bounds(&self) -> Aabb {
-        self.elements.iter().fold(Aabb::empty(), |b, e| b.union(&e.mesh.bounds()))
+        self.elements
+            .iter()
+            .fold(Aabb::empty(), |b, e| b.union(&e.mesh.bounds()))
     }
     /// Appends another model.
     pub fn extend(&mut self, other: Model) {
@@ -235,7 +247,9 @@ pub fn readers() -> Vec<Box<dyn SceneReader>> {
 pub fn load(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
     let model = load_allow_empty(path, opts)?;
     if model.triangle_count() == 0 {
-        return Err(ImportError::Empty { path: path.to_owned() });
+        return Err(ImportError::Empty {
+            path: path.to_owned(),
+        });
     }
     Ok(model)
 }
@@ -243,7 +257,10 @@ pub fn load(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
 /// As [`load`], but an empty model is not an error (for inspection).
 pub fn load_allow_empty(path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
     if !(opts.scale.is_finite() && opts.scale > 0.0) {
-        return Err(ImportError::Option(format!("scale must be a positive number, got {}", opts.scale)));
+        return Err(ImportError::Option(format!(
+            "scale must be a positive number, got {}",
+            opts.scale
+        )));
     }
     if !path.exists() {
         return Err(ImportError::Io {
@@ -251,14 +268,24 @@ pub fn load_allow_empty(path: &Path, opts: &ImportOptions) -> Result<Model, Impo
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "file not found"),
         });
     }
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let rs = readers();
-    let reader = rs.iter().find(|r| r.extensions().contains(&ext.as_str())).ok_or_else(|| {
-        ImportError::UnsupportedFormat {
+    let reader = rs
+        .iter()
+        .find(|r| r.extensions().contains(&ext.as_str()))
+        .ok_or_else(|| ImportError::UnsupportedFormat {
             path: path.to_owned(),
             ext: ext.clone(),
-            supported: rs.iter().flat_map(|r| r.extensions().iter()).copied().collect::<Vec<_>>().join(", "),
-        }
-    })?;
+            supported: rs
+                .iter()
+                .flat_map(|r| r.extensions().iter())
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?;
     reader.read(path, opts)
 }

@@ -37,12 +37,35 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
     let model = match model {
         Ok(m) => m,
         Err(e) => {
-            return Row { file: label.into(), reference: refs.len(), ours: 0, agree: 0, share: if refs.is_empty() { 1.0 } else { 0.0 }, seconds, ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0), worst: vec![format!("load failed: {e}")] }
+            return Row {
+                file: label.into(),
+                reference: refs.len(),
+                ours: 0,
+                agree: 0,
+                share: if refs.is_empty() { 1.0 } else { 0.0 },
+                seconds,
+                ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0),
+                worst: vec![format!("load failed: {e}")],
+            }
         }
     };
-    let by_guid: HashMap<&str, &import::Element> = model.elements.iter().map(|e| (e.source_id.as_str(), e)).collect();
-    let fails: HashMap<&str, &import::ElementFailure> = model.failures.iter().map(|f| (f.guid.as_str(), f)).collect();
-    let v3 = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap()];
+    let by_guid: HashMap<&str, &import::Element> = model
+        .elements
+        .iter()
+        .map(|e| (e.source_id.as_str(), e))
+        .collect();
+    let fails: HashMap<&str, &import::ElementFailure> = model
+        .failures
+        .iter()
+        .map(|f| (f.guid.as_str(), f))
+        .collect();
+    let v3 = |v: &serde_json::Value| {
+        [
+            v[0].as_f64().unwrap(),
+            v[1].as_f64().unwrap(),
+            v[2].as_f64().unwrap(),
+        ]
+    };
     // Global translation: median offset of the min corners of matched elements.
     let mut d = [vec![], vec![], vec![]];
     for r in refs {
@@ -54,14 +77,21 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
             }
         }
     }
-    let t = [median(d[0].clone()), median(d[1].clone()), median(d[2].clone())];
+    let t = [
+        median(d[0].clone()),
+        median(d[1].clone()),
+        median(d[2].clone()),
+    ];
     let mut agree = 0;
     let mut worst: Vec<(f64, String)> = vec![];
     for r in refs {
         let g = r["guid"].as_str().unwrap();
         let class = r["ifc_class"].as_str().unwrap_or("");
         let Some(e) = by_guid.get(g) else {
-            let why = fails.get(g).map(|f| f.reason.clone()).unwrap_or_else(|| "not produced".into());
+            let why = fails
+                .get(g)
+                .map(|f| f.reason.clone())
+                .unwrap_or_else(|| "not produced".into());
             worst.push((f64::INFINITY, format!("{class} {g}: missing ({why})")));
             continue;
         };
@@ -69,7 +99,9 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
         let (rmn, rmx) = (v3(&r["bbox_min"]), v3(&r["bbox_max"]));
         let mut dev: f64 = 0.0;
         for k in 0..3 {
-            dev = dev.max((b.min[k] - t[k] - rmn[k]).abs()).max((b.max[k] - t[k] - rmx[k]).abs());
+            dev = dev
+                .max((b.min[k] - t[k] - rmn[k]).abs())
+                .max((b.max[k] - t[k] - rmx[k]).abs());
         }
         let ra = r["area_m2"].as_f64().unwrap();
         let oa = e.mesh.area();
@@ -77,7 +109,16 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
         if dev <= 0.01 && rel <= 0.05 {
             agree += 1;
         } else {
-            worst.push((dev.max(rel), format!("{class} {g}: bbox off by {:.4} m, area {:.4} vs {:.4} m2 ({:+.1} %)", dev, oa, ra, 100.0 * (oa - ra) / ra.max(1e-12))));
+            worst.push((
+                dev.max(rel),
+                format!(
+                    "{class} {g}: bbox off by {:.4} m, area {:.4} vs {:.4} m2 ({:+.1} %)",
+                    dev,
+                    oa,
+                    ra,
+                    100.0 * (oa - ra) / ra.max(1e-12)
+                ),
+            ));
         }
     }
     worst.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -86,7 +127,11 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
         reference: refs.len(),
         ours: model.elements.len(),
         agree,
-        share: if refs.is_empty() { 1.0 } else { agree as f64 / refs.len() as f64 },
+        share: if refs.is_empty() {
+            1.0
+        } else {
+            agree as f64 / refs.len() as f64
+        },
         seconds,
         ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0),
         worst: worst.into_iter().take(5).map(|w| w.1).collect(),
@@ -137,20 +182,41 @@ fn ifc_agrees_with_ifcopenshell() {
             if !zip.exists() {
                 continue;
             }
-            let st = std::process::Command::new("unzip").args(["-o", "-q", zip.to_str().unwrap(), "-d", tmp.to_str().unwrap()]).status();
+            let st = std::process::Command::new("unzip")
+                .args([
+                    "-o",
+                    "-q",
+                    zip.to_str().unwrap(),
+                    "-d",
+                    tmp.to_str().unwrap(),
+                ])
+                .status();
             if !st.map(|s| s.success()).unwrap_or(false) {
                 eprintln!("cannot unzip {}", zip.display());
                 continue;
             }
             ifc = tmp.join(rel.file_name().unwrap());
         }
-        let reference: serde_json::Value = serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap();
+        let reference: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap();
         rows.push(compare(&ifc, &reference, &rel.display().to_string()));
     }
-    println!("\n{:<70} {:>6} {:>6} {:>6} {:>7} {:>8} {:>8}", "file", "ref", "ours", "agree", "share", "ours s", "ios s");
+    println!(
+        "\n{:<70} {:>6} {:>6} {:>6} {:>7} {:>8} {:>8}",
+        "file", "ref", "ours", "agree", "share", "ours s", "ios s"
+    );
     let mut bad = vec![];
     for r in &rows {
-        println!("{:<70} {:>6} {:>6} {:>6} {:>6.1}% {:>8.2} {:>8.2}", r.file, r.reference, r.ours, r.agree, 100.0 * r.share, r.seconds, r.ref_seconds);
+        println!(
+            "{:<70} {:>6} {:>6} {:>6} {:>6.1}% {:>8.2} {:>8.2}",
+            r.file,
+            r.reference,
+            r.ours,
+            r.agree,
+            100.0 * r.share,
+            r.seconds,
+            r.ref_seconds
+        );
         if r.share < 0.99 {
             for w in &r.worst {
                 println!("      {w}");

@@ -11,7 +11,9 @@ fn shared_ifcs(max_bytes: u64) -> Vec<PathBuf> {
             let p = e.path();
             if p.is_dir() {
                 walk(&p, out, max);
-            } else if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("ifc")) && e.metadata().map(|m| m.len() <= max).unwrap_or(false) {
+            } else if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("ifc"))
+                && e.metadata().map(|m| m.len() <= max).unwrap_or(false)
+            {
                 out.push(p);
             }
         }
@@ -23,7 +25,9 @@ fn shared_ifcs(max_bytes: u64) -> Vec<PathBuf> {
 
 fn read(bytes: &[u8]) -> Result<import::Model, String> {
     let opts = import::ImportOptions::default();
-    match std::panic::catch_unwind(|| import::formats::ifc::read_bytes(bytes, Path::new("mutant.ifc"), &opts)) {
+    match std::panic::catch_unwind(|| {
+        import::formats::ifc::read_bytes(bytes, Path::new("mutant.ifc"), &opts)
+    }) {
         Ok(r) => r.map_err(|e| e.to_string()),
         Err(_) => panic!("the IFC reader panicked"),
     }
@@ -32,7 +36,12 @@ fn read(bytes: &[u8]) -> Result<import::Model, String> {
 #[test]
 fn truncated_and_mutated_files_never_panic() {
     let files = shared_ifcs(400_000);
-    assert!(!files.is_empty() || !Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").exists());
+    assert!(
+        !files.is_empty()
+            || !Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../../shared/data")
+                .exists()
+    );
     let mut rng = geom::Rng::new(9);
     for f in &files {
         let bytes = std::fs::read(f).unwrap();

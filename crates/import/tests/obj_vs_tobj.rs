@@ -2,13 +2,28 @@
 use std::path::Path;
 
 fn tobj_stats(path: &Path) -> (usize, f64) {
-    let (models, _) = tobj::load_obj(path, &tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true }).unwrap();
+    let (models, _) = tobj::load_obj(
+        path,
+        &tobj::LoadOptions {
+            triangulate: true,
+            single_index: false,
+            ignore_points: true,
+            ignore_lines: true,
+        },
+    )
+    .unwrap();
     let mut tris = 0;
     let mut area = 0.0;
     for m in &models {
         let p = &m.mesh.positions;
         for t in m.mesh.indices.chunks(3) {
-            let v = |i: u32| geom::DVec3::new(p[3 * i as usize] as f64, p[3 * i as usize + 1] as f64, p[3 * i as usize + 2] as f64);
+            let v = |i: u32| {
+                geom::DVec3::new(
+                    p[3 * i as usize] as f64,
+                    p[3 * i as usize + 1] as f64,
+                    p[3 * i as usize + 2] as f64,
+                )
+            };
             let a = geom::triangle_area(v(t[0]), v(t[1]), v(t[2]));
             if a > 0.0 {
                 tris += 1;
@@ -37,9 +52,20 @@ fn agrees_with_tobj() {
 
 #[test]
 fn missing_and_unsupported_files() {
-    let e = import::load(Path::new("/nonexistent/x.obj"), &import::ImportOptions::default()).unwrap_err();
+    let e = import::load(
+        Path::new("/nonexistent/x.obj"),
+        &import::ImportOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("/nonexistent/x.obj"));
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/obj");
-    let e = import::load(&dir.join("PROVENANCE.md"), &import::ImportOptions::default()).unwrap_err();
-    assert!(matches!(e, import::ImportError::UnsupportedFormat { .. }), "{e}");
+    let e = import::load(
+        &dir.join("PROVENANCE.md"),
+        &import::ImportOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, import::ImportError::UnsupportedFormat { .. }),
+        "{e}"
+    );
 }

@@ -14,21 +14,38 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Creates the temporary file beside `dest`.
     pub fn create(dest: &Path) -> Result<Self, IoError> {
-        let name = dest.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_else(|| "out".into());
         let tmp = dest.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-        let f = File::create(&tmp).map_err(|e| IoError::Write { path: dest.into(), source: e })?;
-        Ok(AtomicFile { tmp, dest: dest.into(), w: Some(BufWriter::with_capacity(1 << 20, f)) })
+        let f = File::create(&tmp).map_err(|e| IoError::Write {
+            path: dest.into(),
+            source: e,
+        })?;
+        Ok(AtomicFile {
+            tmp,
+            dest: dest.into(),
+            w: Some(BufWriter::with_capacity(1 << 20, f)),
+        })
     }
     /// Destination path.
     pub fn dest(&self) -> &Path {
         &self.dest
     }
     fn err(&self, e: std::io::Error) -> IoError {
-        IoError::Write { path: self.dest.clone(), source: e }
+        IoError::Write {
+            path: self.dest.clone(),
+            source: e,
+        }
     }
     /// Appends bytes.
     pub fn write_all(&mut self, b: &[u8]) -> Result<(), IoError> {
-        let r = self.w.as_mut().expect("writer present until commit").write_all(b);
+        let r = self
+            .w
+            .as_mut()
+            .expect("writer present until commit")
+            .write_all(b);
         r.map_err(|e| self.err(e))
     }
     /// Overwrites bytes at `offset` (flushing first), then returns to the end.
@@ -47,7 +64,10 @@ impl AtomicFile {
     /// Flushes, syncs and renames to the destination.
     pub fn commit(mut self) -> Result<PathBuf, IoError> {
         let w = self.w.take().expect("writer present until commit");
-        let f = w.into_inner().map_err(|e| IoError::Write { path: self.dest.clone(), source: e.into_error() })?;
+        let f = w.into_inner().map_err(|e| IoError::Write {
+            path: self.dest.clone(),
+            source: e.into_error(),
+        })?;
         f.sync_all().map_err(|e| self.err(e))?;
         drop(f);
         std::fs::rename(&self.tmp, &self.dest).map_err(|e| self.err(e))?;
@@ -66,16 +86,25 @@ impl Drop for AtomicFile {
 
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.w.as_mut().expect("writer present until commit").write(buf)
+        self.w
+            .as_mut()
+            .expect("writer present until commit")
+            .write(buf)
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.w.as_mut().expect("writer present until commit").flush()
+        self.w
+            .as_mut()
+            .expect("writer present until commit")
+            .flush()
     }
 }
 
 impl Seek for AtomicFile {
     fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
-        self.w.as_mut().expect("writer present until commit").seek(pos)
+        self.w
+            .as_mut()
+            .expect("writer present until commit")
+            .seek(pos)
     }
 }
 

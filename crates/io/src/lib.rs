@@ -96,7 +96,12 @@ pub struct SinkHeader {
 
 impl Default for SinkHeader {
     fn default() -> Self {
-        SinkHeader { offset: DVec3::ZERO, scale: 1e-5, source_id: 0, pose: None }
+        SinkHeader {
+            offset: DVec3::ZERO,
+            scale: 1e-5,
+            source_id: 0,
+            pose: None,
+        }
     }
 }
 
@@ -161,7 +166,11 @@ impl std::str::FromStr for Format {
 }
 
 /// Opens a sink of `format` writing to `path`.
-pub fn create_sink(format: Format, path: &Path, header: &SinkHeader) -> Result<Box<dyn PointSink>, IoError> {
+pub fn create_sink(
+    format: Format,
+    path: &Path,
+    header: &SinkHeader,
+) -> Result<Box<dyn PointSink>, IoError> {
     Ok(match format {
         Format::Las => Box::new(writers::las::LasWriter::create(path, header)?),
         Format::Laz => Box::new(writers::las::LasWriter::create_laz(path, header)?),
@@ -175,11 +184,17 @@ pub fn create_sink(format: Format, path: &Path, header: &SinkHeader) -> Result<B
 pub fn sha256_file(path: &Path) -> Result<String, IoError> {
     use sha2::Digest;
     use std::io::Read;
-    let mut f = std::fs::File::open(path).map_err(|e| IoError::Read { path: path.into(), source: e })?;
+    let mut f = std::fs::File::open(path).map_err(|e| IoError::Read {
+        path: path.into(),
+        source: e,
+    })?;
     let mut h = sha2::Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {
-        let n = f.read(&mut buf).map_err(|e| IoError::Read { path: path.into(), source: e })?;
+        let n = f.read(&mut buf).map_err(|e| IoError::Read {
+            path: path.into(),
+            source: e,
+        })?;
         if n == 0 {
             break;
         }

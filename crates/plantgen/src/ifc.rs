@@ -20,7 +20,11 @@ pub fn r(v: f64) -> String {
     let v = if v.abs() < 1e-12 { 0.0 } else { v };
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0');
-    if s.ends_with('.') { s.to_string() } else { s.to_string() }
+    if s.ends_with('.') {
+        s.to_string()
+    } else {
+        s.to_string()
+    }
 }
 
 /// A STEP string.
@@ -42,7 +46,13 @@ pub fn s(v: &str) -> String {
 
 /// A list of refs.
 pub fn refs(v: &[u32]) -> String {
-    format!("({})", v.iter().map(|i| format!("#{i}")).collect::<Vec<_>>().join(","))
+    format!(
+        "({})",
+        v.iter()
+            .map(|i| format!("#{i}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    )
 }
 
 const B64: &[u8] = b"0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_$";
@@ -50,12 +60,23 @@ const B64: &[u8] = b"0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvw
 impl Writer {
     /// A writer with the geometric context set up.
     pub fn new(seed: u64) -> Writer {
-        let mut w = Writer { lines: vec![], rng: Rng::new(seed ^ 0x1FC), ctx: 0, origin: 0, z_dir: 0 };
+        let mut w = Writer {
+            lines: vec![],
+            rng: Rng::new(seed ^ 0x1FC),
+            ctx: 0,
+            origin: 0,
+            z_dir: 0,
+        };
         w.origin = w.add("IFCCARTESIANPOINT((0.,0.,0.))".into());
         w.z_dir = w.add("IFCDIRECTION((0.,0.,1.))".into());
         let x = w.add("IFCDIRECTION((1.,0.,0.))".into());
-        let wcs = w.add(format!("IFCAXIS2PLACEMENT3D(#{},#{},#{})", w.origin, w.z_dir, x));
-        w.ctx = w.add(format!("IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#{wcs},$)"));
+        let wcs = w.add(format!(
+            "IFCAXIS2PLACEMENT3D(#{},#{},#{})",
+            w.origin, w.z_dir, x
+        ));
+        w.ctx = w.add(format!(
+            "IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#{wcs},$)"
+        ));
         w
     }
     /// Adds an entity; returns its id.
@@ -76,7 +97,12 @@ impl Writer {
     }
     /// Point.
     pub fn pt(&mut self, p: DVec3) -> u32 {
-        self.add(format!("IFCCARTESIANPOINT(({},{},{}))", r(p.x), r(p.y), r(p.z)))
+        self.add(format!(
+            "IFCCARTESIANPOINT(({},{},{}))",
+            r(p.x),
+            r(p.y),
+            r(p.z)
+        ))
     }
     /// 2D point.
     pub fn pt2(&mut self, x: f64, y: f64) -> u32 {
@@ -97,7 +123,11 @@ impl Writer {
     }
     /// Local placement relative to `rel` (0 = absolute).
     pub fn placement(&mut self, rel: u32, a2p: u32) -> u32 {
-        let rel = if rel == 0 { "$".to_string() } else { format!("#{rel}") };
+        let rel = if rel == 0 {
+            "$".to_string()
+        } else {
+            format!("#{rel}")
+        };
         self.add(format!("IFCLOCALPLACEMENT({rel},#{a2p})"))
     }
     /// The world placement of an element: identity.
@@ -107,7 +137,12 @@ impl Writer {
     }
     /// A body shape from solid items.
     pub fn body(&mut self, items: &[u32], kind: &str) -> u32 {
-        let rep = self.add(format!("IFCSHAPEREPRESENTATION(#{},'Body','{}',{})", self.ctx, kind, refs(items)));
+        let rep = self.add(format!(
+            "IFCSHAPEREPRESENTATION(#{},'Body','{}',{})",
+            self.ctx,
+            kind,
+            refs(items)
+        ));
         self.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{rep}))"))
     }
     /// Profile placement at (x, y).
@@ -119,9 +154,17 @@ impl Writer {
     pub fn extrude(&mut self, profile: u32, a: DVec3, b: DVec3, xaxis: DVec3) -> u32 {
         let d = b - a;
         let len = d.length();
-        let x = if (xaxis - d.normalize() * xaxis.dot(d.normalize())).length() < 1e-6 { any_perp(d) } else { xaxis };
+        let x = if (xaxis - d.normalize() * xaxis.dot(d.normalize())).length() < 1e-6 {
+            any_perp(d)
+        } else {
+            xaxis
+        };
         let pos = self.a2p(a, d, x);
-        self.add(format!("IFCEXTRUDEDAREASOLID(#{profile},#{pos},#{},{})", self.z_dir, r(len)))
+        self.add(format!(
+            "IFCEXTRUDEDAREASOLID(#{profile},#{pos},#{},{})",
+            self.z_dir,
+            r(len)
+        ))
     }
     /// Circle profile.
     pub fn circle(&mut self, radius: f64) -> u32 {
@@ -131,36 +174,64 @@ impl Writer {
     /// Hollow circle profile (pipe section), optionally off-centre at (x, 0).
     pub fn circle_hollow(&mut self, radius: f64, wall: f64, x: f64, name: &str) -> u32 {
         let p = self.a2p2(x, 0.0);
-        self.add(format!("IFCCIRCLEHOLLOWPROFILEDEF(.AREA.,{},#{p},{},{})", s(name), r(radius), r(wall.min(radius * 0.5))))
+        self.add(format!(
+            "IFCCIRCLEHOLLOWPROFILEDEF(.AREA.,{},#{p},{},{})",
+            s(name),
+            r(radius),
+            r(wall.min(radius * 0.5))
+        ))
     }
     /// Rectangle profile.
     pub fn rect(&mut self, xd: f64, yd: f64) -> u32 {
         let p = self.a2p2(0.0, 0.0);
-        self.add(format!("IFCRECTANGLEPROFILEDEF(.AREA.,$,#{p},{},{})", r(xd), r(yd)))
+        self.add(format!(
+            "IFCRECTANGLEPROFILEDEF(.AREA.,$,#{p},{},{})",
+            r(xd),
+            r(yd)
+        ))
     }
     /// Rectangular hollow profile, optionally off-centre at (x, 0).
     pub fn rect_hollow(&mut self, xd: f64, yd: f64, wall: f64, x: f64, name: &str) -> u32 {
         let p = self.a2p2(x, 0.0);
-        self.add(format!("IFCRECTANGLEHOLLOWPROFILEDEF(.AREA.,{},#{p},{},{},{},$,$)", s(name), r(xd), r(yd), r(wall)))
+        self.add(format!(
+            "IFCRECTANGLEHOLLOWPROFILEDEF(.AREA.,{},#{p},{},{},{},$,$)",
+            s(name),
+            r(xd),
+            r(yd),
+            r(wall)
+        ))
     }
     /// I-shape profile.
     pub fn i_shape(&mut self, name: &str, h: f64, b: f64, tw: f64, tf: f64) -> u32 {
         let p = self.a2p2(0.0, 0.0);
-        self.add(format!("IFCISHAPEPROFILEDEF(.AREA.,{},#{p},{},{},{},{},$,$,$)", s(name), r(b), r(h), r(tw), r(tf)))
+        self.add(format!(
+            "IFCISHAPEPROFILEDEF(.AREA.,{},#{p},{},{},{},{},$,$,$)",
+            s(name),
+            r(b),
+            r(h),
+            r(tw),
+            r(tf)
+        ))
     }
     /// Closed polyline profile (2D points).
     pub fn poly_profile(&mut self, pts: &[(f64, f64)], name: &str) -> u32 {
         let mut ids: Vec<u32> = pts.iter().map(|&(x, y)| self.pt2(x, y)).collect();
         ids.push(ids[0]);
         let pl = self.add(format!("IFCPOLYLINE({})", refs(&ids)));
-        self.add(format!("IFCARBITRARYCLOSEDPROFILEDEF(.AREA.,{},#{pl})", s(name)))
+        self.add(format!(
+            "IFCARBITRARYCLOSEDPROFILEDEF(.AREA.,{},#{pl})",
+            s(name)
+        ))
     }
     /// Revolution of `profile` (in the XY plane of the frame `o, z, x`) about the frame's Y axis by `angle`.
     pub fn revolve(&mut self, profile: u32, o: DVec3, z: DVec3, x: DVec3, angle: f64) -> u32 {
         let pos = self.a2p(o, z, x);
         let yd = self.dir(DVec3::Y);
         let ax = self.add(format!("IFCAXIS1PLACEMENT(#{},#{yd})", self.origin));
-        self.add(format!("IFCREVOLVEDAREASOLID(#{profile},#{pos},#{ax},{})", r(angle)))
+        self.add(format!(
+            "IFCREVOLVEDAREASOLID(#{profile},#{pos},#{ax},{})",
+            r(angle)
+        ))
     }
     /// The finished STEP text.
     pub fn finish(&self, name: &str) -> String {

@@ -38,7 +38,9 @@ impl std::str::FromStr for Size {
             "medium" => Ok(Size::Medium),
             "large" => Ok(Size::Large),
             "paper" => Ok(Size::Paper),
-            _ => Err(format!("size must be small, medium, large or paper, got '{v}'")),
+            _ => Err(format!(
+                "size must be small, medium, large or paper, got '{v}'"
+            )),
         }
     }
 }
@@ -74,7 +76,16 @@ impl PlantParams {
             Size::Paper => (3, 18, 3, 10, 9, 28),
         };
         let sides = if size == Size::Small { 1 } else { 2 };
-        PlantParams { seed, racks, bays, tiers, pipes_per_tier: ppt, equipment_per_side: eq, sides, positions: pos }
+        PlantParams {
+            seed,
+            racks,
+            bays,
+            tiers,
+            pipes_per_tier: ppt,
+            equipment_per_side: eq,
+            sides,
+            positions: pos,
+        }
     }
 }
 
@@ -98,7 +109,20 @@ pub struct Plant {
     pub counts: std::collections::BTreeMap<String, usize>,
 }
 
-const DN: &[(u32, f64)] = &[(25, 0.0337), (40, 0.0483), (50, 0.0603), (80, 0.0889), (100, 0.1143), (150, 0.1683), (200, 0.2191), (250, 0.273), (300, 0.3239), (400, 0.4064), (500, 0.508), (600, 0.610)];
+const DN: &[(u32, f64)] = &[
+    (25, 0.0337),
+    (40, 0.0483),
+    (50, 0.0603),
+    (80, 0.0889),
+    (100, 0.1143),
+    (150, 0.1683),
+    (200, 0.2191),
+    (250, 0.273),
+    (300, 0.3239),
+    (400, 0.4064),
+    (500, 0.508),
+    (600, 0.610),
+];
 
 struct Gen {
     w: Writer,
@@ -112,12 +136,29 @@ struct Gen {
 }
 
 impl Gen {
-    fn product(&mut self, entity: &str, name: &str, object_type: &str, items: &[u32], kind: &str, tail: &str, bbox: Option<(DVec3, DVec3)>) -> u32 {
+    fn product(
+        &mut self,
+        entity: &str,
+        name: &str,
+        object_type: &str,
+        items: &[u32],
+        kind: &str,
+        tail: &str,
+        bbox: Option<(DVec3, DVec3)>,
+    ) -> u32 {
         let shape = self.w.body(items, kind);
         let pl = self.w.world_placement(self.site_pl);
         let g = self.w.guid();
-        let ot = if object_type.is_empty() { "$".to_string() } else { s(object_type) };
-        let id = self.w.add(format!("{}({g},$,{},$,{ot},#{pl},#{shape},${tail})", entity.to_ascii_uppercase(), s(name)));
+        let ot = if object_type.is_empty() {
+            "$".to_string()
+        } else {
+            s(object_type)
+        };
+        let id = self.w.add(format!(
+            "{}({g},$,{},$,{ot},#{pl},#{shape},${tail})",
+            entity.to_ascii_uppercase(),
+            s(name)
+        ));
         self.products.push(id);
         *self.counts.entry(entity.to_string()).or_default() += 1;
         if let Some(b) = bbox {
@@ -126,63 +167,176 @@ impl Gen {
         id
     }
     fn pipe_items(&mut self, a: DVec3, b: DVec3, od: f64, dn: u32) -> u32 {
-        let prof = self.w.circle_hollow(od / 2.0, (od * 0.06).max(0.003), 0.0, &format!("DN{dn}"));
+        let prof = self
+            .w
+            .circle_hollow(od / 2.0, (od * 0.06).max(0.003), 0.0, &format!("DN{dn}"));
         self.w.extrude(prof, a, b, any_perp(b - a))
     }
     fn pipe(&mut self, a: DVec3, b: DVec3, od: f64, dn: u32, name: &str) -> u32 {
         let it = self.pipe_items(a, b, od, dn);
-        let id = self.product("IfcPipeSegment", name, "", &[it], "SweptSolid", ",.RIGIDSEGMENT.", Some(bb(a, b, od / 2.0)));
-        self.psets.push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0)), ("OuterDiameter".into(), r(od))]));
+        let id = self.product(
+            "IfcPipeSegment",
+            name,
+            "",
+            &[it],
+            "SweptSolid",
+            ",.RIGIDSEGMENT.",
+            Some(bb(a, b, od / 2.0)),
+        );
+        self.psets.push((
+            id,
+            vec![
+                ("NominalDiameter".into(), r(dn as f64 / 1000.0)),
+                ("OuterDiameter".into(), r(od)),
+            ],
+        ));
         id
     }
     fn flange(&mut self, at: DVec3, d: DVec3, od: f64, dn: u32, name: &str) -> u32 {
         let d = d.normalize();
-        let prof = self.w.circle_hollow(od / 2.0 + 0.04 + od * 0.25, od / 2.0 + 0.02 + od * 0.25 - od * 0.45, 0.0, &format!("Flange DN{dn}"));
+        let prof = self.w.circle_hollow(
+            od / 2.0 + 0.04 + od * 0.25,
+            od / 2.0 + 0.02 + od * 0.25 - od * 0.45,
+            0.0,
+            &format!("Flange DN{dn}"),
+        );
         let t = 0.02 + od * 0.1;
-        let it = self.w.extrude(prof, at - d * (t / 2.0), at + d * (t / 2.0), any_perp(d));
-        let id = self.product("IfcPipeFitting", name, "FLANGE", &[it], "SweptSolid", ",.USERDEFINED.", None);
-        self.psets.push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
+        let it = self
+            .w
+            .extrude(prof, at - d * (t / 2.0), at + d * (t / 2.0), any_perp(d));
+        let id = self.product(
+            "IfcPipeFitting",
+            name,
+            "FLANGE",
+            &[it],
+            "SweptSolid",
+            ",.USERDEFINED.",
+            None,
+        );
+        self.psets
+            .push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
         id
     }
     /// A 90° elbow at corner `c` between directions d1 (in) and d2 (out).
-    fn elbow(&mut self, c: DVec3, d1: DVec3, d2: DVec3, od: f64, dn: u32, name: &str) -> (DVec3, DVec3, u32) {
+    fn elbow(
+        &mut self,
+        c: DVec3,
+        d1: DVec3,
+        d2: DVec3,
+        od: f64,
+        dn: u32,
+        name: &str,
+    ) -> (DVec3, DVec3, u32) {
         let rb = 1.5 * od.max(0.05);
         let o = c - d1 * rb + d2 * rb;
-        let prof = self.w.circle_hollow(od / 2.0, (od * 0.06).max(0.003), rb, &format!("DN{dn}"));
-        let it = self.w.revolve(prof, o, -d1, -d2, std::f64::consts::FRAC_PI_2);
-        let id = self.product("IfcPipeFitting", name, "", &[it], "SweptSolid", ",.BEND.", None);
-        self.psets.push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
+        let prof = self
+            .w
+            .circle_hollow(od / 2.0, (od * 0.06).max(0.003), rb, &format!("DN{dn}"));
+        let it = self
+            .w
+            .revolve(prof, o, -d1, -d2, std::f64::consts::FRAC_PI_2);
+        let id = self.product(
+            "IfcPipeFitting",
+            name,
+            "",
+            &[it],
+            "SweptSolid",
+            ",.BEND.",
+            None,
+        );
+        self.psets
+            .push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
         (c - d1 * rb, c + d2 * rb, id)
     }
     fn valve(&mut self, at: DVec3, d: DVec3, od: f64, dn: u32, name: &str, kind: &str) -> u32 {
         let d = d.normalize();
         let len = (od * 2.2).max(0.15);
         let body_p = self.w.circle(od * 0.75);
-        let body = self.w.extrude(body_p, at - d * (len / 2.0), at + d * (len / 2.0), any_perp(d));
+        let body = self.w.extrude(
+            body_p,
+            at - d * (len / 2.0),
+            at + d * (len / 2.0),
+            any_perp(d),
+        );
         let up = if d.z.abs() > 0.9 { DVec3::X } else { DVec3::Z };
         let stem_p = self.w.circle(0.015 + od * 0.05);
         let stem_top = at + up * (od * 1.6 + 0.15);
         let stem = self.w.extrude(stem_p, at, stem_top, any_perp(up));
-        let wheel_p = self.w.circle_hollow(od * 0.9 + 0.05, 0.02, 0.0, "handwheel");
-        let wheel = self.w.extrude(wheel_p, stem_top, stem_top + up * 0.03, any_perp(up));
-        let id = self.product("IfcValve", name, "", &[body, stem, wheel], "SweptSolid", &format!(",.{kind}."), None);
-        self.psets.push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
+        let wheel_p = self
+            .w
+            .circle_hollow(od * 0.9 + 0.05, 0.02, 0.0, "handwheel");
+        let wheel = self
+            .w
+            .extrude(wheel_p, stem_top, stem_top + up * 0.03, any_perp(up));
+        let id = self.product(
+            "IfcValve",
+            name,
+            "",
+            &[body, stem, wheel],
+            "SweptSolid",
+            &format!(",.{kind}."),
+            None,
+        );
+        self.psets
+            .push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
         id
     }
-    fn i_member(&mut self, entity: &str, a: DVec3, b: DVec3, prof: (&str, f64, f64, f64, f64), name: &str, pdt: &str, up: DVec3) -> u32 {
+    fn i_member(
+        &mut self,
+        entity: &str,
+        a: DVec3,
+        b: DVec3,
+        prof: (&str, f64, f64, f64, f64),
+        name: &str,
+        pdt: &str,
+        up: DVec3,
+    ) -> u32 {
         let p = self.w.i_shape(prof.0, prof.1, prof.2, prof.3, prof.4);
         // Profile X axis = flange direction: perpendicular to `up` and the member.
         let d = (b - a).normalize();
         let x = d.cross(up);
-        let x = if x.length() < 1e-6 { any_perp(d) } else { x.normalize() };
+        let x = if x.length() < 1e-6 {
+            any_perp(d)
+        } else {
+            x.normalize()
+        };
         let it = self.w.extrude(p, a, b, x);
-        self.product(entity, name, "", &[it], "SweptSolid", &format!(",.{pdt}."), Some(bb(a, b, prof.1.max(prof.2) / 2.0)))
+        self.product(
+            entity,
+            name,
+            "",
+            &[it],
+            "SweptSolid",
+            &format!(",.{pdt}."),
+            Some(bb(a, b, prof.1.max(prof.2) / 2.0)),
+        )
     }
-    fn boxel(&mut self, entity: &str, mn: DVec3, mx: DVec3, name: &str, object_type: &str, pdt: &str) -> u32 {
+    fn boxel(
+        &mut self,
+        entity: &str,
+        mn: DVec3,
+        mx: DVec3,
+        name: &str,
+        object_type: &str,
+        pdt: &str,
+    ) -> u32 {
         let c = (mn + mx) * 0.5;
         let p = self.w.rect(mx.x - mn.x, mx.y - mn.y);
-        let it = self.w.extrude(p, DVec3::new(c.x, c.y, mn.z), DVec3::new(c.x, c.y, mx.z), DVec3::X);
-        self.product(entity, name, object_type, &[it], "SweptSolid", &format!(",.{pdt}."), Some((mn, mx)))
+        let it = self.w.extrude(
+            p,
+            DVec3::new(c.x, c.y, mn.z),
+            DVec3::new(c.x, c.y, mx.z),
+            DVec3::X,
+        );
+        self.product(
+            entity,
+            name,
+            object_type,
+            &[it],
+            "SweptSolid",
+            &format!(",.{pdt}."),
+            Some((mn, mx)),
+        )
     }
 }
 
@@ -199,31 +353,67 @@ pub fn generate(p: &PlantParams) -> Plant {
     let area_u = w.add("IFCSIUNIT(*,.AREAUNIT.,$,.SQUARE_METRE.)".into());
     let units = w.add(format!("IFCUNITASSIGNMENT((#{len_u},#{ang_u},#{area_u}))"));
     let g = w.guid();
-    let project = w.add(format!("IFCPROJECT({g},$,'Generated process plant',$,$,$,$,(#{}),#{units})", w.ctx));
+    let project = w.add(format!(
+        "IFCPROJECT({g},$,'Generated process plant',$,$,$,$,(#{}),#{units})",
+        w.ctx
+    ));
     let a = w.add(format!("IFCAXIS2PLACEMENT3D(#{},$,$)", w.origin));
     let site_pl = w.placement(0, a);
     let g = w.guid();
-    let site = w.add(format!("IFCSITE({g},$,'Plant site',$,$,#{site_pl},$,$,.ELEMENT.,$,$,0.,$,$)"));
+    let site = w.add(format!(
+        "IFCSITE({g},$,'Plant site',$,$,#{site_pl},$,$,.ELEMENT.,$,$,0.,$,$)"
+    ));
     let a = w.add(format!("IFCAXIS2PLACEMENT3D(#{},$,$)", w.origin));
     let bpl = w.placement(site_pl, a);
     let g = w.guid();
-    let building = w.add(format!("IFCBUILDING({g},$,'Process unit',$,$,#{bpl},$,$,.ELEMENT.,$,$,$)"));
+    let building = w.add(format!(
+        "IFCBUILDING({g},$,'Process unit',$,$,#{bpl},$,$,.ELEMENT.,$,$,$)"
+    ));
     let a = w.add(format!("IFCAXIS2PLACEMENT3D(#{},$,$)", w.origin));
     let spl = w.placement(bpl, a);
     let g = w.guid();
-    let storey = w.add(format!("IFCBUILDINGSTOREY({g},$,'Grade',$,$,#{spl},$,$,.ELEMENT.,0.)"));
-    let mut gen = Gen { w, rng: Rng::new(p.seed), site_pl: spl, products: vec![], counts: Default::default(), psets: vec![], systems: vec![], obstacles: vec![] };
+    let storey = w.add(format!(
+        "IFCBUILDINGSTOREY({g},$,'Grade',$,$,#{spl},$,$,.ELEMENT.,0.)"
+    ));
+    let mut gen = Gen {
+        w,
+        rng: Rng::new(p.seed),
+        site_pl: spl,
+        products: vec![],
+        counts: Default::default(),
+        psets: vec![],
+        systems: vec![],
+        obstacles: vec![],
+    };
     let bay = 6.0;
     let rack_len = p.bays as f64 * bay;
     let rack_pitch = 34.0;
     let tier_z = |t: u32| 4.5 + t as f64 * 2.2;
     // Ground slab.
-    gen.boxel("IfcSlab", DVec3::new(-12.0, -20.0, -0.3), DVec3::new(rack_len + 12.0, (p.racks.max(1) - 1) as f64 * rack_pitch + 20.0, 0.0), "Ground slab", "", "BASESLAB");
+    gen.boxel(
+        "IfcSlab",
+        DVec3::new(-12.0, -20.0, -0.3),
+        DVec3::new(
+            rack_len + 12.0,
+            (p.racks.max(1) - 1) as f64 * rack_pitch + 20.0,
+            0.0,
+        ),
+        "Ground slab",
+        "",
+        "BASESLAB",
+    );
     gen.obstacles.pop();
     let col = ("HEB300", 0.3, 0.3, 0.011, 0.019);
     let beam = ("IPE300", 0.3, 0.15, 0.0071, 0.0107);
     let small = ("IPE160", 0.16, 0.082, 0.005, 0.0074);
-    let system_kinds = [("Cooling water", "CHILLEDWATER"), ("Process", "CHEMICAL"), ("Steam", "HEATING"), ("Fuel gas", "GAS"), ("Instrument air", "COMPRESSEDAIR"), ("Hydrocarbon", "OIL")];
+    let system_kinds = [
+        ("Cooling water", "CHILLEDWATER"),
+        ("Process", "CHEMICAL"),
+        ("Steam", "HEATING"),
+        ("Fuel gas", "GAS"),
+        ("Instrument air", "COMPRESSEDAIR"),
+        ("Hydrocarbon", "OIL"),
+    ];
     for rk in 0..p.racks {
         let yc = rk as f64 * rack_pitch;
         let top = tier_z(p.tiers - 1);
@@ -231,24 +421,56 @@ pub fn generate(p: &PlantParams) -> Plant {
         for i in 0..=p.bays {
             let x = i as f64 * bay;
             for sy in [-3.0, 3.0] {
-                gen.i_member("IfcColumn", DVec3::new(x, yc + sy, 0.0), DVec3::new(x, yc + sy, top + 0.15), col, &format!("Rack {rk} column {i}{}", if sy < 0.0 { "A" } else { "B" }), "COLUMN", DVec3::X);
+                gen.i_member(
+                    "IfcColumn",
+                    DVec3::new(x, yc + sy, 0.0),
+                    DVec3::new(x, yc + sy, top + 0.15),
+                    col,
+                    &format!("Rack {rk} column {i}{}", if sy < 0.0 { "A" } else { "B" }),
+                    "COLUMN",
+                    DVec3::X,
+                );
             }
             for t in 0..p.tiers {
                 let z = tier_z(t);
-                gen.i_member("IfcBeam", DVec3::new(x, yc - 3.0 + 0.15, z), DVec3::new(x, yc + 3.0 - 0.15, z), beam, &format!("Rack {rk} tier {t} beam {i}"), "BEAM", DVec3::Z);
+                gen.i_member(
+                    "IfcBeam",
+                    DVec3::new(x, yc - 3.0 + 0.15, z),
+                    DVec3::new(x, yc + 3.0 - 0.15, z),
+                    beam,
+                    &format!("Rack {rk} tier {t} beam {i}"),
+                    "BEAM",
+                    DVec3::Z,
+                );
             }
         }
         for i in 0..p.bays {
             let x = i as f64 * bay;
             for sy in [-3.0, 3.0] {
                 let z = tier_z(p.tiers - 1);
-                gen.i_member("IfcBeam", DVec3::new(x + 0.15, yc + sy, z), DVec3::new(x + bay - 0.15, yc + sy, z), small, &format!("Rack {rk} stringer {i}"), "BEAM", DVec3::Z);
+                gen.i_member(
+                    "IfcBeam",
+                    DVec3::new(x + 0.15, yc + sy, z),
+                    DVec3::new(x + bay - 0.15, yc + sy, z),
+                    small,
+                    &format!("Rack {rk} stringer {i}"),
+                    "BEAM",
+                    DVec3::Z,
+                );
                 if i % 3 == 0 {
                     let prof = gen.w.rect_hollow(0.1, 0.1, 0.006, 0.0, "SHS100x6");
                     let a = DVec3::new(x + 0.2, yc + sy, 0.3);
                     let b = DVec3::new(x + bay - 0.2, yc + sy, tier_z(0) - 0.3);
                     let it = gen.w.extrude(prof, a, b, DVec3::Y);
-                    gen.product("IfcMember", &format!("Rack {rk} bracing {i}"), "", &[it], "SweptSolid", ",.BRACE.", Some(bb(a, b, 0.05)));
+                    gen.product(
+                        "IfcMember",
+                        &format!("Rack {rk} bracing {i}"),
+                        "",
+                        &[it],
+                        "SweptSolid",
+                        ",.BRACE.",
+                        Some(bb(a, b, 0.05)),
+                    );
                 }
             }
         }
@@ -258,7 +480,11 @@ pub fn generate(p: &PlantParams) -> Plant {
             let mut y = yc - 2.7;
             for k in 0..p.pipes_per_tier {
                 let (dn, od) = DN[(gen.rng.uniform() * DN.len() as f64) as usize % DN.len()];
-                let (dn, od) = if y + od > yc + 2.6 { DN[(k as usize) % 5] } else { (dn, od) };
+                let (dn, od) = if y + od > yc + 2.6 {
+                    DN[(k as usize) % 5]
+                } else {
+                    (dn, od)
+                };
                 let y_p = y + od / 2.0;
                 if y_p + od / 2.0 > yc + 2.8 {
                     break;
@@ -266,7 +492,13 @@ pub fn generate(p: &PlantParams) -> Plant {
                 y = y_p + od / 2.0 + 0.12 + 0.05 * gen.rng.uniform();
                 let z = z0 + 0.05 + od / 2.0;
                 let sys = (rk * 7 + t * 3 + k) as usize % system_kinds.len();
-                let tag = format!("{}-{}{}{:02}", ["CW", "P", "ST", "FG", "IA", "HC"][sys], rk + 1, t + 1, k + 1);
+                let tag = format!(
+                    "{}-{}{}{:02}",
+                    ["CW", "P", "ST", "FG", "IA", "HC"][sys],
+                    rk + 1,
+                    t + 1,
+                    k + 1
+                );
                 let mut ids = vec![];
                 // Segments of one bay-pair with flanges at the joints.
                 let seg = 2.0 * bay;
@@ -275,26 +507,61 @@ pub fn generate(p: &PlantParams) -> Plant {
                 let mut x = x_start;
                 while x < x_end - 1e-6 {
                     let xe = (x + seg).min(x_end);
-                    ids.push(gen.pipe(DVec3::new(x, y_p, z), DVec3::new(xe, y_p, z), od, dn, &format!("Pipe {tag} DN{dn}")));
+                    ids.push(gen.pipe(
+                        DVec3::new(x, y_p, z),
+                        DVec3::new(xe, y_p, z),
+                        od,
+                        dn,
+                        &format!("Pipe {tag} DN{dn}"),
+                    ));
                     if xe < x_end - 1e-6 {
-                        ids.push(gen.flange(DVec3::new(xe, y_p, z), DVec3::X, od, dn, &format!("Flange {tag}")));
+                        ids.push(gen.flange(
+                            DVec3::new(xe, y_p, z),
+                            DVec3::X,
+                            od,
+                            dn,
+                            &format!("Flange {tag}"),
+                        ));
                     }
                     x = xe;
                 }
                 // Turn down at the far end.
                 let c = DVec3::new(x_end + 0.3 + od, y_p, z);
-                let pre = gen.pipe(DVec3::new(x_end, y_p, z), DVec3::new(c.x - 1.5 * od.max(0.05), y_p, z), od, dn, &format!("Pipe {tag} DN{dn}"));
+                let pre = gen.pipe(
+                    DVec3::new(x_end, y_p, z),
+                    DVec3::new(c.x - 1.5 * od.max(0.05), y_p, z),
+                    od,
+                    dn,
+                    &format!("Pipe {tag} DN{dn}"),
+                );
                 ids.push(pre);
                 let (_, e, el) = gen.elbow(c, DVec3::X, -DVec3::Z, od, dn, &format!("Elbow {tag}"));
                 ids.push(el);
-                ids.push(gen.pipe(e, DVec3::new(c.x, y_p, 0.4), od, dn, &format!("Pipe {tag} DN{dn}")));
+                ids.push(gen.pipe(
+                    e,
+                    DVec3::new(c.x, y_p, 0.4),
+                    od,
+                    dn,
+                    &format!("Pipe {tag} DN{dn}"),
+                ));
                 // Shoes on every tier beam.
                 for i in 0..=p.bays {
                     let xs = i as f64 * bay;
-                    let sh = gen.boxel("IfcDiscreteAccessory", DVec3::new(xs - 0.1, y_p - od * 0.3 - 0.02, z0), DVec3::new(xs + 0.1, y_p + od * 0.3 + 0.02, z0 + 0.05), &format!("Pipe shoe {tag}"), "SHOE", "SHOE");
+                    let sh = gen.boxel(
+                        "IfcDiscreteAccessory",
+                        DVec3::new(xs - 0.1, y_p - od * 0.3 - 0.02, z0),
+                        DVec3::new(xs + 0.1, y_p + od * 0.3 + 0.02, z0 + 0.05),
+                        &format!("Pipe shoe {tag}"),
+                        "SHOE",
+                        "SHOE",
+                    );
                     ids.push(sh);
                 }
-                gen.systems.push((format!("{} {tag}", system_kinds[sys].0), system_kinds[sys].1.to_string(), ids));
+                gen.systems.push((
+                    format!("{} {tag}", system_kinds[sys].0),
+                    system_kinds[sys].1.to_string(),
+                    ids,
+                ));
             }
         }
         // Duct along the top and a cable tray.
@@ -306,36 +573,92 @@ pub fn generate(p: &PlantParams) -> Plant {
             let a = DVec3::new(x, yc - 1.0, zd);
             let b = DVec3::new(x + bay, yc - 1.0, zd);
             let it = gen.w.extrude(prof, a, b, DVec3::Z);
-            duct_ids.push(gen.product("IfcDuctSegment", &format!("Duct D{} {i}", rk + 1), "", &[it], "SweptSolid", ",.RIGIDSEGMENT.", Some(bb(a, b, 0.4))));
+            duct_ids.push(gen.product(
+                "IfcDuctSegment",
+                &format!("Duct D{} {i}", rk + 1),
+                "",
+                &[it],
+                "SweptSolid",
+                ",.RIGIDSEGMENT.",
+                Some(bb(a, b, 0.4)),
+            ));
         }
         {
             let rb = 0.8;
             let c = DVec3::new(rack_len + rb + 0.3, yc - 1.0, zd);
             let o = DVec3::new(rack_len, yc - 1.0, zd) + DVec3::NEG_Z * rb;
             let prof = gen.w.rect_hollow(0.8, 0.5, 0.002, rb, "Duct 800x500");
-            let it = gen.w.revolve(prof, o, -DVec3::X, DVec3::Z, std::f64::consts::FRAC_PI_2);
+            let it = gen
+                .w
+                .revolve(prof, o, -DVec3::X, DVec3::Z, std::f64::consts::FRAC_PI_2);
             let _ = c;
-            duct_ids.push(gen.product("IfcDuctFitting", &format!("Duct bend D{}", rk + 1), "", &[it], "SweptSolid", ",.BEND.", None));
+            duct_ids.push(gen.product(
+                "IfcDuctFitting",
+                &format!("Duct bend D{}", rk + 1),
+                "",
+                &[it],
+                "SweptSolid",
+                ",.BEND.",
+                None,
+            ));
         }
-        gen.systems.push((format!("Ventilation D{}", rk + 1), "VENTILATION".into(), duct_ids));
+        gen.systems.push((
+            format!("Ventilation D{}", rk + 1),
+            "VENTILATION".into(),
+            duct_ids,
+        ));
         let mut tray_ids = vec![];
         for i in 0..p.bays {
             let x = i as f64 * bay;
-            let prof = gen.w.poly_profile(&[(-0.3, 0.0), (0.3, 0.0), (0.3, 0.1), (0.29, 0.1), (0.29, 0.005), (-0.29, 0.005), (-0.29, 0.1), (-0.3, 0.1)], "Tray 600x100");
+            let prof = gen.w.poly_profile(
+                &[
+                    (-0.3, 0.0),
+                    (0.3, 0.0),
+                    (0.3, 0.1),
+                    (0.29, 0.1),
+                    (0.29, 0.005),
+                    (-0.29, 0.005),
+                    (-0.29, 0.1),
+                    (-0.3, 0.1),
+                ],
+                "Tray 600x100",
+            );
             let a = DVec3::new(x, yc + 2.4, top + 0.15);
             let b = DVec3::new(x + bay, yc + 2.4, top + 0.15);
             let it = gen.w.extrude(prof, a, b, DVec3::Y);
-            tray_ids.push(gen.product("IfcCableCarrierSegment", &format!("Cable tray T{} {i}", rk + 1), "", &[it], "SweptSolid", ",.CABLETRAYSEGMENT.", Some(bb(a, b, 0.3))));
+            tray_ids.push(gen.product(
+                "IfcCableCarrierSegment",
+                &format!("Cable tray T{} {i}", rk + 1),
+                "",
+                &[it],
+                "SweptSolid",
+                ",.CABLETRAYSEGMENT.",
+                Some(bb(a, b, 0.3)),
+            ));
         }
-        gen.systems.push((format!("Power distribution T{}", rk + 1), "ELECTRICAL".into(), tray_ids));
+        gen.systems.push((
+            format!("Power distribution T{}", rk + 1),
+            "ELECTRICAL".into(),
+            tray_ids,
+        ));
         // Equipment on both sides, connected to the lowest tier.
-        for side in [-1.0f64, 1.0].into_iter().take(p.sides.clamp(1, 2) as usize) {
+        for side in [-1.0f64, 1.0]
+            .into_iter()
+            .take(p.sides.clamp(1, 2) as usize)
+        {
             for e in 0..p.equipment_per_side {
-                let x = 3.0 + e as f64 * (rack_len - 6.0).max(1.0) / (p.equipment_per_side.max(2) - 1).max(1) as f64;
+                let x = 3.0
+                    + e as f64 * (rack_len - 6.0).max(1.0)
+                        / (p.equipment_per_side.max(2) - 1).max(1) as f64;
                 let x = (x / bay).floor() * bay + bay / 2.0;
                 let ye = yc + side * 10.0;
                 let kind = (e + rk + if side > 0.0 { 1 } else { 0 }) % 3;
-                let tag = format!("{}{}{:02}", ["V", "P", "E"][kind as usize], rk + 1, e + if side > 0.0 { 50 } else { 0 });
+                let tag = format!(
+                    "{}{}{:02}",
+                    ["V", "P", "E"][kind as usize],
+                    rk + 1,
+                    e + if side > 0.0 { 50 } else { 0 }
+                );
                 let (dn, od) = DN[3 + (e as usize % 4)];
                 let (nozzle, ndir) = match kind {
                     0 => {
@@ -349,50 +672,161 @@ pub fn generate(p: &PlantParams) -> Plant {
                         }
                         pts.push((0.0, h));
                         let prof = gen.w.poly_profile(&pts, "vessel outline");
-                        let it = gen.w.revolve(prof, DVec3::new(x, ye, 0.0), DVec3::X, DVec3::Y, std::f64::consts::TAU);
-                        let id = gen.product("IfcTank", &format!("Vessel {tag}"), "", &[it], "SweptSolid", ",.PRESSUREVESSEL.", Some((DVec3::new(x - rad, ye - rad, 0.0), DVec3::new(x + rad, ye + rad, h))));
+                        let it = gen.w.revolve(
+                            prof,
+                            DVec3::new(x, ye, 0.0),
+                            DVec3::X,
+                            DVec3::Y,
+                            std::f64::consts::TAU,
+                        );
+                        let id = gen.product(
+                            "IfcTank",
+                            &format!("Vessel {tag}"),
+                            "",
+                            &[it],
+                            "SweptSolid",
+                            ",.PRESSUREVESSEL.",
+                            Some((
+                                DVec3::new(x - rad, ye - rad, 0.0),
+                                DVec3::new(x + rad, ye + rad, h),
+                            )),
+                        );
                         let _ = id;
                         // Ladder up the side facing away from the rack.
                         let lx = x + rad + 0.25;
                         let mut items = vec![];
                         for dy in [-0.22, 0.22] {
                             let pr = gen.w.circle(0.025);
-                            items.push(gen.w.extrude(pr, DVec3::new(lx, ye + dy, 0.0), DVec3::new(lx, ye + dy, h), DVec3::X));
+                            items.push(gen.w.extrude(
+                                pr,
+                                DVec3::new(lx, ye + dy, 0.0),
+                                DVec3::new(lx, ye + dy, h),
+                                DVec3::X,
+                            ));
                         }
                         let mut z = 0.3;
                         while z < h {
                             let pr = gen.w.circle(0.012);
-                            items.push(gen.w.extrude(pr, DVec3::new(lx, ye - 0.22, z), DVec3::new(lx, ye + 0.22, z), DVec3::X));
+                            items.push(gen.w.extrude(
+                                pr,
+                                DVec3::new(lx, ye - 0.22, z),
+                                DVec3::new(lx, ye + 0.22, z),
+                                DVec3::X,
+                            ));
                             z += 0.3;
                         }
-                        gen.product("IfcMember", &format!("Ladder {tag}"), "LADDER", &items, "SweptSolid", ",.USERDEFINED.", Some((DVec3::new(lx - 0.05, ye - 0.3, 0.0), DVec3::new(lx + 0.05, ye + 0.3, h))));
+                        gen.product(
+                            "IfcMember",
+                            &format!("Ladder {tag}"),
+                            "LADDER",
+                            &items,
+                            "SweptSolid",
+                            ",.USERDEFINED.",
+                            Some((
+                                DVec3::new(lx - 0.05, ye - 0.3, 0.0),
+                                DVec3::new(lx + 0.05, ye + 0.3, h),
+                            )),
+                        );
                         // Top platform (grating) with a handrail.
                         let ph = h + 0.05;
-                        gen.boxel("IfcPlate", DVec3::new(x - rad - 0.6, ye - 1.0, ph - 0.05), DVec3::new(x + rad + 0.6, ye + 1.0, ph), &format!("Grating platform {tag}"), "GRATING", "USERDEFINED");
+                        gen.boxel(
+                            "IfcPlate",
+                            DVec3::new(x - rad - 0.6, ye - 1.0, ph - 0.05),
+                            DVec3::new(x + rad + 0.6, ye + 1.0, ph),
+                            &format!("Grating platform {tag}"),
+                            "GRATING",
+                            "USERDEFINED",
+                        );
                         let mut rails = vec![];
-                        for (a, b) in [(DVec3::new(x - rad - 0.6, ye - 1.0, ph + 1.0), DVec3::new(x + rad + 0.6, ye - 1.0, ph + 1.0)), (DVec3::new(x - rad - 0.6, ye + 1.0, ph + 1.0), DVec3::new(x + rad + 0.6, ye + 1.0, ph + 1.0))] {
+                        for (a, b) in [
+                            (
+                                DVec3::new(x - rad - 0.6, ye - 1.0, ph + 1.0),
+                                DVec3::new(x + rad + 0.6, ye - 1.0, ph + 1.0),
+                            ),
+                            (
+                                DVec3::new(x - rad - 0.6, ye + 1.0, ph + 1.0),
+                                DVec3::new(x + rad + 0.6, ye + 1.0, ph + 1.0),
+                            ),
+                        ] {
                             let pr = gen.w.circle(0.024);
                             rails.push(gen.w.extrude(pr, a, b, DVec3::Z));
                             for k in 0..=4 {
                                 let px = a.lerp(b, k as f64 / 4.0);
                                 let pr = gen.w.circle(0.02);
-                                rails.push(gen.w.extrude(pr, DVec3::new(px.x, px.y, ph), px, DVec3::X));
+                                rails.push(gen.w.extrude(
+                                    pr,
+                                    DVec3::new(px.x, px.y, ph),
+                                    px,
+                                    DVec3::X,
+                                ));
                             }
                         }
-                        gen.product("IfcRailing", &format!("Handrail {tag}"), "", &rails, "SweptSolid", ",.HANDRAIL.", None);
-                        (DVec3::new(x, ye - side * rad, 1.2), DVec3::new(0.0, -side, 0.0))
+                        gen.product(
+                            "IfcRailing",
+                            &format!("Handrail {tag}"),
+                            "",
+                            &rails,
+                            "SweptSolid",
+                            ",.HANDRAIL.",
+                            None,
+                        );
+                        (
+                            DVec3::new(x, ye - side * rad, 1.2),
+                            DVec3::new(0.0, -side, 0.0),
+                        )
                     }
                     1 => {
                         // Pump with baseplate and motor.
-                        gen.boxel("IfcSlab", DVec3::new(x - 0.6, ye - 1.4, 0.0), DVec3::new(x + 0.6, ye + 1.4, 0.25), &format!("Pump foundation {tag}"), "", "BASESLAB");
+                        gen.boxel(
+                            "IfcSlab",
+                            DVec3::new(x - 0.6, ye - 1.4, 0.0),
+                            DVec3::new(x + 0.6, ye + 1.4, 0.25),
+                            &format!("Pump foundation {tag}"),
+                            "",
+                            "BASESLAB",
+                        );
                         let cas = gen.w.circle(0.35);
-                        let c1 = gen.w.extrude(cas, DVec3::new(x, ye - side * 0.9, 0.7), DVec3::new(x, ye - side * 0.3, 0.7), DVec3::Z);
+                        let c1 = gen.w.extrude(
+                            cas,
+                            DVec3::new(x, ye - side * 0.9, 0.7),
+                            DVec3::new(x, ye - side * 0.3, 0.7),
+                            DVec3::Z,
+                        );
                         let bp = gen.w.rect(1.0, 2.4);
-                        let base = gen.w.extrude(bp, DVec3::new(x, ye, 0.25), DVec3::new(x, ye, 0.35), DVec3::X);
-                        gen.product("IfcPump", &format!("Pump {tag}"), "", &[c1, base], "SweptSolid", ",.ENDSUCTION.", Some((DVec3::new(x - 0.6, ye - 1.4, 0.0), DVec3::new(x + 0.6, ye + 1.4, 1.1))));
+                        let base = gen.w.extrude(
+                            bp,
+                            DVec3::new(x, ye, 0.25),
+                            DVec3::new(x, ye, 0.35),
+                            DVec3::X,
+                        );
+                        gen.product(
+                            "IfcPump",
+                            &format!("Pump {tag}"),
+                            "",
+                            &[c1, base],
+                            "SweptSolid",
+                            ",.ENDSUCTION.",
+                            Some((
+                                DVec3::new(x - 0.6, ye - 1.4, 0.0),
+                                DVec3::new(x + 0.6, ye + 1.4, 1.1),
+                            )),
+                        );
                         let mp = gen.w.circle(0.3);
-                        let m = gen.w.extrude(mp, DVec3::new(x, ye - side * 0.2, 0.7), DVec3::new(x, ye + side * 1.1, 0.7), DVec3::Z);
-                        gen.product("IfcElectricMotor", &format!("Motor {tag}"), "", &[m], "SweptSolid", ",.INDUCTION.", None);
+                        let m = gen.w.extrude(
+                            mp,
+                            DVec3::new(x, ye - side * 0.2, 0.7),
+                            DVec3::new(x, ye + side * 1.1, 0.7),
+                            DVec3::Z,
+                        );
+                        gen.product(
+                            "IfcElectricMotor",
+                            &format!("Motor {tag}"),
+                            "",
+                            &[m],
+                            "SweptSolid",
+                            ",.INDUCTION.",
+                            None,
+                        );
                         (DVec3::new(x, ye - side * 0.6, 1.05), DVec3::Z)
                     }
                     _ => {
@@ -401,12 +835,40 @@ pub fn generate(p: &PlantParams) -> Plant {
                         let l = 5.0;
                         let sp = gen.w.circle(rad);
                         let zc = rad + 0.6;
-                        let sh = gen.w.extrude(sp, DVec3::new(x - l / 2.0, ye, zc), DVec3::new(x + l / 2.0, ye, zc), DVec3::Z);
+                        let sh = gen.w.extrude(
+                            sp,
+                            DVec3::new(x - l / 2.0, ye, zc),
+                            DVec3::new(x + l / 2.0, ye, zc),
+                            DVec3::Z,
+                        );
                         let hp = gen.w.circle(rad + 0.08);
-                        let h1 = gen.w.extrude(hp, DVec3::new(x - l / 2.0 - 0.1, ye, zc), DVec3::new(x - l / 2.0 + 0.1, ye, zc), DVec3::Z);
-                        gen.product("IfcHeatExchanger", &format!("Heat exchanger {tag}"), "", &[sh, h1], "SweptSolid", ",.SHELLANDTUBE.", Some((DVec3::new(x - l / 2.0 - 0.1, ye - rad, 0.0), DVec3::new(x + l / 2.0, ye + rad, zc + rad))));
+                        let h1 = gen.w.extrude(
+                            hp,
+                            DVec3::new(x - l / 2.0 - 0.1, ye, zc),
+                            DVec3::new(x - l / 2.0 + 0.1, ye, zc),
+                            DVec3::Z,
+                        );
+                        gen.product(
+                            "IfcHeatExchanger",
+                            &format!("Heat exchanger {tag}"),
+                            "",
+                            &[sh, h1],
+                            "SweptSolid",
+                            ",.SHELLANDTUBE.",
+                            Some((
+                                DVec3::new(x - l / 2.0 - 0.1, ye - rad, 0.0),
+                                DVec3::new(x + l / 2.0, ye + rad, zc + rad),
+                            )),
+                        );
                         for sx in [-1.6, 1.6] {
-                            gen.boxel("IfcMember", DVec3::new(x + sx - 0.15, ye - rad * 0.9, 0.0), DVec3::new(x + sx + 0.15, ye + rad * 0.9, zc - rad * 0.6), &format!("Saddle {tag}"), "", "POST");
+                            gen.boxel(
+                                "IfcMember",
+                                DVec3::new(x + sx - 0.15, ye - rad * 0.9, 0.0),
+                                DVec3::new(x + sx + 0.15, ye + rad * 0.9, zc - rad * 0.6),
+                                &format!("Saddle {tag}"),
+                                "",
+                                "POST",
+                            );
                         }
                         (DVec3::new(x + 1.0, ye, zc + rad), DVec3::Z)
                     }
@@ -421,47 +883,132 @@ pub fn generate(p: &PlantParams) -> Plant {
                 } else {
                     // Horizontal nozzle: short stub, elbow up.
                     let c = start + ndir * (0.5 + 1.5 * od);
-                    ids.push(gen.pipe(start, c - ndir * 1.5 * od.max(0.05), od, dn, &format!("Pipe {tag}-N DN{dn}")));
-                    let (_, e, el) = gen.elbow(c, ndir, DVec3::Z, od, dn, &format!("Elbow {tag}-N"));
+                    ids.push(gen.pipe(
+                        start,
+                        c - ndir * 1.5 * od.max(0.05),
+                        od,
+                        dn,
+                        &format!("Pipe {tag}-N DN{dn}"),
+                    ));
+                    let (_, e, el) =
+                        gen.elbow(c, ndir, DVec3::Z, od, dn, &format!("Elbow {tag}-N"));
                     ids.push(el);
                     e
                 };
                 let top_c = DVec3::new(riser_base.x, riser_base.y, z_run);
                 let rb = 1.5 * od.max(0.05);
                 let vz = riser_base.z + 0.6 + od;
-                ids.push(gen.pipe(riser_base, DVec3::new(top_c.x, top_c.y, vz - (od * 2.2).max(0.15) / 2.0), od, dn, &format!("Pipe {tag}-R DN{dn}")));
-                ids.push(gen.valve(DVec3::new(top_c.x, top_c.y, vz), DVec3::Z, od, dn, &format!("Valve {tag}"), if e % 2 == 0 { "ISOLATING" } else { "CHECK" }));
-                ids.push(gen.pipe(DVec3::new(top_c.x, top_c.y, vz + (od * 2.2).max(0.15) / 2.0), top_c - DVec3::Z * rb, od, dn, &format!("Pipe {tag}-R DN{dn}")));
+                ids.push(gen.pipe(
+                    riser_base,
+                    DVec3::new(top_c.x, top_c.y, vz - (od * 2.2).max(0.15) / 2.0),
+                    od,
+                    dn,
+                    &format!("Pipe {tag}-R DN{dn}"),
+                ));
+                ids.push(gen.valve(
+                    DVec3::new(top_c.x, top_c.y, vz),
+                    DVec3::Z,
+                    od,
+                    dn,
+                    &format!("Valve {tag}"),
+                    if e % 2 == 0 { "ISOLATING" } else { "CHECK" },
+                ));
+                ids.push(gen.pipe(
+                    DVec3::new(top_c.x, top_c.y, vz + (od * 2.2).max(0.15) / 2.0),
+                    top_c - DVec3::Z * rb,
+                    od,
+                    dn,
+                    &format!("Pipe {tag}-R DN{dn}"),
+                ));
                 let toward = DVec3::new(0.0, -side, 0.0);
-                let (_, e1, el) = gen.elbow(top_c, DVec3::Z, toward, od, dn, &format!("Elbow {tag}-T"));
+                let (_, e1, el) =
+                    gen.elbow(top_c, DVec3::Z, toward, od, dn, &format!("Elbow {tag}-T"));
                 ids.push(el);
                 let c2 = DVec3::new(top_c.x, yc + side * 1.0, z_run);
-                ids.push(gen.pipe(e1, c2 - toward * rb, od, dn, &format!("Pipe {tag}-H DN{dn}")));
+                ids.push(gen.pipe(
+                    e1,
+                    c2 - toward * rb,
+                    od,
+                    dn,
+                    &format!("Pipe {tag}-H DN{dn}"),
+                ));
                 let gp = gen.w.circle(0.05);
                 let gpos = e1 + toward * 1.0;
-                let g1 = gen.w.extrude(gp, gpos + DVec3::Z * od / 2.0, gpos + DVec3::Z * (od / 2.0 + 0.12), DVec3::X);
+                let g1 = gen.w.extrude(
+                    gp,
+                    gpos + DVec3::Z * od / 2.0,
+                    gpos + DVec3::Z * (od / 2.0 + 0.12),
+                    DVec3::X,
+                );
                 let gd = gen.w.circle(0.08);
-                let g2 = gen.w.extrude(gd, gpos + DVec3::new(0.0, -0.02, od / 2.0 + 0.2), gpos + DVec3::new(0.0, 0.03, od / 2.0 + 0.2), DVec3::Z);
-                ids.push(gen.product("IfcFlowInstrument", &format!("Pressure gauge PI-{tag}"), "", &[g1, g2], "SweptSolid", ",.PRESSUREGAUGE.", None));
-                let (_, e2, el) = gen.elbow(c2, toward, DVec3::Z, od, dn, &format!("Elbow {tag}-U"));
+                let g2 = gen.w.extrude(
+                    gd,
+                    gpos + DVec3::new(0.0, -0.02, od / 2.0 + 0.2),
+                    gpos + DVec3::new(0.0, 0.03, od / 2.0 + 0.2),
+                    DVec3::Z,
+                );
+                ids.push(gen.product(
+                    "IfcFlowInstrument",
+                    &format!("Pressure gauge PI-{tag}"),
+                    "",
+                    &[g1, g2],
+                    "SweptSolid",
+                    ",.PRESSUREGAUGE.",
+                    None,
+                ));
+                let (_, e2, el) =
+                    gen.elbow(c2, toward, DVec3::Z, od, dn, &format!("Elbow {tag}-U"));
                 ids.push(el);
-                ids.push(gen.pipe(e2, DVec3::new(c2.x, c2.y, tier_z(0) - 0.2), od, dn, &format!("Pipe {tag}-U DN{dn}")));
+                ids.push(gen.pipe(
+                    e2,
+                    DVec3::new(c2.x, c2.y, tier_z(0) - 0.2),
+                    od,
+                    dn,
+                    &format!("Pipe {tag}-U DN{dn}"),
+                ));
                 let sys = (e as usize + rk as usize) % system_kinds.len();
-                gen.systems.push((format!("{} {tag}", system_kinds[sys].0), system_kinds[sys].1.to_string(), ids));
+                gen.systems.push((
+                    format!("{} {tag}", system_kinds[sys].0),
+                    system_kinds[sys].1.to_string(),
+                    ids,
+                ));
             }
         }
         // Stair and landing at the rack start.
         let lz = tier_z(0) - 0.6;
-        gen.boxel("IfcPlate", DVec3::new(-4.0, yc - 3.0, lz - 0.05), DVec3::new(-1.0, yc - 1.0, lz), &format!("Grating landing R{}", rk + 1), "GRATING", "USERDEFINED");
+        gen.boxel(
+            "IfcPlate",
+            DVec3::new(-4.0, yc - 3.0, lz - 0.05),
+            DVec3::new(-1.0, yc - 1.0, lz),
+            &format!("Grating landing R{}", rk + 1),
+            "GRATING",
+            "USERDEFINED",
+        );
         let n = (lz / 0.19).round().max(2.0) as usize;
         let (rise, run) = (lz / n as f64, 0.25);
         let mut steps = vec![];
         for k in 0..n {
             let p0 = gen.w.rect(run, 1.0);
             let xk = -4.0 - (n - k) as f64 * run + run / 2.0;
-            steps.push(gen.w.extrude(p0, DVec3::new(xk, yc - 2.0, k as f64 * rise), DVec3::new(xk, yc - 2.0, k as f64 * rise + 0.04), DVec3::X));
+            steps.push(gen.w.extrude(
+                p0,
+                DVec3::new(xk, yc - 2.0, k as f64 * rise),
+                DVec3::new(xk, yc - 2.0, k as f64 * rise + 0.04),
+                DVec3::X,
+            ));
         }
-        let fl = gen.product("IfcStairFlight", &format!("Stair flight R{}", rk + 1), "", &steps, "SweptSolid", &format!(",{n},{n},{},{},.STRAIGHT.", r(rise), r(run)), Some((DVec3::new(-4.0 - n as f64 * run, yc - 2.5, 0.0), DVec3::new(-4.0, yc - 1.5, lz))));
+        let fl = gen.product(
+            "IfcStairFlight",
+            &format!("Stair flight R{}", rk + 1),
+            "",
+            &steps,
+            "SweptSolid",
+            &format!(",{n},{n},{},{},.STRAIGHT.", r(rise), r(run)),
+            Some((
+                DVec3::new(-4.0 - n as f64 * run, yc - 2.5, 0.0),
+                DVec3::new(-4.0, yc - 1.5, lz),
+            )),
+        );
         let _ = fl;
     }
     let mut w = gen.w;
@@ -471,24 +1018,43 @@ pub fn generate(p: &PlantParams) -> Plant {
     let g = w.guid();
     w.add(format!("IFCRELAGGREGATES({g},$,$,$,#{site},(#{building}))"));
     let g = w.guid();
-    w.add(format!("IFCRELAGGREGATES({g},$,$,$,#{building},(#{storey}))"));
+    w.add(format!(
+        "IFCRELAGGREGATES({g},$,$,$,#{building},(#{storey}))"
+    ));
     let g = w.guid();
-    w.add(format!("IFCRELCONTAINEDINSPATIALSTRUCTURE({g},$,$,$,{},#{storey})", refs(&gen.products)));
+    w.add(format!(
+        "IFCRELCONTAINEDINSPATIALSTRUCTURE({g},$,$,$,{},#{storey})",
+        refs(&gen.products)
+    ));
     for (name, kind, ids) in &gen.systems {
         let g = w.guid();
-        let sid = w.add(format!("IFCDISTRIBUTIONSYSTEM({g},$,{},$,$,$,.{kind}.)", s(name)));
+        let sid = w.add(format!(
+            "IFCDISTRIBUTIONSYSTEM({g},$,{},$,$,$,.{kind}.)",
+            s(name)
+        ));
         let g = w.guid();
-        w.add(format!("IFCRELASSIGNSTOGROUP({g},$,$,$,{},$,#{sid})", refs(ids)));
+        w.add(format!(
+            "IFCRELASSIGNSTOGROUP({g},$,$,$,{},$,#{sid})",
+            refs(ids)
+        ));
     }
     for (id, props) in &gen.psets {
         let mut pids = vec![];
         for (n, v) in props {
-            pids.push(w.add(format!("IFCPROPERTYSINGLEVALUE({},$,IFCPOSITIVELENGTHMEASURE({v}),$)", s(n))));
+            pids.push(w.add(format!(
+                "IFCPROPERTYSINGLEVALUE({},$,IFCPOSITIVELENGTHMEASURE({v}),$)",
+                s(n)
+            )));
         }
         let g = w.guid();
-        let ps = w.add(format!("IFCPROPERTYSET({g},$,'Pset_PipeSegmentTypeCommon',$,{})", refs(&pids)));
+        let ps = w.add(format!(
+            "IFCPROPERTYSET({g},$,'Pset_PipeSegmentTypeCommon',$,{})",
+            refs(&pids)
+        ));
         let g = w.guid();
-        w.add(format!("IFCRELDEFINESBYPROPERTIES({g},$,$,$,(#{id}),#{ps})"));
+        w.add(format!(
+            "IFCRELDEFINESBYPROPERTIES({g},$,$,$,(#{id}),#{ps})"
+        ));
     }
     // Scan positions: aisles between rack and equipment, mid-way, clear of obstacles.
     let mut positions = vec![];
@@ -506,16 +1072,30 @@ pub fn generate(p: &PlantParams) -> Plant {
             let x = (x / bay).floor() * bay + 1.5;
             let mut cand = DVec3::new(x, yc + side * 5.5, 1.5);
             for _ in 0..20 {
-                let blocked = gen.obstacles.iter().any(|(mn, mx)| cand.x > mn.x - 0.6 && cand.x < mx.x + 0.6 && cand.y > mn.y - 0.6 && cand.y < mx.y + 0.6 && mn.z < 2.0 && mx.z > 0.3);
+                let blocked = gen.obstacles.iter().any(|(mn, mx)| {
+                    cand.x > mn.x - 0.6
+                        && cand.x < mx.x + 0.6
+                        && cand.y > mn.y - 0.6
+                        && cand.y < mx.y + 0.6
+                        && mn.z < 2.0
+                        && mx.z > 0.3
+                });
                 if !blocked {
                     break;
                 }
                 cand.x += 0.7;
             }
-            positions.push(Position { name: format!("R{}-{}", rk + 1, k + 1), xyz: cand });
+            positions.push(Position {
+                name: format!("R{}-{}", rk + 1, k + 1),
+                xyz: cand,
+            });
         }
     }
-    Plant { ifc: w.finish("plant.ifc"), positions, counts: gen.counts }
+    Plant {
+        ifc: w.finish("plant.ifc"),
+        positions,
+        counts: gen.counts,
+    }
 }
 
 /// The survey TOML for a plant file.
@@ -524,7 +1104,10 @@ pub fn survey_toml(plant: &Plant, ifc_file: &str, resolution: &str, seed: u64) -
         "# Survey of a generated plant (bim2scan generate plant).\nseed = {seed}\nformat = \"las\"\nout = \"scans\"\n\n[scanner]\npreset = \"faro-focus-s150\"\nresolution = \"{resolution}\"\n\n[[model]]\npath = \"{ifc_file}\"\n"
     );
     for p in &plant.positions {
-        t.push_str(&format!("\n[[position]]\nname = \"{}\"\nxyz = [{:.3}, {:.3}, {:.3}]\n", p.name, p.xyz.x, p.xyz.y, p.xyz.z));
+        t.push_str(&format!(
+            "\n[[position]]\nname = \"{}\"\nxyz = [{:.3}, {:.3}, {:.3}]\n",
+            p.name, p.xyz.x, p.xyz.y, p.xyz.z
+        ));
     }
     t
 }
@@ -540,6 +1123,11 @@ mod tests {
         assert_eq!(a.ifc, b.ifc);
         assert_ne!(a.ifc, c.ifc);
         assert_eq!(a.positions.len(), 4);
-        assert_eq!(generate(&PlantParams::for_size(Size::Paper, 1)).positions.len(), 28);
+        assert_eq!(
+            generate(&PlantParams::for_size(Size::Paper, 1))
+                .positions
+                .len(),
+            28
+        );
     }
 }

@@ -23,14 +23,22 @@ impl BeamPattern {
     /// A pattern of `n ≥ 1` sub-rays.
     pub fn new(n: u32) -> Self {
         let n = n.max(1) as usize;
-        let mut rays = vec![SubRay { x: 0.0, y: 0.0, weight: 1.0 }];
+        let mut rays = vec![SubRay {
+            x: 0.0,
+            y: 0.0,
+            weight: 1.0,
+        }];
         if n > 1 {
             let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
             let m = (n - 1) as f64;
             for i in 1..n {
                 let r = 1.5 * ((i as f64 - 0.5) / m).sqrt();
                 let a = i as f64 * golden;
-                rays.push(SubRay { x: r * a.cos(), y: r * a.sin(), weight: (-r * r).exp() });
+                rays.push(SubRay {
+                    x: r * a.cos(),
+                    y: r * a.sin(),
+                    weight: (-r * r).exp(),
+                });
             }
             // The central ray stands for the innermost cell.
             rays[0].weight = 1.0;
@@ -53,7 +61,10 @@ mod tests {
             assert_eq!(p.rays.len(), n as usize);
             assert_eq!((p.rays[0].x, p.rays[0].y), (0.0, 0.0));
             assert!((p.rays.iter().map(|r| r.weight).sum::<f64>() - 1.0).abs() < 1e-12);
-            assert!(p.rays.iter().all(|r| (r.x * r.x + r.y * r.y).sqrt() <= 1.5 + 1e-12));
+            assert!(p
+                .rays
+                .iter()
+                .all(|r| (r.x * r.x + r.y * r.y).sqrt() <= 1.5 + 1e-12));
         }
     }
 }

@@ -138,10 +138,16 @@ pub struct ScannerSpec {
 }
 
 const PRESETS: &[(&str, &str)] = &[
-    ("faro-focus-s150", include_str!("../presets/faro-focus-s150.toml")),
+    (
+        "faro-focus-s150",
+        include_str!("../presets/faro-focus-s150.toml"),
+    ),
     ("leica-rtc360", include_str!("../presets/leica-rtc360.toml")),
     ("leica-p50", include_str!("../presets/leica-p50.toml")),
-    ("zf-imager-5016", include_str!("../presets/zf-imager-5016.toml")),
+    (
+        "zf-imager-5016",
+        include_str!("../presets/zf-imager-5016.toml"),
+    ),
 ];
 
 /// Names of the built-in presets.
@@ -167,7 +173,10 @@ pub fn load(name_or_path: &str) -> Result<ScannerSpec, ScannerError> {
     }
     let p = std::path::Path::new(name_or_path);
     if p.extension().is_some_and(|e| e == "toml") || p.exists() {
-        let text = std::fs::read_to_string(p).map_err(|e| ScannerError::File { path: name_or_path.into(), message: format!("cannot read: {e}") })?;
+        let text = std::fs::read_to_string(p).map_err(|e| ScannerError::File {
+            path: name_or_path.into(),
+            message: format!("cannot read: {e}"),
+        })?;
         return ScannerSpec::from_toml(&text, name_or_path);
     }
     Err(ScannerError::UnknownPreset(name_or_path.to_string()))
@@ -176,14 +185,32 @@ pub fn load(name_or_path: &str) -> Result<ScannerSpec, ScannerError> {
 impl ScannerSpec {
     /// Parses and validates a scanner file.
     pub fn from_toml(text: &str, path: &str) -> Result<Self, ScannerError> {
-        let spec: ScannerSpec = toml::from_str(text).map_err(|e| ScannerError::File { path: path.into(), message: e.to_string() })?;
-        spec.validate().map_err(|m| ScannerError::File { path: path.into(), message: m })?;
+        let spec: ScannerSpec = toml::from_str(text).map_err(|e| ScannerError::File {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+        spec.validate().map_err(|m| ScannerError::File {
+            path: path.into(),
+            message: m,
+        })?;
         Ok(spec)
     }
 
     fn validate(&self) -> Result<(), String> {
-        let pos = |v: f64, n: &str| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("'{n}' must be a positive number, got {v}")) };
-        let nonneg = |v: f64, n: &str| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("'{n}' must be zero or positive, got {v}")) };
+        let pos = |v: f64, n: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("'{n}' must be a positive number, got {v}"))
+            }
+        };
+        let nonneg = |v: f64, n: &str| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(format!("'{n}' must be zero or positive, got {v}"))
+            }
+        };
         pos(self.horizontal_fov_deg, "horizontal_fov_deg")?;
         pos(self.vertical_fov_deg, "vertical_fov_deg")?;
         if self.horizontal_fov_deg > 360.0 || self.vertical_fov_deg > 360.0 {
@@ -192,7 +219,10 @@ impl ScannerSpec {
         pos(self.max_range_m, "max_range_m")?;
         nonneg(self.min_range_m, "min_range_m")?;
         if self.min_range_m >= self.max_range_m {
-            return Err(format!("min_range_m ({}) must be below max_range_m ({})", self.min_range_m, self.max_range_m));
+            return Err(format!(
+                "min_range_m ({}) must be below max_range_m ({})",
+                self.min_range_m, self.max_range_m
+            ));
         }
         nonneg(self.range_noise_m, "range_noise_m")?;
         nonneg(self.angular_accuracy_rad, "angular_accuracy_rad")?;
@@ -201,7 +231,10 @@ impl ScannerSpec {
         nonneg(self.ranging_error_m, "ranging_error_m")?;
         pos(self.default_pulse_rate_hz, "default_pulse_rate_hz")?;
         pos(self.range_noise_ref_range_m, "range_noise_ref_range_m")?;
-        pos(self.range_noise_ref_reflectance, "range_noise_ref_reflectance")?;
+        pos(
+            self.range_noise_ref_reflectance,
+            "range_noise_ref_reflectance",
+        )?;
         if self.subrays == 0 {
             return Err("'subrays' must be at least 1".into());
         }
@@ -210,11 +243,21 @@ impl ScannerSpec {
         }
         for r in &self.resolutions {
             if r.points_per_360 < 8 {
-                return Err(format!("resolution '{}' has too few points_per_360 ({})", r.name, r.points_per_360));
+                return Err(format!(
+                    "resolution '{}' has too few points_per_360 ({})",
+                    r.name, r.points_per_360
+                ));
             }
         }
-        if !self.resolutions.iter().any(|r| r.name == self.default_resolution) {
-            return Err(format!("default_resolution '{}' is not one of the resolutions", self.default_resolution));
+        if !self
+            .resolutions
+            .iter()
+            .any(|r| r.name == self.default_resolution)
+        {
+            return Err(format!(
+                "default_resolution '{}' is not one of the resolutions",
+                self.default_resolution
+            ));
         }
         Ok(())
     }
@@ -229,10 +272,14 @@ impl ScannerSpec {
     /// Lambertian received power P ∝ ρ·cos α / R² (design/domain-notes.md §3.1), floored at
     /// 10 % of σ_ref.
     pub fn range_sigma(&self, range: f64, rho: f64, cos_inc: f64, rate: f64) -> f64 {
-        let p_ref = self.range_noise_ref_reflectance / (self.range_noise_ref_range_m * self.range_noise_ref_range_m);
+        let p_ref = self.range_noise_ref_reflectance
+            / (self.range_noise_ref_range_m * self.range_noise_ref_range_m);
         let p = rho.max(1e-3) * cos_inc.clamp(0.087, 1.0) / (range * range).max(1e-6);
-        let rate_ref = self.range_noise_ref_rate_hz.unwrap_or(self.default_pulse_rate_hz);
-        (self.range_noise_m * (p_ref / p).sqrt() * (rate / rate_ref).sqrt()).max(0.1 * self.range_noise_m)
+        let rate_ref = self
+            .range_noise_ref_rate_hz
+            .unwrap_or(self.default_pulse_rate_hz);
+        (self.range_noise_m * (p_ref / p).sqrt() * (rate / rate_ref).sqrt())
+            .max(0.1 * self.range_noise_m)
     }
 }
 
@@ -283,37 +330,80 @@ pub struct ScanGrid {
 
 impl ScanGrid {
     /// Resolves user timing against a scanner; `hfov_deg` overrides the horizontal FOV.
-    pub fn resolve(spec: &ScannerSpec, timing: &Timing, pulse_rate_hz: Option<f64>) -> Result<ScanGrid, ScannerError> {
+    pub fn resolve(
+        spec: &ScannerSpec,
+        timing: &Timing,
+        pulse_rate_hz: Option<f64>,
+    ) -> Result<ScanGrid, ScannerError> {
         Self::resolve_fov(spec, timing, pulse_rate_hz, None)
     }
 
     /// As [`ScanGrid::resolve`] with an optional horizontal FOV (degrees) narrower than the scanner's.
-    pub fn resolve_fov(spec: &ScannerSpec, timing: &Timing, pulse_rate_hz: Option<f64>, hfov_deg: Option<f64>) -> Result<ScanGrid, ScannerError> {
-        let bad = |m: String| ScannerError::Settings { scanner: spec.name.clone(), message: m };
+    pub fn resolve_fov(
+        spec: &ScannerSpec,
+        timing: &Timing,
+        pulse_rate_hz: Option<f64>,
+        hfov_deg: Option<f64>,
+    ) -> Result<ScanGrid, ScannerError> {
+        let bad = |m: String| ScannerError::Settings {
+            scanner: spec.name.clone(),
+            message: m,
+        };
         let hfov = hfov_deg.unwrap_or(spec.horizontal_fov_deg);
         if !(hfov > 0.0 && hfov <= spec.horizontal_fov_deg) {
-            return Err(bad(format!("horizontal FOV must be in (0, {}]°, got {hfov}", spec.horizontal_fov_deg)));
+            return Err(bad(format!(
+                "horizontal FOV must be in (0, {}]°, got {hfov}",
+                spec.horizontal_fov_deg
+            )));
         }
         let pan = spec.panoramic();
         let vfov = spec.vertical_fov_deg.to_radians();
         // Head turn needed: panoramic scanners see both sides per line.
-        let head_turn = if pan { (hfov / 2.0).to_radians() } else { hfov.to_radians() };
-        let center = if pan { PI / 2.0 } else { spec.vertical_center_deg.to_radians() };
+        let head_turn = if pan {
+            (hfov / 2.0).to_radians()
+        } else {
+            hfov.to_radians()
+        };
+        let center = if pan {
+            PI / 2.0
+        } else {
+            spec.vertical_center_deg.to_radians()
+        };
         match timing {
             Timing::Resolution(name) => {
-                let r = spec.resolutions.iter().find(|r| &r.name == name).ok_or_else(|| {
-                    bad(format!(
-                        "resolution '{name}' is not supported; choose one of: {}",
-                        spec.resolutions.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ))
-                })?;
+                let r = spec
+                    .resolutions
+                    .iter()
+                    .find(|r| &r.name == name)
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "resolution '{name}' is not supported; choose one of: {}",
+                            spec.resolutions
+                                .iter()
+                                .map(|r| r.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ))
+                    })?;
                 let rate = pulse_rate_hz.unwrap_or(spec.default_pulse_rate_hz);
-                if !spec.pulse_rates_hz.is_empty() && !spec.pulse_rates_hz.iter().any(|&p| (p - rate).abs() < 1e-6 * p) {
-                    return Err(bad(format!("pulse rate {rate} Hz is not selectable; choose one of {:?}", spec.pulse_rates_hz)));
+                if !spec.pulse_rates_hz.is_empty()
+                    && !spec
+                        .pulse_rates_hz
+                        .iter()
+                        .any(|&p| (p - rate).abs() < 1e-6 * p)
+                {
+                    return Err(bad(format!(
+                        "pulse rate {rate} Hz is not selectable; choose one of {:?}",
+                        spec.pulse_rates_hz
+                    )));
                 }
                 let n = r.points_per_360 as f64;
                 let step = TAU / n;
-                let samples = if pan { 2 * (n * (vfov / 2.0) / TAU).round() as u32 } else { (n * vfov / TAU).round() as u32 };
+                let samples = if pan {
+                    2 * (n * (vfov / 2.0) / TAU).round() as u32
+                } else {
+                    (n * vfov / TAU).round() as u32
+                };
                 let lines = (n * head_turn / TAU).round().max(1.0) as u32;
                 Ok(ScanGrid {
                     lines,
@@ -328,19 +418,30 @@ impl ScanGrid {
                     setting: name.clone(),
                 })
             }
-            Timing::Rates { pulse_freq_hz, scan_freq_hz, head_rotate_deg_s } => {
+            Timing::Rates {
+                pulse_freq_hz,
+                scan_freq_hz,
+                head_rotate_deg_s,
+            } => {
                 let (pf, sf, hr) = (*pulse_freq_hz, *scan_freq_hz, *head_rotate_deg_s);
-                if !(pf.is_finite() && pf > 0.0) || !(sf.is_finite() && sf > 0.0) || !(hr.is_finite() && hr > 0.0) {
+                if !(pf.is_finite() && pf > 0.0)
+                    || !(sf.is_finite() && sf > 0.0)
+                    || !(hr.is_finite() && hr > 0.0)
+                {
                     return Err(bad(format!("pulse frequency ({pf}), scan frequency ({sf}) and head rotation ({hr} °/s) must all be positive")));
                 }
                 if let Some(m) = spec.max_scan_freq_hz {
                     if sf > m {
-                        return Err(bad(format!("scan frequency {sf} Hz exceeds the scanner's maximum {m} Hz")));
+                        return Err(bad(format!(
+                            "scan frequency {sf} Hz exceeds the scanner's maximum {m} Hz"
+                        )));
                     }
                 }
                 if let Some(m) = spec.max_head_rotation_deg_s {
                     if hr > m {
-                        return Err(bad(format!("head rotation {hr} °/s exceeds the scanner's maximum {m} °/s")));
+                        return Err(bad(format!(
+                            "head rotation {hr} °/s exceeds the scanner's maximum {m} °/s"
+                        )));
                     }
                 }
                 let step = TAU * sf / pf;
@@ -351,7 +452,9 @@ impl ScanGrid {
                 let head_step = (hr / sf).to_radians();
                 let lines = (head_turn / head_step).round() as u32;
                 if lines < 1 {
-                    return Err(bad(format!("head rotation {hr} °/s at {sf} Hz covers the FOV in less than one line")));
+                    return Err(bad(format!(
+                        "head rotation {hr} °/s at {sf} Hz covers the FOV in less than one line"
+                    )));
                 }
                 Ok(ScanGrid {
                     lines,
@@ -375,11 +478,19 @@ impl ScanGrid {
     }
     /// Columns of the equivalent (azimuth × elevation) panorama.
     pub fn panorama_columns(&self) -> u32 {
-        if self.panoramic { 2 * self.lines } else { self.lines }
+        if self.panoramic {
+            2 * self.lines
+        } else {
+            self.lines
+        }
     }
     /// Rows of the equivalent panorama.
     pub fn panorama_rows(&self) -> u32 {
-        if self.panoramic { self.samples / 2 } else { self.samples }
+        if self.panoramic {
+            self.samples / 2
+        } else {
+            self.samples
+        }
     }
     /// Scan duration (s).
     pub fn duration_s(&self) -> f64 {
@@ -413,7 +524,10 @@ impl ScanGrid {
     /// Unit direction of pulse `(line, sample)`.
     #[inline]
     pub fn direction(&self, line: u32, sample: u32, heading_rad: f64) -> DVec3 {
-        Self::direction_from_angles(self.head_angle(line, heading_rad), self.mirror_angle(sample))
+        Self::direction_from_angles(
+            self.head_angle(line, heading_rad),
+            self.mirror_angle(sample),
+        )
     }
     /// Emission time (s from scan start) of pulse `(line, sample)`.
     #[inline]
@@ -430,32 +544,74 @@ mod tests {
     fn faro_grids() {
         let s = preset("faro-focus-s150").unwrap();
         let g = ScanGrid::resolve(&s, &Timing::Resolution("1/5".into()), None).unwrap();
-        assert_eq!((g.panorama_columns(), g.panorama_rows(), g.pulses()), (8192, 3413, 27_959_296));
+        assert_eq!(
+            (g.panorama_columns(), g.panorama_rows(), g.pulses()),
+            (8192, 3413, 27_959_296)
+        );
         // Spacing ≈ 7.7 mm at 10 m.
         assert!((g.spacing_at(10.0).0 - 0.00767).abs() < 1e-4);
         // Elevation span: symmetric about the zenith, lowest ≈ −60°.
         let lowest = g.mirror_angle(0).to_degrees();
         assert!((lowest + 60.0).abs() < 0.05, "{lowest}");
         assert!((g.mirror_angle(g.samples - 1).to_degrees() - 240.0).abs() < 0.05);
-        for (r, n) in [("1/1", 40960), ("1/2", 20480), ("1/4", 10240), ("1/8", 5120), ("1/10", 4096), ("1/16", 2560), ("1/20", 2048), ("1/32", 1280)] {
+        for (r, n) in [
+            ("1/1", 40960),
+            ("1/2", 20480),
+            ("1/4", 10240),
+            ("1/8", 5120),
+            ("1/10", 4096),
+            ("1/16", 2560),
+            ("1/20", 2048),
+            ("1/32", 1280),
+        ] {
             let g = ScanGrid::resolve(&s, &Timing::Resolution(r.into()), None).unwrap();
             assert_eq!(g.panorama_columns(), n);
         }
-        assert!(matches!(ScanGrid::resolve(&s, &Timing::Resolution("1/3".into()), None), Err(ScannerError::Settings { .. })));
+        assert!(matches!(
+            ScanGrid::resolve(&s, &Timing::Resolution("1/3".into()), None),
+            Err(ScannerError::Settings { .. })
+        ));
         assert!(ScanGrid::resolve(&s, &Timing::Resolution("1/5".into()), Some(100_000.0)).is_err());
     }
 
     #[test]
     fn helios_rates() {
         let s = preset("faro-focus-s150").unwrap();
-        let g = ScanGrid::resolve(&s, &Timing::Rates { pulse_freq_hz: 122_000.0, scan_freq_hz: 16.0, head_rotate_deg_s: 1.29 }, None).unwrap();
+        let g = ScanGrid::resolve(
+            &s,
+            &Timing::Rates {
+                pulse_freq_hz: 122_000.0,
+                scan_freq_hz: 16.0,
+                head_rotate_deg_s: 1.29,
+            },
+            None,
+        )
+        .unwrap();
         let step = 360.0 * 16.0 / 122_000.0;
         assert!((g.mirror_step_rad.to_degrees() - step).abs() < 1e-12);
         assert_eq!(g.samples, (300.0 / step) as u32);
         assert_eq!(g.lines, (180.0 / (1.29 / 16.0) as f64).round() as u32);
         assert!((g.duration_s() - g.lines as f64 / 16.0).abs() < 1e-9);
-        assert!(ScanGrid::resolve(&s, &Timing::Rates { pulse_freq_hz: 10.0, scan_freq_hz: 16.0, head_rotate_deg_s: 1.0 }, None).is_err());
-        assert!(ScanGrid::resolve(&s, &Timing::Rates { pulse_freq_hz: 1e5, scan_freq_hz: 500.0, head_rotate_deg_s: 1.0 }, None).is_err());
+        assert!(ScanGrid::resolve(
+            &s,
+            &Timing::Rates {
+                pulse_freq_hz: 10.0,
+                scan_freq_hz: 16.0,
+                head_rotate_deg_s: 1.0
+            },
+            None
+        )
+        .is_err());
+        assert!(ScanGrid::resolve(
+            &s,
+            &Timing::Rates {
+                pulse_freq_hz: 1e5,
+                scan_freq_hz: 500.0,
+                head_rotate_deg_s: 1.0
+            },
+            None
+        )
+        .is_err());
     }
 
     #[test]
@@ -472,17 +628,32 @@ mod tests {
     }
 
     fn presets_all() -> Vec<ScannerSpec> {
-        preset_names().into_iter().map(|n| preset(n).unwrap()).collect()
+        preset_names()
+            .into_iter()
+            .map(|n| preset(n).unwrap())
+            .collect()
     }
 
     #[test]
     fn bad_files_name_the_problem() {
-        let e = ScannerSpec::from_toml("name = 3", "x.toml").unwrap_err().to_string();
+        let e = ScannerSpec::from_toml("name = 3", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("x.toml") && e.contains("line"), "{e}");
-        let mut t = preset_toml("faro-focus-s150").unwrap().replace("min_range_m = 0.6", "min_range_m = 200.0");
-        assert!(ScannerSpec::from_toml(&t, "y.toml").unwrap_err().to_string().contains("min_range_m"));
-        t = preset_toml("faro-focus-s150").unwrap().replace("subrays = 19", "subrays = 19\nbogus = 1");
-        assert!(ScannerSpec::from_toml(&t, "z.toml").unwrap_err().to_string().contains("bogus"));
+        let mut t = preset_toml("faro-focus-s150")
+            .unwrap()
+            .replace("min_range_m = 0.6", "min_range_m = 200.0");
+        assert!(ScannerSpec::from_toml(&t, "y.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("min_range_m"));
+        t = preset_toml("faro-focus-s150")
+            .unwrap()
+            .replace("subrays = 19", "subrays = 19\nbogus = 1");
+        assert!(ScannerSpec::from_toml(&t, "z.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("bogus"));
     }
 
     #[test]

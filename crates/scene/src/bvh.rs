@@ -56,7 +56,10 @@ fn area(min: Vec3, max: Vec3) -> f32 {
 /// Splits the triangle's bounds recursively along the longest axis while its longest extent
 /// exceeds `limit` and the clipped part fills its box poorly.
 fn split_refs(prim: u32, tri: &[Vec3; 3], limit: f32, out: &mut Vec<Ref>) {
-    let poly: Vec<[f64; 3]> = tri.iter().map(|p| [p.x as f64, p.y as f64, p.z as f64]).collect();
+    let poly: Vec<[f64; 3]> = tri
+        .iter()
+        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
+        .collect();
     split_poly(prim, &poly, limit, MAX_SPLIT_DEPTH, out);
 }
 
@@ -72,21 +75,42 @@ fn poly_bounds(poly: &[[f64; 3]]) -> (Vec3, Vec3) {
     // Round outward so the f32 box conservatively contains the f64 polygon.
     let down = |x: f64| {
         let f = x as f32;
-        if f as f64 > x { f.next_down() } else { f }
+        if f as f64 > x {
+            f.next_down()
+        } else {
+            f
+        }
     };
     let up = |x: f64| {
         let f = x as f32;
-        if (f as f64) < x { f.next_up() } else { f }
+        if (f as f64) < x {
+            f.next_up()
+        } else {
+            f
+        }
     };
-    (Vec3::new(down(mn[0]), down(mn[1]), down(mn[2])), Vec3::new(up(mx[0]), up(mx[1]), up(mx[2])))
+    (
+        Vec3::new(down(mn[0]), down(mn[1]), down(mn[2])),
+        Vec3::new(up(mx[0]), up(mx[1]), up(mx[2])),
+    )
 }
 
 fn split_poly(prim: u32, poly: &[[f64; 3]], limit: f32, depth: u32, out: &mut Vec<Ref>) {
     let (mn, mx) = poly_bounds(poly);
     let ext = mx - mn;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
     if depth == 0 || ext[axis] <= limit || poly.len() < 3 {
-        out.push(Ref { min: mn, max: mx, prim });
+        out.push(Ref {
+            min: mn,
+            max: mx,
+            prim,
+        });
         return;
     }
     // Split plane at an f32-representable coordinate.
@@ -105,7 +129,11 @@ fn split_poly(prim: u32, poly: &[[f64; 3]], limit: f32, depth: u32, out: &mut Ve
         }
         if (da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0) {
             let s = da / (da - db);
-            let mut p = [a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s, a[2] + (b[2] - a[2]) * s];
+            let mut p = [
+                a[0] + (b[0] - a[0]) * s,
+                a[1] + (b[1] - a[1]) * s,
+                a[2] + (b[2] - a[2]) * s,
+            ];
             p[axis] = plane;
             left.push(p);
             right.push(p);
@@ -118,15 +146,29 @@ fn split_poly(prim: u32, poly: &[[f64; 3]], limit: f32, depth: u32, out: &mut Ve
             // A vertex or edge lying on the plane: keep a (flat) box so nothing is lost.
             out.push({
                 let (a, b) = poly_bounds(&part);
-                Ref { min: a, max: b, prim }
+                Ref {
+                    min: a,
+                    max: b,
+                    prim,
+                }
             });
         }
     }
 }
 
 enum BNode {
-    Leaf { start: usize, count: usize, min: Vec3, max: Vec3 },
-    Inner { min: Vec3, max: Vec3, l: Box<BNode>, r: Box<BNode> },
+    Leaf {
+        start: usize,
+        count: usize,
+        min: Vec3,
+        max: Vec3,
+    },
+    Inner {
+        min: Vec3,
+        max: Vec3,
+        l: Box<BNode>,
+        r: Box<BNode>,
+    },
 }
 
 fn bounds_of(refs: &[Ref]) -> (Vec3, Vec3, Vec3, Vec3) {
@@ -148,7 +190,12 @@ fn build_rec(refs: &mut [Ref], offset: usize, depth: u32) -> BNode {
     let (mn, mx, cmn, cmx) = bounds_of(refs);
     let n = refs.len();
     if n <= MAX_LEAF {
-        return BNode::Leaf { start: offset, count: n, min: mn, max: mx };
+        return BNode::Leaf {
+            start: offset,
+            count: n,
+            min: mn,
+            max: mx,
+        };
     }
     // Binned SAH over the three axes.
     let mut best = (f32::INFINITY, 0usize, 0usize); // cost, axis, split bin
@@ -169,7 +216,11 @@ fn build_rec(refs: &mut [Ref], offset: usize, depth: u32) -> BNode {
         }
         let mut right_area = [0f32; BINS];
         let mut right_cnt = [0usize; BINS];
-        let (mut rmn, mut rmx, mut rc) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY), 0);
+        let (mut rmn, mut rmx, mut rc) = (
+            Vec3::splat(f32::INFINITY),
+            Vec3::splat(f32::NEG_INFINITY),
+            0,
+        );
         for b in (1..BINS).rev() {
             rmn = rmn.min(bmin[b]);
             rmx = rmx.max(bmax[b]);
@@ -177,7 +228,11 @@ fn build_rec(refs: &mut [Ref], offset: usize, depth: u32) -> BNode {
             right_area[b] = area(rmn, rmx);
             right_cnt[b] = rc;
         }
-        let (mut lmn, mut lmx, mut lc) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY), 0);
+        let (mut lmn, mut lmx, mut lc) = (
+            Vec3::splat(f32::INFINITY),
+            Vec3::splat(f32::NEG_INFINITY),
+            0,
+        );
         for b in 0..BINS - 1 {
             lmn = lmn.min(bmin[b]);
             lmx = lmx.max(bmax[b]);
@@ -195,7 +250,12 @@ fn build_rec(refs: &mut [Ref], offset: usize, depth: u32) -> BNode {
         let leaf_cost = area(mn, mx) * n as f32;
         // Traversal cost relative to one triangle test, as in pbrt (1/8 ... 1): use 1.
         if n <= 2 * MAX_LEAF && leaf_cost <= best.0 + area(mn, mx) {
-            return BNode::Leaf { start: offset, count: n, min: mn, max: mx };
+            return BNode::Leaf {
+                start: offset,
+                count: n,
+                min: mn,
+                max: mx,
+            };
         }
         let (axis, split) = (best.1, best.2);
         let scale = BINS as f32 / cext[axis];
@@ -218,19 +278,45 @@ fn build_rec(refs: &mut [Ref], offset: usize, depth: u32) -> BNode {
     let mid = if mid == 0 || mid == n { n / 2 } else { mid };
     let (a, b) = refs.split_at_mut(mid);
     let (l, r) = if n > 4096 {
-        rayon::join(|| build_rec(a, offset, depth + 1), || build_rec(b, offset + mid, depth + 1))
+        rayon::join(
+            || build_rec(a, offset, depth + 1),
+            || build_rec(b, offset + mid, depth + 1),
+        )
     } else {
-        (build_rec(a, offset, depth + 1), build_rec(b, offset + mid, depth + 1))
+        (
+            build_rec(a, offset, depth + 1),
+            build_rec(b, offset + mid, depth + 1),
+        )
     };
-    BNode::Inner { min: mn, max: mx, l: Box::new(l), r: Box::new(r) }
+    BNode::Inner {
+        min: mn,
+        max: mx,
+        l: Box::new(l),
+        r: Box::new(r),
+    }
 }
 
 fn flatten(n: &BNode, nodes: &mut Vec<Node>) {
     match n {
-        BNode::Leaf { start, count, min, max } => nodes.push(Node { min: min.to_array(), max: max.to_array(), index: *start as u32, count: *count as u32 }),
+        BNode::Leaf {
+            start,
+            count,
+            min,
+            max,
+        } => nodes.push(Node {
+            min: min.to_array(),
+            max: max.to_array(),
+            index: *start as u32,
+            count: *count as u32,
+        }),
         BNode::Inner { min, max, l, r } => {
             let me = nodes.len();
-            nodes.push(Node { min: min.to_array(), max: max.to_array(), index: 0, count: 0 });
+            nodes.push(Node {
+                min: min.to_array(),
+                max: max.to_array(),
+                index: 0,
+                count: 0,
+            });
             flatten(l, nodes);
             nodes[me].index = nodes.len() as u32;
             flatten(r, nodes);
@@ -243,11 +329,23 @@ fn flatten(n: &BNode, nodes: &mut Vec<Node>) {
 pub(crate) fn build(tris: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, BuildStats) {
     use rayon::prelude::*;
     let t0 = Instant::now();
-    let mut stats = BuildStats { triangles: tris.len(), ..Default::default() };
+    let mut stats = BuildStats {
+        triangles: tris.len(),
+        ..Default::default()
+    };
     if tris.is_empty() {
         stats.seconds = t0.elapsed().as_secs_f64();
         // An empty box: `traverse` returns early for empty scenes.
-        return (vec![Node { min: [f32::INFINITY; 3], max: [f32::NEG_INFINITY; 3], index: 0, count: 0 }], vec![], stats);
+        return (
+            vec![Node {
+                min: [f32::INFINITY; 3],
+                max: [f32::NEG_INFINITY; 3],
+                index: 0,
+                count: 0,
+            }],
+            vec![],
+            stats,
+        );
     }
     // Split limit: a fraction of the scene's extent.
     let (mut mn, mut mx) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
@@ -273,7 +371,11 @@ pub(crate) fn build(tris: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>, BuildStats) {
                 if ext.max_element() > limit && tri_area < 0.3 * area(tmn, tmx) {
                     split_refs(prim, t, limit, &mut out);
                 } else {
-                    out.push(Ref { min: tmn, max: tmx, prim });
+                    out.push(Ref {
+                        min: tmn,
+                        max: tmx,
+                        prim,
+                    });
                 }
             }
             out
@@ -312,7 +414,14 @@ fn slab(n: &Node, r: &PreparedRay, t_max: f32) -> Option<f32> {
 
 /// Closest hit: (t, reference index, u, v). Ties go to the lower global triangle index.
 #[inline]
-pub(crate) fn traverse(nodes: &[Node], tris: &[[Vec3; 3]], prims: &[u32], r: &PreparedRay, t_max: f32, hint: Option<u32>) -> Option<(f32, u32, f32, f32)> {
+pub(crate) fn traverse(
+    nodes: &[Node],
+    tris: &[[Vec3; 3]],
+    prims: &[u32],
+    r: &PreparedRay,
+    t_max: f32,
+    hint: Option<u32>,
+) -> Option<(f32, u32, f32, f32)> {
     let mut best_t = t_max;
     let mut best: Option<(u32, f32, f32)> = None;
     // Coherence: the previous ray's triangle often is this ray's; testing it first gives a
@@ -340,7 +449,11 @@ pub(crate) fn traverse(nodes: &[Node], tris: &[[Vec3; 3]], prims: &[u32], r: &Pr
             let start = n.index as usize;
             for k in start..start + n.count as usize {
                 let t = &tris[k];
-                let lim = if best.is_some() { best_t.next_up() } else { best_t };
+                let lim = if best.is_some() {
+                    best_t.next_up()
+                } else {
+                    best_t
+                };
                 if let Some(h) = intersect_triangle_watertight(r, t[0], t[1], t[2], 0.0, lim) {
                     let better = match best {
                         None => true,
@@ -393,7 +506,12 @@ pub(crate) fn traverse(nodes: &[Node], tris: &[[Vec3; 3]], prims: &[u32], r: &Pr
 }
 
 /// Closest point on triangle `abc` to `p` (Ericson, Real-Time Collision Detection 5.1.5), in f64.
-pub fn closest_on_triangle(p: geom::DVec3, a: geom::DVec3, b: geom::DVec3, c: geom::DVec3) -> geom::DVec3 {
+pub fn closest_on_triangle(
+    p: geom::DVec3,
+    a: geom::DVec3,
+    b: geom::DVec3,
+    c: geom::DVec3,
+) -> geom::DVec3 {
     let ab = b - a;
     let ac = c - a;
     let ap = p - a;
@@ -438,7 +556,12 @@ fn box_dist2(n: &Node, p: Vec3) -> f32 {
 }
 
 /// Nearest reference to `p` within `max_d`: (distance, reference index, closest point), f64 local.
-pub(crate) fn nearest(nodes: &[Node], tris: &[[Vec3; 3]], p: geom::DVec3, max_d: f64) -> Option<(f64, u32, geom::DVec3)> {
+pub(crate) fn nearest(
+    nodes: &[Node],
+    tris: &[[Vec3; 3]],
+    p: geom::DVec3,
+    max_d: f64,
+) -> Option<(f64, u32, geom::DVec3)> {
     if tris.is_empty() {
         return None;
     }

@@ -82,7 +82,11 @@ impl Triangles {
     /// Collects the triangles of every element; the local origin is the rounded centre of the model.
     pub fn from_model(model: &import::Model) -> Self {
         let b = model.bounds();
-        let origin = if b.is_empty() { DVec3::ZERO } else { b.center().round() };
+        let origin = if b.is_empty() {
+            DVec3::ZERO
+        } else {
+            b.center().round()
+        };
         let n = model.triangle_count();
         let mut tris = Vec::with_capacity(n);
         let mut element = Vec::with_capacity(n);
@@ -93,7 +97,11 @@ impl Triangles {
                 element.push(ei as u32);
             }
         }
-        Triangles { origin, tris, element }
+        Triangles {
+            origin,
+            tris,
+            element,
+        }
     }
 }
 
@@ -127,7 +135,15 @@ impl Scene {
         }
         let (nodes, order, stats) = bvh::build(&t.tris);
         let leaf_tris = order.iter().map(|&i| t.tris[i as usize]).collect();
-        Scene { origin: t.origin, bounds, nodes, leaf_tris, leaf_prim: order, prim_element: t.element, stats }
+        Scene {
+            origin: t.origin,
+            bounds,
+            nodes,
+            leaf_tris,
+            leaf_prim: order,
+            prim_element: t.element,
+            stats,
+        }
     }
 
     /// Local origin (world coordinates of local zero).
@@ -165,11 +181,33 @@ impl Scene {
 
     /// As [`Scene::cast_ref`], testing reference `hint` (e.g. the previous ray's) first. The
     /// result is identical to a cast without hint; coherent rays get faster.
-    pub fn cast_ref_hint(&self, origin: Vec3, dir: Vec3, t_max: f32, hint: Option<u32>) -> Option<(Hit, u32)> {
+    pub fn cast_ref_hint(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_max: f32,
+        hint: Option<u32>,
+    ) -> Option<(Hit, u32)> {
         let r = PreparedRay::new(origin, dir);
-        let (best_t, best_ref, u, v) = bvh::traverse(&self.nodes, &self.leaf_tris, &self.leaf_prim, &r, t_max, hint)?;
+        let (best_t, best_ref, u, v) = bvh::traverse(
+            &self.nodes,
+            &self.leaf_tris,
+            &self.leaf_prim,
+            &r,
+            t_max,
+            hint,
+        )?;
         let prim = self.leaf_prim[best_ref as usize];
-        Some((Hit { t: best_t, prim, element: self.prim_element[prim as usize], u, v }, best_ref))
+        Some((
+            Hit {
+                t: best_t,
+                prim,
+                element: self.prim_element[prim as usize],
+                u,
+                v,
+            },
+            best_ref,
+        ))
     }
 
     /// Nearest surface point to world point `p` within `max_d` (m): (distance, element,
@@ -181,7 +219,13 @@ impl Scene {
         let n = (t[1] - t[0]).as_dvec3().cross((t[2] - t[0]).as_dvec3());
         let side = (local - q).dot(n);
         let prim = self.leaf_prim[r as usize];
-        Some(NearestHit { distance: d, signed: if side < 0.0 { -d } else { d }, element: self.prim_element[prim as usize], prim, point: q + self.origin })
+        Some(NearestHit {
+            distance: d,
+            signed: if side < 0.0 { -d } else { d },
+            element: self.prim_element[prim as usize],
+            prim,
+            point: q + self.origin,
+        })
     }
 
     /// The vertices (local) of reference `r`.
@@ -209,7 +253,13 @@ impl RayCaster for BruteForce {
         for (i, t) in self.tris.tris.iter().enumerate() {
             let lim = best.map_or(t_max, |b| b.t);
             if let Some(h) = intersect_triangle_watertight(&r, t[0], t[1], t[2], 0.0, lim) {
-                best = Some(Hit { t: h.t, prim: i as u32, element: self.tris.element[i], u: h.u, v: h.v });
+                best = Some(Hit {
+                    t: h.t,
+                    prim: i as u32,
+                    element: self.tris.element[i],
+                    u: h.u,
+                    v: h.v,
+                });
             }
         }
         best

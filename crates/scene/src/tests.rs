@@ -4,7 +4,10 @@ use geom::{Mesh, Rng};
 fn model_of(meshes: Vec<Mesh>) -> import::Model {
     let mut m = import::Model::default();
     for mesh in meshes {
-        m.elements.push(import::Element { mesh, ..Default::default() });
+        m.elements.push(import::Element {
+            mesh,
+            ..Default::default()
+        });
     }
     m
 }
@@ -23,7 +26,8 @@ fn random_scene(seed: u64, n: usize) -> import::Model {
         } else {
             let a = c;
             let b = c + DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 12.0;
-            let w = DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * if e % 2 == 0 { 0.05 } else { 3.0 };
+            let w =
+                DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * if e % 2 == 0 { 0.05 } else { 3.0 };
             m.positions = vec![a, b, a + w];
             m.indices = vec![[0, 1, 2]];
         }
@@ -45,9 +49,18 @@ fn bvh_equals_brute_force_on_random_scenes() {
             let o = if i % 2 == 0 {
                 Vec3::ZERO
             } else {
-                Vec3::new(rng.uniform() as f32 * 30.0 - 15.0, rng.uniform() as f32 * 30.0 - 15.0, rng.uniform() as f32 * 10.0 - 5.0)
+                Vec3::new(
+                    rng.uniform() as f32 * 30.0 - 15.0,
+                    rng.uniform() as f32 * 30.0 - 15.0,
+                    rng.uniform() as f32 * 10.0 - 5.0,
+                )
             };
-            let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32).normalize();
+            let d = Vec3::new(
+                rng.normal() as f32,
+                rng.normal() as f32,
+                rng.normal() as f32,
+            )
+            .normalize();
             let a = bf.cast(o, d, f32::INFINITY);
             let b = s.cast(o, d, f32::INFINITY);
             match (a, b) {
@@ -69,9 +82,17 @@ fn closed_box_room_never_leaks() {
     let s = Scene::build(&model_of(vec![m]));
     let mut rng = Rng::new(3);
     for _ in 0..200_000 {
-        let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32).normalize();
+        let d = Vec3::new(
+            rng.normal() as f32,
+            rng.normal() as f32,
+            rng.normal() as f32,
+        )
+        .normalize();
         let o = s.to_local(DVec3::ZERO);
-        assert!(s.cast(o, d, f32::INFINITY).is_some(), "ray {d:?} escaped the closed room");
+        assert!(
+            s.cast(o, d, f32::INFINITY).is_some(),
+            "ray {d:?} escaped the closed room"
+        );
     }
 }
 
@@ -86,7 +107,9 @@ fn occluder_blocks_wall() {
     let h = s.cast(o, Vec3::X, f32::INFINITY).unwrap();
     assert_eq!(h.element, 1);
     assert!((h.t - 4.0).abs() < 0.01);
-    let h = s.cast(o, Vec3::new(1.0, 0.3, 0.0).normalize(), f32::INFINITY).unwrap();
+    let h = s
+        .cast(o, Vec3::new(1.0, 0.3, 0.0).normalize(), f32::INFINITY)
+        .unwrap();
     assert_eq!(h.element, 0);
     assert!(!s.occluded(o, Vec3::X, 3.9));
     assert!(s.occluded(o, Vec3::X, 4.1));
@@ -114,11 +137,26 @@ fn pipe_rack_hall_matches_brute_force() {
         let y = 4.0 + (i % 7) as f64 * 5.0 + rng.uniform() * 3.0;
         let x0 = rng.uniform() * 40.0;
         if i % 4 == 3 {
-            let p = DVec3::new(rng.uniform() * 60.0, rng.uniform() * 40.0, 1.0 + rng.uniform() * 12.0);
-            let d = DVec3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, 0.3 * (rng.uniform() - 0.5)).normalize() * 6.0;
+            let p = DVec3::new(
+                rng.uniform() * 60.0,
+                rng.uniform() * 40.0,
+                1.0 + rng.uniform() * 12.0,
+            );
+            let d = DVec3::new(
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+                0.3 * (rng.uniform() - 0.5),
+            )
+            .normalize()
+                * 6.0;
             m.push_cylinder(p, p + d, r, 16 + (i % 17) as u32);
         } else {
-            m.push_cylinder(DVec3::new(x0, y, z), DVec3::new(x0 + 5.0 + rng.uniform() * 15.0, y, z), r, 16 + (i % 17) as u32);
+            m.push_cylinder(
+                DVec3::new(x0, y, z),
+                DVec3::new(x0 + 5.0 + rng.uniform() * 15.0, y, z),
+                r,
+                16 + (i % 17) as u32,
+            );
         }
         meshes.push(m);
     }
@@ -128,11 +166,20 @@ fn pipe_rack_hall_matches_brute_force() {
     let s = Scene::from_triangles(tris);
     let o = s.to_local(DVec3::new(30.37, 20.21, 1.5));
     for i in 0..3000 {
-        let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32).normalize();
+        let d = Vec3::new(
+            rng.normal() as f32,
+            rng.normal() as f32,
+            rng.normal() as f32,
+        )
+        .normalize();
         let a = bf.cast(o, d, f32::INFINITY);
         let b = s.cast(o, d, f32::INFINITY);
         assert!(a.is_some(), "ray {i} escaped the hall");
-        assert_eq!(a.map(|h| (h.prim, h.t.to_bits())), b.map(|h| (h.prim, h.t.to_bits())), "ray {i} dir {d:?}");
+        assert_eq!(
+            a.map(|h| (h.prim, h.t.to_bits())),
+            b.map(|h| (h.prim, h.t.to_bits())),
+            "ray {i} dir {d:?}"
+        );
     }
 }
 
@@ -143,9 +190,21 @@ fn nearest_matches_brute_force() {
     let s = Scene::from_triangles(tris.clone());
     let mut rng = Rng::new(5);
     for _ in 0..3000 {
-        let p = DVec3::new(rng.uniform() * 30.0 - 15.0, rng.uniform() * 30.0 - 15.0, rng.uniform() * 10.0 - 5.0);
+        let p = DVec3::new(
+            rng.uniform() * 30.0 - 15.0,
+            rng.uniform() * 30.0 - 15.0,
+            rng.uniform() * 10.0 - 5.0,
+        );
         let local = p - tris.origin;
-        let bf = tris.tris.iter().map(|t| (closest_on_triangle(local, t[0].as_dvec3(), t[1].as_dvec3(), t[2].as_dvec3()) - local).length()).fold(f64::INFINITY, f64::min);
+        let bf = tris
+            .tris
+            .iter()
+            .map(|t| {
+                (closest_on_triangle(local, t[0].as_dvec3(), t[1].as_dvec3(), t[2].as_dvec3())
+                    - local)
+                    .length()
+            })
+            .fold(f64::INFINITY, f64::min);
         let h = s.nearest(p, 100.0).unwrap();
         assert!((h.distance - bf).abs() < 1e-9, "{} vs {}", h.distance, bf);
     }

@@ -78,7 +78,15 @@ impl ScanConfig {
     /// A configuration with the scanner's defaults.
     pub fn new(spec: ScannerSpec, grid: ScanGrid, seed: u64) -> Self {
         let subrays = spec.subrays;
-        ScanConfig { spec, grid, seed, ideal: false, subrays, reflectance: 0.5, detection_threshold: 0.1 }
+        ScanConfig {
+            spec,
+            grid,
+            seed,
+            ideal: false,
+            subrays,
+            reflectance: 0.5,
+            detection_threshold: 0.1,
+        }
     }
 }
 
@@ -127,19 +135,44 @@ impl Pulser<'_> {
         let denom = n.dot(dir);
         let nl = n.length();
         let cos_inc = if nl > 0.0 { (denom / nl).abs() } else { 1.0 };
-        let t = if denom != 0.0 { n.dot(a - o) / denom } else { t as f64 };
+        let t = if denom != 0.0 {
+            n.dot(a - o) / denom
+        } else {
+            t as f64
+        };
         (t, cos_inc)
     }
 
-    fn cast(&self, o_world: DVec3, o_local: Vec3, dir: DVec3, t_max: f32, hint: &mut Option<u32>) -> Option<SubHit> {
-        let res = self.scene.cast_ref_hint(o_local, dir.as_vec3(), t_max, *hint);
+    fn cast(
+        &self,
+        o_world: DVec3,
+        o_local: Vec3,
+        dir: DVec3,
+        t_max: f32,
+        hint: &mut Option<u32>,
+    ) -> Option<SubHit> {
+        let res = self
+            .scene
+            .cast_ref_hint(o_local, dir.as_vec3(), t_max, *hint);
         *hint = res.map(|r| r.1);
         let (hit, r) = res?;
         let (t, cos_inc) = self.refine(r, o_world, dir, hit.t);
-        Some(SubHit { t, weight: 1.0, element: hit.element, cos_inc })
+        Some(SubHit {
+            t,
+            weight: 1.0,
+            element: hit.element,
+            cos_inc,
+        })
     }
 
-    fn pulse(&self, line: u32, sample: u32, rays: &mut u64, hits: &mut Vec<SubHit>, hints: &mut [Option<u32>]) -> Option<ScanPoint> {
+    fn pulse(
+        &self,
+        line: u32,
+        sample: u32,
+        rays: &mut u64,
+        hits: &mut Vec<SubHit>,
+        hints: &mut [Option<u32>],
+    ) -> Option<ScanPoint> {
         let cfg = self.cfg;
         let spec = &cfg.spec;
         let g = &cfg.grid;
@@ -148,7 +181,11 @@ impl Pulser<'_> {
         let dir = ScanGrid::direction_from_angles(head, mirror);
         let pos = self.station.position;
         let t_max = (spec.max_range_m * 1.05 + 1.0) as f32;
-        let mut rng = Rng::for_pulse(cfg.seed, self.station.index, line as u64 * g.samples as u64 + sample as u64);
+        let mut rng = Rng::for_pulse(
+            cfg.seed,
+            self.station.index,
+            line as u64 * g.samples as u64 + sample as u64,
+        );
         let (range, elem, cos_inc) = if cfg.ideal || cfg.subrays <= 1 {
             *rays += 1;
             let h = self.cast(pos, self.origin_local, dir, t_max, &mut hints[0])?;
@@ -199,7 +236,11 @@ impl Pulser<'_> {
             found?
         };
         let rho = cfg.reflectance;
-        let max_range = if cfg.ideal { spec.max_range_m } else { spec.max_range_m * (rho / 0.9).sqrt() };
+        let max_range = if cfg.ideal {
+            spec.max_range_m
+        } else {
+            spec.max_range_m * (rho / 0.9).sqrt()
+        };
         if range < spec.min_range_m || range > max_range {
             return None;
         }
@@ -209,7 +250,10 @@ impl Pulser<'_> {
             let sigma = spec.range_sigma(range, rho, cos_inc, g.pulse_rate_hz);
             let r = range + self.bias + sigma * rng.normal();
             let sa = spec.angular_accuracy_rad;
-            let d = ScanGrid::direction_from_angles(head + sa * rng.normal(), mirror + sa * rng.normal());
+            let d = ScanGrid::direction_from_angles(
+                head + sa * rng.normal(),
+                mirror + sa * rng.normal(),
+            );
             (r, d)
         };
         let p = (rho * cos_inc / (range * range)).max(1e-12);
@@ -254,7 +298,11 @@ pub fn scan_station(
     let t0 = Instant::now();
     let g = &cfg.grid;
     let mut brng = Rng::new(geom::mix64(cfg.seed ^ 0x5EED_B1A5) ^ station.index as u64);
-    let bias = if cfg.ideal { 0.0 } else { (brng.uniform() * 2.0 - 1.0) * cfg.spec.ranging_error_m };
+    let bias = if cfg.ideal {
+        0.0
+    } else {
+        (brng.uniform() * 2.0 - 1.0) * cfg.spec.ranging_error_m
+    };
     let p = Pulser {
         scene,
         labels,
@@ -270,7 +318,10 @@ pub fn scan_station(
     let lines_per_job = (32_768 / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
     let batch = (rayon::current_num_threads() as u32 * 4).max(8);
-    let mut stats = ScanStats { pulses: g.pulses(), ..Default::default() };
+    let mut stats = ScanStats {
+        pulses: g.pulses(),
+        ..Default::default()
+    };
     // The sink runs on its own thread, fed in job order through a bounded channel, so writing
     // overlaps with ray casting; the order (and so the bytes written) does not change.
     let outcome: Result<(), SimError> = std::thread::scope(|scope| {

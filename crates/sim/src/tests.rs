@@ -5,22 +5,38 @@ use scanner::Timing;
 fn model(meshes: Vec<Mesh>) -> import::Model {
     let mut m = import::Model::default();
     for mesh in meshes {
-        m.elements.push(import::Element { mesh, ..Default::default() });
+        m.elements.push(import::Element {
+            mesh,
+            ..Default::default()
+        });
     }
     m
 }
 
 fn labels(n: usize) -> ElementLabels {
-    ElementLabels { label: (0..n).map(|i| i as u16 + 1).collect(), instance: (0..n).map(|i| i as u32 + 1).collect(), classes: (0..n).map(|i| [1, i as u16 + 1, 100]).collect() }
+    ElementLabels {
+        label: (0..n).map(|i| i as u16 + 1).collect(),
+        instance: (0..n).map(|i| i as u32 + 1).collect(),
+        classes: (0..n).map(|i| [1, i as u16 + 1, 100]).collect(),
+    }
 }
 
 fn run(scene: &Scene, cfg: &ScanConfig, st: &Station, n: usize) -> Vec<ScanPoint> {
     let mut out = Vec::new();
     let cancel = AtomicBool::new(false);
-    scan_station(scene, &labels(n), cfg, st, 0.0, &mut |p| {
-        out.extend_from_slice(p);
-        Ok(())
-    }, &|_| {}, &cancel)
+    scan_station(
+        scene,
+        &labels(n),
+        cfg,
+        st,
+        0.0,
+        &mut |p| {
+            out.extend_from_slice(p);
+            Ok(())
+        },
+        &|_| {},
+        &cancel,
+    )
     .unwrap();
     out
 }
@@ -45,19 +61,39 @@ fn ideal_box_room_from_inside() {
     let scene = Scene::build(&model(vec![b]));
     let mut cfg = faro("1/32", 1);
     cfg.ideal = true;
-    let st = Station { index: 0, name: "c".into(), position: DVec3::new(0.3, 0.2, 0.1), heading_deg: 17.0 };
+    let st = Station {
+        index: 0,
+        name: "c".into(),
+        position: DVec3::new(0.3, 0.2, 0.1),
+        heading_deg: 17.0,
+    };
     let pts = run(&scene, &cfg, &st, 1);
-    assert_eq!(pts.len() as u64, cfg.grid.pulses(), "every pulse in the FOV hits the closed room");
+    assert_eq!(
+        pts.len() as u64,
+        cfg.grid.pulses(),
+        "every pulse in the FOV hits the closed room"
+    );
     for p in &pts {
-        assert!(dist_to_box(p.position, mn, mx) < 1e-5, "{:?} is off the box surface", p.position);
+        assert!(
+            dist_to_box(p.position, mn, mx) < 1e-5,
+            "{:?} is off the box surface",
+            p.position
+        );
         let d = (p.position - st.position).normalize();
-        let e = cfg.grid.direction(p.line, p.sample, st.heading_deg.to_radians());
-        assert!((d - e).length() < 1e-6, "direction does not follow the pattern");
+        let e = cfg
+            .grid
+            .direction(p.line, p.sample, st.heading_deg.to_radians());
+        assert!(
+            (d - e).length() < 1e-6,
+            "direction does not follow the pattern"
+        );
         assert!((p.range as f64 - (p.position - st.position).length()).abs() < 1e-4);
         assert_eq!((p.label, p.instance), (1, 1));
     }
     // Pulse order: line-major.
-    assert!(pts.windows(2).all(|w| (w[0].line, w[0].sample) < (w[1].line, w[1].sample)));
+    assert!(pts
+        .windows(2)
+        .all(|w| (w[0].line, w[0].sample) < (w[1].line, w[1].sample)));
     assert!(pts.windows(2).all(|w| w[0].gps_time < w[1].gps_time));
 }
 
@@ -72,7 +108,12 @@ fn occluder_casts_a_shadow() {
     let scene = Scene::build(&model(vec![wall, sphere]));
     let mut cfg = faro("1/20", 2);
     cfg.ideal = true;
-    let st = Station { index: 0, name: "s".into(), position: DVec3::ZERO, heading_deg: 0.0 };
+    let st = Station {
+        index: 0,
+        name: "s".into(),
+        position: DVec3::ZERO,
+        heading_deg: 0.0,
+    };
     let pts = run(&scene, &cfg, &st, 2);
     let mut wall_pts = 0;
     let mut sphere_pts = 0;
@@ -84,7 +125,11 @@ fn occluder_casts_a_shadow() {
         if p.instance == 1 {
             wall_pts += 1;
             // Inscribed polygon sphere: allow the sagitta.
-            assert!(ang > shadow * 0.99, "wall point {:?} lies behind the occluder", p.position);
+            assert!(
+                ang > shadow * 0.99,
+                "wall point {:?} lies behind the occluder",
+                p.position
+            );
         } else {
             sphere_pts += 1;
             assert!(((p.position - c).length() - r).abs() < 0.01);
@@ -101,14 +146,34 @@ fn deterministic_across_threads_and_seeds() {
     s.push_sphere(DVec3::new(2.0, 1.0, 0.0), 0.7, 24, 12);
     let scene = Scene::build(&model(vec![b, s]));
     let cfg = faro("1/32", 42);
-    let st = Station { index: 3, name: "s".into(), position: DVec3::new(0.0, 0.0, 0.0), heading_deg: 0.0 };
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run(&scene, &cfg, &st, 2));
-    let two = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| run(&scene, &cfg, &st, 2));
+    let st = Station {
+        index: 3,
+        name: "s".into(),
+        position: DVec3::new(0.0, 0.0, 0.0),
+        heading_deg: 0.0,
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run(&scene, &cfg, &st, 2));
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap()
+        .install(|| run(&scene, &cfg, &st, 2));
     assert_eq!(one.len(), two.len());
     assert!(one.iter().zip(&two).all(|(a, b)| a == b));
     let other = run(&scene, &faro("1/32", 43), &st, 2);
-    let diff = one.iter().zip(&other).filter(|(a, b)| a.position != b.position).count();
-    assert!(diff > one.len() / 2, "a different seed must give different noise");
+    let diff = one
+        .iter()
+        .zip(&other)
+        .filter(|(a, b)| a.position != b.position)
+        .count();
+    assert!(
+        diff > one.len() / 2,
+        "a different seed must give different noise"
+    );
 }
 
 #[test]
@@ -120,13 +185,24 @@ fn range_noise_matches_the_model() {
     let mut cfg = faro("1/20", 5);
     cfg.subrays = 1;
     cfg.spec.ranging_error_m = 0.0;
-    let st = Station { index: 0, name: "s".into(), position: DVec3::ZERO, heading_deg: 0.0 };
+    let st = Station {
+        index: 0,
+        name: "s".into(),
+        position: DVec3::ZERO,
+        heading_deg: 0.0,
+    };
     let pts = run(&scene, &cfg, &st, 1);
-    let near: Vec<f64> = pts.iter().filter(|p| p.position.y.abs() < 1.0 && p.position.z.abs() < 1.0).map(|p| p.position.x - 10.0).collect();
+    let near: Vec<f64> = pts
+        .iter()
+        .filter(|p| p.position.y.abs() < 1.0 && p.position.z.abs() < 1.0)
+        .map(|p| p.position.x - 10.0)
+        .collect();
     assert!(near.len() > 500);
     let mean = near.iter().sum::<f64>() / near.len() as f64;
     let sd = (near.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / near.len() as f64).sqrt();
-    let expect = cfg.spec.range_sigma(10.0, cfg.reflectance, 1.0, cfg.grid.pulse_rate_hz);
+    let expect = cfg
+        .spec
+        .range_sigma(10.0, cfg.reflectance, 1.0, cfg.grid.pulse_rate_hz);
     assert!((sd / expect - 1.0).abs() < 0.2, "σ {sd} vs model {expect}");
     assert!(mean.abs() < 3.0 * expect);
 }
@@ -145,8 +221,19 @@ fn footprint_straddling_an_edge_mixes() {
     cfg.spec.angular_accuracy_rad = 0.0;
     cfg.spec.ranging_error_m = 0.0;
     cfg.spec.beam_divergence_rad = 0.01; // exaggerated footprint: 10 cm at 10 m
-    let st = Station { index: 0, name: "s".into(), position: DVec3::ZERO, heading_deg: 0.0 };
+    let st = Station {
+        index: 0,
+        name: "s".into(),
+        position: DVec3::ZERO,
+        heading_deg: 0.0,
+    };
     let pts = run(&scene, &cfg, &st, 2);
-    let mixed = pts.iter().filter(|p| p.position.z.abs() < 1.0 && p.position.x > 10.005 && p.position.x < 10.045).count();
-    assert!(mixed > 5, "expected mixed pixels between the two planes, got {mixed}");
+    let mixed = pts
+        .iter()
+        .filter(|p| p.position.z.abs() < 1.0 && p.position.x > 10.005 && p.position.x < 10.045)
+        .count();
+    assert!(
+        mixed > 5,
+        "expected mixed pixels between the two planes, got {mixed}"
+    );
 }

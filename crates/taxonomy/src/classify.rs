@@ -96,11 +96,17 @@ impl Labelling {
     }
     /// Name of a class id at the chosen level.
     pub fn label_name(&self, id: u16) -> Option<&str> {
-        self.labels.iter().find(|l| l.id == id).map(|l| l.name.as_str())
+        self.labels
+            .iter()
+            .find(|l| l.id == id)
+            .map(|l| l.name.as_str())
     }
     /// Name of a class at a level.
     pub fn class_name(&self, level: u8, id: u16) -> Option<&str> {
-        self.classes.iter().find(|c| c.level == level && c.id == id).map(|c| c.name.as_str())
+        self.classes
+            .iter()
+            .find(|c| c.level == level && c.id == id)
+            .map(|c| c.name.as_str())
     }
 }
 
@@ -116,7 +122,12 @@ struct Facts {
 }
 
 fn parse_len(s: &str) -> Option<f64> {
-    let t: String = s.trim().trim_start_matches(|c: char| !c.is_ascii_digit() && c != '.').chars().take_while(|c| c.is_ascii_digit() || *c == '.' || *c == 'e' || *c == 'E' || *c == '-').collect();
+    let t: String = s
+        .trim()
+        .trim_start_matches(|c: char| !c.is_ascii_digit() && c != '.')
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == 'e' || *c == 'E' || *c == '-')
+        .collect();
     let v: f64 = t.parse().ok()?;
     if !(v.is_finite() && v > 0.0) {
         return None;
@@ -140,28 +151,51 @@ fn facts(e: &import::Element) -> Facts {
     if let Some(o) = a.get("object_type") {
         predefined.push(o.to_ascii_uppercase());
     }
-    let mut names: Vec<String> = [e.name.clone(), g("object_type"), g("type_name"), g("tag"), e.label_source.clone()].into_iter().filter(|s| !s.is_empty()).collect();
+    let mut names: Vec<String> = [
+        e.name.clone(),
+        g("object_type"),
+        g("type_name"),
+        g("tag"),
+        e.label_source.clone(),
+    ]
+    .into_iter()
+    .filter(|s| !s.is_empty())
+    .collect();
     names.dedup();
     let diameter = a
         .get("nominal_diameter")
         .and_then(|s| parse_len(s))
-        .or_else(|| a.get("profile_radius").and_then(|s| s.parse::<f64>().ok()).map(|r| 2.0 * r))
+        .or_else(|| {
+            a.get("profile_radius")
+                .and_then(|s| s.parse::<f64>().ok())
+                .map(|r| 2.0 * r)
+        })
         .or_else(|| a.get("diameter_m").and_then(|s| s.parse::<f64>().ok()));
     Facts {
         entity: g("ifc_class").to_ascii_uppercase(),
         type_entity: g("type_class").to_ascii_uppercase(),
         predefined,
         names,
-        systems: a.get("systems").map(|s| s.split(';').map(str::to_string).collect()).unwrap_or_default(),
+        systems: a
+            .get("systems")
+            .map(|s| s.split(';').map(str::to_string).collect())
+            .unwrap_or_default(),
         materials: e.materials.clone(),
-        profile: format!("{} {}", g("profile_type"), g("profile_name")).trim().to_string(),
+        profile: format!("{} {}", g("profile_type"), g("profile_name"))
+            .trim()
+            .to_string(),
         diameter,
     }
 }
 
 impl crate::Rule {
     fn is_refinement_only(&self) -> bool {
-        self.entity.is_none() && self.type_entity.is_none() && self.name.is_none() && self.system.is_none() && self.material.is_none() && self.predefined.is_none()
+        self.entity.is_none()
+            && self.type_entity.is_none()
+            && self.name.is_none()
+            && self.system.is_none()
+            && self.material.is_none()
+            && self.predefined.is_none()
     }
 
     fn matches(&self, f: &Facts) -> bool {
@@ -202,7 +236,9 @@ impl crate::Rule {
         }
         if self.diameter_min_m.is_some() || self.diameter_max_m.is_some() {
             let Some(d) = f.diameter else { return false };
-            if self.diameter_min_m.is_some_and(|m| d < m) || self.diameter_max_m.is_some_and(|m| d >= m) {
+            if self.diameter_min_m.is_some_and(|m| d < m)
+                || self.diameter_max_m.is_some_and(|m| d >= m)
+            {
                 return false;
             }
         }
@@ -225,7 +261,11 @@ impl Taxonomy {
         )];
         for r in &self.rules {
             if !r.is_refinement_only() && r.matches(&f) {
-                out.push(format!("matched rule '{}' -> {}", r.id, self.levels[(r.target.0 - 1) as usize][r.target.1].name));
+                out.push(format!(
+                    "matched rule '{}' -> {}",
+                    r.id,
+                    self.levels[(r.target.0 - 1) as usize][r.target.1].name
+                ));
                 return out;
             }
         }
@@ -238,33 +278,72 @@ impl Taxonomy {
         let level = level.clamp(1, 3);
         let mut instances = Vec::with_capacity(model.elements.len());
         let mut decisions = vec![];
-        let find = |name: &str| (0..3).find_map(|lv| self.levels[lv].iter().position(|c| c.name == name).map(|i| (lv as u8 + 1, i)));
+        let find = |name: &str| {
+            (0..3).find_map(|lv| {
+                self.levels[lv]
+                    .iter()
+                    .position(|c| c.name == name)
+                    .map(|i| (lv as u8 + 1, i))
+            })
+        };
         for (ei, e) in model.elements.iter().enumerate() {
             let mut f = facts(e);
-            let mut hit: Option<(u8, usize, String, f64)> = self.rules.iter().find(|r| !r.is_refinement_only() && r.matches(&f)).map(|r| (r.target.0, r.target.1, r.id.clone(), 1.0));
+            let mut hit: Option<(u8, usize, String, f64)> = self
+                .rules
+                .iter()
+                .find(|r| !r.is_refinement_only() && r.matches(&f))
+                .map(|r| (r.target.0, r.target.1, r.id.clone(), 1.0));
             if hit.is_none() {
                 let g = shape_guess(&e.mesh);
                 let (want, conf) = match &g {
-                    ShapeGuess::Cylinder { radius, confidence, .. } => {
+                    ShapeGuess::Cylinder {
+                        radius, confidence, ..
+                    } => {
                         if f.diameter.is_none() {
                             f.diameter = Some(2.0 * radius);
                         }
                         ("pipe", *confidence)
                     }
-                    ShapeGuess::Prism { vertical: true, confidence, .. } => ("column", *confidence),
-                    ShapeGuess::Prism { vertical: false, confidence, .. } => ("beam", *confidence),
+                    ShapeGuess::Prism {
+                        vertical: true,
+                        confidence,
+                        ..
+                    } => ("column", *confidence),
+                    ShapeGuess::Prism {
+                        vertical: false,
+                        confidence,
+                        ..
+                    } => ("beam", *confidence),
                     ShapeGuess::Compact { confidence } => ("equipment_other", *confidence),
                 };
-                let target = find(want).or_else(|| find("unclassified")).unwrap_or((1, self.levels[0].len() - 1));
-                decisions.push(Decision { element: ei, name: e.name.clone(), guess: g.clone(), class: self.levels[(target.0 - 1) as usize][target.1].name.clone() });
+                let target = find(want)
+                    .or_else(|| find("unclassified"))
+                    .unwrap_or((1, self.levels[0].len() - 1));
+                decisions.push(Decision {
+                    element: ei,
+                    name: e.name.clone(),
+                    guess: g.clone(),
+                    class: self.levels[(target.0 - 1) as usize][target.1].name.clone(),
+                });
                 hit = Some((target.0, target.1, format!("geometry:{want}"), conf));
             }
             let (lv, idx, rule, conf) = hit.expect("set above");
             let chain = self.chain(lv, idx, |child_level, parent| {
                 let ci = (child_level - 1) as usize;
-                self.rules.iter().find(|r| r.target.0 == child_level && self.is_child(ci, r.target.1, parent) && r.matches(&f)).map(|r| r.target.1)
+                self.rules
+                    .iter()
+                    .find(|r| {
+                        r.target.0 == child_level
+                            && self.is_child(ci, r.target.1, parent)
+                            && r.matches(&f)
+                    })
+                    .map(|r| r.target.1)
             });
-            let ids = [self.levels[0][chain[0]].id, self.levels[1][chain[1]].id, self.levels[2][chain[2]].id];
+            let ids = [
+                self.levels[0][chain[0]].id,
+                self.levels[1][chain[1]].id,
+                self.levels[2][chain[2]].id,
+            ];
             let a = &e.attributes;
             let type_ = match (a.get("type_class"), a.get("type_name")) {
                 (Some(c), Some(n)) => format!("{c}: {n}"),
@@ -289,15 +368,37 @@ impl Taxonomy {
                 confidence: conf,
             });
         }
-        let labels = self.levels[(level - 1) as usize].iter().map(|c| Label { id: c.id, name: c.name.clone() }).collect();
+        let labels = self.levels[(level - 1) as usize]
+            .iter()
+            .map(|c| Label {
+                id: c.id,
+                name: c.name.clone(),
+            })
+            .collect();
         let mut classes = vec![];
         for lv in 0..3 {
             for (k, c) in self.levels[lv].iter().enumerate() {
-                let parent = if lv == 0 { None } else { self.parent_idx[lv][k].map(|p| self.levels[lv - 1][p].id) };
-                classes.push(ClassOut { level: lv as u8 + 1, id: c.id, name: c.name.clone(), parent, color: c.color.clone() });
+                let parent = if lv == 0 {
+                    None
+                } else {
+                    self.parent_idx[lv][k].map(|p| self.levels[lv - 1][p].id)
+                };
+                classes.push(ClassOut {
+                    level: lv as u8 + 1,
+                    id: c.id,
+                    name: c.name.clone(),
+                    parent,
+                    color: c.color.clone(),
+                });
             }
         }
-        Labelling { level, labels, classes, instances, decisions }
+        Labelling {
+            level,
+            labels,
+            classes,
+            instances,
+            decisions,
+        }
     }
 }
 
@@ -307,7 +408,10 @@ mod tests {
     use import::Element;
 
     fn el(class: &str, attrs: &[(&str, &str)], name: &str) -> Element {
-        let mut e = Element { name: name.into(), ..Default::default() };
+        let mut e = Element {
+            name: name.into(),
+            ..Default::default()
+        };
         if !class.is_empty() {
             e.attributes.insert("ifc_class".into(), class.into());
         }
@@ -319,7 +423,11 @@ mod tests {
     }
 
     fn names(t: &Taxonomy, i: &Instance) -> (String, String, String) {
-        (t.class_name(1, i.class_l1).unwrap().into(), t.class_name(2, i.class_l2).unwrap().into(), t.class_name(3, i.class_l3).unwrap().into())
+        (
+            t.class_name(1, i.class_l1).unwrap().into(),
+            t.class_name(2, i.class_l2).unwrap().into(),
+            t.class_name(3, i.class_l3).unwrap().into(),
+        )
     }
 
     #[test]
@@ -328,15 +436,54 @@ mod tests {
         let mut m = import::Model::default();
         m.elements = vec![
             el("IfcPipeFitting", &[("predefined_type", "BEND")], "Elbow 90"),
-            el("IfcFlowSegment", &[("type_class", "IfcPipeSegmentType"), ("nominal_diameter", "150")], "seg"),
-            el("IfcFlowFitting", &[("type_class", "IfcDuctFittingType"), ("type_predefined_type", "BEND")], "x"),
-            el("IfcBeam", &[("profile_type", "IfcIShapeProfileDef"), ("profile_name", "HEA200")], "B1"),
+            el(
+                "IfcFlowSegment",
+                &[
+                    ("type_class", "IfcPipeSegmentType"),
+                    ("nominal_diameter", "150"),
+                ],
+                "seg",
+            ),
+            el(
+                "IfcFlowFitting",
+                &[
+                    ("type_class", "IfcDuctFittingType"),
+                    ("type_predefined_type", "BEND"),
+                ],
+                "x",
+            ),
+            el(
+                "IfcBeam",
+                &[
+                    ("profile_type", "IfcIShapeProfileDef"),
+                    ("profile_name", "HEA200"),
+                ],
+                "B1",
+            ),
             el("IfcBuildingElementProxy", &[], "Absperrventil DN50"),
-            el("IfcFlowController", &[("type_class", "IfcValveType"), ("type_predefined_type", "CHECK")], "v"),
-            el("IfcCableCarrierSegment", &[("predefined_type", "CABLELADDERSEGMENT")], "l"),
+            el(
+                "IfcFlowController",
+                &[
+                    ("type_class", "IfcValveType"),
+                    ("type_predefined_type", "CHECK"),
+                ],
+                "v",
+            ),
+            el(
+                "IfcCableCarrierSegment",
+                &[("predefined_type", "CABLELADDERSEGMENT")],
+                "l",
+            ),
             el("IfcFlowSegment", &[("systems", "Supply Air 1")], "s"),
             el("", &[], "Rohrleitung 1"),
-            el("IfcPipeFitting", &[("predefined_type", "USERDEFINED"), ("object_type", "Flange")], "f"),
+            el(
+                "IfcPipeFitting",
+                &[
+                    ("predefined_type", "USERDEFINED"),
+                    ("object_type", "Flange"),
+                ],
+                "f",
+            ),
         ];
         let l = t.classify(&m);
         let got: Vec<_> = l.instances.iter().map(|i| names(&t, i)).collect();
@@ -347,7 +494,11 @@ mod tests {
             ("structure", "beam", "beam_i_section"),
             ("piping", "valve", "valve_other"),
             ("piping", "valve", "valve_check"),
-            ("electrical_instrumentation", "cable_carrier", "cable_ladder"),
+            (
+                "electrical_instrumentation",
+                "cable_carrier",
+                "cable_ladder",
+            ),
             ("hvac", "duct", "duct_other"),
             ("piping", "pipe", "pipe_unknown_bore"),
             ("piping", "pipe_fitting", "flange"),
@@ -361,12 +512,22 @@ mod tests {
     #[test]
     fn geometry_fallback_is_listed() {
         let t = Taxonomy::default_taxonomy();
-        let mut e = Element { name: "obj_17".into(), ..Default::default() };
-        e.mesh.push_cylinder(geom::DVec3::ZERO, geom::DVec3::new(5.0, 0.0, 0.0), 0.05, 24);
-        let m = import::Model { elements: vec![e], ..Default::default() };
+        let mut e = Element {
+            name: "obj_17".into(),
+            ..Default::default()
+        };
+        e.mesh
+            .push_cylinder(geom::DVec3::ZERO, geom::DVec3::new(5.0, 0.0, 0.0), 0.05, 24);
+        let m = import::Model {
+            elements: vec![e],
+            ..Default::default()
+        };
         let l = t.classify(&m);
         assert_eq!(l.decisions.len(), 1);
-        assert_eq!(names(&t, &l.instances[0]), ("piping".into(), "pipe".into(), "pipe_medium_bore".into()));
+        assert_eq!(
+            names(&t, &l.instances[0]),
+            ("piping".into(), "pipe".into(), "pipe_medium_bore".into())
+        );
         assert!(l.instances[0].rule.starts_with("geometry:"));
     }
 
@@ -374,18 +535,29 @@ mod tests {
     fn custom_taxonomy_and_errors() {
         let text = "[[class]]\nlevel = 1\nid = 1\nname = \"a\"\n[[class]]\nlevel = 2\nid = 1\nname = \"b\"\nparent = \"a\"\n[[class]]\nlevel = 3\nid = 7\nname = \"c\"\nparent = \"b\"\n[[rule]]\nname = \"(?i)x\"\nclass = \"b\"\n";
         let t = Taxonomy::from_toml(text, "t.toml").unwrap();
-        let m = import::Model { elements: vec![el("", &[], "x1")], ..Default::default() };
+        let m = import::Model {
+            elements: vec![el("", &[], "x1")],
+            ..Default::default()
+        };
         let l = t.classify(&m);
         assert_eq!(l.instances[0].class_l3, 7);
         let bad = text.replace("parent = \"b\"", "parent = \"zzz\"");
         let e = Taxonomy::from_toml(&bad, "t.toml").unwrap_err().to_string();
-        assert!(e.contains("t.toml:10") && e.contains("unknown parent"), "{e}");
+        assert!(
+            e.contains("t.toml:10") && e.contains("unknown parent"),
+            "{e}"
+        );
         let bad = format!("{text}[[class]]\nlevel = 3\nid = 7\nname = \"d\"\nparent = \"b\"\n");
-        assert!(Taxonomy::from_toml(&bad, "t.toml").unwrap_err().to_string().contains("duplicate id 7"));
+        assert!(Taxonomy::from_toml(&bad, "t.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("duplicate id 7"));
         let bad = text.replace("(?i)x", "(unclosed");
         let e = Taxonomy::from_toml(&bad, "t.toml").unwrap_err().to_string();
         assert!(e.contains("regex") && e.contains("t.toml:1"), "{e}");
-        let e = Taxonomy::from_toml("[[class]\n", "t.toml").unwrap_err().to_string();
+        let e = Taxonomy::from_toml("[[class]\n", "t.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("t.toml:1"), "{e}");
     }
 }

@@ -121,54 +121,103 @@ pub const DEFAULT_TOML: &str = include_str!("../data/default.toml");
 
 /// Line (1-based) of the n-th occurrence of `header` in `text`.
 fn line_of(text: &str, header: &str, n: usize) -> usize {
-    text.lines().enumerate().filter(|(_, l)| l.trim() == header).nth(n).map(|(i, _)| i + 1).unwrap_or(0)
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| l.trim() == header)
+        .nth(n)
+        .map(|(i, _)| i + 1)
+        .unwrap_or(0)
 }
 
 impl Taxonomy {
     /// The built-in default taxonomy.
     pub fn default_taxonomy() -> Taxonomy {
-        Taxonomy::from_toml(DEFAULT_TOML, "<default taxonomy>").expect("the built-in taxonomy is valid (tested)")
+        Taxonomy::from_toml(DEFAULT_TOML, "<default taxonomy>")
+            .expect("the built-in taxonomy is valid (tested)")
     }
 
     /// Reads a taxonomy file.
     pub fn load(path: &std::path::Path) -> Result<Taxonomy, TaxonomyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| TaxonomyError::Io { path: path.display().to_string(), source: e })?;
+        let text = std::fs::read_to_string(path).map_err(|e| TaxonomyError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
         Taxonomy::from_toml(&text, &path.display().to_string())
     }
 
     /// Parses and validates taxonomy text.
     pub fn from_toml(text: &str, path: &str) -> Result<Taxonomy, TaxonomyError> {
-        let bad = |line: usize, message: String| TaxonomyError::Invalid { path: path.to_string(), line, message };
+        let bad = |line: usize, message: String| TaxonomyError::Invalid {
+            path: path.to_string(),
+            line,
+            message,
+        };
         let f: FileToml = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)).unwrap_or(0);
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+                .unwrap_or(0);
             bad(line, e.message().to_string())
         })?;
         let mut levels: [Vec<Class>; 3] = [vec![], vec![], vec![]];
         for (n, c) in f.class.into_iter().enumerate() {
             let line = line_of(text, "[[class]]", n);
             if !(1..=3).contains(&c.level) {
-                return Err(bad(line, format!("class '{}': level must be 1, 2 or 3, got {}", c.name, c.level)));
+                return Err(bad(
+                    line,
+                    format!(
+                        "class '{}': level must be 1, 2 or 3, got {}",
+                        c.name, c.level
+                    ),
+                ));
             }
             if c.id == 0 {
-                return Err(bad(line, format!("class '{}': id 0 is reserved for 'unlabelled'", c.name)));
+                return Err(bad(
+                    line,
+                    format!("class '{}': id 0 is reserved for 'unlabelled'", c.name),
+                ));
             }
             let lv = &levels[(c.level - 1) as usize];
             if lv.iter().any(|o| o.id == c.id) {
-                return Err(bad(line, format!("duplicate id {} at level {} (class '{}')", c.id, c.level, c.name)));
+                return Err(bad(
+                    line,
+                    format!(
+                        "duplicate id {} at level {} (class '{}')",
+                        c.id, c.level, c.name
+                    ),
+                ));
             }
             if lv.iter().any(|o| o.name == c.name) {
-                return Err(bad(line, format!("duplicate class name '{}' at level {}", c.name, c.level)));
+                return Err(bad(
+                    line,
+                    format!("duplicate class name '{}' at level {}", c.name, c.level),
+                ));
             }
-            if !(c.color.len() == 7 && c.color.starts_with('#') && c.color[1..].chars().all(|ch| ch.is_ascii_hexdigit())) {
-                return Err(bad(line, format!("class '{}': color must be #rrggbb, got '{}'", c.name, c.color)));
+            if !(c.color.len() == 7
+                && c.color.starts_with('#')
+                && c.color[1..].chars().all(|ch| ch.is_ascii_hexdigit()))
+            {
+                return Err(bad(
+                    line,
+                    format!(
+                        "class '{}': color must be #rrggbb, got '{}'",
+                        c.name, c.color
+                    ),
+                ));
             }
             if c.level > 1 && c.parent.is_none() {
-                return Err(bad(line, format!("class '{}' (level {}) needs a parent", c.name, c.level)));
+                return Err(bad(
+                    line,
+                    format!("class '{}' (level {}) needs a parent", c.name, c.level),
+                ));
             }
             levels[(c.level - 1) as usize].push(c);
         }
         if levels.iter().any(|l| l.is_empty()) {
-            return Err(bad(0, "every level (1, 2, 3) needs at least one class".into()));
+            return Err(bad(
+                0,
+                "every level (1, 2, 3) needs at least one class".into(),
+            ));
         }
         let mut parent_idx: [Vec<Option<usize>>; 3] = [vec![None; levels[0].len()], vec![], vec![]];
         for lv in 1..3 {
@@ -177,7 +226,10 @@ impl Taxonomy {
                 let p = c.parent.as_deref().unwrap_or("");
                 let Some(pi) = levels[lv - 1].iter().position(|o| o.name == p) else {
                     let n = levels[..lv].iter().map(|l| l.len()).sum::<usize>() + k;
-                    return Err(bad(line_of(text, "[[class]]", n), format!("class '{}': unknown parent '{}' at level {}", c.name, p, lv)));
+                    return Err(bad(
+                        line_of(text, "[[class]]", n),
+                        format!("class '{}': unknown parent '{}' at level {}", c.name, p, lv),
+                    ));
                 };
                 v.push(Some(pi));
             }
@@ -187,20 +239,49 @@ impl Taxonomy {
         for lv in 0..2 {
             for (k, c) in levels[lv].iter().enumerate() {
                 if !parent_idx[lv + 1].iter().any(|p| *p == Some(k)) {
-                    return Err(bad(0, format!("class '{}' (level {}) has no child at level {}", c.name, lv + 1, lv + 2)));
+                    return Err(bad(
+                        0,
+                        format!(
+                            "class '{}' (level {}) has no child at level {}",
+                            c.name,
+                            lv + 1,
+                            lv + 2
+                        ),
+                    ));
                 }
             }
         }
-        let by_name: Vec<HashMap<&str, usize>> = levels.iter().map(|l| l.iter().enumerate().map(|(i, c)| (c.name.as_str(), i)).collect()).collect();
+        let by_name: Vec<HashMap<&str, usize>> = levels
+            .iter()
+            .map(|l| {
+                l.iter()
+                    .enumerate()
+                    .map(|(i, c)| (c.name.as_str(), i))
+                    .collect()
+            })
+            .collect();
         let mut rules = vec![];
         for (n, r) in f.rule.into_iter().enumerate() {
             let line = line_of(text, "[[rule]]", n);
             let id = r.id.clone().unwrap_or_else(|| format!("rule-{}", n + 1));
             let re = |s: &Option<String>, what: &str| -> Result<Option<Regex>, TaxonomyError> {
-                s.as_ref().map(|p| Regex::new(p).map_err(|e| bad(line, format!("rule '{id}': bad {what} regex: {e}")))).transpose()
+                s.as_ref()
+                    .map(|p| {
+                        Regex::new(p)
+                            .map_err(|e| bad(line, format!("rule '{id}': bad {what} regex: {e}")))
+                    })
+                    .transpose()
             };
-            let target = (0..3).find_map(|lv| by_name[lv].get(r.class.as_str()).map(|&i| (lv as u8 + 1, i))).ok_or_else(|| bad(line, format!("rule '{id}': unknown class '{}'", r.class)))?;
-            let up = |v: Option<Vec<String>>| v.map(|v| v.into_iter().map(|s| s.to_ascii_uppercase()).collect());
+            let target = (0..3)
+                .find_map(|lv| {
+                    by_name[lv]
+                        .get(r.class.as_str())
+                        .map(|&i| (lv as u8 + 1, i))
+                })
+                .ok_or_else(|| bad(line, format!("rule '{id}': unknown class '{}'", r.class)))?;
+            let up = |v: Option<Vec<String>>| {
+                v.map(|v| v.into_iter().map(|s| s.to_ascii_uppercase()).collect())
+            };
             rules.push(Rule {
                 entity: up(r.entity),
                 type_entity: up(r.type_entity),
@@ -215,22 +296,39 @@ impl Taxonomy {
                 id,
             });
         }
-        Ok(Taxonomy { levels, rules, source: path.to_string(), parent_idx })
+        Ok(Taxonomy {
+            levels,
+            rules,
+            source: path.to_string(),
+            parent_idx,
+        })
     }
 
     /// Name of class `id` at `level` (1–3).
     pub fn class_name(&self, level: u8, id: u16) -> Option<&str> {
-        self.levels.get((level as usize).wrapping_sub(1))?.iter().find(|c| c.id == id).map(|c| c.name.as_str())
+        self.levels
+            .get((level as usize).wrapping_sub(1))?
+            .iter()
+            .find(|c| c.id == id)
+            .map(|c| c.name.as_str())
     }
 
     /// Class at `level` by id.
     pub fn class(&self, level: u8, id: u16) -> Option<&Class> {
-        self.levels.get((level as usize).wrapping_sub(1))?.iter().find(|c| c.id == id)
+        self.levels
+            .get((level as usize).wrapping_sub(1))?
+            .iter()
+            .find(|c| c.id == id)
     }
 
     /// The chain (L1, L2, L3) of class indices for a class at `level` with index `i`, refining
     /// downward with `refine(level_of_child, parent_index)` (returns a child index) when needed.
-    pub(crate) fn chain(&self, level: u8, i: usize, mut refine: impl FnMut(u8, usize) -> Option<usize>) -> [usize; 3] {
+    pub(crate) fn chain(
+        &self,
+        level: u8,
+        i: usize,
+        mut refine: impl FnMut(u8, usize) -> Option<usize>,
+    ) -> [usize; 3] {
         let mut out = [0usize; 3];
         out[(level - 1) as usize] = i;
         // Up.
@@ -242,7 +340,8 @@ impl Taxonomy {
         // Down.
         for lv in level as usize..3 {
             let parent = out[lv - 1];
-            let child = refine(lv as u8 + 1, parent).unwrap_or_else(|| self.default_child(lv, parent));
+            let child =
+                refine(lv as u8 + 1, parent).unwrap_or_else(|| self.default_child(lv, parent));
             out[lv] = child;
         }
         out
@@ -250,8 +349,13 @@ impl Taxonomy {
 
     /// Index of the default child (level index `lv`, 0-based) of `parent`.
     pub(crate) fn default_child(&self, lv: usize, parent: usize) -> usize {
-        let kids: Vec<usize> = (0..self.levels[lv].len()).filter(|&k| self.parent_idx[lv][k] == Some(parent)).collect();
-        kids.iter().copied().find(|&k| self.levels[lv][k].default).unwrap_or(kids[0])
+        let kids: Vec<usize> = (0..self.levels[lv].len())
+            .filter(|&k| self.parent_idx[lv][k] == Some(parent))
+            .collect();
+        kids.iter()
+            .copied()
+            .find(|&k| self.levels[lv][k].default)
+            .unwrap_or(kids[0])
     }
 
     /// True when class index `child` at level index `lv` has parent `parent`.

@@ -20,10 +20,10 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod asbuilt;
 mod classify;
 mod file;
 mod shape;
-pub mod asbuilt;
 
 pub use classify::{Decision, Instance, Labelling};
 pub use file::{Class, Rule, Taxonomy, TaxonomyError};

@@ -87,7 +87,8 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
     let (ev, vecs) = jacobi3(cov);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| ev[b].total_cmp(&ev[a]));
-    let axis = DVec3::new(vecs[0][order[0]], vecs[1][order[0]], vecs[2][order[0]]).normalize_or_zero();
+    let axis =
+        DVec3::new(vecs[0][order[0]], vecs[1][order[0]], vecs[2][order[0]]).normalize_or_zero();
     let (u, v) = geom::orthonormal_basis(axis);
     let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut pts2 = Vec::with_capacity(mesh.positions.len());
@@ -99,7 +100,12 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
         pts2.push((d.dot(u), d.dot(v)));
     }
     let len = tmax - tmin;
-    let (mut umin, mut umax, mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut umin, mut umax, mut vmin, mut vmax) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(a, b) in &pts2 {
         umin = umin.min(a);
         umax = umax.max(a);
@@ -123,7 +129,11 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
                 r[i] += row[i] * rhs;
             }
         }
-        let det = |m: &[[f64; 3]; 3]| m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        let det = |m: &[[f64; 3]; 3]| {
+            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        };
         let d0 = det(&m);
         if d0.abs() < 1e-300 {
             return None;
@@ -142,7 +152,13 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
     };
     let mut circle = None;
     if let Some((cx, cy, rad)) = fit(&pts2) {
-        let inl: Vec<(f64, f64)> = pts2.iter().copied().filter(|&(x, y)| ((((x - cx).powi(2) + (y - cy).powi(2)).sqrt() - rad).abs()) < 0.25 * rad).collect();
+        let inl: Vec<(f64, f64)> = pts2
+            .iter()
+            .copied()
+            .filter(|&(x, y)| {
+                ((((x - cx).powi(2) + (y - cy).powi(2)).sqrt() - rad).abs()) < 0.25 * rad
+            })
+            .collect();
         if inl.len() >= 6 {
             if let Some((cx, cy, rad)) = fit(&inl) {
                 let mut sectors = [false; 16];
@@ -151,12 +167,18 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
                     if ((((x - cx).powi(2) + (y - cy).powi(2)).sqrt() - rad).abs()) < 0.05 * rad {
                         close += 1;
                         let a = (y - cy).atan2(x - cx);
-                        sectors[(((a + std::f64::consts::PI) / std::f64::consts::TAU * 16.0) as usize).min(15)] = true;
+                        sectors[(((a + std::f64::consts::PI) / std::f64::consts::TAU * 16.0)
+                            as usize)
+                            .min(15)] = true;
                     }
                 }
                 // A true round section covers most directions (a rectangle's 4 corners are concyclic too).
                 let covered = sectors.iter().filter(|&&b| b).count();
-                let share = if covered >= 10 { close as f64 / pts2.len() as f64 } else { 0.0 };
+                let share = if covered >= 10 {
+                    close as f64 / pts2.len() as f64
+                } else {
+                    0.0
+                };
                 circle = Some((rad, share));
             }
         }
@@ -164,12 +186,22 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
     if elongation > 2.5 {
         if let Some((rad, share)) = circle {
             if share > 0.7 && (rad * 2.0 - cross).abs() < 0.25 * cross {
-                return ShapeGuess::Cylinder { radius: rad, vertical, confidence: share * (elongation / 5.0).min(1.0) };
+                return ShapeGuess::Cylinder {
+                    radius: rad,
+                    vertical,
+                    confidence: share * (elongation / 5.0).min(1.0),
+                };
             }
         }
-        return ShapeGuess::Prism { vertical, elongation, confidence: ((elongation - 2.5) / 5.0).clamp(0.1, 1.0) };
+        return ShapeGuess::Prism {
+            vertical,
+            elongation,
+            confidence: ((elongation - 2.5) / 5.0).clamp(0.1, 1.0),
+        };
     }
-    ShapeGuess::Compact { confidence: (1.0 - elongation / 2.5).clamp(0.1, 1.0) }
+    ShapeGuess::Compact {
+        confidence: (1.0 - elongation / 2.5).clamp(0.1, 1.0),
+    }
 }
 
 #[cfg(test)]
@@ -178,9 +210,16 @@ mod tests {
     #[test]
     fn cylinder_prism_and_box() {
         let mut m = Mesh::default();
-        m.push_cylinder(DVec3::new(1.0, 2.0, 3.0), DVec3::new(7.0, 4.0, 3.5), 0.1, 24);
+        m.push_cylinder(
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(7.0, 4.0, 3.5),
+            0.1,
+            24,
+        );
         match shape_guess(&m) {
-            ShapeGuess::Cylinder { radius, vertical, .. } => {
+            ShapeGuess::Cylinder {
+                radius, vertical, ..
+            } => {
                 assert!((radius - 0.1).abs() < 0.01, "{radius}");
                 assert!(!vertical);
             }
@@ -188,7 +227,11 @@ mod tests {
         }
         let mut b = Mesh::default();
         b.push_box(DVec3::ZERO, DVec3::new(0.3, 0.2, 6.0));
-        assert!(matches!(shape_guess(&b), ShapeGuess::Prism { vertical: true, .. }), "{:?}", shape_guess(&b));
+        assert!(
+            matches!(shape_guess(&b), ShapeGuess::Prism { vertical: true, .. }),
+            "{:?}",
+            shape_guess(&b)
+        );
         let mut c = Mesh::default();
         c.push_box(DVec3::ZERO, DVec3::new(1.0, 1.2, 0.9));
         assert!(matches!(shape_guess(&c), ShapeGuess::Compact { .. }));

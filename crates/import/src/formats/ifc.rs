@@ -25,9 +25,15 @@ impl SceneReader for IfcReader {
         &["ifc"]
     }
     fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-        let bytes = std::fs::read(path).map_err(|e| ImportError::Io { path: path.to_owned(), source: e })?;
+        let bytes = std::fs::read(path).map_err(|e| ImportError::Io {
+            path: path.to_owned(),
+            source: e,
+        })?;
         let mut m = read_bytes(&bytes, path, opts)?;
-        m.sources.push(SourceFile { path: path.display().to_string(), bytes: bytes.len() as u64 });
+        m.sources.push(SourceFile {
+            path: path.display().to_string(),
+            bytes: bytes.len() as u64,
+        });
         Ok(m)
     }
 }
@@ -65,14 +71,21 @@ fn attr_str(e: &DecodedEntity, i: usize) -> Option<String> {
 
 /// First enumeration attribute at or after `from` (PredefinedType in practice).
 fn first_enum_from(e: &DecodedEntity, from: usize) -> Option<String> {
-    e.attributes.iter().skip(from).find_map(|a| a.as_enum().map(str::to_string))
+    e.attributes
+        .iter()
+        .skip(from)
+        .find_map(|a| a.as_enum().map(str::to_string))
 }
 
 /// Reads IFC text. `path` is used for messages and provenance.
 pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
     let head = &bytes[..bytes.len().min(4096)];
     let head_s = String::from_utf8_lossy(head);
-    if !head_s.trim_start_matches('\u{feff}').trim_start().starts_with("ISO-10303-21") {
+    if !head_s
+        .trim_start_matches('\u{feff}')
+        .trim_start()
+        .starts_with("ISO-10303-21")
+    {
         return Err(ImportError::Syntax {
             path: path.to_owned(),
             line: 1,
@@ -85,8 +98,15 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     // attributes as IfcProductDefinitionShape), as AutoCAD Architecture 2010 writes them.
     let patched;
     let content: &[u8] = if memfind(bytes, b"IFCPRODUCTREPRESENTATION(").is_some() {
-        patched = replace_all(bytes, b"IFCPRODUCTREPRESENTATION(", b"IFCPRODUCTDEFINITIONSHAPE(");
-        warnings.push(format!("{}: IfcProductRepresentation read as IfcProductDefinitionShape", path.display()));
+        patched = replace_all(
+            bytes,
+            b"IFCPRODUCTREPRESENTATION(",
+            b"IFCPRODUCTDEFINITIONSHAPE(",
+        );
+        warnings.push(format!(
+            "{}: IfcProductRepresentation read as IfcProductDefinitionShape",
+            path.display()
+        ));
         &patched
     } else {
         bytes
@@ -105,7 +125,13 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     let mut undecodable = 0usize;
     while let Some((id, ty, start, end)) = scanner.next_entity() {
         let rel = match ty {
-            "IFCRELVOIDSELEMENT" | "IFCRELDEFINESBYTYPE" | "IFCRELASSIGNSTOGROUP" | "IFCRELCONTAINEDINSPATIALSTRUCTURE" | "IFCRELASSOCIATESMATERIAL" | "IFCRELDEFINESBYPROPERTIES" | "IFCRELAGGREGATES" => true,
+            "IFCRELVOIDSELEMENT"
+            | "IFCRELDEFINESBYTYPE"
+            | "IFCRELASSIGNSTOGROUP"
+            | "IFCRELCONTAINEDINSPATIALSTRUCTURE"
+            | "IFCRELASSOCIATESMATERIAL"
+            | "IFCRELDEFINESBYPROPERTIES"
+            | "IFCRELAGGREGATES" => true,
             "IFCOPENINGELEMENT" | "IFCOPENINGSTANDARDCASE" | "IFCSPACE" => false,
             t => {
                 if ifc_lite_core::has_geometry_by_name(t) {
@@ -130,17 +156,32 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
                     voids.entry(h).or_default().push(o);
                 }
             }
-            "IFCRELDEFINESBYTYPE" => rel_type.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
-            "IFCRELASSIGNSTOGROUP" => rel_group.push((e.get_refs(4).unwrap_or_default(), e.get_ref(6).unwrap_or(0))),
-            "IFCRELCONTAINEDINSPATIALSTRUCTURE" => rel_contained.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
-            "IFCRELASSOCIATESMATERIAL" => rel_material.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
-            "IFCRELDEFINESBYPROPERTIES" => rel_props.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
-            "IFCRELAGGREGATES" => rel_aggregates.push((e.get_ref(4).unwrap_or(0), e.get_refs(5).unwrap_or_default())),
+            "IFCRELDEFINESBYTYPE" => {
+                rel_type.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
+            }
+            "IFCRELASSIGNSTOGROUP" => {
+                rel_group.push((e.get_refs(4).unwrap_or_default(), e.get_ref(6).unwrap_or(0)))
+            }
+            "IFCRELCONTAINEDINSPATIALSTRUCTURE" => {
+                rel_contained.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
+            }
+            "IFCRELASSOCIATESMATERIAL" => {
+                rel_material.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
+            }
+            "IFCRELDEFINESBYPROPERTIES" => {
+                rel_props.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
+            }
+            "IFCRELAGGREGATES" => {
+                rel_aggregates.push((e.get_ref(4).unwrap_or(0), e.get_refs(5).unwrap_or_default()))
+            }
             _ => {}
         }
     }
     if undecodable > 0 {
-        warnings.push(format!("{}: {undecodable} relationship entities could not be decoded and were ignored", path.display()));
+        warnings.push(format!(
+            "{}: {undecodable} relationship entities could not be decoded and were ignored",
+            path.display()
+        ));
     }
     // Semantics per product id.
     let mut sem: FxHashMap<u32, BTreeMap<String, String>> = FxHashMap::default();
@@ -240,7 +281,9 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
                 let mut dec = EntityDecoder::with_arc_index(content, index.clone());
                 let mut router = GeometryRouter::with_units(content, &mut dec);
                 router.set_tessellation_quality(quality(opts.curve_quality));
-                ps.iter().map(|(id, ty)| build_element(&router, &mut dec, *id, ty, &voids, &src, opts)).collect()
+                ps.iter()
+                    .map(|(id, ty)| build_element(&router, &mut dec, *id, ty, &voids, &src, opts))
+                    .collect()
             })
             .collect()
     };
@@ -269,13 +312,28 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     }
     let no_geom = failures.iter().filter(|f| f.reason == NO_GEOMETRY).count();
     for f in failures.iter().filter(|f| f.reason != NO_GEOMETRY).take(50) {
-        warnings.push(format!("{}: {} {} skipped: {}", path.display(), f.ifc_class, f.guid, f.reason));
+        warnings.push(format!(
+            "{}: {} {} skipped: {}",
+            path.display(),
+            f.ifc_class,
+            f.guid,
+            f.reason
+        ));
     }
     let failed = failures.len() - no_geom;
     if failed > 50 {
-        warnings.push(format!("{}: … {} more elements failed", path.display(), failed - 50));
+        warnings.push(format!(
+            "{}: … {} more elements failed",
+            path.display(),
+            failed - 50
+        ));
     }
-    Ok(Model { elements, sources: vec![], warnings, failures })
+    Ok(Model {
+        elements,
+        sources: vec![],
+        warnings,
+        failures,
+    })
 }
 
 /// Reason recorded for products without a body representation.
@@ -283,45 +341,91 @@ pub const NO_GEOMETRY: &str = "no geometry";
 
 fn derive_common(e: &mut Element) {
     let a = &mut e.attributes;
-    let keys: Vec<(String, String)> = a.iter().filter(|(k, _)| k.starts_with("pset:")).map(|(k, v)| (k.clone(), v.clone())).collect();
+    let keys: Vec<(String, String)> = a
+        .iter()
+        .filter(|(k, _)| k.starts_with("pset:"))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
     for (k, v) in keys {
         let prop = k.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
-        if !a.contains_key("nominal_diameter") && (prop == "nominaldiameter" || prop == "nominal diameter" || prop == "diameter" || prop == "outsidediameter" || prop == "size") {
+        if !a.contains_key("nominal_diameter")
+            && (prop == "nominaldiameter"
+                || prop == "nominal diameter"
+                || prop == "diameter"
+                || prop == "outsidediameter"
+                || prop == "size")
+        {
             a.insert("nominal_diameter".into(), v.clone());
         }
-        if !a.contains_key("profile_name") && (prop == "profilename" || prop == "profile" || prop == "section" || prop == "reference") {
+        if !a.contains_key("profile_name")
+            && (prop == "profilename"
+                || prop == "profile"
+                || prop == "section"
+                || prop == "reference")
+        {
             a.insert("profile_name".into(), v);
         }
     }
 }
 
-fn build_element(router: &GeometryRouter, dec: &mut EntityDecoder, id: u32, ty: &str, voids: &FxHashMap<u32, Vec<u32>>, src: &str, opts: &ImportOptions) -> Result<Element, Failure> {
+fn build_element(
+    router: &GeometryRouter,
+    dec: &mut EntityDecoder,
+    id: u32,
+    ty: &str,
+    voids: &FxHashMap<u32, Vec<u32>>,
+    src: &str,
+    opts: &ImportOptions,
+) -> Result<Element, Failure> {
     if std::env::var_os("BIM2SCAN_IFC_TRACE").is_some() {
         eprintln!("ifc: #{id} {ty}");
     }
-    let ent = dec.decode_by_id(id).map_err(|e| Failure { guid: format!("#{id}"), ifc_class: ty.to_string(), reason: format!("cannot decode: {e}") })?;
+    let ent = dec.decode_by_id(id).map_err(|e| Failure {
+        guid: format!("#{id}"),
+        ifc_class: ty.to_string(),
+        reason: format!("cannot decode: {e}"),
+    })?;
     let guid = attr_str(&ent, 0).unwrap_or_else(|| format!("#{id}"));
     let class = ent.ifc_type.name().to_string();
-    let class = if class.is_empty() || class == "Unknown" { ty.to_string() } else { class };
-    let fail = |reason: String| Failure { guid: guid.clone(), ifc_class: class.clone(), reason };
+    let class = if class.is_empty() || class == "Unknown" {
+        ty.to_string()
+    } else {
+        class
+    };
+    let fail = |reason: String| Failure {
+        guid: guid.clone(),
+        ifc_class: class.clone(),
+        reason,
+    };
     if ent.get(6).is_none_or(|r| r.as_entity_ref().is_none()) {
         return Err(fail(NO_GEOMETRY.into()));
     }
     // Bound pathological boolean cascades per element (ifc-lite's deterministic budget).
     ifc_lite_geometry::kernel::budget::begin_element();
-    let mesh = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| router.process_element_with_voids(&ent, dec, voids)))
-        .map_err(|_| fail("the geometry kernel panicked on this element".into()))?
-        .map_err(|e| fail(format!("{e}")))?;
+    let mesh = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        router.process_element_with_voids(&ent, dec, voids)
+    }))
+    .map_err(|_| fail("the geometry kernel panicked on this element".into()))?
+    .map_err(|e| fail(format!("{e}")))?;
     if mesh.indices.is_empty() {
         return Err(fail(NO_GEOMETRY.into()));
     }
     let o = DVec3::from_array(mesh.origin);
-    let positions: Vec<DVec3> = mesh.positions.chunks_exact(3).map(|p| opts.to_world(o + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))).collect();
+    let positions: Vec<DVec3> = mesh
+        .positions
+        .chunks_exact(3)
+        .map(|p| opts.to_world(o + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+        .collect();
     if positions.iter().any(|p| !p.is_finite()) {
         return Err(fail("non-finite coordinates".into()));
     }
     let n = positions.len() as u32;
-    let indices: Vec<[u32; 3]> = mesh.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).filter(|t| t.iter().all(|&i| i < n)).collect();
+    let indices: Vec<[u32; 3]> = mesh
+        .indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .filter(|t| t.iter().all(|&i| i < n))
+        .collect();
     let mut m = Mesh { positions, indices };
     m.remove_degenerate();
     if m.indices.is_empty() {
@@ -355,26 +459,47 @@ fn material_names(dec: &mut EntityDecoder, id: u32, depth: u32) -> Vec<String> {
     if depth > 6 || id == 0 {
         return vec![];
     }
-    let Ok(e) = dec.decode_by_id(id) else { return vec![] };
+    let Ok(e) = dec.decode_by_id(id) else {
+        return vec![];
+    };
     let t = e.ifc_type.name().to_ascii_uppercase();
     let refs = |e: &DecodedEntity, i: usize| e.get_refs(i).unwrap_or_default();
     match t.as_str() {
         "IFCMATERIAL" => attr_str(&e, 0).into_iter().collect(),
-        "IFCMATERIALLIST" => refs(&e, 0).into_iter().flat_map(|r| material_names(dec, r, depth + 1)).collect(),
-        "IFCMATERIALLAYERSETUSAGE" | "IFCMATERIALPROFILESETUSAGE" | "IFCMATERIALPROFILESETUSAGETAPERING" => e.get_ref(0).map(|r| material_names(dec, r, depth + 1)).unwrap_or_default(),
+        "IFCMATERIALLIST" => refs(&e, 0)
+            .into_iter()
+            .flat_map(|r| material_names(dec, r, depth + 1))
+            .collect(),
+        "IFCMATERIALLAYERSETUSAGE"
+        | "IFCMATERIALPROFILESETUSAGE"
+        | "IFCMATERIALPROFILESETUSAGETAPERING" => e
+            .get_ref(0)
+            .map(|r| material_names(dec, r, depth + 1))
+            .unwrap_or_default(),
         "IFCMATERIALLAYERSET" | "IFCMATERIALPROFILESET" | "IFCMATERIALCONSTITUENTSET" => {
             let i = if t == "IFCMATERIALLAYERSET" { 0 } else { 2 };
-            refs(&e, i).into_iter().flat_map(|r| material_names(dec, r, depth + 1)).collect()
+            refs(&e, i)
+                .into_iter()
+                .flat_map(|r| material_names(dec, r, depth + 1))
+                .collect()
         }
-        "IFCMATERIALLAYER" | "IFCMATERIALLAYERWITHOFFSETS" => e.get_ref(0).map(|r| material_names(dec, r, depth + 1)).unwrap_or_default(),
-        "IFCMATERIALPROFILE" | "IFCMATERIALPROFILEWITHOFFSETS" | "IFCMATERIALCONSTITUENT" => e.get_ref(2).map(|r| material_names(dec, r, depth + 1)).unwrap_or_default(),
+        "IFCMATERIALLAYER" | "IFCMATERIALLAYERWITHOFFSETS" => e
+            .get_ref(0)
+            .map(|r| material_names(dec, r, depth + 1))
+            .unwrap_or_default(),
+        "IFCMATERIALPROFILE" | "IFCMATERIALPROFILEWITHOFFSETS" | "IFCMATERIALCONSTITUENT" => e
+            .get_ref(2)
+            .map(|r| material_names(dec, r, depth + 1))
+            .unwrap_or_default(),
         _ => vec![],
     }
 }
 
 /// Single-valued properties of a property set (or element quantities) as `pset:<set>.<name>` → value.
 fn property_set(dec: &mut EntityDecoder, id: u32) -> Vec<(String, String)> {
-    let Ok(ps) = dec.decode_by_id(id) else { return vec![] };
+    let Ok(ps) = dec.decode_by_id(id) else {
+        return vec![];
+    };
     let t = ps.ifc_type.name().to_ascii_uppercase();
     if t != "IFCPROPERTYSET" {
         return vec![];
@@ -383,10 +508,16 @@ fn property_set(dec: &mut EntityDecoder, id: u32) -> Vec<(String, String)> {
     let mut out = Vec::new();
     for r in ps.get_refs(4).unwrap_or_default().into_iter().take(200) {
         let Ok(p) = dec.decode_by_id(r) else { continue };
-        if !p.ifc_type.name().eq_ignore_ascii_case("IfcPropertySingleValue") {
+        if !p
+            .ifc_type
+            .name()
+            .eq_ignore_ascii_case("IfcPropertySingleValue")
+        {
             continue;
         }
-        let (Some(name), Some(v)) = (attr_str(&p, 0), p.get(2).and_then(unquote)) else { continue };
+        let (Some(name), Some(v)) = (attr_str(&p, 0), p.get(2).and_then(unquote)) else {
+            continue;
+        };
         if v.len() <= 200 {
             out.push((format!("pset:{set}.{name}"), v));
         }

@@ -6,19 +6,32 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 fn io_err(path: &Path, e: std::io::Error) -> ImportError {
-    ImportError::Io { path: path.to_owned(), source: e }
+    ImportError::Io {
+        path: path.to_owned(),
+        source: e,
+    }
 }
 
 fn syntax(path: &Path, message: String) -> ImportError {
-    ImportError::Syntax { path: path.to_owned(), line: 0, message }
+    ImportError::Syntax {
+        path: path.to_owned(),
+        line: 0,
+        message,
+    }
 }
 
 fn stem(path: &Path) -> String {
-    path.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh").to_string()
+    path.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("mesh")
+        .to_string()
 }
 
 fn source(path: &Path) -> SourceFile {
-    SourceFile { path: path.display().to_string(), bytes: std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) }
+    SourceFile {
+        path: path.display().to_string(),
+        bytes: std::fs::metadata(path).map(|m| m.len()).unwrap_or(0),
+    }
 }
 
 /// Reader for `.stl` (one element per file, named after the file / the ASCII solid name).
@@ -31,26 +44,66 @@ impl SceneReader for StlReader {
     fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
         let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
         let mut cur = std::io::Cursor::new(&bytes);
-        let m = stl_io::read_stl(&mut cur).map_err(|e| syntax(path, format!("not a valid STL file ({e}); expected ASCII 'solid … facet …' or binary STL")))?;
+        let m = stl_io::read_stl(&mut cur).map_err(|e| {
+            syntax(
+                path,
+                format!(
+                    "not a valid STL file ({e}); expected ASCII 'solid … facet …' or binary STL"
+                ),
+            )
+        })?;
         let mut mesh = Mesh::default();
-        mesh.positions = m.vertices.iter().map(|v| opts.to_world(DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64))).collect();
+        mesh.positions = m
+            .vertices
+            .iter()
+            .map(|v| opts.to_world(DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)))
+            .collect();
         if mesh.positions.iter().any(|p| !p.is_finite()) {
             return Err(syntax(path, "non-finite vertex coordinates".into()));
         }
         let n = mesh.positions.len();
-        mesh.indices = m.faces.iter().map(|f| [f.vertices[0] as u32, f.vertices[1] as u32, f.vertices[2] as u32]).filter(|t| t.iter().all(|&i| (i as usize) < n)).collect();
+        mesh.indices = m
+            .faces
+            .iter()
+            .map(|f| {
+                [
+                    f.vertices[0] as u32,
+                    f.vertices[1] as u32,
+                    f.vertices[2] as u32,
+                ]
+            })
+            .filter(|t| t.iter().all(|&i| (i as usize) < n))
+            .collect();
         let removed = mesh.remove_degenerate();
         let name = if bytes.starts_with(b"solid ") {
-            String::from_utf8_lossy(&bytes[6..bytes.len().min(200)]).lines().next().unwrap_or("").trim().to_string()
+            String::from_utf8_lossy(&bytes[6..bytes.len().min(200)])
+                .lines()
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
         } else {
             String::new()
         };
         let name = if name.is_empty() { stem(path) } else { name };
-        let mut model = Model { sources: vec![source(path)], ..Default::default() };
+        let mut model = Model {
+            sources: vec![source(path)],
+            ..Default::default()
+        };
         if removed > 0 {
-            model.warnings.push(format!("{}: {removed} degenerate triangles skipped", path.display()));
+            model.warnings.push(format!(
+                "{}: {removed} degenerate triangles skipped",
+                path.display()
+            ));
         }
-        model.elements.push(Element { label_source: name.clone(), source_id: name.clone(), name, source: path.display().to_string(), mesh, ..Default::default() });
+        model.elements.push(Element {
+            label_source: name.clone(),
+            source_id: name.clone(),
+            name,
+            source: path.display().to_string(),
+            mesh,
+            ..Default::default()
+        });
         Ok(model)
     }
 }
@@ -88,7 +141,16 @@ fn prop_list(p: &ply_rs_bw::ply::Property) -> Option<Vec<i64>> {
     })
 }
 
-const LABEL_KEYS: &[&str] = &["label", "class", "object_id", "segment", "instance", "material_index", "scalar_label", "scalar_class"];
+const LABEL_KEYS: &[&str] = &[
+    "label",
+    "class",
+    "object_id",
+    "segment",
+    "instance",
+    "material_index",
+    "scalar_label",
+    "scalar_class",
+];
 
 impl SceneReader for PlyReader {
     fn extensions(&self) -> &'static [&'static str] {
@@ -98,11 +160,18 @@ impl SceneReader for PlyReader {
         let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
         let mut r = std::io::BufReader::new(f);
         let p = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new();
-        let ply = p.read_ply(&mut r).map_err(|e| syntax(path, format!("not a valid PLY file: {e}")))?;
-        let verts = ply.payload.get("vertex").ok_or_else(|| syntax(path, "no 'vertex' element".into()))?;
+        let ply = p
+            .read_ply(&mut r)
+            .map_err(|e| syntax(path, format!("not a valid PLY file: {e}")))?;
+        let verts = ply
+            .payload
+            .get("vertex")
+            .ok_or_else(|| syntax(path, "no 'vertex' element".into()))?;
         let mut positions = Vec::with_capacity(verts.len());
         let mut vlabel = Vec::new();
-        let vkey = verts.first().and_then(|v| LABEL_KEYS.iter().find(|k| v.contains_key(**k)).copied());
+        let vkey = verts
+            .first()
+            .and_then(|v| LABEL_KEYS.iter().find(|k| v.contains_key(**k)).copied());
         for (i, v) in verts.iter().enumerate() {
             let c = |k: &str| v.get(k).and_then(prop_f64);
             let (Some(x), Some(y), Some(z)) = (c("x"), c("y"), c("z")) else {
@@ -110,7 +179,10 @@ impl SceneReader for PlyReader {
             };
             let w = opts.to_world(DVec3::new(x, y, z));
             if !w.is_finite() {
-                return Err(syntax(path, format!("vertex {i} has non-finite coordinates")));
+                return Err(syntax(
+                    path,
+                    format!("vertex {i} has non-finite coordinates"),
+                ));
             }
             positions.push(w);
             if let Some(k) = vkey {
@@ -118,12 +190,18 @@ impl SceneReader for PlyReader {
             }
         }
         let faces = ply.payload.get("face").map(|f| f.as_slice()).unwrap_or(&[]);
-        let fkey = faces.first().and_then(|f| LABEL_KEYS.iter().find(|k| f.contains_key(**k)).copied());
+        let fkey = faces
+            .first()
+            .and_then(|f| LABEL_KEYS.iter().find(|k| f.contains_key(**k)).copied());
         let n = positions.len() as i64;
         let mut groups: BTreeMap<i64, Vec<[u32; 3]>> = BTreeMap::new();
         let mut bad = 0usize;
         for f in faces {
-            let Some(idx) = f.get("vertex_indices").or_else(|| f.get("vertex_index")).and_then(prop_list) else {
+            let Some(idx) = f
+                .get("vertex_indices")
+                .or_else(|| f.get("vertex_index"))
+                .and_then(prop_list)
+            else {
                 bad += 1;
                 continue;
             };
@@ -141,21 +219,37 @@ impl SceneReader for PlyReader {
                 g.push([idx[0] as u32, idx[k] as u32, idx[k + 1] as u32]);
             }
         }
-        let mut model = Model { sources: vec![source(path)], ..Default::default() };
+        let mut model = Model {
+            sources: vec![source(path)],
+            ..Default::default()
+        };
         if bad > 0 {
-            model.warnings.push(format!("{}: {bad} faces with invalid vertex indices skipped", path.display()));
+            model.warnings.push(format!(
+                "{}: {bad} faces with invalid vertex indices skipped",
+                path.display()
+            ));
         }
         let name = stem(path);
         let key = fkey.or(vkey);
         for (label, tris) in groups {
-            let mut mesh = Mesh { positions: positions.clone(), indices: tris };
+            let mut mesh = Mesh {
+                positions: positions.clone(),
+                indices: tris,
+            };
             mesh.remove_degenerate();
             compact(&mut mesh);
             let (nm, ls) = match key {
                 Some(k) => (format!("{name} {k} {label}"), format!("{k} {label}")),
                 None => (name.clone(), name.clone()),
             };
-            let mut e = Element { name: nm.clone(), label_source: ls, source: path.display().to_string(), source_id: nm, mesh, ..Default::default() };
+            let mut e = Element {
+                name: nm.clone(),
+                label_source: ls,
+                source: path.display().to_string(),
+                source_id: nm,
+                mesh,
+                ..Default::default()
+            };
             if let Some(k) = key {
                 e.attributes.insert(k.to_string(), label.to_string());
             }
@@ -197,8 +291,14 @@ impl SceneReader for GltfReader {
             gltf::Error::Io(io) => io_err(path, io),
             e => syntax(path, format!("not a valid glTF/GLB file: {e}")),
         })?;
-        let mut model = Model { sources: vec![source(path)], ..Default::default() };
-        let yup = ImportOptions { up: crate::UpAxis::Y, ..opts.clone() };
+        let mut model = Model {
+            sources: vec![source(path)],
+            ..Default::default()
+        };
+        let yup = ImportOptions {
+            up: crate::UpAxis::Y,
+            ..opts.clone()
+        };
         let scenes: Vec<gltf::Scene> = match doc.default_scene() {
             Some(s) => vec![s],
             None => doc.scenes().collect(),
@@ -211,9 +311,19 @@ impl SceneReader for GltfReader {
         }
         let mut count = 0usize;
         while let Some((node, parent, path_name)) = stack.pop() {
-            let m = parent * DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(|v| v as f64)));
-            let nname = node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()));
-            let full = if path_name.is_empty() { nname.clone() } else { format!("{path_name}/{nname}") };
+            let m = parent
+                * DMat4::from_cols_array_2d(
+                    &node.transform().matrix().map(|c| c.map(|v| v as f64)),
+                );
+            let nname = node
+                .name()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("node{}", node.index()));
+            let full = if path_name.is_empty() {
+                nname.clone()
+            } else {
+                format!("{path_name}/{nname}")
+            };
             for c in node.children() {
                 stack.push((c, m, full.clone()));
             }
@@ -222,21 +332,45 @@ impl SceneReader for GltfReader {
             let mut mats: BTreeMap<String, usize> = BTreeMap::new();
             for prim in mesh.primitives() {
                 let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-                let Some(pos) = reader.read_positions() else { continue };
+                let Some(pos) = reader.read_positions() else {
+                    continue;
+                };
                 let base = out.positions.len() as u32;
-                out.positions.extend(pos.map(|p| yup.to_world(m.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))));
+                out.positions.extend(pos.map(|p| {
+                    yup.to_world(m.transform_point3(DVec3::new(
+                        p[0] as f64,
+                        p[1] as f64,
+                        p[2] as f64,
+                    )))
+                }));
                 let nv = out.positions.len() as u32 - base;
                 let idx: Vec<u32> = match reader.read_indices() {
                     Some(i) => i.into_u32().collect(),
                     None => (0..nv).collect(),
                 };
                 let tris: Vec<[u32; 3]> = match prim.mode() {
-                    gltf::mesh::Mode::Triangles => idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
-                    gltf::mesh::Mode::TriangleStrip => (2..idx.len()).map(|k| if k % 2 == 0 { [idx[k - 2], idx[k - 1], idx[k]] } else { [idx[k - 1], idx[k - 2], idx[k]] }).collect(),
-                    gltf::mesh::Mode::TriangleFan => (2..idx.len()).map(|k| [idx[0], idx[k - 1], idx[k]]).collect(),
+                    gltf::mesh::Mode::Triangles => {
+                        idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+                    }
+                    gltf::mesh::Mode::TriangleStrip => (2..idx.len())
+                        .map(|k| {
+                            if k % 2 == 0 {
+                                [idx[k - 2], idx[k - 1], idx[k]]
+                            } else {
+                                [idx[k - 1], idx[k - 2], idx[k]]
+                            }
+                        })
+                        .collect(),
+                    gltf::mesh::Mode::TriangleFan => (2..idx.len())
+                        .map(|k| [idx[0], idx[k - 1], idx[k]])
+                        .collect(),
                     _ => vec![],
                 };
-                let tris: Vec<[u32; 3]> = tris.into_iter().filter(|t| t.iter().all(|&i| i < nv)).map(|t| [t[0] + base, t[1] + base, t[2] + base]).collect();
+                let tris: Vec<[u32; 3]> = tris
+                    .into_iter()
+                    .filter(|t| t.iter().all(|&i| i < nv))
+                    .map(|t| [t[0] + base, t[1] + base, t[2] + base])
+                    .collect();
                 if let Some(mn) = prim.material().name() {
                     *mats.entry(mn.to_string()).or_default() += tris.len();
                 }
@@ -246,7 +380,11 @@ impl SceneReader for GltfReader {
             if out.indices.is_empty() {
                 continue;
             }
-            let name = node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| format!("mesh{}", mesh.index()));
+            let name = node
+                .name()
+                .or(mesh.name())
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("mesh{}", mesh.index()));
             let main = mats.iter().max_by_key(|(_, n)| **n).map(|(k, _)| k.clone());
             let mut e = Element {
                 label_source: main.clone().unwrap_or_else(|| name.clone()),

@@ -1,4 +1,4 @@
 //! Built-in readers, one module per format.
-pub mod obj;
 pub mod ifc;
 pub mod mesh;
+pub mod obj;

@@ -20,10 +20,16 @@ impl SceneReader for ObjReader {
         &["obj"]
     }
     fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-        let f = std::fs::File::open(path).map_err(|e| ImportError::Io { path: path.to_owned(), source: e })?;
+        let f = std::fs::File::open(path).map_err(|e| ImportError::Io {
+            path: path.to_owned(),
+            source: e,
+        })?;
         let bytes = f.metadata().map(|m| m.len()).unwrap_or(0);
         let mut m = parse(BufReader::with_capacity(1 << 20, f), path, opts)?;
-        m.sources.push(SourceFile { path: path.display().to_string(), bytes });
+        m.sources.push(SourceFile {
+            path: path.display().to_string(),
+            bytes,
+        });
         Ok(m)
     }
 }
@@ -36,7 +42,11 @@ struct Group {
 
 /// Parses OBJ text from `r`; `path` is used for messages and provenance only.
 pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-    let err = |line: usize, message: String| ImportError::Syntax { path: path.to_owned(), line, message };
+    let err = |line: usize, message: String| ImportError::Syntax {
+        path: path.to_owned(),
+        line,
+        message,
+    };
     let mut positions: Vec<DVec3> = Vec::new();
     let mut groups: Vec<Group> = Vec::new();
     let mut by_name: HashMap<String, usize> = HashMap::new();
@@ -46,7 +56,11 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
     let mut buf = String::new();
     let mut line_no = 0usize;
     let mut poly: Vec<u32> = Vec::with_capacity(8);
-    let default_name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("default").to_string();
+    let default_name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("default")
+        .to_string();
     let mut degenerate = 0usize;
     loop {
         buf.clear();
@@ -55,8 +69,14 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
         loop {
             let mut part = String::new();
             let n = r.read_line(&mut part).map_err(|e| match e.kind() {
-                std::io::ErrorKind::InvalidData => err(line_no + 1, "the file is not valid UTF-8 text; is it really an OBJ file?".into()),
-                _ => ImportError::Io { path: path.to_owned(), source: e },
+                std::io::ErrorKind::InvalidData => err(
+                    line_no + 1,
+                    "the file is not valid UTF-8 text; is it really an OBJ file?".into(),
+                ),
+                _ => ImportError::Io {
+                    path: path.to_owned(),
+                    source: e,
+                },
             })?;
             if n == 0 {
                 break;
@@ -84,8 +104,19 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             "v" => {
                 let mut c = [0f64; 3];
                 for (i, ci) in c.iter_mut().enumerate() {
-                    let s = it.next().ok_or_else(|| err(start_line, format!("vertex needs 3 coordinates, found {i}")))?;
-                    *ci = s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| err(start_line, format!("vertex coordinate '{s}' is not a finite number")))?;
+                    let s = it.next().ok_or_else(|| {
+                        err(start_line, format!("vertex needs 3 coordinates, found {i}"))
+                    })?;
+                    *ci = s
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| {
+                            err(
+                                start_line,
+                                format!("vertex coordinate '{s}' is not a finite number"),
+                            )
+                        })?;
                 }
                 positions.push(opts.to_world(DVec3::from_array(c)));
             }
@@ -95,14 +126,28 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
                     let vs = tok.split('/').next().unwrap_or("");
                     let idx: i64 = vs.parse().map_err(|_| err(start_line, format!("face vertex '{tok}' is not an index (expected v, v/vt, v/vt/vn or v//vn)")))?;
                     let n = positions.len() as i64;
-                    let abs = if idx > 0 { idx - 1 } else if idx < 0 { n + idx } else { -1 };
+                    let abs = if idx > 0 {
+                        idx - 1
+                    } else if idx < 0 {
+                        n + idx
+                    } else {
+                        -1
+                    };
                     if abs < 0 || abs >= n {
-                        return Err(err(start_line, format!("face refers to vertex {idx}, but {n} vertices are defined so far")));
+                        return Err(err(
+                            start_line,
+                            format!(
+                                "face refers to vertex {idx}, but {n} vertices are defined so far"
+                            ),
+                        ));
                     }
                     poly.push(abs as u32);
                 }
                 if poly.len() < 3 {
-                    return Err(err(start_line, format!("face has {} vertices; at least 3 are needed", poly.len())));
+                    return Err(err(
+                        start_line,
+                        format!("face has {} vertices; at least 3 are needed", poly.len()),
+                    ));
                 }
                 let gi = match current {
                     Some(g) => g,
@@ -116,7 +161,11 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
                 let before = g.faces.len();
                 for k in 1..poly.len() - 1 {
                     let t = [poly[0], poly[k], poly[k + 1]];
-                    let (a, b, c) = (positions[t[0] as usize], positions[t[1] as usize], positions[t[2] as usize]);
+                    let (a, b, c) = (
+                        positions[t[0] as usize],
+                        positions[t[1] as usize],
+                        positions[t[2] as usize],
+                    );
                     if (b - a).cross(c - a).length_squared() > 0.0 {
                         g.faces.push(t);
                     } else {
@@ -131,23 +180,41 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             }
             "o" | "g" => {
                 let name = it.collect::<Vec<_>>().join(" ");
-                let name = if name.is_empty() { default_name.clone() } else { name };
+                let name = if name.is_empty() {
+                    default_name.clone()
+                } else {
+                    name
+                };
                 current = Some(open_group(&mut groups, &mut by_name, &name));
             }
             "usemtl" => material = it.collect::<Vec<_>>().join(" "),
-            "vt" | "vn" | "vp" | "s" | "mtllib" | "l" | "p" | "cstype" | "deg" | "curv" | "surf" | "parm" | "end" | "mg" | "lod" | "usemap" | "maplib" | "shadow_obj" | "trace_obj" | "bevel" | "c_interp" | "d_interp" => {}
+            "vt" | "vn" | "vp" | "s" | "mtllib" | "l" | "p" | "cstype" | "deg" | "curv"
+            | "surf" | "parm" | "end" | "mg" | "lod" | "usemap" | "maplib" | "shadow_obj"
+            | "trace_obj" | "bevel" | "c_interp" | "d_interp" => {}
             other => {
                 if other.bytes().any(|b| b.is_ascii_control() || b >= 0x80) {
-                    return Err(err(start_line, "unexpected binary data; is this really an OBJ file?".into()));
+                    return Err(err(
+                        start_line,
+                        "unexpected binary data; is this really an OBJ file?".into(),
+                    ));
                 }
                 if warnings.len() < 20 {
-                    warnings.push(format!("{}:{}: unknown statement '{}' ignored", path.display(), start_line, other));
+                    warnings.push(format!(
+                        "{}:{}: unknown statement '{}' ignored",
+                        path.display(),
+                        start_line,
+                        other
+                    ));
                 }
             }
         }
     }
     if degenerate > 0 {
-        warnings.push(format!("{}: {} degenerate (zero-area) triangles skipped", path.display(), degenerate));
+        warnings.push(format!(
+            "{}: {} degenerate (zero-area) triangles skipped",
+            path.display(),
+            degenerate
+        ));
     }
     // Build one mesh per group with compact vertex arrays.
     let mut remap = vec![u32::MAX; positions.len()];
@@ -172,8 +239,18 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             }
             mesh.indices.push(t);
         }
-        let main_mat = g.mat_faces.iter().filter(|(m, n)| !m.is_empty() && *n > 0).max_by_key(|(_, n)| *n).map(|(m, _)| m.clone());
-        let materials: Vec<String> = g.mat_faces.iter().filter(|(m, n)| !m.is_empty() && *n > 0).map(|(m, _)| m.clone()).collect();
+        let main_mat = g
+            .mat_faces
+            .iter()
+            .filter(|(m, n)| !m.is_empty() && *n > 0)
+            .max_by_key(|(_, n)| *n)
+            .map(|(m, _)| m.clone());
+        let materials: Vec<String> = g
+            .mat_faces
+            .iter()
+            .filter(|(m, n)| !m.is_empty() && *n > 0)
+            .map(|(m, _)| m.clone())
+            .collect();
         elements.push(Element {
             label_source: main_mat.unwrap_or_else(|| g.name.clone()),
             source_id: g.name.clone(),
@@ -184,12 +261,21 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             mesh,
         });
     }
-    Ok(Model { elements, sources: vec![], warnings, failures: vec![] })
+    Ok(Model {
+        elements,
+        sources: vec![],
+        warnings,
+        failures: vec![],
+    })
 }
 
 fn open_group(groups: &mut Vec<Group>, by_name: &mut HashMap<String, usize>, name: &str) -> usize {
     *by_name.entry(name.to_string()).or_insert_with(|| {
-        groups.push(Group { name: name.to_string(), faces: vec![], mat_faces: vec![] });
+        groups.push(Group {
+            name: name.to_string(),
+            faces: vec![],
+            mat_faces: vec![],
+        });
         groups.len() - 1
     })
 }
@@ -218,8 +304,17 @@ mod tests {
 
     #[test]
     fn y_up_and_scale() {
-        let o = ImportOptions { up: crate::UpAxis::Y, scale: 0.001, ..Default::default() };
-        let m = parse("v 0 0 0\nv 1000 0 0\nv 0 1000 0\nf 1 2 3\n".as_bytes(), Path::new("t.obj"), &o).unwrap();
+        let o = ImportOptions {
+            up: crate::UpAxis::Y,
+            scale: 0.001,
+            ..Default::default()
+        };
+        let m = parse(
+            "v 0 0 0\nv 1000 0 0\nv 0 1000 0\nf 1 2 3\n".as_bytes(),
+            Path::new("t.obj"),
+            &o,
+        )
+        .unwrap();
         let b = m.elements[0].mesh.bounds();
         assert!((b.max.z - 1.0).abs() < 1e-12 && b.max.y.abs() < 1e-12);
     }

@@ -7,14 +7,19 @@
 //! is assembled on `finish`, under a temporary name, then renamed.
 
 use crate::{IoError, PointSink, ScanPoint, SinkSummary};
-use e57::{Extension, Quaternion, Record, RecordDataType, RecordName, RecordValue, Transform, Translation};
+use e57::{
+    Extension, Quaternion, Record, RecordDataType, RecordName, RecordValue, Transform, Translation,
+};
 use geom::DVec3;
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 /// Namespace and URL of the label extension.
-pub const EXTENSION: (&str, &str) = ("bim2scan", "https://github.com/bim2scan/bim2scan/blob/main/README.md#e57-extension");
+pub const EXTENSION: (&str, &str) = (
+    "bim2scan",
+    "https://github.com/bim2scan/bim2scan/blob/main/README.md#e57-extension",
+);
 
 const REC: usize = 8 * 3 + 2 + 4 + 4 + 8 + 6 + 4 + 2;
 
@@ -33,14 +38,30 @@ impl E57Writer {
     /// file (points stored in the scanner frame); `None` stores world coordinates with one Data3D
     /// per scan index (merged clouds).
     pub fn create(path: &Path, pose: Option<(DVec3, f64)>) -> Result<Self, IoError> {
-        let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out.e57".into());
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_else(|| "out.e57".into());
         let spool_path = path.with_file_name(format!(".{name}.{}.spool", std::process::id()));
-        let f = File::create(&spool_path).map_err(|e| IoError::Write { path: path.into(), source: e })?;
-        Ok(E57Writer { dest: path.into(), spool_path, spool: Some(BufWriter::with_capacity(1 << 20, f)), pose, count: 0, scans: Default::default() })
+        let f = File::create(&spool_path).map_err(|e| IoError::Write {
+            path: path.into(),
+            source: e,
+        })?;
+        Ok(E57Writer {
+            dest: path.into(),
+            spool_path,
+            spool: Some(BufWriter::with_capacity(1 << 20, f)),
+            pose,
+            count: 0,
+            scans: Default::default(),
+        })
     }
 
     fn err(&self, e: impl std::fmt::Display) -> IoError {
-        IoError::Write { path: self.dest.clone(), source: std::io::Error::other(e.to_string()) }
+        IoError::Write {
+            path: self.dest.clone(),
+            source: std::io::Error::other(e.to_string()),
+        }
     }
 }
 
@@ -74,47 +95,136 @@ impl PointSink for E57Writer {
             self.scans.insert(p.scan);
         }
         self.count += points.len() as u64;
-        let r = self.spool.as_mut().expect("open until finish").write_all(&buf);
-        r.map_err(|e| IoError::Write { path: self.dest.clone(), source: e })
+        let r = self
+            .spool
+            .as_mut()
+            .expect("open until finish")
+            .write_all(&buf);
+        r.map_err(|e| IoError::Write {
+            path: self.dest.clone(),
+            source: e,
+        })
     }
 
     fn finish(mut self: Box<Self>) -> Result<SinkSummary, IoError> {
         let spool = self.spool.take().expect("open until finish");
-        spool.into_inner().map_err(|e| self.err(e))?.sync_all().map_err(|e| self.err(e))?;
-        let name = self.dest.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-        let tmp = self.dest.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+        spool
+            .into_inner()
+            .map_err(|e| self.err(e))?
+            .sync_all()
+            .map_err(|e| self.err(e))?;
+        let name = self
+            .dest
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let tmp = self
+            .dest
+            .with_file_name(format!(".{name}.{}.tmp", std::process::id()));
         let r = (|| -> Result<(), IoError> {
             let mut w = e57::E57Writer::from_file(&tmp, "bim2scan-e57").map_err(|e| self.err(e))?;
-            w.register_extension(Extension::new(EXTENSION.0, EXTENSION.1)).map_err(|e| self.err(e))?;
-            let int = |n: &str, max: i64| Record { name: RecordName::Unknown { namespace: EXTENSION.0.into(), name: n.into() }, data_type: RecordDataType::Integer { min: 0, max } };
+            w.register_extension(Extension::new(EXTENSION.0, EXTENSION.1))
+                .map_err(|e| self.err(e))?;
+            let int = |n: &str, max: i64| Record {
+                name: RecordName::Unknown {
+                    namespace: EXTENSION.0.into(),
+                    name: n.into(),
+                },
+                data_type: RecordDataType::Integer { min: 0, max },
+            };
             let proto = vec![
-                Record { name: RecordName::CartesianX, data_type: RecordDataType::Double { min: None, max: None } },
-                Record { name: RecordName::CartesianY, data_type: RecordDataType::Double { min: None, max: None } },
-                Record { name: RecordName::CartesianZ, data_type: RecordDataType::Double { min: None, max: None } },
-                Record { name: RecordName::Intensity, data_type: RecordDataType::Single { min: Some(0.0), max: Some(1.0) } },
-                Record { name: RecordName::RowIndex, data_type: RecordDataType::Integer { min: 0, max: u32::MAX as i64 } },
-                Record { name: RecordName::ColumnIndex, data_type: RecordDataType::Integer { min: 0, max: u32::MAX as i64 } },
-                Record { name: RecordName::TimeStamp, data_type: RecordDataType::Double { min: None, max: None } },
+                Record {
+                    name: RecordName::CartesianX,
+                    data_type: RecordDataType::Double {
+                        min: None,
+                        max: None,
+                    },
+                },
+                Record {
+                    name: RecordName::CartesianY,
+                    data_type: RecordDataType::Double {
+                        min: None,
+                        max: None,
+                    },
+                },
+                Record {
+                    name: RecordName::CartesianZ,
+                    data_type: RecordDataType::Double {
+                        min: None,
+                        max: None,
+                    },
+                },
+                Record {
+                    name: RecordName::Intensity,
+                    data_type: RecordDataType::Single {
+                        min: Some(0.0),
+                        max: Some(1.0),
+                    },
+                },
+                Record {
+                    name: RecordName::RowIndex,
+                    data_type: RecordDataType::Integer {
+                        min: 0,
+                        max: u32::MAX as i64,
+                    },
+                },
+                Record {
+                    name: RecordName::ColumnIndex,
+                    data_type: RecordDataType::Integer {
+                        min: 0,
+                        max: u32::MAX as i64,
+                    },
+                },
+                Record {
+                    name: RecordName::TimeStamp,
+                    data_type: RecordDataType::Double {
+                        min: None,
+                        max: None,
+                    },
+                },
                 int("class_l1", 65535),
                 int("class_l2", 65535),
                 int("class_l3", 65535),
                 int("instance", u32::MAX as i64),
             ];
-            let scans: Vec<u16> = if self.scans.is_empty() { vec![0] } else { self.scans.iter().copied().collect() };
+            let scans: Vec<u16> = if self.scans.is_empty() {
+                vec![0]
+            } else {
+                self.scans.iter().copied().collect()
+            };
             for (k, scan) in scans.iter().enumerate() {
-                let mut pc = w.add_pointcloud(&format!("bim2scan-scan-{scan}-{k}"), proto.clone()).map_err(|e| self.err(e))?;
+                let mut pc = w
+                    .add_pointcloud(&format!("bim2scan-scan-{scan}-{k}"), proto.clone())
+                    .map_err(|e| self.err(e))?;
                 pc.set_name(Some(format!("scan_{scan:03}")));
                 if let Some((o, h)) = self.pose {
                     let half = h.to_radians() / 2.0;
-                    pc.set_transform(Some(Transform { rotation: Quaternion { w: half.cos(), x: 0.0, y: 0.0, z: half.sin() }, translation: Translation { x: o.x, y: o.y, z: o.z } }));
+                    pc.set_transform(Some(Transform {
+                        rotation: Quaternion {
+                            w: half.cos(),
+                            x: 0.0,
+                            y: 0.0,
+                            z: half.sin(),
+                        },
+                        translation: Translation {
+                            x: o.x,
+                            y: o.y,
+                            z: o.z,
+                        },
+                    }));
                 }
-                let mut rd = BufReader::with_capacity(1 << 20, File::open(&self.spool_path).map_err(|e| self.err(e))?);
+                let mut rd = BufReader::with_capacity(
+                    1 << 20,
+                    File::open(&self.spool_path).map_err(|e| self.err(e))?,
+                );
                 let mut rec = [0u8; REC];
                 for _ in 0..self.count {
                     rd.read_exact(&mut rec).map_err(|e| self.err(e))?;
-                    let f64at = |o: usize| f64::from_le_bytes(rec[o..o + 8].try_into().expect("8 bytes"));
+                    let f64at =
+                        |o: usize| f64::from_le_bytes(rec[o..o + 8].try_into().expect("8 bytes"));
                     let u16at = |o: usize| u16::from_le_bytes([rec[o], rec[o + 1]]);
-                    let u32at = |o: usize| u32::from_le_bytes(rec[o..o + 4].try_into().expect("4 bytes"));
+                    let u32at =
+                        |o: usize| u32::from_le_bytes(rec[o..o + 4].try_into().expect("4 bytes"));
                     if u16at(REC - 2) != *scan && self.scans.len() > 1 {
                         continue;
                     }
@@ -142,8 +252,14 @@ impl PointSink for E57Writer {
             let _ = std::fs::remove_file(&tmp);
             return Err(e);
         }
-        std::fs::rename(&tmp, &self.dest).map_err(|e| IoError::Write { path: self.dest.clone(), source: e })?;
-        Ok(SinkSummary { path: self.dest.clone(), points: self.count })
+        std::fs::rename(&tmp, &self.dest).map_err(|e| IoError::Write {
+            path: self.dest.clone(),
+            source: e,
+        })?;
+        Ok(SinkSummary {
+            path: self.dest.clone(),
+            points: self.count,
+        })
     }
 }
 
@@ -158,7 +274,16 @@ mod tests {
         let pose = (DVec3::new(100.0, 200.0, 1.5), 90.0);
         let mut w: Box<dyn PointSink> = Box::new(E57Writer::create(&path, Some(pose)).unwrap());
         let pts: Vec<ScanPoint> = (0..1000u32)
-            .map(|i| ScanPoint { position: pose.0 + DVec3::new(i as f64 * 0.01, 2.0, 0.5), intensity: 65535, classes: [1, 20 + (i % 3) as u16, 200], instance: i, line: i / 10, sample: i % 10, gps_time: i as f64, ..Default::default() })
+            .map(|i| ScanPoint {
+                position: pose.0 + DVec3::new(i as f64 * 0.01, 2.0, 0.5),
+                intensity: 65535,
+                classes: [1, 20 + (i % 3) as u16, 200],
+                instance: i,
+                line: i / 10,
+                sample: i % 10,
+                gps_time: i as f64,
+                ..Default::default()
+            })
             .collect();
         w.write(&pts).unwrap();
         w.finish().unwrap();
@@ -167,7 +292,10 @@ mod tests {
         assert_eq!(pcs.len(), 1);
         assert_eq!(pcs[0].records, 1000);
         let t = pcs[0].transform.clone().expect("pose");
-        assert!((t.translation.x - 100.0).abs() < 1e-12 && (t.rotation.z - (45f64).to_radians().sin()).abs() < 1e-12);
+        assert!(
+            (t.translation.x - 100.0).abs() < 1e-12
+                && (t.rotation.z - (45f64).to_radians().sin()).abs() < 1e-12
+        );
         let mut reader = r.pointcloud_simple(&pcs[0]).unwrap();
         reader.apply_pose(true);
         let mut n = 0;
@@ -175,7 +303,10 @@ mod tests {
             let p = p.unwrap();
             if let e57::CartesianCoordinate::Valid { x, y, z } = p.cartesian {
                 let w = pts[i].position;
-                assert!((x - w.x).abs() < 1e-9 && (y - w.y).abs() < 1e-9 && (z - w.z).abs() < 1e-9, "{x} {y} {z} vs {w:?}");
+                assert!(
+                    (x - w.x).abs() < 1e-9 && (y - w.y).abs() < 1e-9 && (z - w.z).abs() < 1e-9,
+                    "{x} {y} {z} vs {w:?}"
+                );
             } else {
                 panic!("invalid point");
             }
@@ -184,7 +315,11 @@ mod tests {
         assert_eq!(n, 1000);
         let raw = e57::E57Reader::from_file(&path).unwrap();
         let pc = raw.pointclouds()[0].clone();
-        let names: Vec<String> = pc.prototype.iter().map(|r| format!("{:?}", r.name)).collect();
+        let names: Vec<String> = pc
+            .prototype
+            .iter()
+            .map(|r| format!("{:?}", r.name))
+            .collect();
         assert!(names.iter().any(|n| n.contains("class_l2")), "{names:?}");
         std::fs::remove_dir_all(&dir).ok();
     }

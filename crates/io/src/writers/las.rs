@@ -104,7 +104,10 @@ pub struct LasWriter {
 }
 
 fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
-    IoError::Write { path: path.into(), source: std::io::Error::other(e.to_string()) }
+    IoError::Write {
+        path: path.into(),
+        source: std::io::Error::other(e.to_string()),
+    }
 }
 
 impl LasWriter {
@@ -122,10 +125,17 @@ impl LasWriter {
         let mut file = AtomicFile::create(path)?;
         let mut vlrs = extra_bytes_vlr();
         let lazvlr = if compressed {
-            let items = laz::LazItemRecordBuilder::default_for_point_format_id(6, (record_length() - BASE_RECORD) as u16).map_err(|e| other(path, e))?;
+            let items = laz::LazItemRecordBuilder::default_for_point_format_id(
+                6,
+                (record_length() - BASE_RECORD) as u16,
+            )
+            .map_err(|e| other(path, e))?;
             let v = laz::LazVlr::from_laz_items(items);
             let mut payload = Vec::new();
-            v.write_to(&mut payload).map_err(|e| IoError::Write { path: path.into(), source: e })?;
+            v.write_to(&mut payload).map_err(|e| IoError::Write {
+                path: path.into(),
+                source: e,
+            })?;
             vlrs.extend_from_slice(&0u16.to_le_bytes());
             let mut uid = [0u8; 16];
             uid[..14].copy_from_slice(b"laszip encoded");
@@ -161,7 +171,10 @@ impl LasWriter {
         file.write_all(&vlrs)?;
         w.out = Some(match lazvlr {
             None => Out::Plain(file),
-            Some(v) => Out::Laz(Box::new(laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?), Vec::new()),
+            Some(v) => Out::Laz(
+                Box::new(laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?),
+                Vec::new(),
+            ),
         });
         Ok(w)
     }
@@ -195,7 +208,11 @@ impl LasWriter {
         for k in 0..3 {
             h.extend_from_slice(&self.offset[k].to_le_bytes());
         }
-        let (mn, mx) = if self.count == 0 { (DVec3::ZERO, DVec3::ZERO) } else { (self.min, self.max) };
+        let (mn, mx) = if self.count == 0 {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            (self.min, self.max)
+        };
         for k in 0..3 {
             h.extend_from_slice(&mx[k].to_le_bytes());
             h.extend_from_slice(&mn[k].to_le_bytes());
@@ -212,7 +229,9 @@ impl LasWriter {
     }
 
     fn quantize(&self, v: f64, k: usize) -> i32 {
-        ((v - self.offset[k]) * self.inv_scale).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32
+        ((v - self.offset[k]) * self.inv_scale)
+            .round()
+            .clamp(i32::MIN as f64, i32::MAX as f64) as i32
     }
 }
 
@@ -220,7 +239,11 @@ impl PointSink for LasWriter {
     fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
         self.buf.clear();
         for p in points {
-            let q = [self.quantize(p.position.x, 0), self.quantize(p.position.y, 1), self.quantize(p.position.z, 2)];
+            let q = [
+                self.quantize(p.position.x, 0),
+                self.quantize(p.position.y, 1),
+                self.quantize(p.position.z, 2),
+            ];
             // Bounds from the stored (quantised) values, as readers will see them.
             let stored = DVec3::new(
                 q[0] as f64 * self.scale + self.offset.x,
@@ -239,7 +262,9 @@ impl PointSink for LasWriter {
             self.buf.push(0); // classification flags, channel, scan direction, edge
             self.buf.push(p.label.min(255) as u8);
             self.buf.push(0); // user data
-            let sa = (p.elevation_deg as f64 / 0.006).round().clamp(-30000.0, 30000.0) as i16;
+            let sa = (p.elevation_deg as f64 / 0.006)
+                .round()
+                .clamp(-30000.0, 30000.0) as i16;
             self.buf.extend_from_slice(&sa.to_le_bytes());
             self.buf.extend_from_slice(&p.scan.to_le_bytes());
             self.buf.extend_from_slice(&p.gps_time.to_le_bytes());
@@ -261,7 +286,10 @@ impl PointSink for LasWriter {
                 pending.extend_from_slice(&self.buf);
                 // Enough for several chunks: compress them in parallel.
                 if pending.len() >= 16 * 50_000 * record_length() {
-                    c.compress_many(pending).map_err(|e| IoError::Write { path: dest, source: e })?;
+                    c.compress_many(pending).map_err(|e| IoError::Write {
+                        path: dest,
+                        source: e,
+                    })?;
                     pending.clear();
                 }
                 Ok(())
@@ -276,7 +304,10 @@ impl PointSink for LasWriter {
             Out::Plain(f) => f,
             Out::Laz(mut c, pending) => {
                 if !pending.is_empty() {
-                    c.compress_many(&pending).map_err(|e| IoError::Write { path: path.clone(), source: e })?;
+                    c.compress_many(&pending).map_err(|e| IoError::Write {
+                        path: path.clone(),
+                        source: e,
+                    })?;
                 }
                 c.done().map_err(|e| other(&path, e))?;
                 c.into_inner()
@@ -284,7 +315,10 @@ impl PointSink for LasWriter {
         };
         file.write_at(0, &header)?;
         file.commit()?;
-        Ok(SinkSummary { path, points: self.count })
+        Ok(SinkSummary {
+            path,
+            points: self.count,
+        })
     }
 }
 
@@ -298,7 +332,18 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.las");
         let off = DVec3::new(1000.0, 2000.0, 10.0);
-        let mut w: Box<dyn PointSink> = Box::new(LasWriter::create(&path, &SinkHeader { offset: off, scale: 1e-5, source_id: 3, pose: None }).unwrap());
+        let mut w: Box<dyn PointSink> = Box::new(
+            LasWriter::create(
+                &path,
+                &SinkHeader {
+                    offset: off,
+                    scale: 1e-5,
+                    source_id: 3,
+                    pose: None,
+                },
+            )
+            .unwrap(),
+        );
         let pts: Vec<ScanPoint> = (0..1000)
             .map(|i| ScanPoint {
                 position: off + DVec3::new(i as f64 * 0.01, -(i as f64) * 0.02, 1.5),
@@ -332,21 +377,35 @@ mod tests {
         // Raw class bytes: the las crate's Point maps class 12 (legacy 'overlap') to 1.
         let classes: Vec<u8> = pd.classification().collect();
         for ((p, q), class) in pts.iter().zip(&ours).zip(classes) {
-            assert!((q.x - p.position.x).abs() < 6e-6 && (q.y - p.position.y).abs() < 6e-6 && (q.z - p.position.z).abs() < 6e-6);
+            assert!(
+                (q.x - p.position.x).abs() < 6e-6
+                    && (q.y - p.position.y).abs() < 6e-6
+                    && (q.z - p.position.z).abs() < 6e-6
+            );
             assert_eq!(q.intensity, p.intensity);
-                        assert_eq!(class, p.label.min(255) as u8);
+            assert_eq!(class, p.label.min(255) as u8);
             assert_eq!(q.point_source_id, 3);
             assert_eq!(q.gps_time, Some(p.gps_time));
             let e = &q.extra_bytes;
             assert_eq!(u32::from_le_bytes(e[0..4].try_into().unwrap()), p.instance);
             for k in 0..3 {
-                assert_eq!(u16::from_le_bytes(e[4 + 2 * k..6 + 2 * k].try_into().unwrap()), p.classes[k]);
+                assert_eq!(
+                    u16::from_le_bytes(e[4 + 2 * k..6 + 2 * k].try_into().unwrap()),
+                    p.classes[k]
+                );
             }
             assert_eq!(f32::from_le_bytes(e[10..14].try_into().unwrap()), p.range);
-            assert_eq!(f32::from_le_bytes(e[14..18].try_into().unwrap()), p.incidence_deg);
+            assert_eq!(
+                f32::from_le_bytes(e[14..18].try_into().unwrap()),
+                p.incidence_deg
+            );
         }
         // The Extra Bytes VLR names the fields.
-        let vlr = h.vlrs().iter().find(|v| v.user_id == "LASF_Spec" && v.record_id == 4).expect("extra bytes VLR");
+        let vlr = h
+            .vlrs()
+            .iter()
+            .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+            .expect("extra bytes VLR");
         assert_eq!(vlr.data.len(), 192 * EXTRA_BYTES.len());
         assert_eq!(&vlr.data[4..12], b"instance");
         assert_eq!(vlr.data[2], 5);
@@ -357,10 +416,19 @@ mod tests {
     fn laz_roundtrip_equals_las() {
         let dir = std::env::temp_dir().join(format!("laz-rt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let h = SinkHeader { offset: DVec3::new(10.0, 20.0, 0.0), scale: 1e-5, source_id: 1, pose: None };
+        let h = SinkHeader {
+            offset: DVec3::new(10.0, 20.0, 0.0),
+            scale: 1e-5,
+            source_id: 1,
+            pose: None,
+        };
         let pts: Vec<ScanPoint> = (0..300_000u32)
             .map(|i| ScanPoint {
-                position: DVec3::new(10.0 + (i % 1000) as f64 * 0.003, 20.0 + (i / 1000) as f64 * 0.004, (i % 7) as f64 * 0.1),
+                position: DVec3::new(
+                    10.0 + (i % 1000) as f64 * 0.003,
+                    20.0 + (i / 1000) as f64 * 0.004,
+                    (i % 7) as f64 * 0.1,
+                ),
                 intensity: (i % 65535) as u16,
                 gps_time: i as f64 * 1e-6,
                 label: (i % 40) as u16,
@@ -377,7 +445,14 @@ mod tests {
             })
             .collect();
         for (name, laz) in [("a.las", false), ("a.laz", true)] {
-            let mut w: Box<dyn PointSink> = Box::new(if laz { LasWriter::create_laz(&dir.join(name), &h) } else { LasWriter::create(&dir.join(name), &h) }.unwrap());
+            let mut w: Box<dyn PointSink> = Box::new(
+                if laz {
+                    LasWriter::create_laz(&dir.join(name), &h)
+                } else {
+                    LasWriter::create(&dir.join(name), &h)
+                }
+                .unwrap(),
+            );
             for c in pts.chunks(70_000) {
                 w.write(c).unwrap();
             }
@@ -393,7 +468,10 @@ mod tests {
         let b = read("a.laz");
         assert_eq!(a.len(), pts.len());
         assert_eq!(a, b);
-        assert!(std::fs::metadata(dir.join("a.laz")).unwrap().len() < std::fs::metadata(dir.join("a.las")).unwrap().len() / 2);
+        assert!(
+            std::fs::metadata(dir.join("a.laz")).unwrap().len()
+                < std::fs::metadata(dir.join("a.las")).unwrap().len() / 2
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 

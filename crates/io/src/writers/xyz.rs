@@ -19,7 +19,11 @@ impl XyzWriter {
     pub fn create(path: &Path) -> Result<Self, IoError> {
         let mut file = AtomicFile::create(path)?;
         file.write_all(HEADER.as_bytes())?;
-        Ok(XyzWriter { file, count: 0, buf: String::with_capacity(1 << 20) })
+        Ok(XyzWriter {
+            file,
+            count: 0,
+            buf: String::with_capacity(1 << 20),
+        })
     }
 }
 
@@ -30,7 +34,15 @@ impl PointSink for XyzWriter {
             let _ = writeln!(
                 self.buf,
                 "{:.5} {:.5} {:.5} {} {} {} {} {} {}",
-                p.position.x, p.position.y, p.position.z, p.intensity, p.label, p.instance, p.classes[0], p.classes[1], p.classes[2]
+                p.position.x,
+                p.position.y,
+                p.position.z,
+                p.intensity,
+                p.label,
+                p.instance,
+                p.classes[0],
+                p.classes[1],
+                p.classes[2]
             );
         }
         self.count += points.len() as u64;
