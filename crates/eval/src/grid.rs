@@ -123,29 +123,9 @@ impl<'a> Grid<'a> {
 /// visiting their points, so dense regions (near the scanner) stay cheap.
 pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
     use rayon::prelude::*;
-    let cell = r / 2.0;
-    let key = |p: &[f32; 3]| {
-        (
-            (p[0] / cell).floor() as i32,
-            (p[1] / cell).floor() as i32,
-            (p[2] / cell).floor() as i32,
-        )
-    };
-    let mut order: Vec<u32> = (0..pts.len() as u32).collect();
-    order.par_sort_unstable_by_key(|&i| (key(&pts[i as usize]), i));
-    let mut cells: FxHashMap<(i32, i32, i32), (u32, u32)> = FxHashMap::default();
-    let mut keys = vec![];
-    let mut i = 0;
-    while i < order.len() {
-        let k = key(&pts[order[i] as usize]);
-        let mut j = i + 1;
-        while j < order.len() && key(&pts[order[j] as usize]) == k {
-            j += 1;
-        }
-        cells.insert(k, (i as u32, (j - i) as u32));
-        keys.push(k);
-        i = j;
-    }
+    let g = Grid::new(pts, r / 2.0);
+    let (cell, order, cells) = (g.cell, &g.order, &g.cells);
+    let keys: Vec<(i32, i32, i32)> = cells.keys().copied().collect();
     let r2 = r * r;
     let results: Vec<Vec<(u32, u32)>> = keys
         .par_iter()

@@ -18,13 +18,8 @@ pub struct Writer {
 /// A real in STEP syntax.
 pub fn r(v: f64) -> String {
     let v = if v.abs() < 1e-12 { 0.0 } else { v };
-    let s = format!("{v:.6}");
-    let s = s.trim_end_matches('0');
-    if s.ends_with('.') {
-        s.to_string()
-    } else {
-        s.to_string()
-    }
+    // Fixed six decimals, trailing zeros dropped; a bare "1." stays a valid STEP real.
+    format!("{v:.6}").trim_end_matches('0').to_string()
 }
 
 /// A STEP string.
