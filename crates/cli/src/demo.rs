@@ -74,6 +74,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
         taxonomy: taxonomy::Taxonomy::default_taxonomy(),
         label_level: 2,
         split_level: None,
+        max_returns: 1,
+        materials: sim::MaterialTable::default_table(),
+        round_surfaces: true,
     };
     let s = execute(&plan, &model)?;
     print_summary(&s);

@@ -7,6 +7,7 @@ mod demo;
 mod eval;
 mod generate;
 mod inspect;
+mod materials;
 mod scan;
 mod scanners;
 mod survey;
@@ -45,6 +46,8 @@ enum Cmd {
     Convert(convert::ConvertArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
+    /// Surface materials (reflectance, specular, transmission): the table and a model's assignment.
+    Materials(materials::MaterialsArgs),
 }
 
 fn main() -> ExitCode {
@@ -75,6 +78,7 @@ fn main() -> ExitCode {
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),
+        Cmd::Materials(a) => materials::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

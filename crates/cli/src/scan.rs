@@ -85,6 +85,15 @@ pub struct ScanArgs {
     /// Also write one cloud per class of this level (1, 2 or 3) into DIR/classes_l<N>/.
     #[arg(long)]
     pub split_level: Option<u8>,
+    /// Surface material table (TOML; see `bim2scan materials --print-default`).
+    #[arg(long)]
+    pub materials: Option<PathBuf>,
+    /// Returns recorded per pulse (pulsed scanners; default: the scanner file's max_returns).
+    #[arg(long)]
+    pub max_returns: Option<u32>,
+    /// Scan the flat facets of curved elements instead of their smooth (round) surfaces.
+    #[arg(long)]
+    pub flat_surfaces: bool,
 }
 
 /// Loads the taxonomy named on the command line or in a survey, or the built-in one.
@@ -221,6 +230,16 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         .or(sf.taxonomy.clone().map(PathBuf::from));
     let taxonomy = load_taxonomy(tax_path.as_deref())?;
     let label_level = a.label_level.or(sf.label_level).unwrap_or(2);
+    let materials = crate::materials::load_table(
+        a.materials
+            .clone()
+            .or(sf.materials.clone().map(PathBuf::from))
+            .as_deref(),
+    )?;
+    let max_returns = a.max_returns.or(sf.max_returns).unwrap_or(spec.max_returns);
+    if !(1..=15).contains(&max_returns) {
+        bail!("--max-returns must be 1 to 15, got {max_returns}");
+    }
     let split_level = a.split_level.or(sf.split_level);
     for (n, v) in [
         ("label level", Some(label_level)),
@@ -233,6 +252,9 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        materials,
+        max_returns,
+        round_surfaces: !(a.flat_surfaces || sf.flat_surfaces.unwrap_or(false)),
         taxonomy,
         label_level,
         split_level,
@@ -422,6 +444,21 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut cfg = sim::ScanConfig::new(p.spec.clone(), grid.clone(), p.seed);
     cfg.ideal = p.ideal;
     cfg.subrays = p.subrays;
+    cfg.max_returns = p.max_returns;
+    cfg.round_surfaces = p.round_surfaces;
+    cfg.materials = p.materials.materials.clone();
+    cfg.element_material = crate::materials::assign(model, &labelling, &p.taxonomy, &p.materials);
+    let mut material_use: BTreeMap<&str, usize> = BTreeMap::new();
+    for &m in &cfg.element_material {
+        *material_use
+            .entry(cfg.materials[m as usize].name.as_str())
+            .or_default() += 1;
+    }
+    realism_json["materials"] =
+        json!({"table": cfg.materials, "elements_per_material": material_use});
+    realism_json["round_surfaces"] =
+        json!({"enabled": p.round_surfaces, "curved_triangles": scene.curved_triangle_count()});
+    realism_json["max_returns"] = json!(p.max_returns);
     let cancel = install_ctrlc();
     let ext = p.format.extension();
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
@@ -473,10 +510,10 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         );
         pb.set_prefix(s.name.clone());
         let mut merr: Option<io::IoError> = None;
-        // Registration error of this scan (pose noise), applied to its points: σ 2 mm, 0.005° tilt, 0.01° heading.
+        // Registration error of this scan (pose noise), applied to its points: σ 3 mm, 0.005° tilt, 0.01° heading.
         let reg = if p.realism == Realism::Full {
             let mut r = geom::Rng::new(geom::mix64(p.seed ^ 0x4E6_1571 ^ s.index as u64));
-            let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * 0.002;
+            let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * 0.003;
             let (ax, ay, az) = (
                 (r.normal() * 0.005).to_radians(),
                 (r.normal() * 0.005).to_radians(),

@@ -83,6 +83,12 @@ pub struct SurveyFile {
     pub label_level: Option<u8>,
     /// Also write one cloud per class of this level (1-3).
     pub split_level: Option<u8>,
+    /// Surface material table (relative to the survey file); default: the built-in one.
+    pub materials: Option<String>,
+    /// Returns per pulse (pulsed scanners).
+    pub max_returns: Option<u32>,
+    /// Scan flat facets instead of the smooth surfaces of curved elements.
+    pub flat_surfaces: Option<bool>,
     /// Scanner settings.
     #[serde(default)]
     pub scanner: ScannerSection,
@@ -121,6 +127,9 @@ impl SurveyFile {
         }
         if let Some(t) = &s.taxonomy {
             s.taxonomy = Some(rel(t));
+        }
+        if let Some(t) = &s.materials {
+            s.materials = Some(rel(t));
         }
         Ok(s)
     }
@@ -172,6 +181,12 @@ pub struct Plan {
     pub label_level: u8,
     /// Per-class split outputs at this level.
     pub split_level: Option<u8>,
+    /// Surface materials.
+    pub materials: sim::MaterialTable,
+    /// Returns per pulse.
+    pub max_returns: u32,
+    /// Intersect smooth surfaces of curved elements.
+    pub round_surfaces: bool,
 }
 
 /// Parses `X,Y,Z[,HEADING]`.

@@ -294,5 +294,12 @@ print(json.dumps({"n": int(len(p)), "median_sample": float(np.median(counts / (n
         medians[0] < medians[1] && medians[1] < medians[2],
         "{medians:?}"
     );
+    // The reference study measured a 5–15 mm median distance of real scans to the as-planned
+    // model; `full` realism lands there (flatness, placement, sag, registration, noise).
+    assert!(
+        (0.004..0.016).contains(&medians[2]),
+        "full realism median distance {} m",
+        medians[2]
+    );
     let _ = Path::new("");
 }

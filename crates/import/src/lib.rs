@@ -169,6 +169,11 @@ pub struct Element {
     pub attributes: BTreeMap<String, String>,
     /// Geometry in world metres.
     pub mesh: Mesh,
+    /// The mesh tessellates curved surfaces (IFC swept circles: circle profiles, swept disks,
+    /// revolved areas, cylindrical/spherical/toroidal surfaces). The scene then intersects the
+    /// smooth surface through crease-angle corner normals instead of the flat facets, so pipes
+    /// come out round.
+    pub curved: bool,
 }
 
 /// A file that contributed to a model.

@@ -68,6 +68,29 @@ fn d_subrays() -> u32 {
 fn d_pulse_len() -> f64 {
     4.0
 }
+fn d_one() -> u32 {
+    1
+}
+fn d_grazing() -> f64 {
+    75.0
+}
+fn d_floor() -> f64 {
+    0.1
+}
+
+/// How the scanner turns the returned light into one range.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Ranging {
+    /// Phase-shift (FARO, Z+F): one range per pulse, the power-weighted mean of everything in
+    /// the footprint, so footprints straddling an edge give mixed pixels between foreground and
+    /// background ("comet tails").
+    #[default]
+    Phase,
+    /// Pulsed / waveform digitising (Leica, RIEGL, Trimble): echoes separate when farther apart
+    /// than half the pulse length; up to `max_returns` echoes per pulse.
+    Pulse,
+}
 
 /// A scanner description (the scanner file format; see `presets/*.toml`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -121,6 +144,19 @@ pub struct ScannerSpec {
     /// Pulse length (ns): returns closer than c·τ/2 merge into one (mixed pixels).
     #[serde(default = "d_pulse_len")]
     pub pulse_length_ns: f64,
+    /// Ranging principle (phase: mixed pixels; pulse: separate echoes).
+    #[serde(default)]
+    pub ranging: Ranging,
+    /// Returns recorded per pulse (pulse ranging only; 1 = first return).
+    #[serde(default = "d_one")]
+    pub max_returns: u32,
+    /// Incidence angle (degrees) above which returns drop out with a probability rising
+    /// quadratically to 1 at 90° (design/domain-notes.md §3.4).
+    #[serde(default = "d_grazing")]
+    pub grazing_dropout_start_deg: f64,
+    /// Noise floor as a share of `range_noise_m` (strong returns are never quieter).
+    #[serde(default = "d_floor")]
+    pub range_noise_floor: f64,
     /// Selectable pulse (measurement) rates.
     pub pulse_rates_hz: Vec<f64>,
     /// Pulse rate used when none is given.
@@ -238,6 +274,19 @@ impl ScannerSpec {
         if self.subrays == 0 {
             return Err("'subrays' must be at least 1".into());
         }
+        if self.max_returns == 0 || self.max_returns > 15 {
+            return Err(format!(
+                "'max_returns' must be 1 to 15 (LAS limit), got {}",
+                self.max_returns
+            ));
+        }
+        if !(self.grazing_dropout_start_deg >= 0.0 && self.grazing_dropout_start_deg <= 90.0) {
+            return Err(format!(
+                "'grazing_dropout_start_deg' must be within 0..=90, got {}",
+                self.grazing_dropout_start_deg
+            ));
+        }
+        nonneg(self.range_noise_floor, "range_noise_floor")?;
         if self.resolutions.is_empty() {
             return Err("at least one entry in 'resolutions' is needed".into());
         }
@@ -272,14 +321,55 @@ impl ScannerSpec {
     /// Lambertian received power P ∝ ρ·cos α / R² (design/domain-notes.md §3.1), floored at
     /// 10 % of σ_ref.
     pub fn range_sigma(&self, range: f64, rho: f64, cos_inc: f64, rate: f64) -> f64 {
-        let p_ref = self.range_noise_ref_reflectance
-            / (self.range_noise_ref_range_m * self.range_noise_ref_range_m);
         let p = rho.max(1e-3) * cos_inc.clamp(0.087, 1.0) / (range * range).max(1e-6);
+        self.range_sigma_power(p, rate)
+    }
+
+    /// Relative received power of the reference condition (ρ_ref / R_ref², normal incidence).
+    pub fn reference_power(&self) -> f64 {
+        self.range_noise_ref_reflectance
+            / (self.range_noise_ref_range_m * self.range_noise_ref_range_m)
+    }
+
+    /// Weakest detectable relative received power: a 90 % Lambertian target at normal
+    /// incidence is seen up to `max_range_m`, darker ones to R_max·√(ρ/0.9).
+    pub fn min_power(&self) -> f64 {
+        0.9 / (self.max_range_m * self.max_range_m)
+    }
+
+    /// Range noise σ (m) for relative received power `p` (ρ·BRDF/R², see
+    /// [`ScannerSpec::range_sigma`]) at pulse rate `rate`: σ_ref·√(P_ref/P)·√(rate/rate_ref),
+    /// floored at `range_noise_floor`·σ_ref.
+    pub fn range_sigma_power(&self, p: f64, rate: f64) -> f64 {
         let rate_ref = self
             .range_noise_ref_rate_hz
             .unwrap_or(self.default_pulse_rate_hz);
-        (self.range_noise_m * (p_ref / p).sqrt() * (rate / rate_ref).sqrt())
-            .max(0.1 * self.range_noise_m)
+        (self.range_noise_m
+            * (self.reference_power() / p.max(1e-12)).sqrt()
+            * (rate / rate_ref).sqrt())
+        .max(self.range_noise_floor * self.range_noise_m)
+    }
+
+    /// Footprint diameter (1/e, m) at `range`.
+    pub fn footprint_m(&self, range: f64) -> f64 {
+        self.beam_exit_diameter_m + self.beam_divergence_rad * range
+    }
+
+    /// Extra range spread on slanted surfaces, σ_geom = D(R)/4 · tan α (α clipped at 85°;
+    /// design/domain-notes.md §3.1).
+    pub fn footprint_sigma(&self, range: f64, cos_inc: f64) -> f64 {
+        let c = cos_inc.clamp(0.087, 1.0);
+        self.footprint_m(range) / 4.0 * (1.0 - c * c).sqrt() / c
+    }
+
+    /// Probability that a return at incidence angle `inc_deg` drops out.
+    pub fn grazing_dropout(&self, inc_deg: f64) -> f64 {
+        let a0 = self.grazing_dropout_start_deg;
+        if inc_deg <= a0 || a0 >= 90.0 {
+            0.0
+        } else {
+            (((inc_deg - a0) / (90.0 - a0)).min(1.0)).powi(2)
+        }
     }
 }
 

@@ -76,6 +76,9 @@ pub struct Triangles {
     pub tris: Vec<[Vec3; 3]>,
     /// Element of each triangle.
     pub element: Vec<u32>,
+    /// Corner normals of the triangles of curved elements (triangle index, normals), sorted by
+    /// triangle index; see [`geom::curved`].
+    pub curved: Vec<(u32, [Vec3; 3])>,
 }
 
 impl Triangles {
@@ -90,9 +93,20 @@ impl Triangles {
         let n = model.triangle_count();
         let mut tris = Vec::with_capacity(n);
         let mut element = Vec::with_capacity(n);
+        let mut curved = Vec::new();
         for (ei, e) in model.elements.iter().enumerate() {
+            let normals = if e.curved {
+                geom::curved::corner_normals(&e.mesh, CREASE_DEG)
+            } else {
+                vec![]
+            };
             for i in 0..e.mesh.triangle_count() {
                 let t = e.mesh.triangle(i);
+                if let Some(cn) = normals.get(i) {
+                    if geom::curved::is_curved(&t, cn) {
+                        curved.push((tris.len() as u32, cn.map(|v| v.as_vec3())));
+                    }
+                }
                 tris.push(t.map(|p| (p - origin).as_vec3()));
                 element.push(ei as u32);
             }
@@ -101,9 +115,13 @@ impl Triangles {
             origin,
             tris,
             element,
+            curved,
         }
     }
 }
+
+/// Crease angle (degrees) below which neighbouring facets of a curved element are smoothed.
+pub const CREASE_DEG: f64 = 45.0;
 
 /// A scene ready for ray casting.
 pub struct Scene {
@@ -116,6 +134,10 @@ pub struct Scene {
     leaf_prim: Vec<u32>,
     /// Element of each global triangle.
     prim_element: Vec<u32>,
+    /// Index into `curved_normals` per global triangle (`u32::MAX`: flat); empty when no
+    /// triangle is curved.
+    curved_index: Vec<u32>,
+    curved_normals: Vec<[Vec3; 3]>,
     stats: BuildStats,
 }
 
@@ -135,7 +157,18 @@ impl Scene {
         }
         let (nodes, order, stats) = bvh::build(&t.tris);
         let leaf_tris = order.iter().map(|&i| t.tris[i as usize]).collect();
+        let mut curved_index = vec![];
+        let mut curved_normals = Vec::with_capacity(t.curved.len());
+        if !t.curved.is_empty() {
+            curved_index = vec![u32::MAX; t.tris.len()];
+            for (i, n) in &t.curved {
+                curved_index[*i as usize] = curved_normals.len() as u32;
+                curved_normals.push(*n);
+            }
+        }
         Scene {
+            curved_index,
+            curved_normals,
             origin: t.origin,
             bounds,
             nodes,
@@ -172,6 +205,19 @@ impl Scene {
             + self.leaf_tris.len() * std::mem::size_of::<[Vec3; 3]>()
             + self.leaf_prim.len() * 4
             + self.prim_element.len() * 4
+            + self.curved_index.len() * 4
+            + self.curved_normals.len() * std::mem::size_of::<[Vec3; 3]>()
+    }
+
+    /// Corner normals of triangle `prim` when it belongs to a curved surface.
+    pub fn corner_normals(&self, prim: u32) -> Option<&[Vec3; 3]> {
+        let i = *self.curved_index.get(prim as usize)?;
+        self.curved_normals.get(i as usize)
+    }
+
+    /// Number of triangles on curved surfaces.
+    pub fn curved_triangle_count(&self) -> usize {
+        self.curved_normals.len()
     }
 
     /// Nearest hit plus the index of the reference that produced it (for [`Scene::reference_triangle`]).

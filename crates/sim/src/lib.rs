@@ -5,11 +5,18 @@
 //! draws its random numbers from `Rng::for_pulse(seed, station, pulse)`, and jobs are delivered
 //! in index order, so the output is byte-identical whatever the thread count.
 //!
-//! The pulse model: the footprint of the beam (exit diameter + divergence) is sampled by
-//! sub-rays; their hits are grouped along the range into echoes no closer than half a pulse
-//! length; the first echo carrying enough energy is the return (a first-return scanner), its
-//! range the energy-weighted mean of its sub-rays (so footprints straddling edges give mixed
-//! pixels). Then range noise, the per-scan ranging bias and angular noise are applied.
+//! The pulse model (design/domain-notes.md §3): the footprint of the beam (exit diameter +
+//! divergence) is sampled by sub-rays; each sub-ray's received power follows the radar
+//! equation, P ∝ w·f(α)/R², with the BRDF f of the surface's [`SurfaceMaterial`]
+//! (Lambert + Phong lobe; transparent materials pass a share of the rays). A phase scanner
+//! returns one power-weighted mean range per pulse (footprints straddling an edge give mixed
+//! pixels); a pulsed scanner separates echoes farther apart than half the pulse length and
+//! records up to `max_returns` of them. Echoes weaker than the scanner's detection power (a
+//! 90 % target at maximum range) are lost — dark and specular surfaces drop out — and grazing
+//! returns drop out with a probability rising towards 90°. Then range noise (from the received
+//! power, plus the footprint spread on slanted surfaces), the per-scan ranging bias and
+//! angular noise are applied; intensity is the log of the received power. Curved elements are
+//! hit on their smooth surface ([`geom::curved`]), so pipes are round.
 //! With `ideal`, only the central ray is cast and nothing is perturbed.
 #![deny(missing_docs)]
 
@@ -17,6 +24,9 @@ use geom::{orthonormal_basis, DVec3, Rng, Vec3};
 use io::ScanPoint;
 use scanner::{BeamPattern, ScanGrid, ScannerSpec};
 use scene::Scene;
+
+pub mod materials;
+pub use materials::{MaterialTable, SurfaceMaterial};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -68,25 +78,41 @@ pub struct ScanConfig {
     pub ideal: bool,
     /// Sub-rays per pulse (1 = central ray).
     pub subrays: u32,
-    /// Reflectance assumed for every surface.
-    pub reflectance: f64,
+    /// Surface materials (index 0 is the fallback for elements without an entry).
+    pub materials: Vec<SurfaceMaterial>,
+    /// Material index per element.
+    pub element_material: Vec<u16>,
     /// Minimum share of the beam energy an echo needs to be detected.
     pub detection_threshold: f64,
+    /// Intersect the smooth surface of curved elements (round pipes) instead of their facets.
+    pub round_surfaces: bool,
+    /// Returns per pulse (pulse ranging only).
+    pub max_returns: u32,
 }
 
 impl ScanConfig {
-    /// A configuration with the scanner's defaults.
+    /// A configuration with the scanner's defaults; every surface a matte 50 % reflector.
     pub fn new(spec: ScannerSpec, grid: ScanGrid, seed: u64) -> Self {
         let subrays = spec.subrays;
+        let max_returns = spec.max_returns;
         ScanConfig {
             spec,
             grid,
             seed,
             ideal: false,
             subrays,
-            reflectance: 0.5,
+            materials: vec![SurfaceMaterial::lambert("default", 0.5)],
+            element_material: vec![],
             detection_threshold: 0.1,
+            round_surfaces: true,
+            max_returns,
         }
+    }
+
+    /// The material of element `e`.
+    pub fn material(&self, e: u32) -> &SurfaceMaterial {
+        let i = self.element_material.get(e as usize).copied().unwrap_or(0) as usize;
+        self.materials.get(i).unwrap_or(&self.materials[0])
     }
 }
 
@@ -114,35 +140,60 @@ struct Pulser<'a> {
     bias: f64,
     time_offset: f64,
     window: f64,
+    p_min: f64,
+    p_max: f64,
 }
 
+/// One sub-ray's hit.
+#[derive(Clone, Copy)]
 struct SubHit {
+    /// Range along the central axis.
     t: f64,
+    /// Share of the beam energy.
     weight: f64,
+    /// Relative received power: weight · BRDF / R².
+    power: f64,
+    element: u32,
+    cos_inc: f64,
+}
+
+/// A detected echo before measurement errors.
+struct Echo {
+    range: f64,
+    power: f64,
     element: u32,
     cos_inc: f64,
 }
 
 impl Pulser<'_> {
-    /// Exact (f64) distance to the hit triangle's plane along `dir` from `o` (world).
-    fn refine(&self, r: u32, o: DVec3, dir: DVec3, t: f32) -> (f64, f64) {
+    /// Exact (f64) distance along `dir` from `o` (world) to the hit triangle's plane, or to
+    /// its smooth surface for curved elements; and the incidence cosine.
+    fn refine(&self, r: u32, prim: u32, o: DVec3, dir: DVec3, t: f32) -> (f64, f64) {
         let tri = self.scene.reference_triangle(r);
         let base = self.scene.origin();
-        let a = base + tri[0].as_dvec3();
-        let b = base + tri[1].as_dvec3();
-        let c = base + tri[2].as_dvec3();
-        let n = (b - a).cross(c - a);
+        let p = tri.map(|v| base + v.as_dvec3());
+        let n = (p[1] - p[0]).cross(p[2] - p[0]);
         let denom = n.dot(dir);
         let nl = n.length();
         let cos_inc = if nl > 0.0 { (denom / nl).abs() } else { 1.0 };
         let t = if denom != 0.0 {
-            n.dot(a - o) / denom
+            n.dot(p[0] - o) / denom
         } else {
             t as f64
         };
+        if self.cfg.round_surfaces {
+            if let Some(cn) = self.scene.corner_normals(prim) {
+                let cn = cn.map(|v| v.as_dvec3());
+                if let Some((tc, nc)) = geom::curved::intersect_phong(&p, &cn, o, dir, t) {
+                    return (tc, nc.dot(dir).abs());
+                }
+            }
+        }
         (t, cos_inc)
     }
 
+    /// First opaque hit along the ray; transparent surfaces (glass) let a share of the rays
+    /// through.
     fn cast(
         &self,
         o_world: DVec3,
@@ -150,29 +201,99 @@ impl Pulser<'_> {
         dir: DVec3,
         t_max: f32,
         hint: &mut Option<u32>,
+        rng: &mut Rng,
     ) -> Option<SubHit> {
-        let res = self
-            .scene
-            .cast_ref_hint(o_local, dir.as_vec3(), t_max, *hint);
-        *hint = res.map(|r| r.1);
-        let (hit, r) = res?;
-        let (t, cos_inc) = self.refine(r, o_world, dir, hit.t);
-        Some(SubHit {
-            t,
-            weight: 1.0,
-            element: hit.element,
-            cos_inc,
-        })
+        let mut start = 0.0f64;
+        for layer in 0..8 {
+            let (o, ol) = if layer == 0 {
+                (o_world, o_local)
+            } else {
+                let o = o_world + dir * start;
+                (o, self.scene.to_local(o))
+            };
+            let lim = t_max - start as f32;
+            if lim <= 0.0 {
+                return None;
+            }
+            let res = if layer == 0 {
+                let res = self.scene.cast_ref_hint(ol, dir.as_vec3(), lim, *hint);
+                *hint = res.map(|r| r.1);
+                res
+            } else {
+                self.scene.cast_ref(ol, dir.as_vec3(), lim)
+            };
+            let (hit, r) = res?;
+            let (t, cos_inc) = self.refine(r, hit.prim, o, dir, hit.t);
+            let m = self.cfg.material(hit.element);
+            if !self.cfg.ideal && m.transmission > 0.0 && rng.uniform() < m.transmission {
+                start += t.max(0.0) + 1e-4;
+                continue;
+            }
+            let range = start + t;
+            return Some(SubHit {
+                t: range,
+                weight: 1.0,
+                power: m.brdf(cos_inc) / (range * range).max(1e-6),
+                element: hit.element,
+                cos_inc,
+            });
+        }
+        None
     }
 
+    /// Groups sub-ray hits into echoes as the scanner's ranging principle does.
+    fn echoes(&self, hits: &mut [SubHit], out: &mut Vec<Echo>) {
+        let cfg = self.cfg;
+        hits.sort_by(|a, b| a.t.total_cmp(&b.t));
+        let group = |g: &[SubHit], out: &mut Vec<Echo>| {
+            let w: f64 = g.iter().map(|h| h.weight).sum();
+            let p: f64 = g.iter().map(|h| h.power).sum();
+            if w < cfg.detection_threshold || p < self.p_min || p <= 0.0 {
+                return false;
+            }
+            let range = g.iter().map(|h| h.power * h.t).sum::<f64>() / p;
+            let best = g
+                .iter()
+                .max_by(|a, b| a.power.total_cmp(&b.power))
+                .expect("non-empty echo");
+            out.push(Echo {
+                range,
+                power: p,
+                element: best.element,
+                cos_inc: best.cos_inc,
+            });
+            true
+        };
+        match cfg.spec.ranging {
+            scanner::Ranging::Phase => {
+                group(hits, out);
+            }
+            scanner::Ranging::Pulse => {
+                let mut i = 0;
+                while i < hits.len() && (out.len() as u32) < cfg.max_returns.max(1) {
+                    let start = hits[i].t;
+                    let mut j = i;
+                    while j < hits.len() && hits[j].t - start <= self.window {
+                        j += 1;
+                    }
+                    group(&hits[i..j], out);
+                    i = j;
+                }
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn pulse(
         &self,
         line: u32,
         sample: u32,
         rays: &mut u64,
         hits: &mut Vec<SubHit>,
+        echoes: &mut Vec<Echo>,
         hints: &mut [Option<u32>],
-    ) -> Option<ScanPoint> {
+        out: &mut Vec<ScanPoint>,
+    ) {
         let cfg = self.cfg;
         let spec = &cfg.spec;
         let g = &cfg.grid;
@@ -186,10 +307,21 @@ impl Pulser<'_> {
             self.station.index,
             line as u64 * g.samples as u64 + sample as u64,
         );
-        let (range, elem, cos_inc) = if cfg.ideal || cfg.subrays <= 1 {
+        echoes.clear();
+        if cfg.ideal || cfg.subrays <= 1 {
             *rays += 1;
-            let h = self.cast(pos, self.origin_local, dir, t_max, &mut hints[0])?;
-            (h.t, h.element, h.cos_inc)
+            let Some(h) = self.cast(pos, self.origin_local, dir, t_max, &mut hints[0], &mut rng)
+            else {
+                return;
+            };
+            if cfg.ideal || h.power >= self.p_min {
+                echoes.push(Echo {
+                    range: h.t,
+                    power: h.power,
+                    element: h.element,
+                    cos_inc: h.cos_inc,
+                });
+            }
         } else {
             let (u, v) = orthonormal_basis(dir);
             let half_div = spec.beam_divergence_rad / 2.0;
@@ -200,83 +332,69 @@ impl Pulser<'_> {
                 let d = (dir + off * half_div).normalize();
                 let o = pos + off * exit_r;
                 *rays += 1;
-                if let Some(mut h) = self.cast(o, self.scene.to_local(o), d, t_max, hint) {
+                if let Some(mut h) = self.cast(o, self.scene.to_local(o), d, t_max, hint, &mut rng)
+                {
                     h.weight = s.weight;
+                    h.power *= s.weight;
                     // Range along the central axis.
                     h.t *= d.dot(dir);
                     hits.push(h);
                 }
             }
             if hits.is_empty() {
-                return None;
+                return;
             }
-            hits.sort_by(|a, b| a.t.total_cmp(&b.t));
-            // First echo with enough energy.
-            let mut i = 0;
-            let mut found = None;
-            while i < hits.len() {
-                let start = hits[i].t;
-                let mut j = i;
-                let (mut e, mut et) = (0.0, 0.0);
-                let mut best = i;
-                while j < hits.len() && hits[j].t - start <= self.window {
-                    e += hits[j].weight;
-                    et += hits[j].weight * hits[j].t;
-                    if hits[j].weight > hits[best].weight {
-                        best = j;
-                    }
-                    j += 1;
-                }
-                if e >= cfg.detection_threshold {
-                    found = Some((et / e, hits[best].element, hits[best].cos_inc));
-                    break;
-                }
-                i = j;
-            }
-            found?
-        };
-        let rho = cfg.reflectance;
-        let max_range = if cfg.ideal {
-            spec.max_range_m
-        } else {
-            spec.max_range_m * (rho / 0.9).sqrt()
-        };
-        if range < spec.min_range_m || range > max_range {
-            return None;
+            self.echoes(hits, echoes);
         }
-        let (measured, mdir) = if cfg.ideal {
-            (range, dir)
-        } else {
-            let sigma = spec.range_sigma(range, rho, cos_inc, g.pulse_rate_hz);
-            let r = range + self.bias + sigma * rng.normal();
-            let sa = spec.angular_accuracy_rad;
-            let d = ScanGrid::direction_from_angles(
-                head + sa * rng.normal(),
-                mirror + sa * rng.normal(),
-            );
-            (r, d)
-        };
-        let p = (rho * cos_inc / (range * range)).max(1e-12);
-        let (p_min, p_max) = (0.02 / (150.0f64 * 150.0), 1.0 / (0.6f64 * 0.6));
-        let intensity = ((p / p_min).log10() / (p_max / p_min).log10()).clamp(0.0, 1.0) * 65535.0;
-        let elevation = mirror.sin().asin().to_degrees();
-        let ei = elem as usize;
-        Some(ScanPoint {
-            position: pos + mdir * measured,
-            intensity: intensity.round() as u16,
-            gps_time: self.time_offset + g.pulse_time(line, sample),
-            label: self.labels.label.get(ei).copied().unwrap_or(0),
-            instance: self.labels.instance.get(ei).copied().unwrap_or(0),
-            classes: self.labels.classes.get(ei).copied().unwrap_or([0; 3]),
-            range: measured as f32,
-            incidence_deg: cos_inc.clamp(0.0, 1.0).acos().to_degrees() as f32,
-            elevation_deg: elevation as f32,
-            scan: self.station.index.min(u16::MAX as u32) as u16,
-            line,
-            sample,
-            return_number: 1,
-            returns: 1,
-        })
+        if !cfg.ideal {
+            // Grazing-incidence dropouts.
+            echoes.retain(|e| {
+                let inc = e.cos_inc.clamp(0.0, 1.0).acos().to_degrees();
+                let p = spec.grazing_dropout(inc);
+                !(p > 0.0 && rng.uniform() < p)
+            });
+        }
+        echoes.retain(|e| e.range >= spec.min_range_m && e.range <= spec.max_range_m);
+        let n = echoes.len() as u8;
+        for (k, e) in echoes.iter().enumerate() {
+            let range = e.range;
+            let (measured, mdir) = if cfg.ideal {
+                (range, dir)
+            } else {
+                let sr = spec.range_sigma_power(e.power, g.pulse_rate_hz);
+                let sg = spec.footprint_sigma(range, e.cos_inc);
+                let sigma = (sr * sr + sg * sg).sqrt();
+                let r = range + self.bias + sigma * rng.normal();
+                let sa = spec.angular_accuracy_rad;
+                let d = ScanGrid::direction_from_angles(
+                    head + sa * rng.normal(),
+                    mirror + sa * rng.normal(),
+                );
+                (r, d)
+            };
+            let p = e.power.max(1e-15);
+            let intensity = ((p / self.p_min).log10() / (self.p_max / self.p_min).log10())
+                .clamp(0.0, 1.0)
+                * 65535.0;
+            let elevation = mirror.sin().asin().to_degrees();
+            let ei = e.element as usize;
+            out.push(ScanPoint {
+                position: pos + mdir * measured,
+                intensity: intensity.round() as u16,
+                gps_time: self.time_offset + g.pulse_time(line, sample),
+                label: self.labels.label.get(ei).copied().unwrap_or(0),
+                instance: self.labels.instance.get(ei).copied().unwrap_or(0),
+                classes: self.labels.classes.get(ei).copied().unwrap_or([0; 3]),
+                range: measured as f32,
+                incidence_deg: e.cos_inc.clamp(0.0, 1.0).acos().to_degrees() as f32,
+                elevation_deg: elevation as f32,
+                scan: self.station.index.min(u16::MAX as u32) as u16,
+                line,
+                sample,
+                return_number: k as u8 + 1,
+                returns: n,
+            });
+        }
     }
 }
 
@@ -314,6 +432,8 @@ pub fn scan_station(
         bias,
         time_offset,
         window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
+        p_min: cfg.spec.min_power(),
+        p_max: 1.0 / cfg.spec.min_range_m.max(0.1).powi(2),
     };
     let lines_per_job = (32_768 / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
@@ -346,6 +466,7 @@ pub fn scan_station(
                     let mut out = Vec::new();
                     let mut rays = 0u64;
                     let mut hits = Vec::with_capacity(64);
+                    let mut echoes = Vec::with_capacity(4);
                     let mut hints = vec![None; p.beam.rays.len()];
                     let l0 = job * lines_per_job;
                     let l1 = (l0 + lines_per_job).min(g.lines);
@@ -354,9 +475,15 @@ pub fn scan_station(
                             break;
                         }
                         for s in 0..g.samples {
-                            if let Some(pt) = p.pulse(line, s, &mut rays, &mut hits, &mut hints) {
-                                out.push(pt);
-                            }
+                            p.pulse(
+                                line,
+                                s,
+                                &mut rays,
+                                &mut hits,
+                                &mut echoes,
+                                &mut hints,
+                                &mut out,
+                            );
                         }
                     }
                     progress(((l1 - l0) * g.samples) as u64);
@@ -395,3 +522,6 @@ pub fn scan_station(
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod realism_tests;

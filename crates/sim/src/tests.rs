@@ -200,9 +200,12 @@ fn range_noise_matches_the_model() {
     assert!(near.len() > 500);
     let mean = near.iter().sum::<f64>() / near.len() as f64;
     let sd = (near.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / near.len() as f64).sqrt();
-    let expect = cfg
-        .spec
-        .range_sigma(10.0, cfg.reflectance, 1.0, cfg.grid.pulse_rate_hz);
+    let expect = cfg.spec.range_sigma(
+        10.0,
+        cfg.materials[0].reflectance,
+        1.0,
+        cfg.grid.pulse_rate_hz,
+    );
     assert!((sd / expect - 1.0).abs() < 0.2, "σ {sd} vs model {expect}");
     assert!(mean.abs() < 3.0 * expect);
 }

@@ -20,6 +20,12 @@ pub struct AsBuiltReport {
     pub clutter: usize,
     /// RMS translation of moved elements (m).
     pub rms_translation_m: f64,
+    /// Slabs shifted and tilted.
+    pub slabs_tilted: usize,
+    /// Pipes given sag between supports.
+    pub pipes_sagged: usize,
+    /// Largest sag applied (m).
+    pub max_sag_m: f64,
 }
 
 /// Deviation magnitudes.
@@ -35,18 +41,65 @@ pub struct AsBuiltParams {
     pub remove_secondary_share: f64,
     /// Clutter objects per 100 m² of floor.
     pub clutter_per_100m2: f64,
+    /// σ of the slab surface height (flatness waviness, DIN 18202 allows ±8–12 mm over
+    /// 4–10 m; plus a level offset of half this; m).
+    pub slab_sigma_m: f64,
+    /// σ of the tilt of slabs (degrees).
+    pub slab_tilt_deg: f64,
+    /// Support spacing of horizontal pipes (m); they sag between supports.
+    pub pipe_support_span_m: f64,
+    /// Mid-span sag as a share of the span (1/1000 → 6 mm on 6 m), scaled by U(0.5, 1.5) per pipe.
+    pub pipe_sag_ratio: f64,
 }
 
 impl Default for AsBuiltParams {
     fn default() -> Self {
         AsBuiltParams {
-            small_items_sigma_m: 0.015,
-            other_sigma_m: 0.005,
+            small_items_sigma_m: 0.02,
+            other_sigma_m: 0.01,
             small_items_rotation_deg: 0.5,
             remove_secondary_share: 0.1,
             clutter_per_100m2: 1.0,
+            slab_sigma_m: 0.01,
+            slab_tilt_deg: 0.03,
+            pipe_support_span_m: 6.0,
+            pipe_sag_ratio: 0.001,
         }
     }
+}
+
+/// Principal axis (unit) and extent along it of a mesh's vertices.
+fn principal_axis(m: &Mesh) -> (DVec3, DVec3, f64) {
+    let n = m.positions.len().max(1) as f64;
+    let c = m.positions.iter().fold(DVec3::ZERO, |a, p| a + *p) / n;
+    let mut cov = geom::DMat3::ZERO;
+    for p in &m.positions {
+        let d = *p - c;
+        cov += geom::DMat3::from_cols(d * d.x, d * d.y, d * d.z);
+    }
+    let b = m.bounds().extent();
+    let mut v = if b.x >= b.y && b.x >= b.z {
+        DVec3::X
+    } else if b.y >= b.z {
+        DVec3::Y
+    } else {
+        DVec3::Z
+    };
+    for _ in 0..50 {
+        let w = cov * v;
+        if w.length() < 1e-300 {
+            break;
+        }
+        v = w.normalize();
+    }
+    let (lo, hi) = m
+        .positions
+        .iter()
+        .map(|p| (*p - c).dot(v))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+            (a.min(t), b.max(t))
+        });
+    (c + v * lo, v, hi - lo)
 }
 
 fn rotate_about(m: &mut Mesh, c: DVec3, axis: DVec3, angle: f64) {
@@ -109,6 +162,63 @@ pub fn as_built(
             p.other_sigma_m
         };
         let mut e2 = e.clone();
+        if l2 == "slab" && (p.slab_sigma_m > 0.0 || p.slab_tilt_deg > 0.0) {
+            // Level offset, tilt, and flatness: a smooth random height field (six plane waves
+            // of 2–12 m wavelength, σ = slab_sigma_m) on a mesh refined to ≈1 m.
+            let c = e.mesh.bounds().center();
+            let dz = rng.normal() * p.slab_sigma_m * 0.5;
+            let (tx, ty) = (
+                (rng.normal() * p.slab_tilt_deg).to_radians(),
+                (rng.normal() * p.slab_tilt_deg).to_radians(),
+            );
+            let waves: Vec<(f64, f64, f64)> = (0..6)
+                .map(|_| {
+                    let ang = rng.uniform() * std::f64::consts::TAU;
+                    let k = std::f64::consts::TAU / (2.0 + 10.0 * rng.uniform());
+                    (
+                        k * ang.cos(),
+                        k * ang.sin(),
+                        rng.uniform() * std::f64::consts::TAU,
+                    )
+                })
+                .collect();
+            let amp = p.slab_sigma_m * (2.0f64 / waves.len() as f64).sqrt();
+            let max_len = (e.mesh.area() / 200_000.0).sqrt().max(1.0);
+            e2.mesh = geom::curved::slice(&e2.mesh, None, DVec3::X, max_len);
+            e2.mesh = geom::curved::slice(&e2.mesh, None, DVec3::Y, max_len);
+            e2.mesh.transform(|q| {
+                let d = q - c;
+                let h: f64 = waves
+                    .iter()
+                    .map(|(kx, ky, ph)| (kx * q.x + ky * q.y + ph).cos())
+                    .sum::<f64>()
+                    * amp;
+                q + DVec3::Z * (dz + d.x * tx.tan() + d.y * ty.tan() + h)
+            });
+            rep.slabs_tilted += 1;
+            out.elements.push(e2);
+            kept.push(i);
+            continue;
+        }
+        if l2 == "pipe" && p.pipe_sag_ratio > 0.0 && p.pipe_support_span_m > 0.0 {
+            let (start, axis, len) = principal_axis(&e.mesh);
+            let span = p.pipe_support_span_m;
+            if axis.z.abs() < 0.2 && len > 0.5 * span {
+                let sag = span * p.pipe_sag_ratio * (0.5 + rng.uniform());
+                let phase = rng.uniform() * span;
+                let normals = e
+                    .curved
+                    .then(|| geom::curved::corner_normals(&e.mesh, 45.0));
+                e2.mesh = geom::curved::slice(&e.mesh, normals.as_deref(), axis, span / 8.0);
+                e2.mesh.transform(|q| {
+                    let s = (q - start).dot(axis) + phase;
+                    let w = (1.0 - (std::f64::consts::TAU * s / span).cos()) * 0.5;
+                    q - DVec3::Z * (sag * w)
+                });
+                rep.pipes_sagged += 1;
+                rep.max_sag_m = rep.max_sag_m.max(sag);
+            }
+        }
         if sigma > 0.0 {
             let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * sigma;
             let b = e.mesh.bounds();
@@ -217,4 +327,22 @@ pub fn as_built(
         }
     }
     (out, kept, rep)
+}
+
+#[cfg(test)]
+mod refine_tests {
+    use super::*;
+    #[test]
+    fn principal_axis_of_a_pipe() {
+        let mut m = Mesh::default();
+        m.push_cylinder(
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(1.0, 8.0, 3.0),
+            0.1,
+            16,
+        );
+        let (start, axis, len) = principal_axis(&m);
+        assert!(axis.y.abs() > 0.999 && (len - 6.0).abs() < 1e-9);
+        assert!((start.y - if axis.y > 0.0 { 2.0 } else { 8.0 }).abs() < 1e-9);
+    }
 }

@@ -444,7 +444,12 @@ fn build_element(
         attributes.insert("tag".into(), s);
     }
     attributes.insert("step_id".into(), format!("#{id}"));
+    let curved = ent
+        .get(6)
+        .and_then(|r| r.as_entity_ref())
+        .is_some_and(|rep| has_curved_geometry(dec, rep));
     Ok(Element {
+        curved,
         name: attr_str(&ent, 2).unwrap_or_default(),
         label_source: class,
         source: src.to_string(),
@@ -453,6 +458,68 @@ fn build_element(
         attributes,
         mesh: m,
     })
+}
+
+/// Entities whose tessellation approximates a curved (circular) surface.
+const CURVED_ENTITIES: &[&str] = &[
+    "IFCCIRCLEPROFILEDEF",
+    "IFCCIRCLEHOLLOWPROFILEDEF",
+    "IFCELLIPSEPROFILEDEF",
+    "IFCSWEPTDISKSOLID",
+    "IFCSWEPTDISKSOLIDPOLYGONAL",
+    "IFCREVOLVEDAREASOLID",
+    "IFCREVOLVEDAREASOLIDTAPERED",
+    "IFCCYLINDRICALSURFACE",
+    "IFCSPHERICALSURFACE",
+    "IFCTOROIDALSURFACE",
+    "IFCRIGHTCIRCULARCYLINDER",
+    "IFCRIGHTCIRCULARCONE",
+    "IFCSPHERE",
+];
+
+/// True when the product representation `rep` uses a circular profile, a swept disk, a
+/// revolution or a quadric surface anywhere (bounded breadth-first walk over its references).
+fn has_curved_geometry(dec: &mut EntityDecoder, rep: u32) -> bool {
+    let mut queue = std::collections::VecDeque::from([rep]);
+    let mut seen = rustc_hash::FxHashSet::default();
+    while let Some(id) = queue.pop_front() {
+        if !seen.insert(id) {
+            continue;
+        }
+        if seen.len() > 2000 {
+            return false;
+        }
+        let Ok(e) = dec.decode_by_id(id) else {
+            continue;
+        };
+        let name = e.ifc_type.name().to_ascii_uppercase();
+        if CURVED_ENTITIES.contains(&name.as_str()) {
+            return true;
+        }
+        if matches!(
+            name.as_str(),
+            "IFCCARTESIANPOINT"
+                | "IFCDIRECTION"
+                | "IFCCARTESIANPOINTLIST3D"
+                | "IFCCARTESIANPOINTLIST2D"
+        ) {
+            continue;
+        }
+        fn refs(v: &AttributeValue, out: &mut Vec<u32>) {
+            match v {
+                AttributeValue::EntityRef(r) => out.push(*r),
+                AttributeValue::List(l) => l.iter().for_each(|x| refs(x, out)),
+                AttributeValue::Typed { value, .. } => refs(value, out),
+                _ => {}
+            }
+        }
+        let mut out = Vec::new();
+        for a in e.attributes.iter() {
+            refs(a, &mut out);
+        }
+        queue.extend(out);
+    }
+    false
 }
 
 fn material_names(dec: &mut EntityDecoder, id: u32, depth: u32) -> Vec<String> {

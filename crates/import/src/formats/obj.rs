@@ -252,6 +252,7 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             .map(|(m, _)| m.clone())
             .collect();
         elements.push(Element {
+            curved: false,
             label_source: main_mat.unwrap_or_else(|| g.name.clone()),
             source_id: g.name.clone(),
             name: g.name,
