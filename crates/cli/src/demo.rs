@@ -77,6 +77,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
         max_returns: 1,
         materials: sim::MaterialTable::default_table(),
         round_surfaces: true,
+        as_built: Default::default(),
+        registration: Default::default(),
     };
     let s = execute(&plan, &model)?;
     print_summary(&s);

@@ -252,6 +252,8 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        as_built: sf.as_built.clone().unwrap_or_default(),
+        registration: sf.registration.unwrap_or_default(),
         materials,
         max_returns,
         round_surfaces: !(a.flat_surfaces || sf.flat_surfaces.unwrap_or(false)),
@@ -385,18 +387,21 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut labelling = p.taxonomy.classify_level(model, p.label_level);
     let as_built_model;
     let mut realism_json = json!({"mode": p.realism});
+    if p.realism == Realism::Full {
+        realism_json["registration_params"] = json!(p.registration);
+    }
     let model = if p.realism == Realism::Full {
         let clear: Vec<geom::DVec3> = p.stations.iter().map(|s| s.position).collect();
         let (m2, kept, rep) = taxonomy::asbuilt::as_built(
             model,
             &labelling,
             &p.taxonomy,
-            &taxonomy::asbuilt::AsBuiltParams::default(),
+            &p.as_built,
             p.seed,
             &clear,
         );
         eprintln!("as-built deviation: {} elements moved (RMS {:.1} mm), {} removed, {} clutter objects added", rep.moved, rep.rms_translation_m * 1e3, rep.removed, rep.clutter);
-        realism_json["as_built"] = json!({"report": rep, "params": taxonomy::asbuilt::AsBuiltParams::default(), "kept_elements": kept.len(), "model": "as_built.ply"});
+        realism_json["as_built"] = json!({"report": rep, "params": p.as_built, "kept_elements": kept.len(), "model": "as_built.ply"});
         as_built_model = m2;
         labelling = p.taxonomy.classify_level(&as_built_model, p.label_level);
         &as_built_model
@@ -510,14 +515,15 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         );
         pb.set_prefix(s.name.clone());
         let mut merr: Option<io::IoError> = None;
-        // Registration error of this scan (pose noise), applied to its points: σ 3 mm, 0.005° tilt, 0.01° heading.
+        // Registration error of this scan (pose noise), applied to its points.
         let reg = if p.realism == Realism::Full {
             let mut r = geom::Rng::new(geom::mix64(p.seed ^ 0x4E6_1571 ^ s.index as u64));
-            let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * 0.003;
+            let rp = &p.registration;
+            let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * rp.translation_sigma_m;
             let (ax, ay, az) = (
-                (r.normal() * 0.005).to_radians(),
-                (r.normal() * 0.005).to_radians(),
-                (r.normal() * 0.01).to_radians(),
+                (r.normal() * rp.tilt_sigma_deg).to_radians(),
+                (r.normal() * rp.tilt_sigma_deg).to_radians(),
+                (r.normal() * rp.heading_sigma_deg).to_radians(),
             );
             registration.push(json!({"scan": s.index, "translation_m": t.to_array(), "rotation_deg": [ax.to_degrees(), ay.to_degrees(), az.to_degrees()]}));
             Some((

@@ -89,6 +89,12 @@ pub struct SurveyFile {
     pub max_returns: Option<u32>,
     /// Scan flat facets instead of the smooth surfaces of curved elements.
     pub flat_surfaces: Option<bool>,
+    /// As-built deviation magnitudes used by `realism = "full"`.
+    #[serde(default)]
+    pub as_built: Option<taxonomy::asbuilt::AsBuiltParams>,
+    /// Registration error per scan used by `realism = "full"`.
+    #[serde(default)]
+    pub registration: Option<RegistrationParams>,
     /// Scanner settings.
     #[serde(default)]
     pub scanner: ScannerSection,
@@ -132,6 +138,28 @@ impl SurveyFile {
             s.materials = Some(rel(t));
         }
         Ok(s)
+    }
+}
+
+/// Registration (pose) error per scan: σ of the translation per axis and of the rotations.
+#[derive(Debug, Clone, Copy, Deserialize, serde::Serialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegistrationParams {
+    /// σ of the translation per axis (m); 1–3 mm target-based, 2–5 mm cloud-to-cloud.
+    pub translation_sigma_m: f64,
+    /// σ of the tilts about X and Y (degrees).
+    pub tilt_sigma_deg: f64,
+    /// σ of the heading (rotation about Z, degrees).
+    pub heading_sigma_deg: f64,
+}
+
+impl Default for RegistrationParams {
+    fn default() -> Self {
+        RegistrationParams {
+            translation_sigma_m: 0.003,
+            tilt_sigma_deg: 0.005,
+            heading_sigma_deg: 0.01,
+        }
     }
 }
 
@@ -187,6 +215,10 @@ pub struct Plan {
     pub max_returns: u32,
     /// Intersect smooth surfaces of curved elements.
     pub round_surfaces: bool,
+    /// As-built deviation (realism full).
+    pub as_built: taxonomy::asbuilt::AsBuiltParams,
+    /// Registration error (realism full).
+    pub registration: RegistrationParams,
 }
 
 /// Parses `X,Y,Z[,HEADING]`.
@@ -229,5 +261,31 @@ impl std::str::FromStr for Realism {
             "full" => Realism::Full,
             _ => bail!("realism must be none, scanner or full, got '{s}'"),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn realism_sections_parse_and_reject_typos() {
+        let s: SurveyFile = toml::from_str(
+            "realism = \"full\"\n[as_built]\nsmall_items_sigma_m = 0.05\n[registration]\ntranslation_sigma_m = 0.001\n",
+        )
+        .unwrap();
+        let ab = s.as_built.unwrap();
+        assert_eq!(ab.small_items_sigma_m, 0.05);
+        assert_eq!(
+            ab.slab_sigma_m,
+            taxonomy::asbuilt::AsBuiltParams::default().slab_sigma_m
+        );
+        let r = s.registration.unwrap();
+        assert_eq!(r.translation_sigma_m, 0.001);
+        assert_eq!(
+            r.heading_sigma_deg,
+            RegistrationParams::default().heading_sigma_deg
+        );
+        let e = toml::from_str::<SurveyFile>("[as_built]\nslab_sigma = 1.0\n").unwrap_err();
+        assert!(e.to_string().contains("slab_sigma"), "{e}");
     }
 }

@@ -28,8 +28,10 @@ pub struct AsBuiltReport {
     pub max_sag_m: f64,
 }
 
-/// Deviation magnitudes.
+/// Deviation magnitudes (the `[as_built]` section of a survey file; omitted keys keep their
+/// defaults).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct AsBuiltParams {
     /// σ of the translation of small-bore pipes, valves, fittings, instruments (m).
     pub small_items_sigma_m: f64,
