@@ -78,6 +78,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
         materials: sim::MaterialTable::default_table(),
         round_surfaces: true,
         as_built: Default::default(),
+        station_settings: vec![],
+        ground_snap: vec![],
         registration: Default::default(),
     };
     let s = execute(&plan, &model)?;

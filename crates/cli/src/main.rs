@@ -6,6 +6,7 @@ mod convert;
 mod demo;
 mod eval;
 mod generate;
+mod helios;
 mod inspect;
 mod materials;
 mod scan;

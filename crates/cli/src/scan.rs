@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// Arguments of `scan`.
-#[derive(clap::Args, Debug, Default)]
+#[derive(clap::Args, Debug, Default, Clone)]
 pub struct ScanArgs {
     /// Survey file (TOML). Command-line options override its values.
     pub survey: Option<PathBuf>,
@@ -94,6 +94,10 @@ pub struct ScanArgs {
     /// Scan the flat facets of curved elements instead of their smooth (round) surfaces.
     #[arg(long)]
     pub flat_surfaces: bool,
+    /// HELIOS++ asset search directory for XML surveys (repeatable; searched after the working
+    /// directory).
+    #[arg(long = "assets")]
+    pub assets: Vec<PathBuf>,
 }
 
 /// Loads the taxonomy named on the command line or in a survey, or the built-in one.
@@ -109,10 +113,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     let sf = match &a.survey {
         Some(p) => {
             if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) {
-                bail!(
-                    "{}: HELIOS++ XML surveys are not supported yet; use a bim2scan survey TOML",
-                    p.display()
-                );
+                return plan_helios(a, p);
             }
             SurveyFile::load(p)?
         }
@@ -140,6 +141,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
                         _ => Default::default(),
                     },
                 },
+                transform: None,
             });
         }
     } else {
@@ -151,6 +153,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
                     scale: a.scale.unwrap_or(1.0),
                     curve_quality: cli_cq.unwrap_or_default(),
                 },
+                transform: None,
             });
         }
     }
@@ -252,6 +255,8 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        station_settings: vec![],
+        ground_snap: vec![],
         as_built: sf.as_built.clone().unwrap_or_default(),
         registration: sf.registration.unwrap_or_default(),
         materials,
@@ -295,13 +300,89 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     })
 }
 
+/// Builds the plan of a HELIOS++ survey: its scene parts, and one scan per active leg with
+/// the leg's scanner settings. Command-line options override as for TOML surveys.
+fn plan_helios(a: &ScanArgs, path: &Path) -> Result<Plan> {
+    let hs = crate::helios::read(path, &a.assets)?;
+    for w in &hs.warnings {
+        eprintln!("helios: {w}");
+    }
+    // Reuse the TOML path for everything not in the XML (format, realism, taxonomy …): plan with
+    // a placeholder model and position, then replace models and stations.
+    let mut b = ScanArgs {
+        survey: None,
+        models: vec![hs.parts[0].path.clone()],
+        positions: vec!["0,0,0".into()],
+        ..a.clone()
+    };
+    if b.out.is_none() {
+        b.out = Some(PathBuf::from("output").join(&hs.name));
+    }
+    let mut p = plan(&b)?;
+    p.models = hs
+        .parts
+        .iter()
+        .map(|part| ModelInput {
+            path: part.path.clone(),
+            opts: import::ImportOptions {
+                up: part.up,
+                scale: a.scale.unwrap_or(1.0),
+                curve_quality: a
+                    .curve_quality
+                    .as_deref()
+                    .map(str::parse)
+                    .transpose()
+                    .ok()
+                    .flatten()
+                    .unwrap_or_default(),
+            },
+            transform: Some(part.transform),
+        })
+        .collect();
+    p.stations = hs
+        .legs
+        .iter()
+        .enumerate()
+        .map(|(i, l)| sim::Station {
+            index: i as u32,
+            name: format!("leg{i:03}"),
+            position: l.position + geom::DVec3::Z * if l.on_ground { 0.0 } else { l.mount_z },
+            heading_deg: l.heading_deg,
+        })
+        .collect();
+    p.ground_snap = hs
+        .legs
+        .iter()
+        .map(|l| l.on_ground.then_some(l.mount_z))
+        .collect();
+    p.station_settings = hs
+        .legs
+        .iter()
+        .map(|l| (l.spec.clone(), l.timing.clone(), Some(l.hfov_deg)))
+        .collect();
+    p.spec = hs.legs[0].spec.clone();
+    p.timing = hs.legs[0].timing.clone();
+    p.hfov_deg = Some(hs.legs[0].hfov_deg);
+    p.pulse_rate_hz = None;
+    if a.subrays.is_none() {
+        p.subrays = p.spec.subrays;
+    }
+    p.max_returns = a.max_returns.unwrap_or(p.spec.max_returns);
+    Ok(p)
+}
+
 /// Runs `scan`.
 pub fn run(a: ScanArgs) -> Result<()> {
     let p = plan(&a)?;
     let t0 = Instant::now();
     let mut model = import::Model::default();
     for m in &p.models {
-        let part = import::load(&m.path, &m.opts)?;
+        let mut part = import::load(&m.path, &m.opts)?;
+        if let Some(t) = m.transform {
+            for e in &mut part.elements {
+                e.mesh.transform(|q| t.transform_point3(q));
+            }
+        }
         model.extend(part);
     }
     for w in model.warnings.iter().take(20) {
@@ -375,6 +456,14 @@ fn install_ctrlc() -> Arc<AtomicBool> {
 /// Runs a plan on a loaded model: scans every station and writes the outputs.
 pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let grid = scanner::ScanGrid::resolve_fov(&p.spec, &p.timing, p.pulse_rate_hz, p.hfov_deg)?;
+    // Per-station scanner settings (HELIOS++ legs), resolved before any work starts.
+    let mut leg_grids: Vec<(scanner::ScannerSpec, scanner::ScanGrid)> = Vec::new();
+    for (spec, timing, hfov) in &p.station_settings {
+        leg_grids.push((
+            spec.clone(),
+            scanner::ScanGrid::resolve_fov(spec, timing, None, *hfov)?,
+        ));
+    }
     let bounds = model.bounds();
     for s in &p.stations {
         if !bounds.contains(s.position) {
@@ -437,6 +526,40 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         tb.elapsed().as_secs_f64()
     );
     eprintln!("{}", crate::scanners::describe_grid(&p.spec, &grid));
+    // Scanners placed on the ground (HELIOS++ onGround): the first surface below them.
+    let mut stations = p.stations.clone();
+    for (s, snap) in stations.iter_mut().zip(&p.ground_snap) {
+        if let Some(h) = snap {
+            // Downwards from just above the given position; failing that, the lowest surface.
+            let b = scene.bounds();
+            let o = geom::DVec3::new(s.position.x, s.position.y, s.position.z + 0.5);
+            let down = scene
+                .cast_ref(
+                    scene.to_local(o),
+                    geom::Vec3::NEG_Z,
+                    (o.z - b.min.z + 1.0).max(0.0) as f32,
+                )
+                .map(|(h0, _)| o.z - h0.t as f64);
+            let ground = down.or_else(|| {
+                let u = geom::DVec3::new(s.position.x, s.position.y, b.min.z - 1.0);
+                scene
+                    .cast_ref(
+                        scene.to_local(u),
+                        geom::Vec3::Z,
+                        (b.max.z - u.z + 1.0) as f32,
+                    )
+                    .map(|(h0, _)| u.z + h0.t as f64)
+            });
+            match ground {
+                Some(g) => s.position.z = g + h,
+                None => eprintln!(
+                    "warning: {}: no ground below ({:.2}, {:.2}); kept z = {:.2}",
+                    s.name, s.position.x, s.position.y, s.position.z
+                ),
+            }
+        }
+    }
+    let stations = &stations;
     std::fs::create_dir_all(&p.out)
         .with_context(|| format!("cannot create output directory {}", p.out.display()))?;
     if p.realism == Realism::Full {
@@ -468,7 +591,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let ext = p.format.extension();
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut merged = if p.merged {
-        let first = p.stations[0].position;
+        let first = stations[0].position;
         Some(io::create_sink(
             p.format,
             &p.out.join(format!("merged.{ext}")),
@@ -493,7 +616,17 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut split_err: Option<io::IoError> = None;
     let mut time_offset = 0.0;
     let mut total = 0u64;
-    for s in &p.stations {
+    for (si, s) in stations.iter().enumerate() {
+        let (cfg, grid) = match leg_grids.get(si) {
+            Some((spec, g)) => {
+                let mut c = cfg.clone();
+                c.spec = spec.clone();
+                c.grid = g.clone();
+                (std::borrow::Cow::Owned(c), g)
+            }
+            None => (std::borrow::Cow::Borrowed(&cfg), &grid),
+        };
+        let cfg: &sim::ScanConfig = &cfg;
         let file = p.out.join(format!("scan_{:03}.{ext}", s.index));
         let mut sink = io::create_sink(
             p.format,
@@ -573,7 +706,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                                 p.format,
                                 &dir.join(format!("{name}.{ext}")),
                                 &io::SinkHeader {
-                                    offset: p.stations[0].position.round(),
+                                    offset: stations[0].position.round(),
                                     scale: 1e-5,
                                     source_id: 0,
                                     pose: None,
@@ -690,7 +823,8 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         "seed": p.seed,
         "ideal": p.ideal,
         "format": p.format,
-        "positions": p.stations,
+        "positions": stations,
+        "legs": leg_grids.iter().map(|(sp, g)| json!({"spec": sp, "grid": g})).collect::<Vec<_>>(),
         "scans": scan_json,
         "merged": merged_json,
         "taxonomy": p.taxonomy.source,

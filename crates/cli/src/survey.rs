@@ -170,6 +170,8 @@ pub struct ModelInput {
     pub path: PathBuf,
     /// Import options.
     pub opts: import::ImportOptions,
+    /// Extra file → world transform applied after import (HELIOS++ scene part filters).
+    pub transform: Option<geom::DMat4>,
 }
 
 /// A fully resolved survey.
@@ -215,6 +217,11 @@ pub struct Plan {
     pub max_returns: u32,
     /// Intersect smooth surfaces of curved elements.
     pub round_surfaces: bool,
+    /// Per-station scanner settings (HELIOS++ legs); empty: every station uses `spec`,
+    /// `timing`, `pulse_rate_hz` and `hfov_deg`.
+    pub station_settings: Vec<(scanner::ScannerSpec, scanner::Timing, Option<f64>)>,
+    /// Per station: `Some(h)` places the scanner `h` metres above the ground below it.
+    pub ground_snap: Vec<Option<f64>>,
     /// As-built deviation (realism full).
     pub as_built: taxonomy::asbuilt::AsBuiltParams,
     /// Registration error (realism full).
