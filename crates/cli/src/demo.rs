@@ -69,6 +69,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         out: scans.clone(),
         merged: false,
         subsample_voxel: None,
+        subsample_min_distance: None,
         realism: crate::survey::Realism::Scanner,
         stations,
         taxonomy: taxonomy::Taxonomy::default_taxonomy(),

@@ -73,6 +73,10 @@ pub struct ScanArgs {
     /// Voxel size (m) for uniform subsampling of the merged cloud (first point per voxel, in scan order).
     #[arg(long)]
     pub subsample_voxel: Option<f64>,
+    /// Minimum distance (m) between points of the merged cloud (Poisson-disk-like subsampling:
+    /// a point is kept when no kept point lies closer; in scan order).
+    #[arg(long)]
+    pub subsample_min_distance: Option<f64>,
     /// Output directory.
     #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
@@ -289,7 +293,16 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         out,
         merged: a.merged
             || sf.merged.unwrap_or(false)
-            || a.subsample_voxel.or(sf.subsample_voxel).is_some(),
+            || a.subsample_voxel.or(sf.subsample_voxel).is_some()
+            || a.subsample_min_distance
+                .or(sf.subsample_min_distance)
+                .is_some(),
+        subsample_min_distance: match a.subsample_min_distance.or(sf.subsample_min_distance) {
+            Some(v) if !(v > 0.0 && v.is_finite()) => {
+                bail!("--subsample-min-distance must be a positive distance in metres, got {v}")
+            }
+            v => v,
+        },
         subsample_voxel: match a.subsample_voxel.or(sf.subsample_voxel) {
             Some(v) if !(v > 0.0 && v.is_finite()) => {
                 bail!("--subsample-voxel must be a positive size in metres, got {v}")
@@ -369,6 +382,41 @@ fn plan_helios(a: &ScanArgs, path: &Path) -> Result<Plan> {
     }
     p.max_returns = a.max_returns.unwrap_or(p.spec.max_returns);
     Ok(p)
+}
+
+/// Minimum-distance subsampling: a hash grid of cell size d over the kept points.
+pub struct MinDistance {
+    d: f64,
+    cells: std::collections::HashMap<(i64, i64, i64), Vec<geom::DVec3>>,
+}
+
+impl MinDistance {
+    /// A filter keeping points at least `d` apart.
+    pub fn new(d: f64) -> Self {
+        MinDistance {
+            d,
+            cells: Default::default(),
+        }
+    }
+    /// Keeps `p` (returns true) when no kept point lies closer than `d`.
+    pub fn insert(&mut self, p: geom::DVec3) -> bool {
+        let c = (p / self.d).floor();
+        let (cx, cy, cz) = (c.x as i64, c.y as i64, c.z as i64);
+        let d2 = self.d * self.d;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = self.cells.get(&(cx + dx, cy + dy, cz + dz)) {
+                        if v.iter().any(|q| (*q - p).length_squared() < d2) {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        self.cells.entry((cx, cy, cz)).or_default().push(p);
+        true
+    }
 }
 
 /// Runs `scan`.
@@ -590,6 +638,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let cancel = install_ctrlc();
     let ext = p.format.extension();
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
+    let mut min_dist = p.subsample_min_distance.map(MinDistance::new);
     let mut merged = if p.merged {
         let first = stations[0].position;
         Some(io::create_sink(
@@ -728,9 +777,17 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 }
                 sink.write(pts)?;
                 if let Some(m) = merged.as_mut() {
-                    let r = match p.subsample_voxel {
-                        None => m.write(pts),
-                        Some(v) => {
+                    let r = match (p.subsample_voxel, min_dist.as_mut()) {
+                        (_, Some(md)) => {
+                            let kept: Vec<io::ScanPoint> = pts
+                                .iter()
+                                .filter(|q| md.insert(q.position))
+                                .copied()
+                                .collect();
+                            m.write(&kept)
+                        }
+                        (None, None) => m.write(pts),
+                        (Some(v), None) => {
                             let kept: Vec<io::ScanPoint> = pts
                                 .iter()
                                 .filter(|q| {
@@ -783,7 +840,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let merged_json = match merged {
         Some(m) => {
             let s = m.finish()?;
-            json!({"file": s.path.file_name().map(|f| f.to_string_lossy().to_string()), "points": s.points, "subsample_voxel_m": p.subsample_voxel})
+            json!({"file": s.path.file_name().map(|f| f.to_string_lossy().to_string()), "points": s.points, "subsample_voxel_m": p.subsample_voxel, "subsample_min_distance_m": p.subsample_min_distance})
         }
         None => serde_json::Value::Null,
     };

@@ -73,6 +73,8 @@ pub struct SurveyFile {
     pub merged: Option<bool>,
     /// Voxel size (m) subsampling the merged cloud.
     pub subsample_voxel: Option<f64>,
+    /// Minimum point distance (m) subsampling the merged cloud.
+    pub subsample_min_distance: Option<f64>,
     /// Realism: none, scanner (default) or full.
     pub realism: Option<String>,
     /// Switch measurement errors off.
@@ -201,6 +203,8 @@ pub struct Plan {
     pub merged: bool,
     /// Voxel subsampling of the merged cloud.
     pub subsample_voxel: Option<f64>,
+    /// Minimum-distance subsampling of the merged cloud.
+    pub subsample_min_distance: Option<f64>,
     /// Realism level.
     pub realism: Realism,
     /// Stations.

@@ -651,3 +651,68 @@ print("same")
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn min_distance_subsampling_checked_by_scipy() {
+    let ok = Command::new("python3")
+        .args(["-c", "import scipy, numpy"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        if std::env::var_os("CI").is_some() {
+            panic!("scipy is required in CI");
+        }
+        eprintln!("skipping: scipy not installed");
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let out = t.path().join("o");
+    let o = run(&[
+        "scan",
+        "--model",
+        m.to_str().unwrap(),
+        "--position",
+        "0,0,0",
+        "--position",
+        "2,1,0.5",
+        "--resolution",
+        "1/32",
+        "--format",
+        "xyz",
+        "--subsample-min-distance",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let script = r#"
+import numpy as np, sys
+from scipy.spatial import cKDTree
+load = lambda f: np.loadtxt(f, skiprows=1, usecols=(0, 1, 2))
+m = load(sys.argv[1]); a = np.vstack([load(sys.argv[2]), load(sys.argv[3])])
+t = cKDTree(m)
+pairs = t.query_pairs(0.1 - 1e-4)
+d, _ = t.query(a)
+print(len(m), len(a), len(pairs), d.max())
+"#;
+    let o = Command::new("python3")
+        .args(["-c", script])
+        .arg(out.join("merged.xyz"))
+        .arg(out.join("scan_000.xyz"))
+        .arg(out.join("scan_001.xyz"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    let v: Vec<f64> = s.split_whitespace().map(|x| x.parse().unwrap()).collect();
+    assert!(
+        v[0] > 100.0 && v[0] < 0.5 * v[1],
+        "kept {} of {}",
+        v[0],
+        v[1]
+    );
+    assert_eq!(v[2], 0.0, "pairs closer than the minimum distance");
+    // Every dropped point has a kept point within the distance (xyz rounding aside).
+    assert!(v[3] < 0.1 + 1e-4, "largest gap {}", v[3]);
+}
