@@ -26,6 +26,100 @@ pub struct BenchArgs {
     /// Sub-rays per pulse.
     #[arg(long, default_value_t = 1)]
     subrays: u32,
+    /// Instead of ray casting: write and read back N points in every output format (LAS, LAZ,
+    /// PLY, XYZ, E57) and print points/s.
+    #[arg(long)]
+    formats: Option<u64>,
+}
+
+/// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
+fn bench_formats(n: u64) -> Result<()> {
+    let dir = tempfile_dir()?;
+    let mut rng = Rng::new(7);
+    let chunk: Vec<io::ScanPoint> = (0..65_536u32)
+        .map(|i| {
+            let p = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 0.2) * 50.0;
+            io::ScanPoint {
+                position: p,
+                intensity: (rng.uniform() * 65535.0) as u16,
+                gps_time: i as f64 * 1e-6,
+                label: (i % 40) as u16,
+                classes: [(i % 6) as u16 + 1, (i % 36) as u16 + 1, (i % 84) as u16 + 1],
+                instance: i / 100,
+                range: p.length() as f32,
+                incidence_deg: (rng.uniform() * 90.0) as f32,
+                elevation_deg: 0.0,
+                scan: 0,
+                line: i / 1000,
+                sample: i % 1000,
+                return_number: 1,
+                returns: 1,
+            }
+        })
+        .collect();
+    println!(
+        "{:<6} {:>12} {:>14} {:>14} {:>12}",
+        "format", "points", "write Mpts/s", "read Mpts/s", "bytes/point"
+    );
+    for f in [
+        io::Format::Las,
+        io::Format::Laz,
+        io::Format::Ply,
+        io::Format::Xyz,
+        io::Format::E57,
+    ] {
+        let path = dir.join(format!("bench.{}", f.extension()));
+        let t = Instant::now();
+        let mut sink = io::create_sink(
+            f,
+            &path,
+            &io::SinkHeader {
+                offset: DVec3::ZERO,
+                scale: 1e-5,
+                source_id: 0,
+                pose: Some((DVec3::ZERO, 0.0)),
+            },
+        )?;
+        let mut left = n;
+        while left > 0 {
+            let k = left.min(chunk.len() as u64) as usize;
+            sink.write(&chunk[..k])?;
+            left -= k as u64;
+        }
+        sink.finish()?;
+        let w = n as f64 / t.elapsed().as_secs_f64() / 1e6;
+        let bytes = std::fs::metadata(&path)?.len() as f64 / n.max(1) as f64;
+        let r = if f == io::Format::Xyz {
+            "-".to_string()
+        } else {
+            let t = Instant::now();
+            let c = eval::cloud::read_cloud(&path)?;
+            anyhow::ensure!(
+                c.len() as u64 == n,
+                "{}: read {} of {n} points",
+                path.display(),
+                c.len()
+            );
+            format!("{:.2}", n as f64 / t.elapsed().as_secs_f64() / 1e6)
+        };
+        println!(
+            "{:<6} {:>12} {:>14.2} {:>14} {:>12.1}",
+            f.extension(),
+            n,
+            w,
+            r,
+            bytes
+        );
+        std::fs::remove_file(&path)?;
+    }
+    let _ = std::fs::remove_dir(&dir);
+    Ok(())
+}
+
+fn tempfile_dir() -> Result<std::path::PathBuf> {
+    let d = std::env::temp_dir().join(format!("bim2scan-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d)?;
+    Ok(d)
 }
 
 /// A synthetic plant hall: floor, walls, roof, racks of long pipes (16–32 sides), boxes.
@@ -115,6 +209,9 @@ pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
 
 /// Runs `bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
+    if let Some(n) = a.formats {
+        return bench_formats(n);
+    }
     let threads = rayon::current_num_threads();
     let t0 = Instant::now();
     let model = match &a.model {

@@ -80,6 +80,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         round_surfaces: true,
         as_built: Default::default(),
         station_settings: vec![],
+        export_helios: None,
         ground_snap: vec![],
         registration: Default::default(),
     };

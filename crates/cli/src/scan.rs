@@ -102,6 +102,10 @@ pub struct ScanArgs {
     /// directory).
     #[arg(long = "assets")]
     pub assets: Vec<PathBuf>,
+    /// Write the scene and survey in HELIOS++ format into DIR (survey.xml, scene.xml,
+    /// scanners.xml, platforms.xml, sceneparts/*.obj) instead of scanning.
+    #[arg(long)]
+    pub export_helios: Option<PathBuf>,
 }
 
 /// Loads the taxonomy named on the command line or in a survey, or the built-in one.
@@ -259,6 +263,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        export_helios: a.export_helios.clone(),
         station_settings: vec![],
         ground_snap: vec![],
         as_built: sf.as_built.clone().unwrap_or_default(),
@@ -446,7 +451,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     let summary = execute(&p, &model)?;
-    print_summary(&summary);
+    if p.export_helios.is_none() {
+        print_summary(&summary);
+    }
     Ok(())
 }
 
@@ -635,6 +642,40 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     realism_json["round_surfaces"] =
         json!({"enabled": p.round_surfaces, "curved_triangles": scene.curved_triangle_count()});
     realism_json["max_returns"] = json!(p.max_returns);
+    if let Some(dir) = &p.export_helios {
+        let legs: Vec<(&sim::Station, &scanner::ScannerSpec, &scanner::ScanGrid)> = stations
+            .iter()
+            .enumerate()
+            .map(|(i, s)| match leg_grids.get(i) {
+                Some((sp, g)) => (s, sp, g),
+                None => (s, &p.spec, &grid),
+            })
+            .collect();
+        let files = crate::helios::export(
+            dir,
+            &crate::helios::ExportInput {
+                model,
+                labelling: &labelling,
+                taxonomy: &p.taxonomy,
+                materials: &cfg.materials,
+                element_material: &cfg.element_material,
+                stations: legs,
+                subrays: if p.ideal { 1 } else { p.subrays },
+            },
+        )?;
+        eprintln!(
+            "HELIOS++ export: {} files in {} (run there: helios++ survey.xml; or bim2scan scan {}/survey.xml)",
+            files.len(),
+            dir.display(),
+            dir.display()
+        );
+        return Ok(Summary {
+            out: dir.clone(),
+            scans: vec![],
+            class_points: Default::default(),
+            points: 0,
+        });
+    }
     let cancel = install_ctrlc();
     let ext = p.format.extension();
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();

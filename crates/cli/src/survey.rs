@@ -221,6 +221,8 @@ pub struct Plan {
     pub max_returns: u32,
     /// Intersect smooth surfaces of curved elements.
     pub round_surfaces: bool,
+    /// Write a HELIOS++ export here instead of scanning.
+    pub export_helios: Option<PathBuf>,
     /// Per-station scanner settings (HELIOS++ legs); empty: every station uses `spec`,
     /// `timing`, `pulse_rate_hz` and `hfov_deg`.
     pub station_settings: Vec<(scanner::ScannerSpec, scanner::Timing, Option<f64>)>,

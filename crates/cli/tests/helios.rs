@@ -212,3 +212,87 @@ fn shared_helios_demo_surveys_run() {
         assert!(t.path().join(format!("scan_{i:03}.las")).exists());
     }
 }
+
+#[test]
+fn helios_export_reads_back_with_the_same_grid() {
+    let t = tempfile::tempdir().unwrap();
+    let obj = t.path().join("room.obj");
+    let mut s = String::new();
+    for i in 0..8 {
+        s += &format!(
+            "v {} {} {}\n",
+            if i & 1 == 0 { -4 } else { 5 },
+            if i & 2 == 0 { -3 } else { 4 },
+            if i & 4 == 0 { -1.5 } else { 2.5 }
+        );
+    }
+    s += "g floor\nf 1 3 4 2\ng ceiling\nf 5 6 8 7\ng walls\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+    std::fs::write(&obj, s).unwrap();
+    let exp = t.path().join("helios");
+    let common = [
+        "--model",
+        obj.to_str().unwrap(),
+        "--position",
+        "0,0,0,30",
+        "--position",
+        "1,1,0.5",
+        "--resolution",
+        "1/32",
+        "--ideal",
+    ];
+    let o = bin()
+        .arg("scan")
+        .args(common)
+        .args(["--export-helios", exp.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["survey.xml", "scene.xml", "scanners.xml", "platforms.xml"] {
+        assert!(exp.join(f).exists(), "{f}");
+    }
+    let mtl: String = std::fs::read_dir(exp.join("sceneparts"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "mtl"))
+        .map(|e| std::fs::read_to_string(e.path()).unwrap())
+        .collect();
+    assert!(mtl.contains("helios_classification") && mtl.contains("helios_reflectance"));
+    // Original scan and the scan of the export: same pulses per scan, same geometry.
+    let a = t.path().join("a");
+    let b = t.path().join("b");
+    let o = bin()
+        .arg("scan")
+        .args(common)
+        .args(["--out", a.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let o = bin()
+        .args([
+            "scan",
+            exp.join("survey.xml").to_str().unwrap(),
+            "--ideal",
+            "--out",
+            b.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let man = |d: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(d.join("manifest.json")).unwrap()).unwrap()
+    };
+    let (ma, mb) = (man(&a), man(&b));
+    for i in 0..2 {
+        let pa = ma["scans"][i]["pulses"].as_u64().unwrap();
+        let pb = mb["scans"][i]["pulses"].as_u64().unwrap();
+        assert_eq!(pa, pb, "scan {i}: pulses {pa} vs {pb}");
+        let na = ma["scans"][i]["points"].as_u64().unwrap() as f64;
+        let nb = mb["scans"][i]["points"].as_u64().unwrap() as f64;
+        assert!((na - nb).abs() / na < 0.01, "scan {i}: points {na} vs {nb}");
+        for k in 0..3 {
+            let xa = ma["positions"][i]["position"][k].as_f64().unwrap();
+            let xb = mb["positions"][i]["position"][k].as_f64().unwrap();
+            assert!((xa - xb).abs() < 1e-9);
+        }
+    }
+}
