@@ -1,6 +1,7 @@
 //! Reading point clouds (LAS written by bim2scan or others; our PLY and XYZ).
 
 use geom::DVec3;
+use std::io::{Read, Seek};
 use std::path::Path;
 
 /// A cloud in memory: f32 coordinates relative to `origin`, plus labels.
@@ -124,6 +125,64 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
     let cl = ["class_l1", "class_l2", "class_l3"].map(|k| offsets.get(k).copied());
     let inst = offsets.get("instance").copied();
     c.has_taxonomy = cl.iter().all(|x| x.is_some());
+    // LAZ: decompress the chunks in parallel (laz's ParLasZipDecompressor) and parse the raw
+    // records; plain LAS goes through the las crate.
+    if let Some(v) = h
+        .vlrs()
+        .iter()
+        .find(|v| v.user_id == laz::LazVlr::USER_ID && v.record_id == laz::LazVlr::RECORD_ID)
+    {
+        let vlr = laz::LazVlr::read_from(v.data.as_slice()).map_err(|e| bad(path, e))?;
+        let mut f = std::fs::File::open(path).map_err(|e| bad(path, e))?;
+        let mut head = [0u8; 100];
+        f.read_exact(&mut head).map_err(|e| bad(path, e))?;
+        let data_off = u32::from_le_bytes([head[96], head[97], head[98], head[99]]) as u64;
+        f.seek(std::io::SeekFrom::Start(data_off))
+            .map_err(|e| bad(path, e))?;
+        let mut dec = laz::ParLasZipDecompressor::new(std::io::BufReader::new(f), vlr)
+            .map_err(|e| bad(path, e))?;
+        let rl = h.point_format().len() as usize;
+        let t = h.transforms();
+        let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
+        let mut left = n;
+        let mut buf = vec![];
+        while left > 0 {
+            let k = left.min(1 << 20);
+            buf.resize(k * rl, 0);
+            dec.decompress_many(&mut buf).map_err(|e| bad(path, e))?;
+            for rec in buf.chunks_exact(rl) {
+                let i32at =
+                    |o: usize| i32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+                let x = t.x.direct(i32at(0));
+                let y = t.y.direct(i32at(4));
+                let z = t.z.direct(i32at(8));
+                c.xyz.push([
+                    (x - origin.x) as f32,
+                    (y - origin.y) as f32,
+                    (z - origin.z) as f32,
+                ]);
+                let eb = &rec[base.min(rec.len())..];
+                let u16at = |o: Option<(usize, u8)>| {
+                    o.and_then(|(off, _)| eb.get(off..off + 2))
+                        .map(|b| u16::from_le_bytes([b[0], b[1]]))
+                        .unwrap_or(0)
+                };
+                if c.has_taxonomy {
+                    c.classes.push([u16at(cl[0]), u16at(cl[1]), u16at(cl[2])]);
+                } else {
+                    let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
+                    c.classes.push([0, cls as u16, 0]);
+                }
+                c.instance.push(
+                    inst.and_then(|(off, _)| eb.get(off..off + 4))
+                        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                        .unwrap_or(0),
+                );
+            }
+            left -= k;
+        }
+        return Ok(c);
+    }
     let mut pd = las::PointDataBuilder::new().for_header(&h).build();
     loop {
         let got = r.fill_points(1 << 20, &mut pd).map_err(|e| bad(path, e))?;

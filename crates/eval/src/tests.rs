@@ -173,3 +173,59 @@ fn pipe_section_on_polygon_shows_sagitta() {
     assert!((max - sag).abs() < 1e-4, "max {max} vs sagitta {sag}");
     assert!(min.abs() < 1e-4);
 }
+
+#[test]
+fn laz_parallel_read_equals_las_read() {
+    // Same points written as LAS and as LAZ (several LASzip chunks) read back identically.
+    let dir = std::env::temp_dir().join(format!("eval-laz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = geom::Rng::new(3);
+    let pts: Vec<io::ScanPoint> = (0..180_000u32)
+        .map(|i| io::ScanPoint {
+            position: DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 30.0
+                + DVec3::new(500.0, -20.0, 3.0),
+            intensity: i as u16,
+            gps_time: i as f64,
+            label: (i % 9) as u16,
+            classes: [(i % 6) as u16 + 1, (i % 36) as u16 + 1, (i % 84) as u16 + 1],
+            instance: i / 7,
+            range: 1.0,
+            incidence_deg: 0.0,
+            elevation_deg: 0.0,
+            scan: 0,
+            line: i,
+            sample: 0,
+            return_number: 1,
+            returns: 1,
+        })
+        .collect();
+    let mut clouds = vec![];
+    for f in [io::Format::Las, io::Format::Laz] {
+        let p = dir.join(format!("t.{}", f.extension()));
+        let mut s = io::create_sink(
+            f,
+            &p,
+            &io::SinkHeader {
+                offset: DVec3::new(500.0, 0.0, 0.0),
+                scale: 1e-5,
+                source_id: 0,
+                pose: None,
+            },
+        )
+        .unwrap();
+        for c in pts.chunks(10_000) {
+            s.write(c).unwrap();
+        }
+        s.finish().unwrap();
+        clouds.push(crate::cloud::read_cloud(&p).unwrap());
+    }
+    let (a, b) = (&clouds[0], &clouds[1]);
+    assert_eq!(a.len(), pts.len());
+    assert_eq!(a.origin, b.origin);
+    assert_eq!(a.xyz, b.xyz);
+    assert_eq!(a.classes, b.classes);
+    assert_eq!(a.instance, b.instance);
+    assert!(b.has_taxonomy);
+    assert_eq!(b.instance[700], 100);
+    let _ = std::fs::remove_dir_all(&dir);
+}

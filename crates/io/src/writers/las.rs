@@ -51,6 +51,8 @@ pub const EXTRA_BYTES: &[(&str, ExtraType, &str)] = &[
 
 const HEADER_SIZE: usize = 375;
 const BASE_RECORD: usize = 30;
+/// Record length of PF6 + our extra bytes (checked against the VLR in tests).
+const REC: usize = 56;
 
 /// Bytes of one point record.
 pub fn record_length() -> usize {
@@ -238,6 +240,10 @@ impl LasWriter {
 impl PointSink for LasWriter {
     fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
         self.buf.clear();
+        let rl = record_length();
+        debug_assert_eq!(rl, REC);
+        self.buf.reserve(points.len() * REC);
+        let (mut mn, mut mx) = (self.min, self.max);
         for p in points {
             let q = [
                 self.quantize(p.position.x, 0),
@@ -250,34 +256,39 @@ impl PointSink for LasWriter {
                 q[1] as f64 * self.scale + self.offset.y,
                 q[2] as f64 * self.scale + self.offset.z,
             );
-            self.min = self.min.min(stored);
-            self.max = self.max.max(stored);
-            for v in q {
-                self.buf.extend_from_slice(&v.to_le_bytes());
-            }
-            self.buf.extend_from_slice(&p.intensity.to_le_bytes());
+            mn = mn.min(stored);
+            mx = mx.max(stored);
             let rn = p.return_number.clamp(1, 15);
             let nr = p.returns.clamp(1, 15);
-            self.buf.push(rn | (nr << 4));
-            self.buf.push(0); // classification flags, channel, scan direction, edge
-            self.buf.push(p.label.min(255) as u8);
-            self.buf.push(0); // user data
             let sa = (p.elevation_deg as f64 / 0.006)
                 .round()
                 .clamp(-30000.0, 30000.0) as i16;
-            self.buf.extend_from_slice(&sa.to_le_bytes());
-            self.buf.extend_from_slice(&p.scan.to_le_bytes());
-            self.buf.extend_from_slice(&p.gps_time.to_le_bytes());
-            self.buf.extend_from_slice(&p.instance.to_le_bytes());
-            for c in p.classes {
-                self.buf.extend_from_slice(&c.to_le_bytes());
-            }
-            self.buf.extend_from_slice(&p.range.to_le_bytes());
-            self.buf.extend_from_slice(&p.incidence_deg.to_le_bytes());
-            self.buf.extend_from_slice(&p.line.to_le_bytes());
-            self.buf.extend_from_slice(&p.sample.to_le_bytes());
+            // One fixed-size record, then a single copy.
+            let mut r = [0u8; REC];
+            r[0..4].copy_from_slice(&q[0].to_le_bytes());
+            r[4..8].copy_from_slice(&q[1].to_le_bytes());
+            r[8..12].copy_from_slice(&q[2].to_le_bytes());
+            r[12..14].copy_from_slice(&p.intensity.to_le_bytes());
+            r[14] = rn | (nr << 4);
+            r[15] = 0; // classification flags, channel, scan direction, edge
+            r[16] = p.label.min(255) as u8;
+            r[17] = 0; // user data
+            r[18..20].copy_from_slice(&sa.to_le_bytes());
+            r[20..22].copy_from_slice(&p.scan.to_le_bytes());
+            r[22..30].copy_from_slice(&p.gps_time.to_le_bytes());
+            r[30..34].copy_from_slice(&p.instance.to_le_bytes());
+            r[34..36].copy_from_slice(&p.classes[0].to_le_bytes());
+            r[36..38].copy_from_slice(&p.classes[1].to_le_bytes());
+            r[38..40].copy_from_slice(&p.classes[2].to_le_bytes());
+            r[40..44].copy_from_slice(&p.range.to_le_bytes());
+            r[44..48].copy_from_slice(&p.incidence_deg.to_le_bytes());
+            r[48..52].copy_from_slice(&p.line.to_le_bytes());
+            r[52..56].copy_from_slice(&p.sample.to_le_bytes());
+            self.buf.extend_from_slice(&r);
             self.by_return[(rn - 1) as usize] += 1;
         }
+        self.min = mn;
+        self.max = mx;
         self.count += points.len() as u64;
         let dest = self.dest.clone();
         match self.out.as_mut().expect("open until finish") {
@@ -325,6 +336,11 @@ impl PointSink for LasWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fixed_record_matches_the_extra_bytes_layout() {
+        assert_eq!(record_length(), REC);
+    }
 
     #[test]
     fn roundtrip_through_las_crate() {
