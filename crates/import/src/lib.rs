@@ -245,6 +245,8 @@ pub fn readers() -> Vec<Box<dyn SceneReader>> {
         Box::new(formats::mesh::StlReader),
         Box::new(formats::mesh::PlyReader),
         Box::new(formats::mesh::GltfReader),
+        #[cfg(feature = "fbx")]
+        Box::new(formats::fbx::FbxReader),
     ]
 }
 
