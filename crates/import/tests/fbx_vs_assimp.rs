@@ -143,3 +143,33 @@ fn broken_fbx_is_a_clear_error() {
     assert!(e.contains("noise.fbx") && e.contains("FBX"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn binary_fbx_reads_like_its_ascii_source() {
+    // The ASCII file's tree written as binary FBX 7.4 with fbxcel's writer: the binary path
+    // (fbxcel-dom's parser) gives the same elements as the ASCII path.
+    use fbxcel::writer::v7400::binary::{FbxFooter, Writer};
+    let dir = std::env::temp_dir().join(format!("fbx-bin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for src in files() {
+        let text = std::fs::read_to_string(&src).unwrap();
+        let tree = import::formats::fbx::ascii::parse(&text).unwrap();
+        let out = dir.join(src.file_name().unwrap());
+        let f = std::fs::File::create(&out).unwrap();
+        let mut w = Writer::new(std::io::BufWriter::new(f), fbxcel::low::FbxVersion::V7_4).unwrap();
+        w.write_tree(&tree).unwrap();
+        w.finalize_and_flush(&FbxFooter::default()).unwrap();
+        assert!(std::fs::read(&out)
+            .unwrap()
+            .starts_with(b"Kaydara FBX Binary"));
+        let a = import::load(&src, &import::ImportOptions::default()).unwrap();
+        let b = import::load(&out, &import::ImportOptions::default()).unwrap();
+        assert_eq!(a.elements.len(), b.elements.len());
+        for (x, y) in a.elements.iter().zip(&b.elements) {
+            assert_eq!(x.name, y.name);
+            assert_eq!(x.materials, y.materials);
+            assert_eq!(x.mesh, y.mesh);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

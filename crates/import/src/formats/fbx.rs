@@ -190,7 +190,10 @@ impl SceneReader for FbxReader {
             }],
             ..Default::default()
         };
-        for obj in doc.objects() {
+        // Objects by id (the DOM's object map has no stable order; outputs must not vary).
+        let mut objs: Vec<ObjectHandle> = doc.objects().collect();
+        objs.sort_by_key(|o| o.object_id().raw());
+        for obj in objs {
             let TypedObjectHandle::Model(TypedModelHandle::Mesh(m)) = obj.get_typed() else {
                 continue;
             };
