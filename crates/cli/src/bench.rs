@@ -30,10 +30,13 @@ pub struct BenchArgs {
     /// PLY, XYZ, E57) and print points/s.
     #[arg(long)]
     formats: Option<u64>,
+    /// With --formats: only this format (las, laz, ply, xyz, e57).
+    #[arg(long)]
+    format: Option<String>,
 }
 
 /// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
-fn bench_formats(n: u64) -> Result<()> {
+fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
     let dir = tempfile_dir()?;
     let mut rng = Rng::new(7);
     let chunk: Vec<io::ScanPoint> = (0..65_536u32)
@@ -61,6 +64,7 @@ fn bench_formats(n: u64) -> Result<()> {
         "{:<6} {:>12} {:>14} {:>14} {:>12}",
         "format", "points", "write Mpts/s", "read Mpts/s", "bytes/point"
     );
+    let only: Option<io::Format> = only.map(str::parse).transpose()?;
     for f in [
         io::Format::Las,
         io::Format::Laz,
@@ -68,6 +72,9 @@ fn bench_formats(n: u64) -> Result<()> {
         io::Format::Xyz,
         io::Format::E57,
     ] {
+        if only.is_some_and(|o| o != f) {
+            continue;
+        }
         let path = dir.join(format!("bench.{}", f.extension()));
         let t = Instant::now();
         let mut sink = io::create_sink(
@@ -210,7 +217,7 @@ pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
 /// Runs `bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if let Some(n) = a.formats {
-        return bench_formats(n);
+        return bench_formats(n, a.format.as_deref());
     }
     let threads = rayon::current_num_threads();
     let t0 = Instant::now();

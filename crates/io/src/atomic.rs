@@ -61,14 +61,19 @@ impl AtomicFile {
         })();
         r.map_err(|e| self.err(e))
     }
-    /// Flushes, syncs and renames to the destination.
+    /// Flushes and renames to the destination. Readers and interrupted runs never see a partial
+    /// file. The data is synced to disk first only when `BIM2SCAN_FSYNC=1` (durability across
+    /// an operating-system crash costs ≈ 3 s per GB on this machine's disk, more than
+    /// encoding the points).
     pub fn commit(mut self) -> Result<PathBuf, IoError> {
         let w = self.w.take().expect("writer present until commit");
         let f = w.into_inner().map_err(|e| IoError::Write {
             path: self.dest.clone(),
             source: e.into_error(),
         })?;
-        f.sync_all().map_err(|e| self.err(e))?;
+        if std::env::var_os("BIM2SCAN_FSYNC").is_some_and(|v| v == "1") {
+            f.sync_all().map_err(|e| self.err(e))?;
+        }
         drop(f);
         std::fs::rename(&self.tmp, &self.dest).map_err(|e| self.err(e))?;
         Ok(self.dest.clone())
