@@ -17,6 +17,10 @@ pub struct SubRay {
 pub struct BeamPattern {
     /// The sub-rays; index 0 is the central ray.
     pub rays: Vec<SubRay>,
+    /// Indices of the sub-rays on the convex hull of the offsets (counter-clockwise). Every
+    /// other sub-ray's hit on a plane lies inside the polygon of the hull rays' hits (the rays
+    /// form a projective family), so when all hull rays hit one triangle, so do the others.
+    pub hull: Vec<usize>,
 }
 
 impl BeamPattern {
@@ -47,13 +51,66 @@ impl BeamPattern {
         for r in &mut rays {
             r.weight /= sum;
         }
-        BeamPattern { rays }
+        let hull = convex_hull(&rays);
+        BeamPattern { rays, hull }
     }
+}
+
+/// Andrew's monotone chain over the offsets; collinear points are left out.
+fn convex_hull(rays: &[SubRay]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..rays.len()).collect();
+    if idx.len() <= 2 {
+        return idx;
+    }
+    idx.sort_by(|&a, &b| {
+        rays[a]
+            .x
+            .total_cmp(&rays[b].x)
+            .then(rays[a].y.total_cmp(&rays[b].y))
+    });
+    let cross = |o: usize, a: usize, b: usize| {
+        (rays[a].x - rays[o].x) * (rays[b].y - rays[o].y)
+            - (rays[a].y - rays[o].y) * (rays[b].x - rays[o].x)
+    };
+    let mut h: Vec<usize> = Vec::with_capacity(2 * idx.len());
+    for &p in idx.iter().chain(idx.iter().rev().skip(1)) {
+        while h.len() >= 2 && cross(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
+            h.pop();
+        }
+        h.push(p);
+    }
+    h.pop();
+    // The chain visits the lower then the upper hull; drop duplicates from the turn.
+    let mut seen = std::collections::BTreeSet::new();
+    h.retain(|i| seen.insert(*i));
+    h
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[test]
+    fn hull_contains_every_sub_ray() {
+        for n in [1u32, 2, 3, 7, 19, 37] {
+            let p = BeamPattern::new(n);
+            assert!(!p.hull.is_empty());
+            if n >= 7 {
+                assert!(p.hull.len() < p.rays.len(), "{n}: hull {:?}", p.hull);
+                assert!(!p.hull.contains(&0), "the central ray is inside");
+            }
+            let h = &p.hull;
+            for (k, r) in p.rays.iter().enumerate() {
+                if h.len() < 3 {
+                    break;
+                }
+                for w in 0..h.len() {
+                    let (a, b) = (&p.rays[h[w]], &p.rays[h[(w + 1) % h.len()]]);
+                    let c = (b.x - a.x) * (r.y - a.y) - (b.y - a.y) * (r.x - a.x);
+                    assert!(c >= -1e-12, "{n}: sub-ray {k} outside hull edge {w}");
+                }
+            }
+        }
+    }
     #[test]
     fn weights_sum_to_one_and_center_first() {
         for n in [1, 7, 19, 37] {

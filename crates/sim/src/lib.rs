@@ -88,6 +88,11 @@ pub struct ScanConfig {
     pub round_surfaces: bool,
     /// Returns per pulse (pulse ranging only).
     pub max_returns: u32,
+    /// Footprint sampling shortcut: cast the sub-rays on the hull of the beam pattern first;
+    /// when they all hit one opaque triangle, the inner sub-rays' hits on it are computed
+    /// directly instead of traced (identical unless something thinner than the footprint sits
+    /// inside it untouched by the hull rays).
+    pub adaptive_footprint: bool,
 }
 
 impl ScanConfig {
@@ -106,6 +111,7 @@ impl ScanConfig {
             detection_threshold: 0.1,
             round_surfaces: true,
             max_returns,
+            adaptive_footprint: true,
         }
     }
 
@@ -155,6 +161,10 @@ struct SubHit {
     power: f64,
     element: u32,
     cos_inc: f64,
+    /// Triangle and BVH reference of the hit, and whether its material is opaque.
+    prim: u32,
+    r: u32,
+    opaque: bool,
 }
 
 /// A detected echo before measurement errors.
@@ -192,8 +202,22 @@ impl Pulser<'_> {
         (t, cos_inc)
     }
 
+    /// Uniform draw in [0, 1) for sub-ray `k` of pulse `pulse` at transparent layer `layer`:
+    /// independent of the order in which sub-rays are cast.
+    fn draw(&self, pulse: u64, k: usize, layer: u32) -> f64 {
+        let h = geom::mix64(
+            self.cfg.seed
+                ^ (self.station.index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ pulse.wrapping_mul(0xD1B5_4A32_D192_ED03)
+                ^ ((k as u64) << 48)
+                ^ ((layer as u64) << 56),
+        );
+        (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
     /// First opaque hit along the ray; transparent surfaces (glass) let a share of the rays
     /// through.
+    #[allow(clippy::too_many_arguments)]
     fn cast(
         &self,
         o_world: DVec3,
@@ -201,7 +225,8 @@ impl Pulser<'_> {
         dir: DVec3,
         t_max: f32,
         hint: &mut Option<u32>,
-        rng: &mut Rng,
+        pulse: u64,
+        k: usize,
     ) -> Option<SubHit> {
         let mut start = 0.0f64;
         for layer in 0..8 {
@@ -225,7 +250,10 @@ impl Pulser<'_> {
             let (hit, r) = res?;
             let (t, cos_inc) = self.refine(r, hit.prim, o, dir, hit.t);
             let m = self.cfg.material(hit.element);
-            if !self.cfg.ideal && m.transmission > 0.0 && rng.uniform() < m.transmission {
+            if !self.cfg.ideal
+                && m.transmission > 0.0
+                && self.draw(pulse, k, layer) < m.transmission
+            {
                 start += t.max(0.0) + 1e-4;
                 continue;
             }
@@ -236,9 +264,29 @@ impl Pulser<'_> {
                 power: m.brdf(cos_inc) / (range * range).max(1e-6),
                 element: hit.element,
                 cos_inc,
+                prim: hit.prim,
+                r,
+                opaque: layer == 0 && m.transmission <= 0.0,
             });
         }
         None
+    }
+
+    /// The hit of a ray known to hit triangle `prim` (reference `r`) first: what
+    /// [`Pulser::cast`] returns for it, without traversal.
+    fn on_triangle(&self, o: DVec3, dir: DVec3, prim: u32, r: u32, element: u32) -> SubHit {
+        let (t, cos_inc) = self.refine(r, prim, o, dir, 0.0);
+        let m = self.cfg.material(element);
+        SubHit {
+            t,
+            weight: 1.0,
+            power: m.brdf(cos_inc) / (t * t).max(1e-6),
+            element,
+            cos_inc,
+            prim,
+            r,
+            opaque: true,
+        }
     }
 
     /// Groups sub-ray hits into echoes as the scanner's ranging principle does.
@@ -290,6 +338,7 @@ impl Pulser<'_> {
         sample: u32,
         rays: &mut u64,
         hits: &mut Vec<SubHit>,
+        slots: &mut Vec<Option<SubHit>>,
         echoes: &mut Vec<Echo>,
         hints: &mut [Option<u32>],
         out: &mut Vec<ScanPoint>,
@@ -302,16 +351,20 @@ impl Pulser<'_> {
         let dir = ScanGrid::direction_from_angles(head, mirror);
         let pos = self.station.position;
         let t_max = (spec.max_range_m * 1.05 + 1.0) as f32;
-        let mut rng = Rng::for_pulse(
-            cfg.seed,
-            self.station.index,
-            line as u64 * g.samples as u64 + sample as u64,
-        );
+        let pulse_id = line as u64 * g.samples as u64 + sample as u64;
+        let mut rng = Rng::for_pulse(cfg.seed, self.station.index, pulse_id);
         echoes.clear();
         if cfg.ideal || cfg.subrays <= 1 {
             *rays += 1;
-            let Some(h) = self.cast(pos, self.origin_local, dir, t_max, &mut hints[0], &mut rng)
-            else {
+            let Some(h) = self.cast(
+                pos,
+                self.origin_local,
+                dir,
+                t_max,
+                &mut hints[0],
+                pulse_id,
+                0,
+            ) else {
                 return;
             };
             if cfg.ideal || h.power >= self.p_min {
@@ -327,13 +380,63 @@ impl Pulser<'_> {
             let half_div = spec.beam_divergence_rad / 2.0;
             let exit_r = spec.beam_exit_diameter_m / 2.0;
             hits.clear();
-            for (s, hint) in self.beam.rays.iter().zip(hints.iter_mut()) {
+            let n = self.beam.rays.len();
+            let ray_of = |k: usize| {
+                let s = &self.beam.rays[k];
                 let off = u * s.x + v * s.y;
-                let d = (dir + off * half_div).normalize();
-                let o = pos + off * exit_r;
-                *rays += 1;
-                if let Some(mut h) = self.cast(o, self.scene.to_local(o), d, t_max, hint, &mut rng)
-                {
+                ((pos + off * exit_r), (dir + off * half_div).normalize())
+            };
+            slots.clear();
+            slots.resize(n, None);
+            let mut same: Option<(u32, u32, u32)> = None;
+            let tried = cfg.adaptive_footprint && self.beam.hull.len() < n;
+            let mut shortcut = tried;
+            if tried {
+                for &k in &self.beam.hull {
+                    let (o, d) = ray_of(k);
+                    *rays += 1;
+                    let h = self.cast(
+                        o,
+                        self.scene.to_local(o),
+                        d,
+                        t_max,
+                        &mut hints[k],
+                        pulse_id,
+                        k,
+                    );
+                    match (&h, same) {
+                        (Some(h), None) if h.opaque => same = Some((h.prim, h.r, h.element)),
+                        (Some(h), Some((p, _, _))) if h.opaque && h.prim == p => {}
+                        _ => shortcut = false,
+                    }
+                    slots[k] = h;
+                }
+            }
+            for k in 0..n {
+                if tried && self.beam.hull.contains(&k) {
+                    continue;
+                }
+                let (o, d) = ray_of(k);
+                slots[k] = match (shortcut, same) {
+                    (true, Some((p, r, e))) => Some(self.on_triangle(o, d, p, r, e)),
+                    _ => {
+                        *rays += 1;
+                        self.cast(
+                            o,
+                            self.scene.to_local(o),
+                            d,
+                            t_max,
+                            &mut hints[k],
+                            pulse_id,
+                            k,
+                        )
+                    }
+                };
+            }
+            for (k, slot) in slots.iter().enumerate() {
+                if let Some(mut h) = *slot {
+                    let (_, d) = ray_of(k);
+                    let s = &self.beam.rays[k];
                     h.weight = s.weight;
                     h.power *= s.weight;
                     // Range along the central axis.
@@ -467,6 +570,7 @@ pub fn scan_station(
                     let mut rays = 0u64;
                     let mut hits = Vec::with_capacity(64);
                     let mut echoes = Vec::with_capacity(4);
+                    let mut slots = Vec::with_capacity(64);
                     let mut hints = vec![None; p.beam.rays.len()];
                     let l0 = job * lines_per_job;
                     let l1 = (l0 + lines_per_job).min(g.lines);
@@ -480,6 +584,7 @@ pub fn scan_station(
                                 s,
                                 &mut rays,
                                 &mut hits,
+                                &mut slots,
                                 &mut echoes,
                                 &mut hints,
                                 &mut out,

@@ -291,3 +291,97 @@ fn pulsed_scanner_records_multiple_returns() {
     let pts1 = run(&scene, &c);
     assert!(pts1.iter().all(|p| p.returns == 1 && p.return_number == 1));
 }
+
+#[test]
+fn adaptive_footprint_matches_full_sub_ray_sampling() {
+    // Room with boxes, thin bars, a round pipe and a glass pane: the hull shortcut gives the
+    // same points as tracing all 19 sub-rays.
+    let mut room = Mesh::default();
+    room.push_box(DVec3::new(-6.0, -5.0, -1.5), DVec3::new(7.0, 6.0, 3.0));
+    let mut boxes = Mesh::default();
+    let mut rng = geom::Rng::new(5);
+    for _ in 0..25 {
+        let c = DVec3::new(
+            rng.uniform() * 10.0 - 4.0,
+            rng.uniform() * 8.0 - 3.0,
+            rng.uniform() * 3.0 - 1.5,
+        );
+        let h = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.4 + DVec3::splat(0.01);
+        if c.length() > 1.5 {
+            boxes.push_box(c - h, c + h);
+        }
+    }
+    let mut pipe = Mesh::default();
+    pipe.push_cylinder(
+        DVec3::new(3.0, -3.0, 0.5),
+        DVec3::new(3.0, 3.0, 0.5),
+        0.1,
+        20,
+    );
+    let glass = wall(2.5, 0.8);
+    let scene = scene_of(vec![
+        (room, false),
+        (boxes, false),
+        (pipe, true),
+        (glass, false),
+    ]);
+    let mut c = cfg("faro-focus-s150", "1/32", None);
+    let table = MaterialTable::default_table();
+    c.materials = vec![
+        SurfaceMaterial::lambert("a", 0.5),
+        table.materials[table.assign("glass") as usize].clone(),
+    ];
+    c.element_material = vec![0, 0, 0, 1];
+    c.spec.beam_divergence_rad = 0.003; // large footprints: many straddle edges
+    let mut stats = vec![];
+    let mut clouds = vec![];
+    for adaptive in [true, false] {
+        c.adaptive_footprint = adaptive;
+        let mut out = Vec::new();
+        let cancel = AtomicBool::new(false);
+        let labels = ElementLabels::default();
+        let st = Station {
+            index: 0,
+            name: "s".into(),
+            position: DVec3::ZERO,
+            heading_deg: 0.0,
+        };
+        let s = scan_station(
+            &scene,
+            &labels,
+            &c,
+            &st,
+            0.0,
+            &mut |p| {
+                out.extend_from_slice(p);
+                Ok(())
+            },
+            &|_| {},
+            &cancel,
+        )
+        .unwrap();
+        stats.push(s);
+        clouds.push(out);
+    }
+    let (a, b) = (&clouds[0], &clouds[1]);
+    let same = a.iter().zip(b.iter()).filter(|(x, y)| x == y).count();
+    eprintln!(
+        "adaptive: {same} of {} points identical, rays {} vs {}",
+        b.len(),
+        stats[0].rays,
+        stats[1].rays
+    );
+    assert_eq!(a.len(), b.len());
+    assert!(
+        same as f64 >= 0.999 * b.len() as f64,
+        "{} of {} points identical",
+        same,
+        b.len()
+    );
+    assert!(
+        stats[0].rays < stats[1].rays / 2,
+        "rays {} vs {}",
+        stats[0].rays,
+        stats[1].rays
+    );
+}
