@@ -81,6 +81,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         as_built: Default::default(),
         station_settings: vec![],
         export_helios: None,
+        trace_all_subrays: false,
         ground_snap: vec![],
         registration: Default::default(),
     };

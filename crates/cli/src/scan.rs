@@ -98,6 +98,10 @@ pub struct ScanArgs {
     /// Scan the flat facets of curved elements instead of their smooth (round) surfaces.
     #[arg(long)]
     pub flat_surfaces: bool,
+    /// Trace every sub-ray (no footprint shortcut; slower, differs only where an object smaller
+    /// than the footprint sits inside it).
+    #[arg(long)]
+    pub trace_all_subrays: bool,
     /// HELIOS++ asset search directory for XML surveys (repeatable; searched after the working
     /// directory).
     #[arg(long = "assets")]
@@ -263,6 +267,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
         }
     }
     Ok(Plan {
+        trace_all_subrays: a.trace_all_subrays,
         export_helios: a.export_helios.clone(),
         station_settings: vec![],
         ground_snap: vec![],
@@ -629,6 +634,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     cfg.subrays = p.subrays;
     cfg.max_returns = p.max_returns;
     cfg.round_surfaces = p.round_surfaces;
+    cfg.adaptive_footprint = !p.trace_all_subrays;
     cfg.materials = p.materials.materials.clone();
     cfg.element_material = crate::materials::assign(model, &labelling, &p.taxonomy, &p.materials);
     let mut material_use: BTreeMap<&str, usize> = BTreeMap::new();

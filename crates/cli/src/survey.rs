@@ -221,6 +221,8 @@ pub struct Plan {
     pub max_returns: u32,
     /// Intersect smooth surfaces of curved elements.
     pub round_surfaces: bool,
+    /// Trace every sub-ray (no footprint shortcut).
+    pub trace_all_subrays: bool,
     /// Write a HELIOS++ export here instead of scanning.
     pub export_helios: Option<PathBuf>,
     /// Per-station scanner settings (HELIOS++ legs); empty: every station uses `spec`,

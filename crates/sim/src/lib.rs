@@ -272,6 +272,48 @@ impl Pulser<'_> {
         None
     }
 
+    /// True when the candidate triangles lie in one plane.
+    fn coplanar(&self, c: &[(u32, u32, u32)]) -> bool {
+        let plane = |r: u32| {
+            let t = self.scene.reference_triangle(r).map(|v| v.as_dvec3());
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+            (n, n.dot(t[0]))
+        };
+        let (n0, d0) = plane(c[0].1);
+        c[1..].iter().all(|x| {
+            let (n, d) = plane(x.1);
+            let s = n.dot(n0);
+            s.abs() > 1.0 - 1e-9 && (d - d0 * s.signum()).abs() < 1e-6
+        })
+    }
+
+    /// Nearest of the candidate triangles along a ray (local coordinates), with the
+    /// traversal's tie rule (lower triangle index).
+    fn first_of(
+        &self,
+        c: &[(u32, u32, u32)],
+        o_local: Vec3,
+        dir: DVec3,
+        t_max: f32,
+    ) -> Option<(u32, u32, u32)> {
+        let ray = geom::PreparedRay::new(o_local, dir.as_vec3());
+        let mut best: Option<(f32, (u32, u32, u32))> = None;
+        for &x in c {
+            let t = self.scene.reference_triangle(x.1);
+            if let Some(h) = geom::intersect_triangle_watertight(&ray, t[0], t[1], t[2], 0.0, t_max)
+            {
+                let better = match best {
+                    None => true,
+                    Some((bt, b)) => h.t < bt || (h.t <= bt.next_up() && x.0 < b.0),
+                };
+                if better {
+                    best = Some((h.t, x));
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+
     /// The hit of a ray known to hit triangle `prim` (reference `r`) first: what
     /// [`Pulser::cast`] returns for it, without traversal.
     fn on_triangle(&self, o: DVec3, dir: DVec3, prim: u32, r: u32, element: u32) -> SubHit {
@@ -388,7 +430,13 @@ impl Pulser<'_> {
             };
             slots.clear();
             slots.resize(n, None);
-            let mut same: Option<(u32, u32, u32)> = None;
+            // Hull rays first. When they all hit opaque, coplanar triangles (at most four), an
+            // inner ray hits one of them unless something sits inside the footprint untouched
+            // by the hull rays: test it against those triangles only, with the traversal's
+            // arithmetic and tie rule; trace it only if it hits none.
+            let mut cands: [(u32, u32, u32); 4] = [(0, 0, 0); 4];
+            let mut nc = 0usize;
+            let mut misses = 0usize;
             let tried = cfg.adaptive_footprint && self.beam.hull.len() < n;
             let mut shortcut = tried;
             if tried {
@@ -404,12 +452,28 @@ impl Pulser<'_> {
                         pulse_id,
                         k,
                     );
-                    match (&h, same) {
-                        (Some(h), None) if h.opaque => same = Some((h.prim, h.r, h.element)),
-                        (Some(h), Some((p, _, _))) if h.opaque && h.prim == p => {}
+                    match &h {
+                        None => misses += 1,
+                        Some(h) if h.opaque => {
+                            if !cands[..nc].iter().any(|c| c.0 == h.prim) {
+                                if nc < 4 {
+                                    cands[nc] = (h.prim, h.r, h.element);
+                                    nc += 1;
+                                } else {
+                                    shortcut = false;
+                                }
+                            }
+                        }
                         _ => shortcut = false,
                     }
                     slots[k] = h;
+                }
+                if misses == self.beam.hull.len() {
+                    // Nothing around the footprint (sky): nothing inside it either.
+                    return;
+                }
+                if shortcut && nc > 1 {
+                    shortcut = self.coplanar(&cands[..nc]);
                 }
             }
             for k in 0..n {
@@ -417,9 +481,14 @@ impl Pulser<'_> {
                     continue;
                 }
                 let (o, d) = ray_of(k);
-                slots[k] = match (shortcut, same) {
-                    (true, Some((p, r, e))) => Some(self.on_triangle(o, d, p, r, e)),
-                    _ => {
+                let direct = if shortcut {
+                    self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max)
+                } else {
+                    None
+                };
+                slots[k] = match direct {
+                    Some((p, r, e)) => Some(self.on_triangle(o, d, p, r, e)),
+                    None => {
                         *rays += 1;
                         self.cast(
                             o,

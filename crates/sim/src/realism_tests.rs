@@ -319,69 +319,88 @@ fn adaptive_footprint_matches_full_sub_ray_sampling() {
         20,
     );
     let glass = wall(2.5, 0.8);
-    let scene = scene_of(vec![
-        (room, false),
-        (boxes, false),
-        (pipe, true),
-        (glass, false),
-    ]);
-    let mut c = cfg("faro-focus-s150", "1/32", None);
-    let table = MaterialTable::default_table();
-    c.materials = vec![
-        SurfaceMaterial::lambert("a", 0.5),
-        table.materials[table.assign("glass") as usize].clone(),
+    let mut floor = Mesh::default();
+    floor.push_box(DVec3::new(-20.0, -20.0, -1.7), DVec3::new(20.0, 20.0, -1.5));
+    let scenes = [
+        (
+            "closed room",
+            scene_of(vec![
+                (room, false),
+                (boxes.clone(), false),
+                (pipe.clone(), true),
+                (glass.clone(), false),
+            ]),
+        ),
+        (
+            "open air",
+            scene_of(vec![
+                (floor, false),
+                (boxes, false),
+                (pipe, true),
+                (glass, false),
+            ]),
+        ),
     ];
-    c.element_material = vec![0, 0, 0, 1];
-    c.spec.beam_divergence_rad = 0.003; // large footprints: many straddle edges
-    let mut stats = vec![];
-    let mut clouds = vec![];
-    for adaptive in [true, false] {
-        c.adaptive_footprint = adaptive;
-        let mut out = Vec::new();
-        let cancel = AtomicBool::new(false);
-        let labels = ElementLabels::default();
-        let st = Station {
-            index: 0,
-            name: "s".into(),
-            position: DVec3::ZERO,
-            heading_deg: 0.0,
-        };
-        let s = scan_station(
-            &scene,
-            &labels,
-            &c,
-            &st,
-            0.0,
-            &mut |p| {
-                out.extend_from_slice(p);
-                Ok(())
-            },
-            &|_| {},
-            &cancel,
-        )
-        .unwrap();
-        stats.push(s);
-        clouds.push(out);
+    for (name, scene) in &scenes {
+        let mut c = cfg("faro-focus-s150", "1/32", None);
+        let table = MaterialTable::default_table();
+        c.materials = vec![
+            SurfaceMaterial::lambert("a", 0.5),
+            table.materials[table.assign("glass") as usize].clone(),
+        ];
+        c.element_material = vec![0, 0, 0, 1];
+        c.spec.beam_divergence_rad = 0.003; // large footprints: many straddle edges
+        let mut stats = vec![];
+        let mut clouds = vec![];
+        for adaptive in [true, false] {
+            c.adaptive_footprint = adaptive;
+            let mut out = Vec::new();
+            let cancel = AtomicBool::new(false);
+            let labels = ElementLabels::default();
+            let st = Station {
+                index: 0,
+                name: "s".into(),
+                position: DVec3::ZERO,
+                heading_deg: 0.0,
+            };
+            let s = scan_station(
+                scene,
+                &labels,
+                &c,
+                &st,
+                0.0,
+                &mut |p| {
+                    out.extend_from_slice(p);
+                    Ok(())
+                },
+                &|_| {},
+                &cancel,
+            )
+            .unwrap();
+            stats.push(s);
+            clouds.push(out);
+        }
+        // Compare pulse by pulse (line, sample, return).
+        let key = |p: &ScanPoint| (p.line, p.sample, p.return_number);
+        let ma: std::collections::HashMap<_, _> = clouds[0].iter().map(|p| (key(p), *p)).collect();
+        let mb: std::collections::HashMap<_, _> = clouds[1].iter().map(|p| (key(p), *p)).collect();
+        let same = ma.iter().filter(|(k, p)| mb.get(*k) == Some(*p)).count();
+        let union = ma.len() + mb.keys().filter(|k| !ma.contains_key(*k)).count();
+        eprintln!(
+            "adaptive ({name}): {same} of {union} pulses identical, rays {} vs {}",
+            stats[0].rays, stats[1].rays
+        );
+        // Differences only where an object smaller than the (here 10x enlarged) footprint
+        // sits inside it between the hull rays.
+        assert!(
+            same as f64 >= 0.995 * union as f64,
+            "{name}: {same} of {union} pulses identical"
+        );
+        assert!(
+            stats[0].rays < stats[1].rays / 2,
+            "{name}: rays {} vs {}",
+            stats[0].rays,
+            stats[1].rays
+        );
     }
-    let (a, b) = (&clouds[0], &clouds[1]);
-    let same = a.iter().zip(b.iter()).filter(|(x, y)| x == y).count();
-    eprintln!(
-        "adaptive: {same} of {} points identical, rays {} vs {}",
-        b.len(),
-        stats[0].rays,
-        stats[1].rays
-    );
-    assert_eq!(a.len(), b.len());
-    assert!(
-        same as f64 >= 0.999 * b.len() as f64,
-        "{} of {} points identical",
-        same,
-        b.len()
-    );
-    assert!(
-        stats[0].rays < stats[1].rays / 2,
-        "rays {} vs {}",
-        stats[0].rays,
-        stats[1].rays
-    );
 }
