@@ -30,6 +30,9 @@ pub struct BenchArgs {
     /// PLY, XYZ, E57) and print points/s.
     #[arg(long)]
     formats: Option<u64>,
+    /// Intersect the flat facets of curved elements (no round pipes).
+    #[arg(long)]
+    flat_surfaces: bool,
     /// With --formats: only this format (las, laz, ply, xyz, e57).
     #[arg(long)]
     format: Option<String>,
@@ -243,6 +246,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     )?;
     let mut cfg = sim::ScanConfig::new(spec, grid.clone(), 1);
     cfg.subrays = a.subrays;
+    cfg.round_surfaces = !a.flat_surfaces;
     let labels = sim::ElementLabels {
         label: vec![1; model.elements.len()],
         instance: (1..=model.elements.len() as u32).collect(),

@@ -33,7 +33,8 @@ pub fn corner_normals(mesh: &Mesh, crease_deg: f64) -> Vec<[DVec3; 3]> {
     };
     let mut face_n = Vec::with_capacity(n);
     let mut corner_angle = Vec::with_capacity(n);
-    let mut by_pos: HashMap<(i64, i64, i64), Vec<(u32, u8)>> = HashMap::new();
+    // Corners sorted by welded position (sorting beats a hash map of vectors here).
+    let mut corners: Vec<((i64, i64, i64), u32, u8)> = Vec::with_capacity(3 * n);
     for (i, t) in mesh.indices.iter().enumerate() {
         let p = t.map(|k| mesh.positions[k as usize]);
         face_n.push((p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero());
@@ -45,22 +46,24 @@ pub fn corner_normals(mesh: &Mesh, crease_deg: f64) -> Vec<[DVec3; 3]> {
             if !ang[c].is_finite() {
                 ang[c] = 0.0;
             }
-            by_pos
-                .entry(key(p[c]))
-                .or_default()
-                .push((i as u32, c as u8));
+            corners.push((key(p[c]), i as u32, c as u8));
         }
         corner_angle.push(ang);
     }
+    corners.sort_unstable();
     let cos_crease = crease_deg.to_radians().cos();
-    let mut out = Vec::with_capacity(n);
-    for (i, t) in mesh.indices.iter().enumerate() {
-        let nf = face_n[i];
-        let mut cn = [nf; 3];
-        for c in 0..3 {
-            let p = mesh.positions[t[c] as usize];
+    let mut out: Vec<[DVec3; 3]> = face_n.iter().map(|n| [*n; 3]).collect();
+    let mut g0 = 0;
+    while g0 < corners.len() {
+        let mut g1 = g0 + 1;
+        while g1 < corners.len() && corners[g1].0 == corners[g0].0 {
+            g1 += 1;
+        }
+        let group = &corners[g0..g1];
+        for &(_, i, c) in group {
+            let nf = face_n[i as usize];
             let mut sum = DVec3::ZERO;
-            for &(j, cj) in &by_pos[&key(p)] {
+            for &(_, j, cj) in group {
                 let nj = face_n[j as usize];
                 if nj.dot(nf) >= cos_crease {
                     sum += nj * corner_angle[j as usize][cj as usize];
@@ -68,10 +71,10 @@ pub fn corner_normals(mesh: &Mesh, crease_deg: f64) -> Vec<[DVec3; 3]> {
             }
             let s = sum.normalize_or_zero();
             if s != DVec3::ZERO {
-                cn[c] = s;
+                out[i as usize][c as usize] = s;
             }
         }
-        out.push(cn);
+        g0 = g1;
     }
     out
 }

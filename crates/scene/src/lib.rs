@@ -94,12 +94,20 @@ impl Triangles {
         let mut tris = Vec::with_capacity(n);
         let mut element = Vec::with_capacity(n);
         let mut curved = Vec::new();
-        for (ei, e) in model.elements.iter().enumerate() {
-            let normals = if e.curved {
-                geom::curved::corner_normals(&e.mesh, CREASE_DEG)
-            } else {
-                vec![]
-            };
+        // Corner normals of curved elements, in parallel (the per-element welding dominates).
+        use rayon::prelude::*;
+        let all_normals: Vec<Vec<[DVec3; 3]>> = model
+            .elements
+            .par_iter()
+            .map(|e| {
+                if e.curved {
+                    geom::curved::corner_normals(&e.mesh, CREASE_DEG)
+                } else {
+                    vec![]
+                }
+            })
+            .collect();
+        for ((ei, e), normals) in model.elements.iter().enumerate().zip(all_normals) {
             for i in 0..e.mesh.triangle_count() {
                 let t = e.mesh.triangle(i);
                 if let Some(cn) = normals.get(i) {

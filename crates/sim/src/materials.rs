@@ -54,6 +54,9 @@ impl SurfaceMaterial {
     /// HELIOS++ `EnergyMaths::phongBDRF`, lobe clipped beyond 45°).
     pub fn brdf(&self, cos_inc: f64) -> f64 {
         let c = cos_inc.clamp(0.0, 1.0);
+        if self.specular <= 0.0 {
+            return self.reflectance * c;
+        }
         let c2 = (2.0 * c * c - 1.0).max(0.0);
         self.reflectance * ((1.0 - self.specular) * c + self.specular * c2.powf(self.shininess))
     }
