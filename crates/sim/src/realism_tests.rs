@@ -171,6 +171,7 @@ fn round_pipes_have_noise_residuals_not_the_sagitta() {
     }
     let (round, model) = out[0];
     let (flat, _) = out[1];
+    eprintln!("pipe residual RMS: round {round}, noise model {model}, flat {flat}, sagitta {sag}");
     assert!(
         (round / model - 1.0).abs() < 0.2,
         "round pipe residual RMS {round} vs noise {model}"
