@@ -156,27 +156,15 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
                 let x = t.x.direct(i32at(0));
                 let y = t.y.direct(i32at(4));
                 let z = t.z.direct(i32at(8));
-                c.xyz.push([
-                    (x - origin.x) as f32,
-                    (y - origin.y) as f32,
-                    (z - origin.z) as f32,
-                ]);
-                let eb = &rec[base.min(rec.len())..];
-                let u16at = |o: Option<(usize, u8)>| {
-                    o.and_then(|(off, _)| eb.get(off..off + 2))
-                        .map(|b| u16::from_le_bytes([b[0], b[1]]))
-                        .unwrap_or(0)
-                };
-                if c.has_taxonomy {
-                    c.classes.push([u16at(cl[0]), u16at(cl[1]), u16at(cl[2])]);
-                } else {
-                    let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
-                    c.classes.push([0, cls as u16, 0]);
-                }
-                c.instance.push(
-                    inst.and_then(|(off, _)| eb.get(off..off + 4))
-                        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                        .unwrap_or(0),
+                let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
+                push_point(
+                    &mut c,
+                    origin,
+                    [x, y, z],
+                    &rec[base.min(rec.len())..],
+                    cl,
+                    inst,
+                    cls,
                 );
             }
             left -= k;
@@ -193,31 +181,52 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
         let raw = pd.raw_bytes();
         let cls: Vec<u8> = pd.classification().collect();
         for ((x, y), (z, k)) in pd.x().zip(pd.y()).zip(pd.z().zip(0..)) {
-            c.xyz.push([
-                (x - origin.x) as f32,
-                (y - origin.y) as f32,
-                (z - origin.z) as f32,
-            ]);
             let rec = &raw[k * rl..(k + 1) * rl];
-            let eb = &rec[base.min(rec.len())..];
-            let u16at = |o: Option<(usize, u8)>| {
-                o.and_then(|(off, _)| eb.get(off..off + 2))
-                    .map(|b| u16::from_le_bytes([b[0], b[1]]))
-                    .unwrap_or(0)
-            };
-            if c.has_taxonomy {
-                c.classes.push([u16at(cl[0]), u16at(cl[1]), u16at(cl[2])]);
-            } else {
-                c.classes.push([0, cls[k] as u16, 0]);
-            }
-            c.instance.push(
-                inst.and_then(|(off, _)| eb.get(off..off + 4))
-                    .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                    .unwrap_or(0),
+            push_point(
+                &mut c,
+                origin,
+                [x, y, z],
+                &rec[base.min(rec.len())..],
+                cl,
+                inst,
+                cls[k],
             );
         }
     }
     Ok(c)
+}
+
+/// Appends one LAS record: position, classes (bim2scan's extra bytes, else the LAS
+/// classification as level 2) and instance.
+fn push_point(
+    c: &mut Cloud,
+    origin: DVec3,
+    p: [f64; 3],
+    eb: &[u8],
+    cl: [Option<(usize, u8)>; 3],
+    inst: Option<(usize, u8)>,
+    las_class: u8,
+) {
+    c.xyz.push([
+        (p[0] - origin.x) as f32,
+        (p[1] - origin.y) as f32,
+        (p[2] - origin.z) as f32,
+    ]);
+    let u16at = |o: Option<(usize, u8)>| {
+        o.and_then(|(off, _)| eb.get(off..off + 2))
+            .map(|b| u16::from_le_bytes([b[0], b[1]]))
+            .unwrap_or(0)
+    };
+    if c.has_taxonomy {
+        c.classes.push([u16at(cl[0]), u16at(cl[1]), u16at(cl[2])]);
+    } else {
+        c.classes.push([0, las_class as u16, 0]);
+    }
+    c.instance.push(
+        inst.and_then(|(off, _)| eb.get(off..off + 4))
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .unwrap_or(0),
+    );
 }
 
 fn read_e57(path: &Path) -> Result<Cloud, CloudError> {
