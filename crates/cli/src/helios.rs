@@ -248,6 +248,13 @@ fn scanner_spec(
     warn: &mut Vec<String>,
 ) -> Result<(scanner::ScannerSpec, f64, f64)> {
     let id = n.attribute("id").unwrap_or("helios-scanner").to_string();
+    if let Some(ch) = n.children().find(|c| c.has_tag_name("channels")) {
+        let k = ch.children().filter(|c| c.has_tag_name("channel")).count();
+        bail!(
+            "{}: scanner '{id}' is a multi-channel sensor ({k} channels): not supported; bim2scan simulates single-beam terrestrial scanners with a rotating mirror (e.g. riegl_vz400, panoscanner)",
+            path.display()
+        );
+    }
     let g = |k: &str| num(&n, k, path);
     let optics = n.attribute("optics").unwrap_or("rotating");
     if optics != "rotating" {
