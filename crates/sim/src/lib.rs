@@ -616,11 +616,21 @@ pub fn scan_station(
     };
     // The sink runs on its own thread, fed in job order through a bounded channel, so writing
     // overlaps with ray casting; the order (and so the bytes written) does not change.
+    // Written batches come back for reuse: fresh multi-megabyte buffers would cost the kernel
+    // a page clear each (≈ 10 % of a scan).
+    let pool: std::sync::Mutex<Vec<Vec<ScanPoint>>> = std::sync::Mutex::new(Vec::new());
+    let pool = &pool;
     let outcome: Result<(), SimError> = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(4);
         let writer = scope.spawn(move || -> Result<(), io::IoError> {
-            for pts in rx {
+            for mut pts in rx {
                 sink(&pts)?;
+                pts.clear();
+                if let Ok(mut p) = pool.lock() {
+                    if p.len() < 64 {
+                        p.push(pts);
+                    }
+                }
             }
             Ok(())
         });
@@ -635,7 +645,11 @@ pub fn scan_station(
             let results: Vec<(Vec<ScanPoint>, u64)> = (j0..j1)
                 .into_par_iter()
                 .map(|job| {
-                    let mut out = Vec::new();
+                    let mut out = pool
+                        .lock()
+                        .ok()
+                        .and_then(|mut p| p.pop())
+                        .unwrap_or_default();
                     let mut rays = 0u64;
                     let mut hits = Vec::with_capacity(64);
                     let mut echoes = Vec::with_capacity(4);
