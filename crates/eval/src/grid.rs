@@ -126,6 +126,9 @@ pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
     let g = Grid::new(pts, r / 2.0);
     let (cell, order, cells) = (g.cell, &g.order, &g.cells);
     let keys: Vec<(i32, i32, i32)> = cells.keys().copied().collect();
+    // Points copied in cell order: the inner loops then read contiguous memory instead of
+    // jumping through `order` across the whole cloud.
+    let sp: Vec<[f32; 3]> = order.par_iter().map(|&i| pts[i as usize]).collect();
     let r2 = r * r;
     let results: Vec<Vec<(u32, u32)>> = keys
         .par_iter()
@@ -144,8 +147,8 @@ pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
                 }
             }
             let mut out = Vec::with_capacity(n as usize);
-            for &pi in &order[s as usize..(s + n) as usize] {
-                let q = pts[pi as usize];
+            for (qi, &pi) in order[s as usize..(s + n) as usize].iter().enumerate() {
+                let q = sp[s as usize + qi];
                 let mut c = 0u32;
                 for &(mn, mx, s2, n2) in &nb {
                     let dmin = |a: f32, lo: f32, hi: f32| {
@@ -172,14 +175,13 @@ pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
                         c += n2;
                         continue;
                     }
-                    for &j in &order[s2 as usize..(s2 + n2) as usize] {
-                        let p = pts[j as usize];
-                        if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
-                            <= r2
-                        {
-                            c += 1;
-                        }
-                    }
+                    c += sp[s2 as usize..(s2 + n2) as usize]
+                        .iter()
+                        .filter(|p| {
+                            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+                                <= r2
+                        })
+                        .count() as u32;
                 }
                 out.push((pi, c));
             }
