@@ -30,6 +30,10 @@ pub struct BenchArgs {
     /// PLY, XYZ, E57) and print points/s.
     #[arg(long)]
     formats: Option<u64>,
+    /// Instead: scaling curves (time vs pulses, time per pulse and build time vs triangles on
+    /// the synthetic plant) as CSV + PNG into DIR.
+    #[arg(long)]
+    scaling: Option<std::path::PathBuf>,
     /// Intersect the flat facets of curved elements (no round pipes).
     #[arg(long)]
     flat_surfaces: bool,
@@ -217,10 +221,182 @@ pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
     }
 }
 
+/// One timed scan of `scene` from `pos`; returns the statistics and the number of points.
+fn scan_once(
+    scene: &scene::Scene,
+    elements: usize,
+    cfg: &sim::ScanConfig,
+    pos: DVec3,
+) -> Result<(sim::ScanStats, u64)> {
+    let labels = sim::ElementLabels {
+        label: vec![1; elements],
+        instance: (1..=elements as u32).collect(),
+        classes: vec![[1, 1, 1]; elements],
+    };
+    let station = sim::Station {
+        index: 0,
+        name: "bench".into(),
+        position: pos,
+        heading_deg: 0.0,
+    };
+    let cancel = AtomicBool::new(false);
+    let mut points = 0u64;
+    let stats = sim::scan_station(
+        scene,
+        &labels,
+        cfg,
+        &station,
+        0.0,
+        &mut |p| {
+            points += p.len() as u64;
+            Ok(())
+        },
+        &|_| {},
+        &cancel,
+    )?;
+    Ok((stats, points))
+}
+
+/// Scaling curves on the synthetic plant: scan time against pulses (fixed scene) and against
+/// triangles (fixed grid); CSV and PNG into `dir`.
+fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let spec = scanner::load(scanner)?;
+    let res: Vec<String> = spec.resolutions.iter().map(|r| r.name.clone()).collect();
+    // Time against pulses: the synthetic 400 k-triangle hall, every resolution up to ~30 M pulses.
+    let model = synthetic_plant(400_000, 1);
+    let scene = scene::Scene::build(&model);
+    let b = model.bounds();
+    let pos = DVec3::new(b.center().x + 0.37, b.center().y + 0.21, b.min.z + 1.5);
+    let mut csv = String::from("series,triangles,pulses,seconds,pulses_per_s,build_s\n");
+    let mut by_pulses = vec![];
+    for r in &res {
+        let grid =
+            scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution(r.clone()), None)?;
+        if grid.pulses() > 30_000_000 || grid.pulses() < 100_000 {
+            continue;
+        }
+        let mut cfg = sim::ScanConfig::new(spec.clone(), grid.clone(), 1);
+        cfg.subrays = 1;
+        let (st, _) = scan_once(&scene, model.elements.len(), &cfg, pos)?;
+        println!(
+            "pulses {:>10}: {:.2} s ({:.2} M pulses/s)",
+            st.pulses,
+            st.seconds,
+            st.pulses as f64 / st.seconds / 1e6
+        );
+        csv += &format!(
+            "pulses,{},{},{:.4},{:.0},\n",
+            scene.triangle_count(),
+            st.pulses,
+            st.seconds,
+            st.pulses as f64 / st.seconds
+        );
+        by_pulses.push((st.pulses as f64 / 1e6, st.seconds));
+    }
+    // Time against triangles: the same 100 k-triangle hall with every triangle split into 4,
+    // 16, 64 (identical surfaces, more triangles), on a fixed grid near 2048 points per 360°.
+    let r20 = spec
+        .resolutions
+        .iter()
+        .min_by_key(|r| (r.points_per_360 as i64 - 2048).abs())
+        .map(|r| r.name.clone())
+        .unwrap_or_else(|| spec.default_resolution.clone());
+    let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution(r20.clone()), None)?;
+    let mut by_tris = vec![];
+    let mut build = vec![];
+    let mut model = synthetic_plant(100_000, 1);
+    let b = model.bounds();
+    let pos = DVec3::new(b.center().x + 0.37, b.center().y + 0.21, b.min.z + 1.5);
+    for level in 0..4 {
+        if level > 0 {
+            for e in &mut model.elements {
+                e.mesh = split4(&e.mesh);
+            }
+        }
+        let t = Instant::now();
+        let scene = scene::Scene::build(&model);
+        let bs = t.elapsed().as_secs_f64();
+        let mut cfg = sim::ScanConfig::new(spec.clone(), grid.clone(), 1);
+        cfg.subrays = 1;
+        let (st, _) = scan_once(&scene, model.elements.len(), &cfg, pos)?;
+        let tri = scene.triangle_count();
+        println!(
+            "triangles {:>9}: build {:.2} s, {:.1} bytes/triangle, scan {:.2} s ({:.2} M pulses/s)",
+            tri,
+            bs,
+            scene.memory_bytes() as f64 / tri as f64,
+            st.seconds,
+            st.pulses as f64 / st.seconds / 1e6
+        );
+        csv += &format!(
+            "triangles,{},{},{:.4},{:.0},{:.4}\n",
+            tri,
+            st.pulses,
+            st.seconds,
+            st.pulses as f64 / st.seconds,
+            bs
+        );
+        by_tris.push((tri as f64 / 1e6, st.seconds * 1e9 / st.pulses as f64));
+        build.push((tri as f64 / 1e6, bs));
+    }
+    io::write_atomic(&dir.join("scaling.csv"), csv.as_bytes())?;
+    let plot = |f: &str, t: &str, x: &str, y: &str, p: &[(f64, f64)], log: bool| {
+        eval::plot::line(&dir.join(f), t, x, y, p, log).map_err(|m| anyhow::anyhow!("{f}: {m}"))
+    };
+    plot(
+        "time_vs_pulses.png",
+        &format!(
+            "scan time vs pulses ({} triangles, 1 ray/pulse)",
+            scene.triangle_count()
+        ),
+        "pulses (millions)",
+        "seconds",
+        &by_pulses,
+        false,
+    )?;
+    plot(
+        "time_per_pulse_vs_triangles.png",
+        &format!("time per pulse vs triangles ({scanner} {r20})"),
+        "million triangles (log scale)",
+        "ns per pulse",
+        &by_tris,
+        true,
+    )?;
+    plot(
+        "build_vs_triangles.png",
+        "scene build time vs triangles",
+        "million triangles (log scale)",
+        "seconds",
+        &build,
+        true,
+    )?;
+    println!("scaling curves in {} (scaling.csv, time_vs_pulses.png, time_per_pulse_vs_triangles.png, build_vs_triangles.png)", dir.display());
+    Ok(())
+}
+
+/// Splits every triangle into four at its edge midpoints (same surface, 4× the triangles).
+fn split4(m: &Mesh) -> Mesh {
+    let mut out = Mesh::default();
+    for i in 0..m.triangle_count() {
+        let [a, b, c] = m.triangle(i);
+        let (ab, bc, ca) = ((a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5);
+        for t in [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]] {
+            let k = out.positions.len() as u32;
+            out.positions.extend_from_slice(&t);
+            out.indices.push([k, k + 1, k + 2]);
+        }
+    }
+    out
+}
+
 /// Runs `bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if let Some(n) = a.formats {
         return bench_formats(n, a.format.as_deref());
+    }
+    if let Some(d) = &a.scaling {
+        return scaling(d, &a.scanner);
     }
     let threads = rayon::current_num_threads();
     let t0 = Instant::now();
@@ -247,32 +423,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut cfg = sim::ScanConfig::new(spec, grid.clone(), 1);
     cfg.subrays = a.subrays;
     cfg.round_surfaces = !a.flat_surfaces;
-    let labels = sim::ElementLabels {
-        label: vec![1; model.elements.len()],
-        instance: (1..=model.elements.len() as u32).collect(),
-        classes: vec![[1, 1, 1]; model.elements.len()],
-    };
-    let station = sim::Station {
-        index: 0,
-        name: "bench".into(),
-        position: pos,
-        heading_deg: 0.0,
-    };
-    let cancel = AtomicBool::new(false);
-    let mut points = 0u64;
-    let stats = sim::scan_station(
-        &scene,
-        &labels,
-        &cfg,
-        &station,
-        0.0,
-        &mut |p| {
-            points += p.len() as u64;
-            Ok(())
-        },
-        &|_| {},
-        &cancel,
-    )?;
+    let (stats, points) = scan_once(&scene, model.elements.len(), &cfg, pos)?;
     {
         // Diagnostics: raw central-ray hits of the grid.
         let o = scene.to_local(pos);

@@ -231,3 +231,75 @@ pub fn section(path: &Path, title: &str, pts: &[(f64, f64)], radius: f64) -> R {
     .map_err(e)?;
     root.present().map_err(e)
 }
+
+/// Line chart of `(x, y)` points with markers (e.g. benchmark scaling curves); `log_x` draws
+/// the x axis logarithmically.
+pub fn line(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    pts: &[(f64, f64)],
+    log_x: bool,
+) -> R {
+    init_font();
+    let pts: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_x || p.0 > 0.0))
+        .collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for p in &pts {
+        x0 = x0.min(p.0);
+        x1 = x1.max(p.0);
+        y1 = y1.max(p.1);
+    }
+    if x1 <= x0 {
+        x1 = x0 * 2.0 + 1.0;
+    }
+    let y1 = if y1 > 0.0 { y1 * 1.1 } else { 1.0 };
+    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let mut b = ChartBuilder::on(&root);
+    b.caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70);
+    if log_x {
+        let mut ch = b
+            .build_cartesian_2d((x0 * 0.8..x1 * 1.25).log_scale(), 0.0..y1)
+            .map_err(e)?;
+        ch.configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .x_labels(6)
+            .x_label_formatter(&|x| format!("{x:.3}"))
+            .light_line_style(WHITE)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        ch.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+            .map_err(e)?;
+        ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))
+            .map_err(e)?;
+    } else {
+        let pad = (x1 - x0) * 0.05;
+        let mut ch = b
+            .build_cartesian_2d((x0 - pad).min(0.0)..x1 + pad, 0.0..y1)
+            .map_err(e)?;
+        ch.configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        ch.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+            .map_err(e)?;
+        ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))
+            .map_err(e)?;
+    }
+    root.present().map_err(e)
+}
