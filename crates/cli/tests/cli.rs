@@ -716,3 +716,17 @@ print(len(m), len(a), len(pairs), d.max())
     // Every dropped point has a kept point within the distance (xyz rounding aside).
     assert!(v[3] < 0.1 + 1e-4, "largest gap {}", v[3]);
 }
+
+#[test]
+fn bench_formats_round_trips() {
+    let o = run(&["bench", "--formats", "70000", "--format", "laz"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        s.lines()
+            .any(|l| l.starts_with("laz") && l.contains("70000")),
+        "{s}"
+    );
+    let o = run(&["bench", "--formats", "1000", "--format", "nope"]);
+    assert!(!o.status.success());
+}
