@@ -25,9 +25,11 @@ s = a.import_file(sys.argv[1], a.Process_Triangulate | a.Process_PreTransformVer
 out = []
 for m in s.meshes:
     v = m.vertices
-    for t in m.indices:
-        for i in t:
-            out.append(list(v[i]))
+    idx = m.indices
+    flat = [i for t in idx for i in t] if idx and not isinstance(idx[0], int) else list(idx)
+    flatv = v and not isinstance(v[0], (int, float))
+    for i in flat:
+        out.append(list(v[i]) if flatv else [v[3 * i], v[3 * i + 1], v[3 * i + 2]])
 print(json.dumps(out))
 "#;
     let o = Command::new("python3")
