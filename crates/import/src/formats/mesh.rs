@@ -231,11 +231,29 @@ impl SceneReader for PlyReader {
         }
         let name = stem(path);
         let key = fkey.or(vkey);
+        let mut map = vec![u32::MAX; positions.len()];
         for (label, tris) in groups {
+            // Only this group's vertices (copying every position per group made files with
+            // many labels quadratic).
+            let mut local = Vec::new();
+            let mut indices = tris;
+            for t in &mut indices {
+                for i in t.iter_mut() {
+                    let k = *i as usize;
+                    if map[k] == u32::MAX {
+                        map[k] = local.len() as u32;
+                        local.push(k);
+                    }
+                    *i = map[k];
+                }
+            }
             let mut mesh = Mesh {
-                positions: positions.clone(),
-                indices: tris,
+                positions: local.iter().map(|&k| positions[k]).collect(),
+                indices,
             };
+            for &k in &local {
+                map[k] = u32::MAX;
+            }
             mesh.remove_degenerate();
             compact(&mut mesh);
             let (nm, ls) = match key {
