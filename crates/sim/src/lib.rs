@@ -143,6 +143,8 @@ struct Pulser<'a> {
     origin_local: Vec3,
     heading: f64,
     beam: BeamPattern,
+    /// Per sub-ray: on the hull of the pattern (traced first by the footprint shortcut).
+    on_hull: Vec<bool>,
     bias: f64,
     time_offset: f64,
     window: f64,
@@ -428,6 +430,16 @@ impl Pulser<'_> {
                 let off = u * s.x + v * s.y;
                 ((pos + off * exit_r), (dir + off * half_div).normalize())
             };
+            // A sub-ray's hit in beam terms: its energy share, and its range along the central axis.
+            let weigh = |k: usize, d: DVec3, h: Option<SubHit>| {
+                h.map(|mut h| {
+                    let w = self.beam.rays[k].weight;
+                    h.weight = w;
+                    h.power *= w;
+                    h.t *= d.dot(dir);
+                    h
+                })
+            };
             slots.clear();
             slots.resize(n, None);
             // Hull rays first. When they all hit opaque, coplanar triangles (at most four), an
@@ -466,7 +478,7 @@ impl Pulser<'_> {
                         }
                         _ => shortcut = false,
                     }
-                    slots[k] = h;
+                    slots[k] = weigh(k, d, h);
                 }
                 if misses == self.beam.hull.len() {
                     // Nothing around the footprint (sky): nothing inside it either.
@@ -477,7 +489,7 @@ impl Pulser<'_> {
                 }
             }
             for k in 0..n {
-                if tried && self.beam.hull.contains(&k) {
+                if tried && self.on_hull[k] {
                     continue;
                 }
                 let (o, d) = ray_of(k);
@@ -486,7 +498,7 @@ impl Pulser<'_> {
                 } else {
                     None
                 };
-                slots[k] = match direct {
+                let h = match direct {
                     Some((p, r, e)) => Some(self.on_triangle(o, d, p, r, e)),
                     None => {
                         *rays += 1;
@@ -501,18 +513,9 @@ impl Pulser<'_> {
                         )
                     }
                 };
+                slots[k] = weigh(k, d, h);
             }
-            for (k, slot) in slots.iter().enumerate() {
-                if let Some(mut h) = *slot {
-                    let (_, d) = ray_of(k);
-                    let s = &self.beam.rays[k];
-                    h.weight = s.weight;
-                    h.power *= s.weight;
-                    // Range along the central axis.
-                    h.t *= d.dot(dir);
-                    hits.push(h);
-                }
-            }
+            hits.extend(slots.iter().flatten().copied());
             if hits.is_empty() {
                 return;
             }
@@ -593,6 +596,7 @@ pub fn scan_station(
     } else {
         (brng.uniform() * 2.0 - 1.0) * cfg.spec.ranging_error_m
     };
+    let beam = BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays });
     let p = Pulser {
         scene,
         labels,
@@ -600,7 +604,14 @@ pub fn scan_station(
         station,
         origin_local: scene.to_local(station.position),
         heading: station.heading_deg.to_radians(),
-        beam: BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays }),
+        on_hull: {
+            let mut m = vec![false; beam.rays.len()];
+            for &k in &beam.hull {
+                m[k] = true;
+            }
+            m
+        },
+        beam,
         bias,
         time_offset,
         window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
