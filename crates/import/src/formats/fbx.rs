@@ -114,15 +114,13 @@ impl SceneReader for FbxReader {
             path: path.to_owned(),
             source: e,
         };
-        let f = std::fs::File::open(path).map_err(io_err)?;
+        use std::io::{Read, Seek};
+        let mut f = std::fs::File::open(path).map_err(io_err)?;
         let bytes = f.metadata().map_err(io_err)?.len();
-        let head = {
-            use std::io::Read;
-            let mut h = [0u8; 20];
-            let mut g = std::fs::File::open(path).map_err(io_err)?;
-            let n = g.read(&mut h).map_err(io_err)?;
-            h[..n].to_vec()
-        };
+        // The magic decides binary vs ASCII; then the same handle reads from the start.
+        let mut head = Vec::with_capacity(20);
+        (&mut f).take(20).read_to_end(&mut head).map_err(io_err)?;
+        f.rewind().map_err(io_err)?;
         let doc = if head.starts_with(b"Kaydara FBX Binary") {
             match AnyDocument::from_seekable_reader(std::io::BufReader::new(f))
                 .map_err(|e| syntax(path, format!("cannot parse FBX: {e}")))?
@@ -136,8 +134,8 @@ impl SceneReader for FbxReader {
                 }
             }
         } else {
-            drop(f);
-            let text = std::fs::read_to_string(path).map_err(|_| {
+            let mut text = String::new();
+            f.read_to_string(&mut text).map_err(|_| {
                 syntax(path, "neither binary FBX nor UTF-8 text (ASCII FBX)".into())
             })?;
             if !text.trim_start().starts_with(';') && !text.contains("FBXHeaderExtension") {
@@ -410,7 +408,7 @@ pub mod ascii {
                 })
                 .collect()
         };
-        let ints = matches!(
+        let int_node = matches!(
             node,
             "PolygonVertexIndex"
                 | "Edges"
@@ -427,25 +425,23 @@ pub mod ascii {
                 | "Visibility"
                 | "TextureId"
         );
-        if node == "KeyTime" {
-            return nums
-                .iter()
+        fn ints<T: std::str::FromStr>(
+            nums: &[String],
+            node: &str,
+            line: usize,
+        ) -> Result<Vec<T>, String> {
+            nums.iter()
                 .map(|x| {
-                    x.parse::<i64>()
+                    x.parse::<T>()
                         .map_err(|_| format!("line {line}: bad integer '{x}' in {node}"))
                 })
-                .collect::<Result<Vec<_>, _>>()
-                .map(AttributeValue::ArrI64);
+                .collect()
         }
-        if ints {
-            return nums
-                .iter()
-                .map(|x| {
-                    x.parse::<i32>()
-                        .map_err(|_| format!("line {line}: bad integer '{x}' in {node}"))
-                })
-                .collect::<Result<Vec<_>, _>>()
-                .map(AttributeValue::ArrI32);
+        if node == "KeyTime" {
+            return ints(nums, node, line).map(AttributeValue::ArrI64);
+        }
+        if int_node {
+            return ints(nums, node, line).map(AttributeValue::ArrI32);
         }
         if node == "KeyValueFloat" {
             return f64s()
@@ -459,7 +455,7 @@ pub mod ascii {
         let toks = lex(text)?;
         let mut tree = Tree::default();
         let root = tree.root().node_id();
-        // Stack of (node id, node name, depth-1 ancestor name).
+        // Stack of open nodes: (node id, node name).
         let mut stack: Vec<(NodeId, String)> = vec![(root, String::new())];
         let mut i = 0;
         while i < toks.len() {
@@ -467,12 +463,6 @@ pub mod ascii {
             match t {
                 Tok::Name(name) => {
                     let (parent, parent_name) = stack.last().cloned().expect("root stays");
-                    let grand = if stack.len() >= 2 {
-                        stack[stack.len() - 1].1.clone()
-                    } else {
-                        String::new()
-                    };
-                    let _ = grand;
                     let id = tree.append_new(parent, name);
                     i += 1;
                     // Attributes until `{` or the next name/close.
