@@ -82,6 +82,24 @@ fn split_ref(r: &str) -> (&str, Option<&str>) {
     }
 }
 
+/// Resolves a `file#id` reference of the survey and reads the file: (path, id, text).
+fn open_asset(
+    r: &str,
+    what: &str,
+    survey: &Path,
+    assets: &[PathBuf],
+) -> Result<(PathBuf, Option<String>, String)> {
+    let (file, id) = split_ref(r);
+    let path = resolve(file, survey, assets).ok_or_else(|| {
+        anyhow!(
+            "{}: {what} file '{file}' not found (looked relative to the working directory, --assets DIR and the survey's parent directories)",
+            survey.display()
+        )
+    })?;
+    let text = read_doc(&path)?;
+    Ok((path, id.map(str::to_string), text))
+}
+
 fn read_doc(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
 }
@@ -157,11 +175,8 @@ fn rotation_of(node: roxmltree::Node, path: &Path) -> Result<DMat3> {
 
 /// Reads the scene XML `r` ("file#id") into parts.
 fn scene(r: &str, survey: &Path, assets: &[PathBuf], warn: &mut Vec<String>) -> Result<Vec<Part>> {
-    let (file, id) = split_ref(r);
-    let path = resolve(file, survey, assets).ok_or_else(|| {
-        anyhow!("{}: scene file '{file}' not found (looked relative to the working directory, --assets and the survey's parent directories)", survey.display())
-    })?;
-    let text = read_doc(&path)?;
+    let (path, id, text) = open_asset(r, "scene", survey, assets)?;
+    let id = id.as_deref();
     let doc = parse_doc(&text, &path)?;
     let sc = find_by_id(&doc, "scene", id, &path)?;
     let mut parts = vec![];
@@ -331,14 +346,8 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
     };
     let parts = scene(attr("scene")?, path, assets, &mut warn)?;
     // Platform (mount height).
-    let (pf, pid) = split_ref(attr("platform")?);
-    let pf_path = resolve(pf, path, assets).ok_or_else(|| {
-        anyhow!(
-            "{}: platform file '{pf}' not found (try --assets DIR)",
-            path.display()
-        )
-    })?;
-    let pf_text = read_doc(&pf_path)?;
+    let (pf_path, pid, pf_text) = open_asset(attr("platform")?, "platform", path, assets)?;
+    let pid = pid.as_deref();
     let pf_doc = parse_doc(&pf_text, &pf_path)?;
     let plat = find_by_id(&pf_doc, "platform", pid, &pf_path)?;
     if plat.attribute("type").is_some_and(|t| t != "static") {
@@ -360,14 +369,8 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
         }
     }
     // Scanner.
-    let (sf, sid) = split_ref(attr("scanner")?);
-    let sc_path = resolve(sf, path, assets).ok_or_else(|| {
-        anyhow!(
-            "{}: scanner file '{sf}' not found (try --assets DIR)",
-            path.display()
-        )
-    })?;
-    let sc_text = read_doc(&sc_path)?;
+    let (sc_path, sid, sc_text) = open_asset(attr("scanner")?, "scanner", path, assets)?;
+    let sid = sid.as_deref();
     let sc_doc = parse_doc(&sc_text, &sc_path)?;
     let sc = find_by_id(&sc_doc, "scanner", sid, &sc_path)?;
     let (base, scan_angle_max, beam_z) = scanner_spec(sc, &sc_path, &mut warn)?;

@@ -342,6 +342,8 @@ fn plan_helios(a: &ScanArgs, path: &Path) -> Result<Plan> {
         b.out = Some(PathBuf::from("output").join(&hs.name));
     }
     let mut p = plan(&b)?;
+    // Scale and curve quality as `plan` parsed them; the up axis from each scene part.
+    let base = p.models[0].opts.clone();
     p.models = hs
         .parts
         .iter()
@@ -349,15 +351,7 @@ fn plan_helios(a: &ScanArgs, path: &Path) -> Result<Plan> {
             path: part.path.clone(),
             opts: import::ImportOptions {
                 up: part.up,
-                scale: a.scale.unwrap_or(1.0),
-                curve_quality: a
-                    .curve_quality
-                    .as_deref()
-                    .map(str::parse)
-                    .transpose()
-                    .ok()
-                    .flatten()
-                    .unwrap_or_default(),
+                ..base.clone()
             },
             transform: Some(part.transform),
         })
