@@ -18,6 +18,11 @@ fn scene_of(meshes: Vec<(Mesh, bool)>) -> Scene {
 }
 
 fn run(scene: &Scene, cfg: &ScanConfig) -> Vec<ScanPoint> {
+    run_with_stats(scene, cfg).0
+}
+
+/// Scans from the origin; the points and the scan statistics.
+fn run_with_stats(scene: &Scene, cfg: &ScanConfig) -> (Vec<ScanPoint>, ScanStats) {
     let mut out = Vec::new();
     let cancel = AtomicBool::new(false);
     let n = 8;
@@ -32,7 +37,7 @@ fn run(scene: &Scene, cfg: &ScanConfig) -> Vec<ScanPoint> {
         position: DVec3::ZERO,
         heading_deg: 0.0,
     };
-    scan_station(
+    let stats = scan_station(
         scene,
         &labels,
         cfg,
@@ -46,7 +51,7 @@ fn run(scene: &Scene, cfg: &ScanConfig) -> Vec<ScanPoint> {
         &cancel,
     )
     .unwrap();
-    out
+    (out, stats)
 }
 
 fn cfg(preset: &str, res: &str, hfov: Option<f64>) -> ScanConfig {
@@ -355,29 +360,7 @@ fn adaptive_footprint_matches_full_sub_ray_sampling() {
         let mut clouds = vec![];
         for adaptive in [true, false] {
             c.adaptive_footprint = adaptive;
-            let mut out = Vec::new();
-            let cancel = AtomicBool::new(false);
-            let labels = ElementLabels::default();
-            let st = Station {
-                index: 0,
-                name: "s".into(),
-                position: DVec3::ZERO,
-                heading_deg: 0.0,
-            };
-            let s = scan_station(
-                scene,
-                &labels,
-                &c,
-                &st,
-                0.0,
-                &mut |p| {
-                    out.extend_from_slice(p);
-                    Ok(())
-                },
-                &|_| {},
-                &cancel,
-            )
-            .unwrap();
+            let (out, s) = run_with_stats(scene, &c);
             stats.push(s);
             clouds.push(out);
         }
