@@ -232,6 +232,25 @@ pub fn section(path: &Path, title: &str, pts: &[(f64, f64)], radius: f64) -> R {
     root.present().map_err(e)
 }
 
+/// Draws `pts` as a line with a marker at every point (linear or logarithmic x axis).
+fn draw_points_line<X>(
+    ch: &mut ChartContext<
+        '_,
+        BitMapBackend<'_>,
+        Cartesian2d<X, plotters::coord::types::RangedCoordf64>,
+    >,
+    pts: &[(f64, f64)],
+) -> R
+where
+    X: Ranged<ValueType = f64>,
+{
+    ch.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+        .map_err(e)?;
+    ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))
+        .map_err(e)?;
+    Ok(())
+}
+
 /// Line chart of `(x, y)` points with markers (e.g. benchmark scaling curves); `log_x` draws
 /// the x axis logarithmically.
 pub fn line(
@@ -281,10 +300,7 @@ pub fn line(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
-        ch.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
-            .map_err(e)?;
-        ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))
-            .map_err(e)?;
+        draw_points_line(&mut ch, &pts)?;
     } else {
         let pad = (x1 - x0) * 0.05;
         let mut ch = b
@@ -296,10 +312,7 @@ pub fn line(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
-        ch.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
-            .map_err(e)?;
-        ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))
-            .map_err(e)?;
+        draw_points_line(&mut ch, &pts)?;
     }
     root.present().map_err(e)
 }
