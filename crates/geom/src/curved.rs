@@ -323,26 +323,26 @@ pub fn slice(mesh: &Mesh, normals: Option<&[[DVec3; 3]]>, axis: DVec3, step: f64
                 }
             }
         };
-        // Linear position and axis parameter of a polygon vertex.
-        let lin = |v: PolyVertex| -> (DVec3, f64) {
+        // Axis parameter of a polygon vertex.
+        let param = |v: PolyVertex| -> f64 {
             match v {
-                PolyVertex::Orig(k) => (p[k], s[k]),
-                PolyVertex::Edge(a, b, u, _) => {
-                    (p[a] + (p[b] - p[a]) * u, s[a] + (s[b] - s[a]) * u)
-                }
+                PolyVertex::Orig(k) => s[k],
+                PolyVertex::Edge(a, b, u, _) => s[a] + (s[b] - s[a]) * u,
             }
         };
         // Original edge a polygon edge lies on (both ends on the same triangle edge), if any.
         let on_edge = |v: PolyVertex, w: PolyVertex| -> Option<(usize, usize)> {
-            let ends = |x: PolyVertex| -> Vec<usize> {
+            // The triangle corners a polygon vertex lies between (one or two).
+            let ends = |x: PolyVertex| -> ([usize; 2], usize) {
                 match x {
-                    PolyVertex::Orig(k) => vec![k],
-                    PolyVertex::Edge(a, b, _, _) => vec![a, b],
+                    PolyVertex::Orig(k) => ([k, k], 1),
+                    PolyVertex::Edge(a, b, _, _) => ([a, b], 2),
                 }
             };
-            let (ev, ew) = (ends(v), ends(w));
-            for &a in &ev {
-                for &b in &ew {
+            let ((va, vn), (wa, wn)) = (ends(v), ends(w));
+            let (ev, ew) = (&va[..vn], &wa[..wn]);
+            for &a in ev {
+                for &b in ew {
                     if a != b && ev.iter().chain(ew.iter()).all(|x| *x == a || *x == b) {
                         return Some((a, b));
                     }
@@ -362,8 +362,7 @@ pub fn slice(mesh: &Mesh, normals: Option<&[[DVec3; 3]]>, axis: DVec3, step: f64
                 let mut next = Vec::with_capacity(poly.len() + 2);
                 for i in 0..poly.len() {
                     let (v, w) = (poly[i], poly[(i + 1) % poly.len()]);
-                    let (_, sv) = lin(v);
-                    let (_, sw) = lin(w);
+                    let (sv, sw) = (param(v), param(w));
                     if inside(sv) {
                         next.push(v);
                     }
