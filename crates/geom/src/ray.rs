@@ -16,9 +16,9 @@ pub struct PreparedRay {
     kx: usize,
     ky: usize,
     kz: usize,
-    sx: f32,
-    sy: f32,
-    sz: f32,
+    sx: f64,
+    sy: f64,
+    sz: f64,
 }
 
 /// A ray/triangle hit: distance along the ray and barycentrics of vertices 1 and 2.
@@ -52,7 +52,7 @@ impl PreparedRay {
         if dir[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let sz = 1.0 / dir[kz];
+        let sz = 1.0 / dir[kz] as f64;
         PreparedRay {
             origin,
             dir,
@@ -60,14 +60,22 @@ impl PreparedRay {
             kx,
             ky,
             kz,
-            sx: dir[kx] * sz,
-            sy: dir[ky] * sz,
+            sx: dir[kx] as f64 * sz,
+            sy: dir[ky] as f64 * sz,
             sz,
         }
     }
 }
 
 /// Watertight ray/triangle intersection in `(t_min, t_max)`; both faces count.
+///
+/// The `f32` inputs are evaluated in `f64` (as fast as `f32` in scalar code): the edge
+/// functions are then accurate to ~10⁻¹⁵ of the ray's distance to the vertices, so a hit is
+/// reported only for rays that pass through the triangle up to that error. That bound is
+/// what lets [`crate`] users predict exactly which rays can hit a triangle (the angular
+/// rasteriser of `scene` relies on it). Rays whose edge functions are below the rounding
+/// noise of their own evaluation — a triangle seen exactly edge-on, or a degenerate
+/// (collinear) triangle — are reported as misses, so no hit can appear far from the triangle.
 #[inline]
 pub fn intersect_triangle_watertight(
     r: &PreparedRay,
@@ -77,33 +85,30 @@ pub fn intersect_triangle_watertight(
     t_min: f32,
     t_max: f32,
 ) -> Option<TriHit> {
-    let a = p0 - r.origin;
-    let b = p1 - r.origin;
-    let c = p2 - r.origin;
     let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let o = [r.origin.x as f64, r.origin.y as f64, r.origin.z as f64];
+    // Differences of two f32 are exact in f64 unless their exponents differ by > 29.
+    let rel = |p: Vec3| [p.x as f64 - o[0], p.y as f64 - o[1], p.z as f64 - o[2]];
+    let (a, b, c) = (rel(p0), rel(p1), rel(p2));
     let ax = a[kx] - r.sx * a[kz];
     let ay = a[ky] - r.sy * a[kz];
     let bx = b[kx] - r.sx * b[kz];
     let by = b[ky] - r.sy * b[kz];
     let cx = c[kx] - r.sx * c[kz];
     let cy = c[ky] - r.sy * c[kz];
-    let mut u = cx * by - cy * bx;
-    let mut v = ax * cy - ay * cx;
-    let mut w = bx * ay - by * ax;
-    if u == 0.0 || v == 0.0 || w == 0.0 {
-        // Fall back to double precision on edges, as the paper prescribes.
-        let (cxd, cyd, bxd, byd, axd, ayd) = (
-            cx as f64, cy as f64, bx as f64, by as f64, ax as f64, ay as f64,
-        );
-        u = (cxd * byd - cyd * bxd) as f32;
-        v = (axd * cyd - ayd * cxd) as f32;
-        w = (bxd * ayd - byd * axd) as f32;
-    }
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
     if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
         return None;
     }
     let det = u + v + w;
-    if det == 0.0 {
+    // Rounding noise of u + v + w: every sheared coordinate is within a few ulps of the
+    // vertex's L1 norm, every product within a few ulps of its size.
+    let n1 = |p: &[f64; 3]| p[0].abs() + p[1].abs() + p[2].abs();
+    let (ma, mb, mc) = (n1(&a), n1(&b), n1(&c));
+    let noise = 16.0 * f64::EPSILON * (ma * mb + mb * mc + mc * ma);
+    if !(det.abs() > noise) {
         return None;
     }
     let az = r.sz * a[kz];
@@ -111,20 +116,46 @@ pub fn intersect_triangle_watertight(
     let cz = r.sz * c[kz];
     let t_scaled = u * az + v * bz + w * cz;
     let inv = 1.0 / det;
-    let t = t_scaled * inv;
+    let t = (t_scaled * inv) as f32;
     if !(t > t_min && t < t_max) {
         return None;
     }
     Some(TriHit {
         t,
-        u: v * inv,
-        v: w * inv,
+        u: (v * inv) as f32,
+        v: (w * inv) as f32,
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn degenerate_triangles_are_never_hit() {
+        // Collinear vertices: zero area, the edge functions are pure rounding noise.
+        let (a, b, c) = (
+            Vec3::new(1.0, 0.1, 0.3),
+            Vec3::new(2.0, 0.2, 0.6),
+            Vec3::new(3.7, 0.37, 1.11),
+        );
+        let mut rng = crate::Rng::new(5);
+        for _ in 0..20_000 {
+            let d = Vec3::new(
+                rng.uniform() as f32 - 0.5,
+                rng.uniform() as f32 - 0.5,
+                rng.uniform() as f32 - 0.5,
+            );
+            // Directions in and near the triangle's line plane as well as random ones.
+            for dir in [d, a * (1.0 + d.x) + (c - a) * d.y, a + d * 1e-6] {
+                if dir.length() == 0.0 {
+                    continue;
+                }
+                let r = PreparedRay::new(Vec3::ZERO, dir);
+                assert!(intersect_triangle_watertight(&r, a, b, c, 0.0, f32::INFINITY).is_none());
+            }
+        }
+    }
 
     #[test]
     fn hits_centre_and_misses_outside() {
