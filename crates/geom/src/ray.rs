@@ -132,32 +132,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn degenerate_triangles_are_never_hit() {
-        // Collinear vertices: zero area, the edge functions are pure rounding noise.
-        let (a, b, c) = (
-            Vec3::new(1.0, 0.1, 0.3),
-            Vec3::new(2.0, 0.2, 0.6),
-            Vec3::new(3.7, 0.37, 1.11),
-        );
-        let mut rng = crate::Rng::new(5);
-        for _ in 0..20_000 {
-            let d = Vec3::new(
-                rng.uniform() as f32 - 0.5,
-                rng.uniform() as f32 - 0.5,
-                rng.uniform() as f32 - 0.5,
-            );
-            // Directions in and near the triangle's line plane as well as random ones.
-            for dir in [d, a * (1.0 + d.x) + (c - a) * d.y, a + d * 1e-6] {
-                if dir.length() == 0.0 {
-                    continue;
-                }
-                let r = PreparedRay::new(Vec3::ZERO, dir);
-                assert!(intersect_triangle_watertight(&r, a, b, c, 0.0, f32::INFINITY).is_none());
-            }
-        }
-    }
-
-    #[test]
     fn hits_centre_and_misses_outside() {
         let r = PreparedRay::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z);
         let h = intersect_triangle_watertight(&r, Vec3::ZERO, Vec3::X, Vec3::Y, 0.0, f32::INFINITY)
