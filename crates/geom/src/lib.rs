@@ -26,6 +26,17 @@ pub use mesh::{triangle_area, Mesh};
 pub use ray::{intersect_triangle_watertight, PreparedRay, TriHit};
 pub use rng::{mix64, Rng};
 
+/// Unit direction of a beam at head angle `head` (azimuth of the mirror plane, rad) and
+/// mirror angle `mirror` (elevation within that plane; beyond ±90° the beam points to the
+/// other side), Z up. Every ray of a scan grid is this direction rounded to `f32`, so the
+/// simulator and the angular rasteriser of `scene` compute bit-identical rays.
+#[inline]
+pub fn direction_from_angles(head: f64, mirror: f64) -> DVec3 {
+    let (sm, cm) = mirror.sin_cos();
+    let (sh, ch) = head.sin_cos();
+    DVec3::new(cm * ch, cm * sh, sm)
+}
+
 /// Builds an orthonormal basis `(t, b)` around the unit vector `n` (Duff et al. 2017).
 pub fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
     let sign = 1f64.copysign(n.z);

@@ -607,9 +607,7 @@ impl ScanGrid {
     /// Unit beam direction in the scanner frame (Z up) for a head and mirror angle.
     #[inline]
     pub fn direction_from_angles(head: f64, mirror: f64) -> DVec3 {
-        let (sm, cm) = mirror.sin_cos();
-        let (sh, ch) = head.sin_cos();
-        DVec3::new(cm * ch, cm * sh, sm)
+        geom::direction_from_angles(head, mirror)
     }
     /// Unit direction of pulse `(line, sample)`.
     #[inline]

@@ -23,7 +23,9 @@
 #![deny(missing_docs)]
 
 mod bvh;
+pub mod raster;
 pub use bvh::{closest_on_triangle, BuildStats};
+pub use raster::{RasterStats, ScanRaster};
 
 use geom::{intersect_triangle_watertight, Aabb, DVec3, PreparedRay, Vec3};
 
@@ -142,6 +144,8 @@ pub struct Scene {
     leaf_prim: Vec<u32>,
     /// Element of each global triangle.
     prim_element: Vec<u32>,
+    /// First reference of each global triangle.
+    prim_ref: Vec<u32>,
     /// Index into `curved_normals` per global triangle (`u32::MAX`: flat); empty when no
     /// triangle is curved.
     curved_index: Vec<u32>,
@@ -165,6 +169,10 @@ impl Scene {
         }
         let (nodes, order, stats) = bvh::build(&t.tris);
         let leaf_tris = order.iter().map(|&i| t.tris[i as usize]).collect();
+        let mut prim_ref = vec![u32::MAX; t.tris.len()];
+        for (r, &p) in order.iter().enumerate().rev() {
+            prim_ref[p as usize] = r as u32;
+        }
         let mut curved_index = vec![];
         let mut curved_normals = Vec::with_capacity(t.curved.len());
         if !t.curved.is_empty() {
@@ -183,6 +191,7 @@ impl Scene {
             leaf_tris,
             leaf_prim: order,
             prim_element: t.element,
+            prim_ref,
             stats,
         }
     }
@@ -213,6 +222,7 @@ impl Scene {
             + self.leaf_tris.len() * std::mem::size_of::<[Vec3; 3]>()
             + self.leaf_prim.len() * 4
             + self.prim_element.len() * 4
+            + self.prim_ref.len() * 4
             + self.curved_index.len() * 4
             + self.curved_normals.len() * std::mem::size_of::<[Vec3; 3]>()
     }
@@ -280,6 +290,11 @@ impl Scene {
             prim,
             point: q + self.origin,
         })
+    }
+
+    /// The vertices (local) of global triangle `prim`.
+    pub fn prim_triangle(&self, prim: u32) -> [Vec3; 3] {
+        self.leaf_tris[self.prim_ref[prim as usize] as usize]
     }
 
     /// The vertices (local) of reference `r`.

@@ -218,3 +218,112 @@ fn nearest_matches_brute_force() {
     assert!((h.signed + 0.1).abs() < 1e-6, "{}", h.signed);
     assert!(s.nearest(DVec3::new(5.0, 5.0, 5.0), 1.0).is_none());
 }
+
+/// Every cell of a scan grid: the rasteriser's hit against the BVH's and brute force's.
+fn raster_matches(
+    model: &import::Model,
+    origin: DVec3,
+    heads: &[f64],
+    mirrors: &[f64],
+    brute: bool,
+) {
+    let tris = Triangles::from_model(model);
+    let bf = BruteForce { tris: tris.clone() };
+    let s = Scene::from_triangles(tris);
+    let o = s.to_local(origin);
+    let t_max = 60.0f32;
+    let r = ScanRaster::new(&s, o, heads, mirrors, t_max, 7);
+    let mut cells = Vec::new();
+    let (mut hits, mut n) = (0usize, 0usize);
+    let l1 = heads.len() as u32;
+    let mut l0 = 0;
+    while l0 < l1 {
+        let le = (l0 + 5).min(l1);
+        r.cast_lines(l0, le, &mut cells);
+        for l in l0..le {
+            for (k, &m) in mirrors.iter().enumerate() {
+                let d = geom::direction_from_angles(heads[l as usize], m).as_vec3();
+                let key = cells[(l - l0) as usize * mirrors.len() + k];
+                let got = r.hit(key, l, k as u32).map(|h| h.0);
+                let want = s.cast_ref(o, d, t_max).map(|h| h.0);
+                assert_eq!(got, want, "line {l} sample {k}");
+                if brute {
+                    assert_eq!(
+                        got,
+                        bf.cast(o, d, t_max),
+                        "brute force, line {l} sample {k}"
+                    );
+                }
+                if let Some(h) = got {
+                    assert_eq!(h.prim, key as u32);
+                    hits += 1;
+                }
+                n += 1;
+            }
+        }
+        l0 = le;
+    }
+    assert!(hits > n / 10, "{hits} hits of {n} rays");
+}
+
+fn grid(
+    lines: usize,
+    samples: usize,
+    head0: f64,
+    head_turn: f64,
+    m0: f64,
+    m1: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let hs = head_turn / lines as f64;
+    let ms = (m1 - m0) / (samples as f64 - 1.0);
+    (
+        (0..lines).map(|l| head0 + l as f64 * hs).collect(),
+        (0..samples).map(|s| m0 + s as f64 * ms).collect(),
+    )
+}
+
+#[test]
+fn raster_equals_plain_ray_cast_on_random_scenes() {
+    use std::f64::consts::PI;
+    for seed in 0..3 {
+        let model = random_scene(seed, 300);
+        // Panoramic grid (mirror over the top), scanner among the triangles.
+        let (h, m) = grid(180, 200, 0.3, PI, -PI / 3.0, PI + PI / 3.0);
+        raster_matches(
+            &model,
+            DVec3::new(0.3, -0.2, 0.1 * seed as f64),
+            &h,
+            &m,
+            true,
+        );
+        // One-sided mirror, full head turn with a heading beyond 2π.
+        let (h, m) = grid(240, 120, 7.0, 2.0 * PI, -1.0, 1.4);
+        raster_matches(&model, DVec3::new(-4.0, 3.0, 1.0), &h, &m, false);
+    }
+}
+
+#[test]
+fn raster_equals_plain_ray_cast_in_a_pipe_hall() {
+    use std::f64::consts::PI;
+    // Dense grid: slivers of long pipes cover many cells, floor and ceiling cross the poles.
+    let mut meshes = Vec::new();
+    let mut floor = Mesh::default();
+    floor.push_box(DVec3::new(-15.0, -15.0, -2.0), DVec3::new(15.0, 15.0, 6.0));
+    meshes.push(floor);
+    let mut rng = Rng::new(9);
+    for i in 0..60 {
+        let mut m = Mesh::default();
+        let y = -12.0 + i as f64 * 0.4;
+        let z = 1.0 + rng.uniform() * 4.0;
+        m.push_cylinder(
+            DVec3::new(-14.0, y, z),
+            DVec3::new(14.0, y + rng.uniform() - 0.5, z),
+            0.02 + 0.15 * rng.uniform(),
+            16,
+        );
+        meshes.push(m);
+    }
+    let model = model_of(meshes);
+    let (h, m) = grid(500, 700, 0.0, PI, -PI / 3.0, PI + PI / 3.0);
+    raster_matches(&model, DVec3::new(0.37, 0.21, -0.5), &h, &m, false);
+}

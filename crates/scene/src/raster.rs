@@ -1,0 +1,453 @@
+//! Angular rasterisation of a terrestrial scan: the nearest hit of every ray of a scan grid,
+//! found by visiting each triangle's cells instead of tracing each ray through the BVH.
+//!
+//! A terrestrial scan fires all its rays from one point, in directions
+//! [`geom::direction_from_angles`]`(heads[l], mirrors[s])` (rounded to `f32`): every mirror
+//! line `l` lies in the vertical plane through the scanner at head angle `heads[l]`. For each
+//! triangle, the lines whose plane comes near it follow from its azimuths; in each such plane
+//! the triangle (clipped to a thin slab around the plane) projects to a convex polygon whose
+//! mirror angles bound the samples it can be hit by. Those cells are tested with the very ray
+//! test the BVH uses ([`geom::intersect_triangle_watertight`]), and every cell keeps the
+//! minimum of `(t, triangle)`: the result is identical, bit for bit, to a plain ray cast.
+//!
+//! Why the bounds are exact: the ray test is evaluated in `f64`, so a ray reports a hit only
+//! when its `f32` direction passes through the triangle up to ~10⁻¹⁵ rad; the `f32` rounding of
+//! the direction moves it by < 2·10⁻⁷ rad from the ideal grid direction. A hit of the ideal
+//! direction `d` within angle ε of point `p` of the triangle puts `p` within `|p|·ε` of `d`'s
+//! plane, and the projection of `p` on that plane within ε of `d`: clipping the triangle to
+//! that slab and widening the projected angles by ε (here 10⁻⁶ rad plus a term for badly
+//! conditioned triangles) cannot lose a cell.
+//!
+//! Triangles are processed nearest first (by their distance to the scanner): a cell already
+//! holding a hit nearer than a triangle's nearest point is not tested again. Work is split in
+//! sectors of whole lines, so sectors run in parallel and the output does not depend on the
+//! thread count. Design notes: `shared/design/tls-raster.md`.
+
+use crate::{Hit, Scene};
+use geom::{intersect_triangle_watertight, DVec3, PreparedRay, Vec3};
+use rayon::prelude::*;
+use std::f64::consts::{PI, TAU};
+
+/// Angular margin (rad) of every triangle's cell bounds.
+const EPS: f64 = 1e-6;
+
+/// The cell of a ray that hits nothing.
+pub const EMPTY: u64 = u64::MAX;
+
+/// A triangle prepared for one station.
+#[derive(Clone, Copy)]
+struct Prep {
+    prim: u32,
+    /// Lower bound of any hit's `t` (as `f32` bits; positive floats order as integers).
+    t_lo_bits: u32,
+    /// Angular margin (rad).
+    eps: f64,
+    /// Half width (m) of the slab around a line's plane the triangle is clipped to.
+    w: f64,
+    /// The scanner (nearly) touches the triangle: every sample of its lines is a candidate.
+    touching: bool,
+}
+
+/// One triangle's line interval inside a sector list.
+#[derive(Clone, Copy)]
+struct Entry {
+    prep: u32,
+    l0: u32,
+    l1: u32,
+}
+
+/// Statistics of a rasterised scan.
+#[derive(Clone, Debug, Default)]
+pub struct RasterStats {
+    /// Triangles that can be hit (within range).
+    pub triangles: usize,
+    /// (triangle, line interval) entries over all sectors.
+    pub entries: usize,
+    /// Seconds spent preparing (bounds, sorting, binning).
+    pub prepare_seconds: f64,
+}
+
+/// A scan grid prepared for angular rasterisation against one [`Scene`].
+pub struct ScanRaster<'s> {
+    scene: &'s Scene,
+    origin: Vec3,
+    o64: DVec3,
+    heads: Vec<f64>,
+    head_sc: Vec<(f64, f64)>,
+    mirrors: Vec<f64>,
+    mirror_sc: Vec<(f64, f64)>,
+    t_max: f32,
+    sector_lines: u32,
+    preps: Vec<Prep>,
+    sector_start: Vec<usize>,
+    entries: Vec<Entry>,
+    stats: RasterStats,
+}
+
+/// Wraps an angle difference into (−π, π].
+#[inline]
+fn wrap(a: f64) -> f64 {
+    let mut a = a % TAU;
+    if a > PI {
+        a -= TAU;
+    } else if a <= -PI {
+        a += TAU;
+    }
+    a
+}
+
+/// Distance of the origin to the 2-D triangle `p` (0 when inside).
+fn origin_distance_2d(p: &[(f64, f64); 3]) -> f64 {
+    let cross = |a: (f64, f64), b: (f64, f64)| a.0 * b.1 - a.1 * b.0;
+    let s: [f64; 3] = [0, 1, 2].map(|i| cross(p[i], p[(i + 1) % 3]));
+    if (s[0] >= 0.0 && s[1] >= 0.0 && s[2] >= 0.0) || (s[0] <= 0.0 && s[1] <= 0.0 && s[2] <= 0.0) {
+        return 0.0;
+    }
+    let mut best = f64::INFINITY;
+    for i in 0..3 {
+        let (a, b) = (p[i], p[(i + 1) % 3]);
+        let d = (b.0 - a.0, b.1 - a.1);
+        let l2 = d.0 * d.0 + d.1 * d.1;
+        let t = if l2 > 0.0 {
+            (-(a.0 * d.0 + a.1 * d.1) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q = (a.0 + d.0 * t, a.1 + d.1 * t);
+        best = best.min((q.0 * q.0 + q.1 * q.1).sqrt());
+    }
+    best
+}
+
+/// Indices `i` of the sorted `angles` with `lo <= angles[i] <= hi` (empty when `lo > hi`).
+#[inline]
+fn index_range(angles: &[f64], lo: f64, hi: f64) -> Option<(u32, u32)> {
+    let a = angles.partition_point(|&x| x < lo);
+    let b = angles.partition_point(|&x| x <= hi);
+    (a < b).then(|| (a as u32, b as u32 - 1))
+}
+
+impl<'s> ScanRaster<'s> {
+    /// Prepares the scan of `scene` from `origin` (local coordinates) over the grid of
+    /// strictly increasing head angles `heads` (one per line) and mirror angles `mirrors` (one
+    /// per sample, spanning less than a full turn), hits with `0 < t < t_max`. Sectors of
+    /// `sector_lines` lines are the unit of work of [`ScanRaster::cast_lines`].
+    pub fn new(
+        scene: &'s Scene,
+        origin: Vec3,
+        heads: &[f64],
+        mirrors: &[f64],
+        t_max: f32,
+        sector_lines: u32,
+    ) -> ScanRaster<'s> {
+        let t0 = std::time::Instant::now();
+        let o64 = origin.as_dvec3();
+        let lines = heads.len() as u32;
+        let sector_lines = sector_lines.max(1);
+        let sectors = lines.div_ceil(sector_lines) as usize;
+        let t_max64 = t_max as f64;
+        // Per triangle: bounds and line intervals (up to 4; a plane is met twice when the
+        // head turns a full circle).
+        let per_prim: Vec<Option<(Prep, [(u32, u32); 4], u8)>> = (0..scene.triangle_count() as u32)
+            .into_par_iter()
+            .map(|prim| {
+                let tri = scene.prim_triangle(prim);
+                let v = tri.map(|p| p.as_dvec3() - o64);
+                let r_max = v.iter().map(|p| p.length()).fold(0.0, f64::max);
+                let q = crate::closest_on_triangle(DVec3::ZERO, v[0], v[1], v[2]);
+                let r_min = q.length();
+                if r_min * (1.0 - 1e-6) >= t_max64 || r_max == 0.0 {
+                    return None;
+                }
+                // Conditioning: the angle each edge subtends (tiny for edges seen end-on).
+                let mut s_min = f64::INFINITY;
+                for i in 0..3 {
+                    let (a, b) = (v[i], v[(i + 1) % 3]);
+                    let den = a.length() * b.length();
+                    s_min = s_min.min(if den > 0.0 {
+                        a.cross(b).length() / den
+                    } else {
+                        0.0
+                    });
+                }
+                let eps = (EPS + 1e-12 / s_min.max(1e-300)).min(4.0);
+                let w = eps * r_max * (1.0 + 1e-9) + 1e-12;
+                let touching = r_min <= 2.0 * w || eps >= 1.0;
+                let t_lo = (r_min * (1.0 - 1e-6)) as f32;
+                let prep = Prep {
+                    prim,
+                    t_lo_bits: if touching { 0 } else { t_lo.to_bits() },
+                    eps,
+                    w,
+                    touching,
+                };
+                let all = ([(0, lines.saturating_sub(1)), (0, 0), (0, 0), (0, 0)], 1u8);
+                let p2 = v.map(|p| (p.x, p.y));
+                let rho = origin_distance_2d(&p2);
+                if touching || rho <= w * (1.0 + 1e-9) + 1e-12 {
+                    return Some((prep, all.0, all.1));
+                }
+                let a0 = p2[0].1.atan2(p2[0].0);
+                let d1 = wrap(p2[1].1.atan2(p2[1].0) - a0);
+                let d2 = wrap(p2[2].1.atan2(p2[2].0) - a0);
+                let beta = (w / rho).min(1.0).asin() + eps;
+                let lo = a0 + d1.min(d2).min(0.0) - beta;
+                let hi = a0 + d1.max(d2).max(0.0) + beta;
+                if hi - lo >= PI {
+                    return Some((prep, all.0, all.1));
+                }
+                let (h0, h1) = (heads[0], heads[heads.len() - 1]);
+                let k0 = ((h0 - hi) / PI).floor() as i64;
+                let k1 = ((h1 - lo) / PI).ceil() as i64;
+                let mut out = [(0u32, 0u32); 4];
+                let mut n = 0u8;
+                for k in k0..=k1 {
+                    let off = k as f64 * PI;
+                    if let Some(r) = index_range(heads, lo + off, hi + off) {
+                        if n == 4 {
+                            return Some((prep, all.0, all.1));
+                        }
+                        out[n as usize] = r;
+                        n += 1;
+                    }
+                }
+                (n > 0).then_some((prep, out, n))
+            })
+            .collect();
+        let mut order: Vec<(u32, u32)> = per_prim
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.as_ref().map(|p| (p.0.t_lo_bits, i as u32)))
+            .collect();
+        order.par_sort_unstable();
+        let mut preps = Vec::with_capacity(order.len());
+        let mut count = vec![0usize; sectors + 1];
+        for &(_, i) in &order {
+            let (_, iv, n) = per_prim[i as usize].as_ref().expect("kept triangle");
+            for &(a, b) in &iv[..*n as usize] {
+                for s in a / sector_lines..=b / sector_lines {
+                    count[s as usize + 1] += 1;
+                }
+            }
+        }
+        for s in 0..sectors {
+            count[s + 1] += count[s];
+        }
+        let mut fill = count.clone();
+        let mut entries = vec![
+            Entry {
+                prep: 0,
+                l0: 0,
+                l1: 0
+            };
+            count[sectors]
+        ];
+        for &(_, i) in &order {
+            let (prep, iv, n) = per_prim[i as usize].as_ref().expect("kept triangle");
+            let pi = preps.len() as u32;
+            preps.push(*prep);
+            for &(a, b) in &iv[..*n as usize] {
+                for s in a / sector_lines..=b / sector_lines {
+                    let f = &mut fill[s as usize];
+                    entries[*f] = Entry {
+                        prep: pi,
+                        l0: a.max(s * sector_lines),
+                        l1: b.min((s + 1) * sector_lines - 1),
+                    };
+                    *f += 1;
+                }
+            }
+        }
+        let stats = RasterStats {
+            triangles: preps.len(),
+            entries: entries.len(),
+            prepare_seconds: t0.elapsed().as_secs_f64(),
+        };
+        ScanRaster {
+            scene,
+            origin,
+            o64,
+            head_sc: heads.iter().map(|h| h.sin_cos()).collect(),
+            heads: heads.to_vec(),
+            mirror_sc: mirrors.iter().map(|m| m.sin_cos()).collect(),
+            mirrors: mirrors.to_vec(),
+            t_max,
+            sector_lines,
+            preps,
+            sector_start: count,
+            entries,
+            stats,
+        }
+    }
+
+    /// Preparation statistics.
+    pub fn stats(&self) -> &RasterStats {
+        &self.stats
+    }
+
+    /// Lines per sector.
+    pub fn sector_lines(&self) -> u32 {
+        self.sector_lines
+    }
+
+    /// The ray of cell `(line, sample)`: exactly the simulator's central ray.
+    #[inline]
+    fn ray(&self, line: usize, sample: usize) -> PreparedRay {
+        let (sh, ch) = self.head_sc[line];
+        let (sm, cm) = self.mirror_sc[sample];
+        PreparedRay::new(self.origin, DVec3::new(cm * ch, cm * sh, sm).as_vec3())
+    }
+
+    /// Nearest hits of lines `l0..l1`: `out[(l - l0) * samples + s]` is the minimum of
+    /// `(t.to_bits() << 32 | triangle)` over the hits of ray `(l, s)`, or [`EMPTY`].
+    pub fn cast_lines(&self, l0: u32, l1: u32, out: &mut Vec<u64>) {
+        let ns = self.mirrors.len();
+        out.clear();
+        out.resize((l1 - l0) as usize * ns, EMPTY);
+        let mut rays: Vec<PreparedRay> = Vec::with_capacity(ns);
+        for l in l0..l1 {
+            rays.clear();
+            rays.extend((0..ns).map(|s| self.ray(l as usize, s)));
+            let cells = &mut out[(l - l0) as usize * ns..(l - l0 + 1) as usize * ns];
+            let sector = (l / self.sector_lines) as usize;
+            for e in &self.entries[self.sector_start[sector]..self.sector_start[sector + 1]] {
+                if l < e.l0 || l > e.l1 {
+                    continue;
+                }
+                self.raster_line(&self.preps[e.prep as usize], l as usize, &rays, cells);
+            }
+        }
+    }
+
+    /// Tests the cells of line `l` that triangle `p` can cover.
+    fn raster_line(&self, p: &Prep, l: usize, rays: &[PreparedRay], cells: &mut [u64]) {
+        let tri = self.scene.prim_triangle(p.prim);
+        let ns = self.mirrors.len();
+        let test = |a: usize, b: usize, cells: &mut [u64]| {
+            for s in a..=b {
+                if ((cells[s] >> 32) as u32) < p.t_lo_bits {
+                    continue;
+                }
+                if let Some(h) =
+                    intersect_triangle_watertight(&rays[s], tri[0], tri[1], tri[2], 0.0, self.t_max)
+                {
+                    let key = (h.t.to_bits() as u64) << 32 | p.prim as u64;
+                    if key < cells[s] {
+                        cells[s] = key;
+                    }
+                }
+            }
+        };
+        if p.touching {
+            test(0, ns - 1, cells);
+            return;
+        }
+        let (sh, ch) = self.head_sc[l];
+        // (in-plane horizontal coordinate, z, signed distance to the plane) of each vertex.
+        let mut poly = [(0.0f64, 0.0f64, 0.0f64); 5];
+        let mut n = 0;
+        let (mut above, mut below) = (0, 0);
+        for q in tri {
+            let v = q.as_dvec3() - self.o64;
+            let d = -sh * v.x + ch * v.y;
+            above += (d > p.w) as u32;
+            below += (d < -p.w) as u32;
+            poly[n] = (ch * v.x + sh * v.y, v.z, d);
+            n += 1;
+        }
+        if above == 3 || below == 3 {
+            return;
+        }
+        if above > 0 {
+            n = clip(&mut poly, n, p.w, 1.0);
+        }
+        if below > 0 {
+            n = clip(&mut poly, n, p.w, -1.0);
+        }
+        if n == 0 {
+            return;
+        }
+        let mu0 = poly[0].1.atan2(poly[0].0);
+        let (mut acc, mut lo, mut hi, mut prev) = (0.0f64, 0.0f64, 0.0f64, mu0);
+        for q in &poly[1..n] {
+            let mu = q.1.atan2(q.0);
+            acc += wrap(mu - prev);
+            lo = lo.min(acc);
+            hi = hi.max(acc);
+            prev = mu;
+        }
+        let winding = acc + wrap(mu0 - prev);
+        if winding.abs() > PI || hi - lo >= PI {
+            // The scanner's projection lies inside: every sample is a candidate.
+            test(0, ns - 1, cells);
+            return;
+        }
+        let (lo, hi) = (mu0 + lo - p.eps, mu0 + hi + p.eps);
+        let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
+        let k0 = ((m0 - hi) / TAU).floor() as i64;
+        let k1 = ((m1 - lo) / TAU).ceil() as i64;
+        for k in k0..=k1 {
+            let off = k as f64 * TAU;
+            if let Some((a, b)) = index_range(&self.mirrors, lo + off, hi + off) {
+                test(a as usize, b as usize, cells);
+            }
+        }
+    }
+
+    /// The hit of a cell value from [`ScanRaster::cast_lines`] for ray `(line, sample)`, with
+    /// the reference index for [`Scene::reference_triangle`]: what [`Scene::cast_ref`] returns
+    /// for that ray.
+    pub fn hit(&self, key: u64, line: u32, sample: u32) -> Option<(Hit, u32)> {
+        if key == EMPTY {
+            return None;
+        }
+        let prim = key as u32;
+        let tri = self.scene.prim_triangle(prim);
+        let r = self.ray(line as usize, sample as usize);
+        let h = intersect_triangle_watertight(&r, tri[0], tri[1], tri[2], 0.0, self.t_max)?;
+        Some((
+            Hit {
+                t: h.t,
+                prim,
+                element: self.scene.prim_element[prim as usize],
+                u: h.u,
+                v: h.v,
+            },
+            self.scene.prim_ref[prim as usize],
+        ))
+    }
+
+    /// Head angle of a line.
+    pub fn head(&self, line: u32) -> f64 {
+        self.heads[line as usize]
+    }
+}
+
+/// Clips the polygon (in-plane x, z, signed distance d) to `side·d <= w`, in place.
+fn clip(poly: &mut [(f64, f64, f64); 5], n: usize, w: f64, side: f64) -> usize {
+    let src = *poly;
+    let mut m = 0;
+    for i in 0..n {
+        let a = src[i];
+        let b = src[(i + 1) % n];
+        let (da, db) = (side * a.2 - w, side * b.2 - w);
+        if da <= 0.0 {
+            if m < 5 {
+                poly[m] = a;
+            }
+            m += 1;
+        }
+        if (da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0) {
+            let t = da / (da - db);
+            if m < 5 {
+                poly[m] = (
+                    a.0 + (b.0 - a.0) * t,
+                    a.1 + (b.1 - a.1) * t,
+                    a.2 + (b.2 - a.2) * t,
+                );
+            }
+            m += 1;
+        }
+    }
+    m.min(5)
+}
