@@ -423,6 +423,32 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut cfg = sim::ScanConfig::new(spec, grid.clone(), 1);
     cfg.subrays = a.subrays;
     cfg.round_surfaces = !a.flat_surfaces;
+    if std::env::var_os("BIM2SCAN_RASTER_ONLY").is_some() {
+        use rayon::prelude::*;
+        let heads: Vec<f64> = (0..grid.lines).map(|l| grid.head_angle(l, 0.0)).collect();
+        let mirrors: Vec<f64> = (0..grid.samples).map(|s| grid.mirror_angle(s)).collect();
+        let spl = (32_768 / grid.samples.max(1)).max(1);
+        let t = Instant::now();
+        let r = scene::ScanRaster::new(&scene, scene.to_local(pos), &heads, &mirrors, 160.0, spl);
+        let tp = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let hits: usize = (0..grid.lines.div_ceil(spl))
+            .into_par_iter()
+            .map(|j| {
+                let mut c = Vec::new();
+                r.cast_lines(j * spl, ((j + 1) * spl).min(grid.lines), &mut c);
+                c.iter().filter(|&&k| k != scene::raster::EMPTY).count()
+            })
+            .sum();
+        let tc = t.elapsed().as_secs_f64();
+        println!(
+            "raster: prepare {tp:.2} s ({} triangles, {} entries), cast {tc:.2} s, {hits} hits, {:.2} M rays/s",
+            r.stats().triangles,
+            r.stats().entries,
+            grid.pulses() as f64 / (tp + tc) / 1e6
+        );
+        return Ok(());
+    }
     let (stats, points) = scan_once(&scene, model.elements.len(), &cfg, pos)?;
     {
         // Diagnostics: raw central-ray hits of the grid.

@@ -76,6 +76,7 @@ pub struct ScanRaster<'s> {
     head_sc: Vec<(f64, f64)>,
     mirrors: Vec<f64>,
     mirror_sc: Vec<(f64, f64)>,
+    mirror_step: f64,
     t_max: f32,
     sector_lines: u32,
     preps: Vec<Prep>,
@@ -84,16 +85,56 @@ pub struct ScanRaster<'s> {
     stats: RasterStats,
 }
 
-/// Wraps an angle difference into (−π, π].
+/// Wraps an angle difference (within ±3π) into (−π, π].
 #[inline]
-fn wrap(a: f64) -> f64 {
-    let mut a = a % TAU;
-    if a > PI {
+fn wrap(mut a: f64) -> f64 {
+    while a > PI {
         a -= TAU;
-    } else if a <= -PI {
+    }
+    while a <= -PI {
         a += TAU;
     }
     a
+}
+
+/// Error bound (rad) of [`atan2_fast`].
+const ATAN2_ERR: f64 = 1e-9;
+
+/// `atan2(y, x)` in [−π, π] to within [`ATAN2_ERR`]: octant reduction, then
+/// `atan(t) = π/4 + atan((t − 1)/(t + 1))` above tan(π/8) and a degree-19 odd Taylor
+/// polynomial (truncation error < 4·10⁻¹⁰ for |u| ≤ tan(π/8)).
+#[inline]
+fn atan2_fast(y: f64, x: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let swap = ay > ax;
+    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
+    if den == 0.0 {
+        return 0.0;
+    }
+    let t = num / den;
+    let (u, base) = if t > 0.414_213_562_373_095_1 {
+        ((t - 1.0) / (t + 1.0), PI / 4.0)
+    } else {
+        (t, 0.0)
+    };
+    let u2 = u * u;
+    let mut p = -1.0 / 19.0;
+    for k in (0..9).rev() {
+        let c = if k % 2 == 0 { 1.0 } else { -1.0 } / (2 * k + 1) as f64;
+        p = p * u2 + c;
+    }
+    let mut a = base + p * u;
+    if swap {
+        a = PI / 2.0 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 {
+        -a
+    } else {
+        a
+    }
 }
 
 /// Distance of the origin to the 2-D triangle `p` (0 when inside).
@@ -119,11 +160,38 @@ fn origin_distance_2d(p: &[(f64, f64); 3]) -> f64 {
     best
 }
 
-/// Indices `i` of the sorted `angles` with `lo <= angles[i] <= hi` (empty when `lo > hi`).
+/// Indices `i` of the sorted `angles` with `lo <= angles[i] <= hi` (empty when `lo > hi`):
+/// estimated from the mean step `step` (angles are usually uniform), then corrected exactly.
 #[inline]
-fn index_range(angles: &[f64], lo: f64, hi: f64) -> Option<(u32, u32)> {
-    let a = angles.partition_point(|&x| x < lo);
-    let b = angles.partition_point(|&x| x <= hi);
+fn index_range(angles: &[f64], step: f64, lo: f64, hi: f64) -> Option<(u32, u32)> {
+    let n = angles.len();
+    let (first, last) = (angles[0], angles[n - 1]);
+    if hi < first || lo > last || lo > hi {
+        return None;
+    }
+    let est = |x: f64| {
+        if step > 0.0 {
+            (((x - first) / step).max(0.0) as usize).min(n - 1)
+        } else {
+            0
+        }
+    };
+    // a: first index with angles[a] >= lo.
+    let mut a = est(lo);
+    while a > 0 && angles[a - 1] >= lo {
+        a -= 1;
+    }
+    while a < n && angles[a] < lo {
+        a += 1;
+    }
+    // b: one past the last index with angles[b - 1] <= hi.
+    let mut b = est(hi);
+    while b < n && angles[b] <= hi {
+        b += 1;
+    }
+    while b > 0 && angles[b - 1] > hi {
+        b -= 1;
+    }
     (a < b).then(|| (a as u32, b as u32 - 1))
 }
 
@@ -146,6 +214,7 @@ impl<'s> ScanRaster<'s> {
         let sector_lines = sector_lines.max(1);
         let sectors = lines.div_ceil(sector_lines) as usize;
         let t_max64 = t_max as f64;
+        let head_step = mean_step(heads);
         // Per triangle: bounds and line intervals (up to 4; a plane is met twice when the
         // head turns a full circle).
         let per_prim: Vec<Option<(Prep, [(u32, u32); 4], u8)>> = (0..scene.triangle_count() as u32)
@@ -187,10 +256,10 @@ impl<'s> ScanRaster<'s> {
                 if touching || rho <= w * (1.0 + 1e-9) + 1e-12 {
                     return Some((prep, all.0, all.1));
                 }
-                let a0 = p2[0].1.atan2(p2[0].0);
-                let d1 = wrap(p2[1].1.atan2(p2[1].0) - a0);
-                let d2 = wrap(p2[2].1.atan2(p2[2].0) - a0);
-                let beta = (w / rho).min(1.0).asin() + eps;
+                let a0 = atan2_fast(p2[0].1, p2[0].0);
+                let d1 = wrap(atan2_fast(p2[1].1, p2[1].0) - a0);
+                let d2 = wrap(atan2_fast(p2[2].1, p2[2].0) - a0);
+                let beta = (w / rho).min(1.0).asin() + eps + 2.0 * ATAN2_ERR;
                 let lo = a0 + d1.min(d2).min(0.0) - beta;
                 let hi = a0 + d1.max(d2).max(0.0) + beta;
                 if hi - lo >= PI {
@@ -203,7 +272,7 @@ impl<'s> ScanRaster<'s> {
                 let mut n = 0u8;
                 for k in k0..=k1 {
                     let off = k as f64 * PI;
-                    if let Some(r) = index_range(heads, lo + off, hi + off) {
+                    if let Some(r) = index_range(heads, head_step, lo + off, hi + off) {
                         if n == 4 {
                             return Some((prep, all.0, all.1));
                         }
@@ -270,6 +339,7 @@ impl<'s> ScanRaster<'s> {
             head_sc: heads.iter().map(|h| h.sin_cos()).collect(),
             heads: heads.to_vec(),
             mirror_sc: mirrors.iter().map(|m| m.sin_cos()).collect(),
+            mirror_step: mean_step(mirrors),
             mirrors: mirrors.to_vec(),
             t_max,
             sector_lines,
@@ -367,28 +437,43 @@ impl<'s> ScanRaster<'s> {
         if n == 0 {
             return;
         }
-        let mu0 = poly[0].1.atan2(poly[0].0);
-        let (mut acc, mut lo, mut hi, mut prev) = (0.0f64, 0.0f64, 0.0f64, mu0);
-        for q in &poly[1..n] {
-            let mu = q.1.atan2(q.0);
-            acc += wrap(mu - prev);
-            lo = lo.min(acc);
-            hi = hi.max(acc);
-            prev = mu;
+        // Extreme vertices by angle (cross products; all vertices lie in an open half-plane
+        // unless the scanner's projection is inside or on the polygon).
+        let cross = |a: (f64, f64, f64), b: (f64, f64, f64)| a.0 * b.1 - a.1 * b.0;
+        let (mut pos, mut neg) = (0, 0);
+        for i in 0..n {
+            let c = cross(poly[i], poly[(i + 1) % n]);
+            pos += (c > 0.0) as usize;
+            neg += (c < 0.0) as usize;
         }
-        let winding = acc + wrap(mu0 - prev);
-        if winding.abs() > PI || hi - lo >= PI {
+        let (mut lo, mut hi) = (poly[0], poly[0]);
+        for &q in &poly[1..n] {
+            if cross(lo, q) < 0.0 {
+                lo = q;
+            }
+            if cross(q, hi) < 0.0 {
+                hi = q;
+            }
+        }
+        let c = cross(lo, hi);
+        if (n >= 3 && (pos == n || neg == n)) || c < 0.0 || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
+        {
             // The scanner's projection lies inside: every sample is a candidate.
             test(0, ns - 1, cells);
             return;
         }
-        let (lo, hi) = (mu0 + lo - p.eps, mu0 + hi + p.eps);
+        let margin = p.eps + ATAN2_ERR;
+        let lo = atan2_fast(lo.1, lo.0) - margin;
+        let mut hi = atan2_fast(hi.1, hi.0) + margin;
+        if hi < lo - 2.0 * margin {
+            hi += TAU;
+        }
         let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
         let k0 = ((m0 - hi) / TAU).floor() as i64;
         let k1 = ((m1 - lo) / TAU).ceil() as i64;
         for k in k0..=k1 {
             let off = k as f64 * TAU;
-            if let Some((a, b)) = index_range(&self.mirrors, lo + off, hi + off) {
+            if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
                 test(a as usize, b as usize, cells);
             }
         }
@@ -423,6 +508,15 @@ impl<'s> ScanRaster<'s> {
     }
 }
 
+/// Mean step of sorted angles.
+fn mean_step(a: &[f64]) -> f64 {
+    if a.len() > 1 {
+        (a[a.len() - 1] - a[0]) / (a.len() - 1) as f64
+    } else {
+        0.0
+    }
+}
+
 /// Clips the polygon (in-plane x, z, signed distance d) to `side·d <= w`, in place.
 fn clip(poly: &mut [(f64, f64, f64); 5], n: usize, w: f64, side: f64) -> usize {
     let src = *poly;
@@ -450,4 +544,23 @@ fn clip(poly: &mut [(f64, f64, f64); 5], n: usize, w: f64, side: f64) -> usize {
         }
     }
     m.min(5)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn fast_atan2_is_within_its_bound() {
+        let mut rng = geom::Rng::new(3);
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            let (y, x) = if i < 8 {
+                [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (1.0, 1.0), (-1.0, -1.0), (1e-300, -1.0), (-3.0, 1e-12)][i]
+            } else {
+                (rng.normal() * 10f64.powf(rng.uniform() * 6.0 - 3.0), rng.normal())
+            };
+            let e = (super::atan2_fast(y, x) - y.atan2(x)).abs();
+            worst = worst.max(e.min(std::f64::consts::TAU - e));
+        }
+        assert!(worst < super::ATAN2_ERR, "worst error {worst}");
+    }
 }

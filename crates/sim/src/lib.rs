@@ -93,6 +93,10 @@ pub struct ScanConfig {
     /// directly instead of traced (identical unless something thinner than the footprint sits
     /// inside it untouched by the hull rays).
     pub adaptive_footprint: bool,
+    /// Central-ray scans (`ideal` or one sub-ray) find their hits by angular rasterisation
+    /// of the scan grid ([`scene::ScanRaster`]) instead of tracing every ray through the
+    /// BVH: identical hits, several times faster.
+    pub raster: bool,
 }
 
 impl ScanConfig {
@@ -112,6 +116,7 @@ impl ScanConfig {
             round_surfaces: true,
             max_returns,
             adaptive_footprint: true,
+            raster: true,
         }
     }
 
@@ -229,6 +234,7 @@ impl Pulser<'_> {
         hint: &mut Option<u32>,
         pulse: u64,
         k: usize,
+        pre: Option<Option<(scene::Hit, u32)>>,
     ) -> Option<SubHit> {
         let mut start = 0.0f64;
         for layer in 0..8 {
@@ -242,7 +248,9 @@ impl Pulser<'_> {
             if lim <= 0.0 {
                 return None;
             }
-            let res = if layer == 0 {
+            let res = if let (0, Some(p)) = (layer, pre) {
+                p
+            } else if layer == 0 {
                 let res = self.scene.cast_ref_hint(ol, dir.as_vec3(), lim, *hint);
                 *hint = res.map(|r| r.1);
                 res
@@ -385,6 +393,7 @@ impl Pulser<'_> {
         slots: &mut Vec<Option<SubHit>>,
         echoes: &mut Vec<Echo>,
         hints: &mut [Option<u32>],
+        pre: Option<Option<(scene::Hit, u32)>>,
         out: &mut Vec<ScanPoint>,
     ) {
         let cfg = self.cfg;
@@ -408,6 +417,7 @@ impl Pulser<'_> {
                 &mut hints[0],
                 pulse_id,
                 0,
+                pre,
             ) else {
                 return;
             };
@@ -463,6 +473,7 @@ impl Pulser<'_> {
                         &mut hints[k],
                         pulse_id,
                         k,
+                        None,
                     );
                     match &h {
                         None => misses += 1,
@@ -510,6 +521,7 @@ impl Pulser<'_> {
                             &mut hints[k],
                             pulse_id,
                             k,
+                            None,
                         )
                     }
                 };
@@ -620,6 +632,15 @@ pub fn scan_station(
     };
     let lines_per_job = (32_768 / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
+    // Central rays only: rasterise the grid, one sector per job.
+    let raster = (cfg.raster && (cfg.ideal || cfg.subrays <= 1) && g.lines > 0 && g.samples > 0)
+        .then(|| {
+            let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
+            let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
+            let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
+            scene::ScanRaster::new(scene, p.origin_local, &heads, &mirrors, t_max, lines_per_job)
+        });
+    let raster = raster.as_ref();
     let batch = (rayon::current_num_threads() as u32 * 4).max(8);
     let mut stats = ScanStats {
         pulses: g.pulses(),
@@ -668,11 +689,19 @@ pub fn scan_station(
                     let mut hints = vec![None; p.beam.rays.len()];
                     let l0 = job * lines_per_job;
                     let l1 = (l0 + lines_per_job).min(g.lines);
+                    let mut cells = Vec::new();
+                    if let Some(r) = raster {
+                        r.cast_lines(l0, l1, &mut cells);
+                    }
                     for line in l0..l1 {
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
                         for s in 0..g.samples {
+                            let pre = raster.map(|r| {
+                                let i = (line - l0) as usize * g.samples as usize + s as usize;
+                                r.hit(cells[i], line, s)
+                            });
                             p.pulse(
                                 line,
                                 s,
@@ -681,6 +710,7 @@ pub fn scan_station(
                                 &mut slots,
                                 &mut echoes,
                                 &mut hints,
+                                pre,
                                 &mut out,
                             );
                         }
