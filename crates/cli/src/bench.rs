@@ -427,7 +427,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         use rayon::prelude::*;
         let heads: Vec<f64> = (0..grid.lines).map(|l| grid.head_angle(l, 0.0)).collect();
         let mirrors: Vec<f64> = (0..grid.samples).map(|s| grid.mirror_angle(s)).collect();
-        let spl = (32_768 / grid.samples.max(1)).max(1);
+        let spl = (262_144 / grid.samples.max(1)).max(1);
         let t = Instant::now();
         let r = scene::ScanRaster::new(&scene, scene.to_local(pos), &heads, &mirrors, 160.0, spl);
         let tp = t.elapsed().as_secs_f64();

@@ -48,10 +48,17 @@ struct Prep {
     touching: bool,
 }
 
-/// One triangle's line interval inside a sector list.
+/// One triangle's line interval inside a sector list, with what rasterising it needs (kept
+/// inline: sectors stream their entries instead of gathering triangles from the scene).
 #[derive(Clone, Copy)]
 struct Entry {
-    prep: u32,
+    tri: [Vec3; 3],
+    prim: u32,
+    t_lo_bits: u32,
+    /// Angular margin (rad), rounded up.
+    eps: f32,
+    /// Slab half width (m), rounded up; infinite when the scanner touches the triangle.
+    w: f32,
     l0: u32,
     l1: u32,
 }
@@ -79,7 +86,8 @@ pub struct ScanRaster<'s> {
     mirror_step: f64,
     t_max: f32,
     sector_lines: u32,
-    preps: Vec<Prep>,
+    /// Turns `k` such that a mirror angle range shifted by `k·2π` can meet the mirror angles.
+    mirror_turns: (i64, i64),
     sector_start: Vec<usize>,
     entries: Vec<Entry>,
     stats: RasterStats,
@@ -289,7 +297,6 @@ impl<'s> ScanRaster<'s> {
             .filter_map(|(i, p)| p.as_ref().map(|p| (p.0.t_lo_bits, i as u32)))
             .collect();
         order.par_sort_unstable();
-        let mut preps = Vec::with_capacity(order.len());
         let mut count = vec![0usize; sectors + 1];
         for &(_, i) in &order {
             let (_, iv, n) = per_prim[i as usize].as_ref().expect("kept triangle");
@@ -303,32 +310,58 @@ impl<'s> ScanRaster<'s> {
             count[s + 1] += count[s];
         }
         let mut fill = count.clone();
-        let mut entries = vec![
-            Entry {
-                prep: 0,
-                l0: 0,
-                l1: 0
-            };
-            count[sectors]
-        ];
+        let blank = Entry {
+            tri: [Vec3::ZERO; 3],
+            prim: 0,
+            t_lo_bits: 0,
+            eps: 0.0,
+            w: 0.0,
+            l0: 0,
+            l1: 0,
+        };
+        let mut entries = vec![blank; count[sectors]];
+        let up = |x: f64| {
+            let f = x as f32;
+            if (f as f64) < x {
+                f.next_up()
+            } else {
+                f
+            }
+        };
         for &(_, i) in &order {
             let (prep, iv, n) = per_prim[i as usize].as_ref().expect("kept triangle");
-            let pi = preps.len() as u32;
-            preps.push(*prep);
+            let e = Entry {
+                tri: scene.prim_triangle(prep.prim),
+                prim: prep.prim,
+                t_lo_bits: prep.t_lo_bits,
+                eps: up(prep.eps),
+                w: if prep.touching {
+                    f32::INFINITY
+                } else {
+                    up(prep.w)
+                },
+                l0: 0,
+                l1: 0,
+            };
             for &(a, b) in &iv[..*n as usize] {
                 for s in a / sector_lines..=b / sector_lines {
                     let f = &mut fill[s as usize];
                     entries[*f] = Entry {
-                        prep: pi,
                         l0: a.max(s * sector_lines),
                         l1: b.min((s + 1) * sector_lines - 1),
+                        ..e
                     };
                     *f += 1;
                 }
             }
         }
+        let (m0, m1) = (mirrors[0], mirrors[mirrors.len() - 1]);
+        let mirror_turns = (
+            ((m0 - 3.0 * PI - 1.0) / TAU).floor() as i64,
+            ((m1 + PI + 1.0) / TAU).ceil() as i64,
+        );
         let stats = RasterStats {
-            triangles: preps.len(),
+            triangles: order.len(),
             entries: entries.len(),
             prepare_seconds: t0.elapsed().as_secs_f64(),
         };
@@ -343,7 +376,7 @@ impl<'s> ScanRaster<'s> {
             mirrors: mirrors.to_vec(),
             t_max,
             sector_lines,
-            preps,
+            mirror_turns,
             sector_start: count,
             entries,
             stats,
@@ -374,44 +407,45 @@ impl<'s> ScanRaster<'s> {
         let ns = self.mirrors.len();
         out.clear();
         out.resize((l1 - l0) as usize * ns, EMPTY);
-        let mut rays: Vec<PreparedRay> = Vec::with_capacity(ns);
-        for l in l0..l1 {
-            rays.clear();
-            rays.extend((0..ns).map(|s| self.ray(l as usize, s)));
-            let cells = &mut out[(l - l0) as usize * ns..(l - l0 + 1) as usize * ns];
-            let sector = (l / self.sector_lines) as usize;
+        if l0 >= l1 {
+            return;
+        }
+        for sector in (l0 / self.sector_lines) as usize..=((l1 - 1) / self.sector_lines) as usize {
             for e in &self.entries[self.sector_start[sector]..self.sector_start[sector + 1]] {
-                if l < e.l0 || l > e.l1 {
-                    continue;
+                for l in e.l0.max(l0)..=e.l1.min(l1 - 1) {
+                    let i = (l - l0) as usize * ns;
+                    self.raster_line(e, l as usize, &mut out[i..i + ns]);
                 }
-                self.raster_line(&self.preps[e.prep as usize], l as usize, &rays, cells);
             }
         }
     }
 
-    /// Tests the cells of line `l` that triangle `p` can cover.
-    fn raster_line(&self, p: &Prep, l: usize, rays: &[PreparedRay], cells: &mut [u64]) {
-        let tri = self.scene.prim_triangle(p.prim);
+    /// Tests the cells of line `l` that entry `e`'s triangle can cover.
+    #[inline]
+    fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64]) {
+        let tri = e.tri;
         let ns = self.mirrors.len();
         let test = |a: usize, b: usize, cells: &mut [u64]| {
             for s in a..=b {
-                if ((cells[s] >> 32) as u32) < p.t_lo_bits {
+                if ((cells[s] >> 32) as u32) < e.t_lo_bits {
                     continue;
                 }
+                let ray = self.ray(l, s);
                 if let Some(h) =
-                    intersect_triangle_watertight(&rays[s], tri[0], tri[1], tri[2], 0.0, self.t_max)
+                    intersect_triangle_watertight(&ray, tri[0], tri[1], tri[2], 0.0, self.t_max)
                 {
-                    let key = (h.t.to_bits() as u64) << 32 | p.prim as u64;
+                    let key = (h.t.to_bits() as u64) << 32 | e.prim as u64;
                     if key < cells[s] {
                         cells[s] = key;
                     }
                 }
             }
         };
-        if p.touching {
+        if e.w == f32::INFINITY {
             test(0, ns - 1, cells);
             return;
         }
+        let w = e.w as f64;
         let (sh, ch) = self.head_sc[l];
         // (in-plane horizontal coordinate, z, signed distance to the plane) of each vertex.
         let mut poly = [(0.0f64, 0.0f64, 0.0f64); 5];
@@ -420,8 +454,8 @@ impl<'s> ScanRaster<'s> {
         for q in tri {
             let v = q.as_dvec3() - self.o64;
             let d = -sh * v.x + ch * v.y;
-            above += (d > p.w) as u32;
-            below += (d < -p.w) as u32;
+            above += (d > w) as u32;
+            below += (d < -w) as u32;
             poly[n] = (ch * v.x + sh * v.y, v.z, d);
             n += 1;
         }
@@ -429,10 +463,10 @@ impl<'s> ScanRaster<'s> {
             return;
         }
         if above > 0 {
-            n = clip(&mut poly, n, p.w, 1.0);
+            n = clip(&mut poly, n, w, 1.0);
         }
         if below > 0 {
-            n = clip(&mut poly, n, p.w, -1.0);
+            n = clip(&mut poly, n, w, -1.0);
         }
         if n == 0 {
             return;
@@ -462,17 +496,18 @@ impl<'s> ScanRaster<'s> {
             test(0, ns - 1, cells);
             return;
         }
-        let margin = p.eps + ATAN2_ERR;
+        let margin = e.eps as f64 + ATAN2_ERR;
         let lo = atan2_fast(lo.1, lo.0) - margin;
         let mut hi = atan2_fast(hi.1, hi.0) + margin;
         if hi < lo - 2.0 * margin {
             hi += TAU;
         }
         let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
-        let k0 = ((m0 - hi) / TAU).floor() as i64;
-        let k1 = ((m1 - lo) / TAU).ceil() as i64;
-        for k in k0..=k1 {
+        for k in self.mirror_turns.0..=self.mirror_turns.1 {
             let off = k as f64 * TAU;
+            if hi + off < m0 || lo + off > m1 {
+                continue;
+            }
             if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
                 test(a as usize, b as usize, cells);
             }
@@ -518,6 +553,7 @@ fn mean_step(a: &[f64]) -> f64 {
 }
 
 /// Clips the polygon (in-plane x, z, signed distance d) to `side·d <= w`, in place.
+#[inline(always)]
 fn clip(poly: &mut [(f64, f64, f64); 5], n: usize, w: f64, side: f64) -> usize {
     let src = *poly;
     let mut m = 0;

@@ -630,16 +630,17 @@ pub fn scan_station(
         p_min: cfg.spec.min_power(),
         p_max: 1.0 / cfg.spec.min_range_m.max(0.1).powi(2),
     };
-    let lines_per_job = (32_768 / g.samples.max(1)).max(1);
+    // Central rays only: rasterise the grid, one sector of lines per job (bigger jobs: a
+    // triangle's setup is shared by the lines of a sector).
+    let use_raster = cfg.raster && (cfg.ideal || cfg.subrays <= 1) && g.lines > 0 && g.samples > 0;
+    let lines_per_job = (if use_raster { 262_144 } else { 32_768 } / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
-    // Central rays only: rasterise the grid, one sector per job.
-    let raster = (cfg.raster && (cfg.ideal || cfg.subrays <= 1) && g.lines > 0 && g.samples > 0)
-        .then(|| {
-            let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
-            let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
-            let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
-            scene::ScanRaster::new(scene, p.origin_local, &heads, &mirrors, t_max, lines_per_job)
-        });
+    let raster = use_raster.then(|| {
+        let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
+        let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
+        let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
+        scene::ScanRaster::new(scene, p.origin_local, &heads, &mirrors, t_max, lines_per_job)
+    });
     let raster = raster.as_ref();
     let batch = (rayon::current_num_threads() as u32 * 4).max(8);
     let mut stats = ScanStats {
