@@ -40,6 +40,14 @@ pub struct BenchArgs {
     /// With --formats: only this format (las, laz, ply, xyz, e57).
     #[arg(long)]
     format: Option<String>,
+    /// Also cast the identical central rays through another engine and compare: `bvh` (our
+    /// BVH, one ray at a time; hits must be identical) or `embree` (Embree 3; needs the
+    /// `embree` cargo feature and libembree-dev).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Stop after the ray-casting pass (no full simulation).
+    #[arg(long)]
+    rays_only: bool,
 }
 
 /// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
@@ -257,6 +265,109 @@ fn scan_once(
     Ok((stats, points))
 }
 
+/// Ray casting alone: the nearest hit of every pulse's central ray, by angular rasterisation,
+/// and optionally the same rays through `backend`, with a comparison on every 7th ray.
+fn ray_pass(
+    scene: &scene::Scene,
+    grid: &scanner::ScanGrid,
+    pos: DVec3,
+    cfg: &sim::ScanConfig,
+    backend: Option<&str>,
+) -> Result<()> {
+    use rayon::prelude::*;
+    let heads: Vec<f64> = (0..grid.lines).map(|l| grid.head_angle(l, 0.0)).collect();
+    let mirrors: Vec<f64> = (0..grid.samples).map(|s| grid.mirror_angle(s)).collect();
+    let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
+    let o = scene.to_local(pos);
+    let spl = (262_144 / grid.samples.max(1)).max(1);
+    let n = grid.pulses() as f64;
+    let t = Instant::now();
+    let r = scene::ScanRaster::new(scene, o, &heads, &mirrors, t_max, spl);
+    let tp = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let sectors = grid.lines.div_ceil(spl);
+    let hits: usize = (0..sectors)
+        .into_par_iter()
+        .map(|j| {
+            let mut c = Vec::new();
+            r.cast_lines(j * spl, ((j + 1) * spl).min(grid.lines), &mut c);
+            c.iter().filter(|&&k| k != scene::raster::EMPTY).count()
+        })
+        .sum();
+    let tc = t.elapsed().as_secs_f64();
+    println!(
+        "rays (raster): {} rays, {hits} hits; prepare {tp:.2} s ({} triangles in range, {} sector entries) + cast {tc:.2} s = {:.2} M rays/s",
+        grid.pulses(),
+        r.stats().triangles,
+        r.stats().entries,
+        n / (tp + tc) / 1e6
+    );
+    let Some(b) = backend else {
+        return Ok(());
+    };
+    let dir = |l: u32, s: u32| geom::direction_from_angles(heads[l as usize], mirrors[s as usize]).as_vec3();
+    // Each engine as "nearest (t, triangle) of ray (line, sample)"; lines in parallel.
+    let (name, cast): (&str, Box<dyn Fn(u32, u32, &mut Option<u32>) -> Option<(f32, u32)> + Sync>) = match b {
+        "bvh" => (
+            "bvh",
+            Box::new(|l, s, hint: &mut Option<u32>| {
+                let h = scene.cast_ref_hint(o, dir(l, s), t_max, *hint);
+                *hint = h.map(|h| h.1);
+                h.map(|(h, _)| (h.t, h.prim))
+            }),
+        ),
+        #[cfg(feature = "embree")]
+        "embree" => {
+            let tb = Instant::now();
+            let e = scene::embree::EmbreeScene::new(scene).map_err(anyhow::Error::msg)?;
+            println!("embree: scene build {:.2} s", tb.elapsed().as_secs_f64());
+            let e = Box::leak(Box::new(e));
+            ("embree", Box::new(move |l, s, _: &mut Option<u32>| e.cast(o, dir(l, s), t_max)))
+        }
+        #[cfg(not(feature = "embree"))]
+        "embree" => anyhow::bail!("--backend embree needs a build with `--features embree` (and Debian's libembree-dev)"),
+        other => anyhow::bail!("unknown --backend '{other}': use bvh or embree"),
+    };
+    let t = Instant::now();
+    let bh: usize = (0..grid.lines)
+        .into_par_iter()
+        .map(|l| {
+            let mut hint = None;
+            (0..grid.samples).filter(|&s| cast(l, s, &mut hint).is_some()).count()
+        })
+        .sum();
+    let tb = t.elapsed().as_secs_f64();
+    // Comparison on every 7th ray of every 7th line.
+    let (mut same, mut close, mut total) = (0u64, 0u64, 0u64);
+    for j in (0..sectors).step_by(3) {
+        let l0 = j * spl;
+        let l1 = ((j + 1) * spl).min(grid.lines);
+        let mut c = Vec::new();
+        r.cast_lines(l0, l1, &mut c);
+        for l in (l0..l1).step_by(7) {
+            for s in (0..grid.samples).step_by(7) {
+                let k = c[(l - l0) as usize * grid.samples as usize + s as usize];
+                let mine = r.hit(k, l, s).map(|h| (h.0.t, h.0.prim));
+                let theirs = cast(l, s, &mut None);
+                total += 1;
+                if mine == theirs {
+                    same += 1;
+                    close += 1;
+                } else if let (Some(a), Some(b)) = (mine, theirs) {
+                    close += ((a.0 - b.0).abs() <= 1e-4 * a.0.max(1.0)) as u64;
+                }
+            }
+        }
+    }
+    println!(
+        "rays ({name}): {} rays, {bh} hits in {tb:.2} s = {:.2} M rays/s; raster is {:.2}× faster; of {total} compared rays {same} identical (triangle and t bits), {close} within 0.1 mm",
+        grid.pulses(),
+        n / tb / 1e6,
+        tb / (tp + tc)
+    );
+    Ok(())
+}
+
 /// Scaling curves on the synthetic plant: scan time against pulses (fixed scene) and against
 /// triangles (fixed grid); CSV and PNG into `dir`.
 fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
@@ -423,30 +534,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut cfg = sim::ScanConfig::new(spec, grid.clone(), 1);
     cfg.subrays = a.subrays;
     cfg.round_surfaces = !a.flat_surfaces;
-    if std::env::var_os("BIM2SCAN_RASTER_ONLY").is_some() {
-        use rayon::prelude::*;
-        let heads: Vec<f64> = (0..grid.lines).map(|l| grid.head_angle(l, 0.0)).collect();
-        let mirrors: Vec<f64> = (0..grid.samples).map(|s| grid.mirror_angle(s)).collect();
-        let spl = (262_144 / grid.samples.max(1)).max(1);
-        let t = Instant::now();
-        let r = scene::ScanRaster::new(&scene, scene.to_local(pos), &heads, &mirrors, 160.0, spl);
-        let tp = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let hits: usize = (0..grid.lines.div_ceil(spl))
-            .into_par_iter()
-            .map(|j| {
-                let mut c = Vec::new();
-                r.cast_lines(j * spl, ((j + 1) * spl).min(grid.lines), &mut c);
-                c.iter().filter(|&&k| k != scene::raster::EMPTY).count()
-            })
-            .sum();
-        let tc = t.elapsed().as_secs_f64();
-        println!(
-            "raster: prepare {tp:.2} s ({} triangles, {} entries), cast {tc:.2} s, {hits} hits, {:.2} M rays/s",
-            r.stats().triangles,
-            r.stats().entries,
-            grid.pulses() as f64 / (tp + tc) / 1e6
-        );
+    ray_pass(&scene, &grid, pos, &cfg, a.backend.as_deref())?;
+    if a.rays_only {
         return Ok(());
     }
     let (stats, points) = scan_once(&scene, model.elements.len(), &cfg, pos)?;

@@ -23,6 +23,8 @@
 #![deny(missing_docs)]
 
 mod bvh;
+#[cfg(feature = "embree")]
+pub mod embree;
 pub mod raster;
 pub use bvh::{closest_on_triangle, BuildStats};
 pub use raster::{RasterStats, ScanRaster};

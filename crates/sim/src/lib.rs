@@ -155,6 +155,10 @@ struct Pulser<'a> {
     window: f64,
     p_min: f64,
     p_max: f64,
+    /// Per sample: sine and cosine of the mirror angle, and the elevation (degrees).
+    mirror_sc: Vec<(f64, f64, f64)>,
+    /// Per line: sine and cosine of the head angle.
+    head_sc: Vec<(f64, f64)>,
 }
 
 /// One sub-ray's hit.
@@ -180,6 +184,8 @@ struct Echo {
     power: f64,
     element: u32,
     cos_inc: f64,
+    /// Filled in once the echoes of a pulse are known.
+    incidence_deg: f64,
 }
 
 impl Pulser<'_> {
@@ -361,6 +367,7 @@ impl Pulser<'_> {
                 power: p,
                 element: best.element,
                 cos_inc: best.cos_inc,
+                incidence_deg: 0.0,
             });
             true
         };
@@ -399,9 +406,10 @@ impl Pulser<'_> {
         let cfg = self.cfg;
         let spec = &cfg.spec;
         let g = &cfg.grid;
-        let head = g.head_angle(line, self.heading);
-        let mirror = g.mirror_angle(sample);
-        let dir = ScanGrid::direction_from_angles(head, mirror);
+        // The tables hold exactly what `ScanGrid::direction_from_angles` computes.
+        let (sh, ch) = self.head_sc[line as usize];
+        let (sm, cm, elevation) = self.mirror_sc[sample as usize];
+        let dir = DVec3::new(cm * ch, cm * sh, sm);
         let pos = self.station.position;
         let t_max = (spec.max_range_m * 1.05 + 1.0) as f32;
         let pulse_id = line as u64 * g.samples as u64 + sample as u64;
@@ -427,6 +435,7 @@ impl Pulser<'_> {
                     power: h.power,
                     element: h.element,
                     cos_inc: h.cos_inc,
+                    incidence_deg: 0.0,
                 });
             }
         } else {
@@ -533,11 +542,13 @@ impl Pulser<'_> {
             }
             self.echoes(hits, echoes);
         }
+        for e in echoes.iter_mut() {
+            e.incidence_deg = e.cos_inc.clamp(0.0, 1.0).acos().to_degrees();
+        }
         if !cfg.ideal {
             // Grazing-incidence dropouts.
             echoes.retain(|e| {
-                let inc = e.cos_inc.clamp(0.0, 1.0).acos().to_degrees();
-                let p = spec.grazing_dropout(inc);
+                let p = spec.grazing_dropout(e.incidence_deg);
                 !(p > 0.0 && rng.uniform() < p)
             });
         }
@@ -552,18 +563,28 @@ impl Pulser<'_> {
                 let sg = spec.footprint_sigma(range, e.cos_inc);
                 let sigma = (sr * sr + sg * sg).sqrt();
                 let r = range + self.bias + sigma * rng.normal();
+                // Angular noise: the beam direction at (head + δh, mirror + δm), by the angle
+                // addition formulas on the tabulated sines (δ ≲ 10⁻³ rad: sin δ and cos δ to
+                // fourth order are exact in f64).
                 let sa = spec.angular_accuracy_rad;
-                let d = ScanGrid::direction_from_angles(
-                    head + sa * rng.normal(),
-                    mirror + sa * rng.normal(),
-                );
-                (r, d)
+                let (dh, dm) = (sa * rng.normal(), sa * rng.normal());
+                let small = |d: f64| {
+                    if d.abs() < 1e-3 {
+                        let d2 = d * d;
+                        (d * (1.0 - d2 / 6.0), 1.0 - d2 / 2.0 + d2 * d2 / 24.0)
+                    } else {
+                        d.sin_cos()
+                    }
+                };
+                let ((sdh, cdh), (sdm, cdm)) = (small(dh), small(dm));
+                let (sh2, ch2) = (sh * cdh + ch * sdh, ch * cdh - sh * sdh);
+                let (sm2, cm2) = (sm * cdm + cm * sdm, cm * cdm - sm * sdm);
+                (r, DVec3::new(cm2 * ch2, cm2 * sh2, sm2))
             };
             let p = e.power.max(1e-15);
             let intensity = ((p / self.p_min).log10() / (self.p_max / self.p_min).log10())
                 .clamp(0.0, 1.0)
                 * 65535.0;
-            let elevation = mirror.sin().asin().to_degrees();
             let ei = e.element as usize;
             out.push(ScanPoint {
                 position: pos + mdir * measured,
@@ -573,7 +594,7 @@ impl Pulser<'_> {
                 instance: self.labels.instance.get(ei).copied().unwrap_or(0),
                 classes: self.labels.classes.get(ei).copied().unwrap_or([0; 3]),
                 range: measured as f32,
-                incidence_deg: e.cos_inc.clamp(0.0, 1.0).acos().to_degrees() as f32,
+                incidence_deg: e.incidence_deg as f32,
                 elevation_deg: elevation as f32,
                 scan: self.station.index.min(u16::MAX as u32) as u16,
                 line,
@@ -629,6 +650,15 @@ pub fn scan_station(
         window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
         p_min: cfg.spec.min_power(),
         p_max: 1.0 / cfg.spec.min_range_m.max(0.1).powi(2),
+        mirror_sc: (0..g.samples)
+            .map(|s| {
+                let (sm, cm) = g.mirror_angle(s).sin_cos();
+                (sm, cm, sm.asin().to_degrees())
+            })
+            .collect(),
+        head_sc: (0..g.lines)
+            .map(|l| g.head_angle(l, station.heading_deg.to_radians()).sin_cos())
+            .collect(),
     };
     // Central rays only: rasterise the grid, one sector of lines per job (bigger jobs: a
     // triangle's setup is shared by the lines of a sector).

@@ -240,3 +240,50 @@ fn footprint_straddling_an_edge_mixes() {
         "expected mixed pixels between the two planes, got {mixed}"
     );
 }
+
+#[test]
+fn rasterised_scans_equal_traced_scans() {
+    // A room with pipes, tilted boards and small boxes; both realism settings; the scanner
+    // off-centre with a heading. The rasteriser must give the BVH's points, bit for bit.
+    let mut meshes = Vec::new();
+    let mut room = Mesh::default();
+    room.push_box(DVec3::new(-9.0, -7.0, -1.6), DVec3::new(11.0, 8.0, 4.5));
+    meshes.push(room);
+    let mut rng = geom::Rng::new(77);
+    for i in 0..40 {
+        let mut m = Mesh::default();
+        let c = DVec3::new(rng.uniform() * 16.0 - 8.0, rng.uniform() * 12.0 - 6.0, rng.uniform() * 5.0 - 1.5);
+        if i % 3 == 0 {
+            let d = DVec3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * 10.0;
+            m.push_cylinder(c, c + d, 0.03 + 0.2 * rng.uniform(), 16);
+        } else {
+            m.push_box(c, c + DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.8);
+        }
+        meshes.push(m);
+    }
+    let n = meshes.len();
+    let mut model = model(meshes);
+    for e in model.elements.iter_mut().skip(1).step_by(3) {
+        e.curved = true;
+    }
+    let scene = Scene::build(&model);
+    let st = Station {
+        index: 2,
+        name: "s".into(),
+        position: DVec3::new(0.7, -0.4, 0.2),
+        heading_deg: 33.0,
+    };
+    for ideal in [true, false] {
+        let mut cfg = faro("1/20", 4);
+        cfg.ideal = ideal;
+        cfg.subrays = 1;
+        let a = run(&scene, &cfg, &st, n);
+        cfg.raster = false;
+        let b = run(&scene, &cfg, &st, n);
+        assert!(a.len() > 100_000, "{} points", a.len());
+        assert_eq!(a.len(), b.len());
+        for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+            assert_eq!(format!("{p:?}"), format!("{q:?}"), "point {i}");
+        }
+    }
+}
