@@ -31,6 +31,9 @@ use std::f64::consts::{PI, TAU};
 /// Angular margin (rad) of every triangle's cell bounds.
 const EPS: f64 = 1e-6;
 
+/// Lines sharing one triangle setup (see [`ScanRaster::raster_group`]).
+const GROUP: u32 = 4;
+
 /// The cell of a ray that hits nothing.
 pub const EMPTY: u64 = u64::MAX;
 
@@ -46,6 +49,9 @@ struct Prep {
     w: f64,
     /// The scanner (nearly) touches the triangle: every sample of its lines is a candidate.
     touching: bool,
+    /// Azimuth margin (rad) of the slab around any line's plane, where the triangle lies;
+    /// 0 when the triangle comes near the vertical axis (lines are then handled one by one).
+    beta: f64,
 }
 
 /// One triangle's line interval inside a sector list, with what rasterising it needs (kept
@@ -59,6 +65,8 @@ struct Entry {
     eps: f32,
     /// Slab half width (m), rounded up; infinite when the scanner touches the triangle.
     w: f32,
+    /// Azimuth margin (rad), rounded up; 0: rasterise line by line.
+    beta: f32,
     l0: u32,
     l1: u32,
 }
@@ -257,6 +265,7 @@ impl<'s> ScanRaster<'s> {
                     eps,
                     w,
                     touching,
+                    beta: 0.0,
                 };
                 let all = ([(0, lines.saturating_sub(1)), (0, 0), (0, 0), (0, 0)], 1u8);
                 let p2 = v.map(|p| (p.x, p.y));
@@ -268,6 +277,10 @@ impl<'s> ScanRaster<'s> {
                 let d1 = wrap(atan2_fast(p2[1].1, p2[1].0) - a0);
                 let d2 = wrap(atan2_fast(p2[2].1, p2[2].0) - a0);
                 let beta = (w / rho).min(1.0).asin() + eps + 2.0 * ATAN2_ERR;
+                let prep = Prep {
+                    beta: if beta < 1e-3 { beta } else { 0.0 },
+                    ..prep
+                };
                 let lo = a0 + d1.min(d2).min(0.0) - beta;
                 let hi = a0 + d1.max(d2).max(0.0) + beta;
                 if hi - lo >= PI {
@@ -316,6 +329,7 @@ impl<'s> ScanRaster<'s> {
             t_lo_bits: 0,
             eps: 0.0,
             w: 0.0,
+            beta: 0.0,
             l0: 0,
             l1: 0,
         };
@@ -340,6 +354,7 @@ impl<'s> ScanRaster<'s> {
                 } else {
                     up(prep.w)
                 },
+                beta: up(prep.beta),
                 l0: 0,
                 l1: 0,
             };
@@ -412,10 +427,112 @@ impl<'s> ScanRaster<'s> {
         }
         for sector in (l0 / self.sector_lines) as usize..=((l1 - 1) / self.sector_lines) as usize {
             for e in &self.entries[self.sector_start[sector]..self.sector_start[sector + 1]] {
-                for l in e.l0.max(l0)..=e.l1.min(l1 - 1) {
-                    let i = (l - l0) as usize * ns;
-                    self.raster_line(e, l as usize, &mut out[i..i + ns]);
+                let (a, b) = (e.l0.max(l0), e.l1.min(l1 - 1));
+                if e.beta > 0.0 && e.w != f32::INFINITY {
+                    let mut g = a;
+                    while g <= b {
+                        let ge = (g + GROUP - 1).min(b);
+                        self.raster_group(e, g, ge, l0, out);
+                        g = ge + 1;
+                    }
+                } else {
+                    for l in a..=b {
+                        let i = (l - l0) as usize * ns;
+                        self.raster_line(e, l as usize, &mut out[i..i + ns]);
+                    }
                 }
+            }
+        }
+    }
+
+    /// Tests the cells of lines `ga..=gb` (rows of `out` from line `l0`) that entry `e`'s
+    /// triangle can cover, with one setup for the group: the triangle is clipped to the
+    /// wedge of azimuths the lines' slabs can reach there (heads ± β), and projected on the
+    /// group's middle plane; a point's projected angle on any line's plane differs from that
+    /// by at most 2δ² (δ: the wedge's half width), which widens the sample range.
+    fn raster_group(&self, e: &Entry, ga: u32, gb: u32, l0: u32, out: &mut [u64]) {
+        let ns = self.mirrors.len();
+        let beta = e.beta as f64;
+        let (ha, hb) = (self.heads[ga as usize] - beta, self.heads[gb as usize] + beta);
+        let hc = 0.5 * (ha + hb);
+        let delta = 0.5 * (hb - ha);
+        let (sa, ca) = ha.sin_cos();
+        let (sb, cb) = hb.sin_cos();
+        let (sc, cc) = hc.sin_cos();
+        // (x on the middle plane, z, distance past plane a, distance past plane b).
+        let mut base = [(0.0f64, 0.0f64, 0.0f64, 0.0f64); 5];
+        for (k, q) in e.tri.iter().enumerate() {
+            let v = q.as_dvec3() - self.o64;
+            base[k] = (
+                cc * v.x + sc * v.y,
+                v.z,
+                -sa * v.x + ca * v.y,
+                -sb * v.x + cb * v.y,
+            );
+        }
+        let margin = e.eps as f64 + ATAN2_ERR + 2.0 * delta * delta + 1e-12;
+        // Front wedge: da >= 0, db <= 0; back wedge (beyond the axis): da <= 0, db >= 0.
+        for side in [1.0f64, -1.0] {
+            let mut poly = base;
+            let mut n = 3;
+            let out_a = (0..3).filter(|&k| side * poly[k].2 < 0.0).count();
+            let out_b = (0..3).filter(|&k| side * poly[k].3 > 0.0).count();
+            if out_a == 3 || out_b == 3 {
+                continue;
+            }
+            if out_a > 0 {
+                n = clip4(&mut poly, n, |q| -side * q.2);
+            }
+            if out_b > 0 && n > 0 {
+                n = clip4(&mut poly, n, |q| side * q.3);
+            }
+            if n == 0 {
+                continue;
+            }
+            let range = angle_range(&poly[..n], margin);
+            for l in ga..=gb {
+                let i = (l - l0) as usize * ns;
+                let cells = &mut out[i..i + ns];
+                match range {
+                    None => self.test_cells(e, l as usize, 0, ns - 1, cells),
+                    Some((lo, hi)) => self.test_range(e, l as usize, lo, hi, cells),
+                }
+            }
+        }
+    }
+
+    /// Tests samples `a..=b` of line `l` against entry `e`'s triangle.
+    #[inline]
+    fn test_cells(&self, e: &Entry, l: usize, a: usize, b: usize, cells: &mut [u64]) {
+        let tri = e.tri;
+        for s in a..=b {
+            if ((cells[s] >> 32) as u32) < e.t_lo_bits {
+                continue;
+            }
+            let ray = self.ray(l, s);
+            if let Some(h) =
+                intersect_triangle_watertight(&ray, tri[0], tri[1], tri[2], 0.0, self.t_max)
+            {
+                let key = (h.t.to_bits() as u64) << 32 | e.prim as u64;
+                if key < cells[s] {
+                    cells[s] = key;
+                }
+            }
+        }
+    }
+
+    /// Tests the samples of line `l` whose mirror angle lies in `[lo, hi]` modulo 2π.
+    #[inline]
+    fn test_range(&self, e: &Entry, l: usize, lo: f64, hi: f64, cells: &mut [u64]) {
+        let ns = self.mirrors.len();
+        let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
+        for k in self.mirror_turns.0..=self.mirror_turns.1 {
+            let off = k as f64 * TAU;
+            if hi + off < m0 || lo + off > m1 {
+                continue;
+            }
+            if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
+                self.test_cells(e, l, a as usize, b as usize, cells);
             }
         }
     }
@@ -550,6 +667,75 @@ fn mean_step(a: &[f64]) -> f64 {
     } else {
         0.0
     }
+}
+
+/// Angular range `[lo, hi]` (widened by `margin`) of the directions (x, z) of a convex
+/// polygon's vertices seen from the origin, or `None` when the origin lies inside or on it.
+#[inline]
+fn angle_range(poly: &[(f64, f64, f64, f64)], margin: f64) -> Option<(f64, f64)> {
+    let n = poly.len();
+    let cross = |a: &(f64, f64, f64, f64), b: &(f64, f64, f64, f64)| a.0 * b.1 - a.1 * b.0;
+    let (mut pos, mut neg) = (0, 0);
+    for i in 0..n {
+        let c = cross(&poly[i], &poly[(i + 1) % n]);
+        pos += (c > 0.0) as usize;
+        neg += (c < 0.0) as usize;
+    }
+    let (mut lo, mut hi) = (poly[0], poly[0]);
+    for q in &poly[1..] {
+        if cross(&lo, q) < 0.0 {
+            lo = *q;
+        }
+        if cross(q, &hi) < 0.0 {
+            hi = *q;
+        }
+    }
+    let c = cross(&lo, &hi);
+    if (n >= 3 && (pos == n || neg == n)) || c < 0.0 || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
+    {
+        return None;
+    }
+    let a = atan2_fast(lo.1, lo.0) - margin;
+    let mut b = atan2_fast(hi.1, hi.0) + margin;
+    if b < a - 2.0 * margin {
+        b += TAU;
+    }
+    Some((a, b))
+}
+
+/// Clips a polygon to `dist(q) <= 0`, in place.
+#[inline(always)]
+fn clip4(
+    poly: &mut [(f64, f64, f64, f64); 5],
+    n: usize,
+    dist: impl Fn(&(f64, f64, f64, f64)) -> f64,
+) -> usize {
+    let src = *poly;
+    let mut m = 0;
+    for i in 0..n {
+        let a = src[i];
+        let b = src[(i + 1) % n];
+        let (da, db) = (dist(&a), dist(&b));
+        if da <= 0.0 {
+            if m < 5 {
+                poly[m] = a;
+            }
+            m += 1;
+        }
+        if (da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0) {
+            let t = da / (da - db);
+            if m < 5 {
+                poly[m] = (
+                    a.0 + (b.0 - a.0) * t,
+                    a.1 + (b.1 - a.1) * t,
+                    a.2 + (b.2 - a.2) * t,
+                    a.3 + (b.3 - a.3) * t,
+                );
+            }
+            m += 1;
+        }
+    }
+    m.min(5)
 }
 
 /// Clips the polygon (in-plane x, z, signed distance d) to `side·d <= w`, in place.
