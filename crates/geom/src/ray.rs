@@ -76,7 +76,7 @@ impl PreparedRay {
 /// rasteriser of `scene` relies on it). Rays whose edge functions are below the rounding
 /// noise of their own evaluation — a triangle seen exactly edge-on, or a degenerate
 /// (collinear) triangle — are reported as misses, so no hit can appear far from the triangle.
-#[inline]
+#[inline(always)]
 pub fn intersect_triangle_watertight(
     r: &PreparedRay,
     p0: Vec3,

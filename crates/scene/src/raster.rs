@@ -32,7 +32,7 @@ use std::f64::consts::{PI, TAU};
 const EPS: f64 = 1e-6;
 
 /// Lines sharing one triangle setup (see [`ScanRaster::raster_group`]).
-const GROUP: u32 = 4;
+const GROUP: u32 = 8;
 
 /// The cell of a ray that hits nothing.
 pub const EMPTY: u64 = u64::MAX;
@@ -453,12 +453,17 @@ impl<'s> ScanRaster<'s> {
     fn raster_group(&self, e: &Entry, ga: u32, gb: u32, l0: u32, out: &mut [u64]) {
         let ns = self.mirrors.len();
         let beta = e.beta as f64;
-        let (ha, hb) = (self.heads[ga as usize] - beta, self.heads[gb as usize] + beta);
-        let hc = 0.5 * (ha + hb);
-        let delta = 0.5 * (hb - ha);
-        let (sa, ca) = ha.sin_cos();
-        let (sb, cb) = hb.sin_cos();
-        let (sc, cc) = hc.sin_cos();
+        let delta = 0.5 * (self.heads[gb as usize] - self.heads[ga as usize]) + beta;
+        // Wedge planes at head(ga) − β and head(gb) + β by the angle addition formulas
+        // (β < 10⁻³: sin β and cos β to fourth order are exact in f64); the middle plane is
+        // the bisector.
+        let (sbeta, cbeta) = (beta * (1.0 - beta * beta / 6.0), 1.0 - beta * beta / 2.0);
+        let (sha, cha) = self.head_sc[ga as usize];
+        let (shb, chb) = self.head_sc[gb as usize];
+        let (sa, ca) = (sha * cbeta - cha * sbeta, cha * cbeta + sha * sbeta);
+        let (sb, cb) = (shb * cbeta + chb * sbeta, chb * cbeta - shb * sbeta);
+        let norm = ((ca + cb) * (ca + cb) + (sa + sb) * (sa + sb)).sqrt();
+        let (sc, cc) = ((sa + sb) / norm, (ca + cb) / norm);
         // (x on the middle plane, z, distance past plane a, distance past plane b).
         let mut base = [(0.0f64, 0.0f64, 0.0f64, 0.0f64); 5];
         for (k, q) in e.tri.iter().enumerate() {
