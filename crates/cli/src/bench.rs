@@ -305,9 +305,14 @@ fn ray_pass(
     let Some(b) = backend else {
         return Ok(());
     };
-    let dir = |l: u32, s: u32| geom::direction_from_angles(heads[l as usize], mirrors[s as usize]).as_vec3();
+    let dir = |l: u32, s: u32| {
+        geom::direction_from_angles(heads[l as usize], mirrors[s as usize]).as_vec3()
+    };
     // Each engine as "nearest (t, triangle) of ray (line, sample)"; lines in parallel.
-    let (name, cast): (&str, Box<dyn Fn(u32, u32, &mut Option<u32>) -> Option<(f32, u32)> + Sync>) = match b {
+    let (name, cast): (
+        &str,
+        Box<dyn Fn(u32, u32, &mut Option<u32>) -> Option<(f32, u32)> + Sync>,
+    ) = match b {
         "bvh" => (
             "bvh",
             Box::new(|l, s, hint: &mut Option<u32>| {
@@ -322,10 +327,15 @@ fn ray_pass(
             let e = scene::embree::EmbreeScene::new(scene).map_err(anyhow::Error::msg)?;
             println!("embree: scene build {:.2} s", tb.elapsed().as_secs_f64());
             let e = Box::leak(Box::new(e));
-            ("embree", Box::new(move |l, s, _: &mut Option<u32>| e.cast(o, dir(l, s), t_max)))
+            (
+                "embree",
+                Box::new(move |l, s, _: &mut Option<u32>| e.cast(o, dir(l, s), t_max)),
+            )
         }
         #[cfg(not(feature = "embree"))]
-        "embree" => anyhow::bail!("--backend embree needs a build with `--features embree` (and Debian's libembree-dev)"),
+        "embree" => anyhow::bail!(
+            "--backend embree needs a build with `--features embree` (and Debian's libembree-dev)"
+        ),
         other => anyhow::bail!("unknown --backend '{other}': use bvh or embree"),
     };
     let t = Instant::now();
@@ -333,7 +343,9 @@ fn ray_pass(
         .into_par_iter()
         .map(|l| {
             let mut hint = None;
-            (0..grid.samples).filter(|&s| cast(l, s, &mut hint).is_some()).count()
+            (0..grid.samples)
+                .filter(|&s| cast(l, s, &mut hint).is_some())
+                .count()
         })
         .sum();
     let tb = t.elapsed().as_secs_f64();

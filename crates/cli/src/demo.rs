@@ -82,6 +82,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         station_settings: vec![],
         export_helios: None,
         trace_all_subrays: false,
+        trace_rays: false,
         ground_snap: vec![],
         registration: Default::default(),
     };

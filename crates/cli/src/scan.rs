@@ -102,6 +102,10 @@ pub struct ScanArgs {
     /// than the footprint sits inside it).
     #[arg(long)]
     pub trace_all_subrays: bool,
+    /// Trace every central ray through the BVH instead of rasterising the scan grid
+    /// (identical points; slower; for checking).
+    #[arg(long)]
+    pub trace_rays: bool,
     /// HELIOS++ asset search directory for XML surveys (repeatable; searched after the working
     /// directory).
     #[arg(long = "assets")]
@@ -268,6 +272,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     }
     Ok(Plan {
         trace_all_subrays: a.trace_all_subrays,
+        trace_rays: a.trace_rays,
         export_helios: a.export_helios.clone(),
         station_settings: vec![],
         ground_snap: vec![],
@@ -629,6 +634,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     cfg.max_returns = p.max_returns;
     cfg.round_surfaces = p.round_surfaces;
     cfg.adaptive_footprint = !p.trace_all_subrays;
+    cfg.raster = !p.trace_rays;
     cfg.materials = p.materials.materials.clone();
     cfg.element_material = crate::materials::assign(model, &labelling, &p.taxonomy, &p.materials);
     let mut material_use: BTreeMap<&str, usize> = BTreeMap::new();

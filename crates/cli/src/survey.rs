@@ -223,6 +223,8 @@ pub struct Plan {
     pub round_surfaces: bool,
     /// Trace every sub-ray (no footprint shortcut).
     pub trace_all_subrays: bool,
+    /// Trace central rays through the BVH (no angular rasterisation).
+    pub trace_rays: bool,
     /// Write a HELIOS++ export here instead of scanning.
     pub export_helios: Option<PathBuf>,
     /// Per-station scanner settings (HELIOS++ legs); empty: every station uses `spec`,

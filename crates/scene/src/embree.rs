@@ -22,7 +22,13 @@ impl EmbreeScene {
             .map_err(err)?;
         {
             let mut v = g
-                .set_new_buffer::<[f32; 3]>(BufferUsage::VERTEX, 0, Format::FLOAT3, 12, 3 * n.max(1))
+                .set_new_buffer::<[f32; 3]>(
+                    BufferUsage::VERTEX,
+                    0,
+                    Format::FLOAT3,
+                    12,
+                    3 * n.max(1),
+                )
                 .map_err(err)?;
             for p in 0..n {
                 let t = s.prim_triangle(p as u32);

@@ -612,7 +612,9 @@ impl<'s> ScanRaster<'s> {
             }
         }
         let c = cross(lo, hi);
-        if (n >= 3 && (pos == n || neg == n)) || c < 0.0 || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
+        if (n >= 3 && (pos == n || neg == n))
+            || c < 0.0
+            || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
         {
             // The scanner's projection lies inside: every sample is a candidate.
             test(0, ns - 1, cells);
@@ -696,7 +698,9 @@ fn angle_range(poly: &[(f64, f64, f64, f64)], margin: f64) -> Option<(f64, f64)>
         }
     }
     let c = cross(&lo, &hi);
-    if (n >= 3 && (pos == n || neg == n)) || c < 0.0 || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
+    if (n >= 3 && (pos == n || neg == n))
+        || c < 0.0
+        || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
     {
         return None;
     }
@@ -781,9 +785,21 @@ mod tests {
         let mut worst = 0.0f64;
         for i in 0..200_000 {
             let (y, x) = if i < 8 {
-                [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (1.0, 1.0), (-1.0, -1.0), (1e-300, -1.0), (-3.0, 1e-12)][i]
+                [
+                    (0.0, 1.0),
+                    (1.0, 0.0),
+                    (0.0, -1.0),
+                    (-1.0, 0.0),
+                    (1.0, 1.0),
+                    (-1.0, -1.0),
+                    (1e-300, -1.0),
+                    (-3.0, 1e-12),
+                ][i]
             } else {
-                (rng.normal() * 10f64.powf(rng.uniform() * 6.0 - 3.0), rng.normal())
+                (
+                    rng.normal() * 10f64.powf(rng.uniform() * 6.0 - 3.0),
+                    rng.normal(),
+                )
             };
             let e = (super::atan2_fast(y, x) - y.atan2(x)).abs();
             worst = worst.max(e.min(std::f64::consts::TAU - e));

@@ -669,7 +669,14 @@ pub fn scan_station(
         let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
         let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
         let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
-        scene::ScanRaster::new(scene, p.origin_local, &heads, &mirrors, t_max, lines_per_job)
+        scene::ScanRaster::new(
+            scene,
+            p.origin_local,
+            &heads,
+            &mirrors,
+            t_max,
+            lines_per_job,
+        )
     });
     let raster = raster.as_ref();
     let batch = (rayon::current_num_threads() as u32 * 4).max(8);

@@ -252,12 +252,23 @@ fn rasterised_scans_equal_traced_scans() {
     let mut rng = geom::Rng::new(77);
     for i in 0..40 {
         let mut m = Mesh::default();
-        let c = DVec3::new(rng.uniform() * 16.0 - 8.0, rng.uniform() * 12.0 - 6.0, rng.uniform() * 5.0 - 1.5);
+        let c = DVec3::new(
+            rng.uniform() * 16.0 - 8.0,
+            rng.uniform() * 12.0 - 6.0,
+            rng.uniform() * 5.0 - 1.5,
+        );
         if i % 3 == 0 {
-            let d = DVec3::new(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * 10.0;
+            let d = DVec3::new(
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+            ) * 10.0;
             m.push_cylinder(c, c + d, 0.03 + 0.2 * rng.uniform(), 16);
         } else {
-            m.push_box(c, c + DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.8);
+            m.push_box(
+                c,
+                c + DVec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.8,
+            );
         }
         meshes.push(m);
     }
