@@ -327,3 +327,27 @@ fn raster_equals_plain_ray_cast_in_a_pipe_hall() {
     let (h, m) = grid(500, 700, 0.0, PI, -PI / 3.0, PI + PI / 3.0);
     raster_matches(&model, DVec3::new(0.37, 0.21, -0.5), &h, &m, false);
 }
+
+/// Embree (feature `embree`) sees the same triangles: on a random scene its nearest hits agree
+/// with ours in triangle or distance.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_agrees_with_the_bvh() {
+    let model = random_scene(11, 300);
+    let s = Scene::build(&model);
+    let e = crate::embree::EmbreeScene::new(&s).unwrap();
+    let mut rng = Rng::new(5);
+    let (mut n, mut agree) = (0, 0);
+    for _ in 0..20_000 {
+        let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32);
+        let a = s.cast(Vec3::ZERO, d, 100.0).map(|h| (h.t, h.prim));
+        let b = e.cast(Vec3::ZERO, d, 100.0);
+        n += 1;
+        agree += match (a, b) {
+            (None, None) => 1,
+            (Some(a), Some(b)) => (a.1 == b.1 || (a.0 - b.0).abs() < 1e-4) as i32,
+            _ => 0,
+        };
+    }
+    assert!(agree as f64 >= 0.999 * n as f64, "{agree} of {n}");
+}
