@@ -94,6 +94,8 @@ pub struct ScanRaster<'s> {
     mirror_step: f64,
     t_max: f32,
     sector_lines: u32,
+    /// Prepared with a footprint: cells record their two nearest covering triangles.
+    footprint: bool,
     /// Turns `k` such that a mirror angle range shifted by `k·2π` can meet the mirror angles.
     mirror_turns: (i64, i64),
     sector_start: Vec<usize>,
@@ -224,6 +226,23 @@ impl<'s> ScanRaster<'s> {
         t_max: f32,
         sector_lines: u32,
     ) -> ScanRaster<'s> {
+        Self::with_footprint(scene, origin, heads, mirrors, t_max, sector_lines, None)
+    }
+
+    /// As [`ScanRaster::new`], for beams whose rays leave within `offset` (m) of `origin` and
+    /// within `angle` (rad) of the cell's direction, `footprint = Some((angle, offset))`:
+    /// every triangle's cells are widened so that
+    /// [`ScanRaster::cast_lines_footprint`] can name all triangles any such ray can hit.
+    pub fn with_footprint(
+        scene: &'s Scene,
+        origin: Vec3,
+        heads: &[f64],
+        mirrors: &[f64],
+        t_max: f32,
+        sector_lines: u32,
+        footprint: Option<(f64, f64)>,
+    ) -> ScanRaster<'s> {
+        let (fp_angle, fp_offset) = footprint.unwrap_or((0.0, 0.0));
         let t0 = std::time::Instant::now();
         let o64 = origin.as_dvec3();
         let lines = heads.len() as u32;
@@ -241,7 +260,7 @@ impl<'s> ScanRaster<'s> {
                 let r_max = v.iter().map(|p| p.length()).fold(0.0, f64::max);
                 let q = crate::closest_on_triangle(DVec3::ZERO, v[0], v[1], v[2]);
                 let r_min = q.length();
-                if r_min * (1.0 - 1e-6) >= t_max64 || r_max == 0.0 {
+                if (r_min - fp_offset) * (1.0 - 1e-6) >= t_max64 || r_max == 0.0 {
                     return None;
                 }
                 // Conditioning: the angle each edge subtends (tiny for edges seen end-on).
@@ -255,7 +274,15 @@ impl<'s> ScanRaster<'s> {
                         0.0
                     });
                 }
-                let eps = (EPS + 1e-12 / s_min.max(1e-300)).min(4.0);
+                // A ray leaving within `fp_offset` of the scanner reaches a point at distance
+                // ≥ r_min within asin(fp_offset / r_min) of the direction from the scanner.
+                let fp = if fp_offset > 0.0 {
+                    fp_angle + (1.01 * fp_offset / r_min.max(1e-9)).min(1.0).asin()
+                } else {
+                    fp_angle
+                };
+                let eps = (EPS + 1e-12 / s_min.max(1e-300) + fp).min(4.0);
+                let r_min = (r_min - fp_offset).max(0.0);
                 let w = eps * r_max * (1.0 + 1e-9) + 1e-12;
                 let touching = r_min <= 2.0 * w || eps >= 1.0;
                 let t_lo = (r_min * (1.0 - 1e-6)) as f32;
@@ -391,6 +418,7 @@ impl<'s> ScanRaster<'s> {
             mirrors: mirrors.to_vec(),
             t_max,
             sector_lines,
+            footprint: footprint.is_some(),
             mirror_turns,
             sector_start: count,
             entries,
@@ -419,9 +447,27 @@ impl<'s> ScanRaster<'s> {
     /// Nearest hits of lines `l0..l1`: `out[(l - l0) * samples + s]` is the minimum of
     /// `(t.to_bits() << 32 | triangle)` over the hits of ray `(l, s)`, or [`EMPTY`].
     pub fn cast_lines(&self, l0: u32, l1: u32, out: &mut Vec<u64>) {
+        self.cast_lines_footprint(l0, l1, out, &mut Vec::new());
+    }
+
+    /// As [`ScanRaster::cast_lines`]; when the raster was prepared with a footprint, `cover`
+    /// receives for every cell the two triangles nearest to the scanner (`t_lo.to_bits() <<
+    /// 32 | triangle`, `t_lo` a lower bound of their distance; [`EMPTY`] when fewer) among
+    /// all that any ray of the footprint around the cell's ray could hit.
+    pub fn cast_lines_footprint(
+        &self,
+        l0: u32,
+        l1: u32,
+        out: &mut Vec<u64>,
+        cover: &mut Vec<[u64; 2]>,
+    ) {
         let ns = self.mirrors.len();
         out.clear();
         out.resize((l1 - l0) as usize * ns, EMPTY);
+        cover.clear();
+        if self.footprint {
+            cover.resize((l1 - l0) as usize * ns, [EMPTY; 2]);
+        }
         if l0 >= l1 {
             return;
         }
@@ -432,13 +478,18 @@ impl<'s> ScanRaster<'s> {
                     let mut g = a;
                     while g <= b {
                         let ge = (g + GROUP - 1).min(b);
-                        self.raster_group(e, g, ge, l0, out);
+                        self.raster_group(e, g, ge, l0, out, cover);
                         g = ge + 1;
                     }
                 } else {
                     for l in a..=b {
                         let i = (l - l0) as usize * ns;
-                        self.raster_line(e, l as usize, &mut out[i..i + ns]);
+                        let cov = if cover.is_empty() {
+                            &mut [][..]
+                        } else {
+                            &mut cover[i..i + ns]
+                        };
+                        self.raster_line(e, l as usize, &mut out[i..i + ns], cov);
                     }
                 }
             }
@@ -450,7 +501,15 @@ impl<'s> ScanRaster<'s> {
     /// wedge of azimuths the lines' slabs can reach there (heads ± β), and projected on the
     /// group's middle plane; a point's projected angle on any line's plane differs from that
     /// by at most 2δ² (δ: the wedge's half width), which widens the sample range.
-    fn raster_group(&self, e: &Entry, ga: u32, gb: u32, l0: u32, out: &mut [u64]) {
+    fn raster_group(
+        &self,
+        e: &Entry,
+        ga: u32,
+        gb: u32,
+        l0: u32,
+        out: &mut [u64],
+        cover: &mut [[u64; 2]],
+    ) {
         let ns = self.mirrors.len();
         let beta = e.beta as f64;
         let delta = 0.5 * (self.heads[gb as usize] - self.heads[ga as usize]) + beta;
@@ -498,19 +557,45 @@ impl<'s> ScanRaster<'s> {
             for l in ga..=gb {
                 let i = (l - l0) as usize * ns;
                 let cells = &mut out[i..i + ns];
+                let cov = if cover.is_empty() {
+                    &mut [][..]
+                } else {
+                    &mut cover[i..i + ns]
+                };
                 match range {
-                    None => self.test_cells(e, l as usize, 0, ns - 1, cells),
-                    Some((lo, hi)) => self.test_range(e, l as usize, lo, hi, cells),
+                    None => self.test_cells(e, l as usize, 0, ns - 1, cells, cov),
+                    Some((lo, hi)) => self.test_range(e, l as usize, lo, hi, cells, cov),
                 }
             }
         }
     }
 
-    /// Tests samples `a..=b` of line `l` against entry `e`'s triangle.
+    /// Tests samples `a..=b` of line `l` against entry `e`'s triangle; with footprints,
+    /// records the triangle among the two nearest (by distance bound) covering each cell.
     #[inline]
-    fn test_cells(&self, e: &Entry, l: usize, a: usize, b: usize, cells: &mut [u64]) {
+    fn test_cells(
+        &self,
+        e: &Entry,
+        l: usize,
+        a: usize,
+        b: usize,
+        cells: &mut [u64],
+        cover: &mut [[u64; 2]],
+    ) {
         let tri = e.tri;
         for s in a..=b {
+            if !cover.is_empty() {
+                // Entries come nearest first: the first two are the two nearest.
+                let c = &mut cover[s];
+                if c[1] == EMPTY && c[0] as u32 != e.prim {
+                    let k = (e.t_lo_bits as u64) << 32 | e.prim as u64;
+                    if c[0] == EMPTY {
+                        c[0] = k;
+                    } else {
+                        c[1] = k;
+                    }
+                }
+            }
             if ((cells[s] >> 32) as u32) < e.t_lo_bits {
                 continue;
             }
@@ -528,7 +613,15 @@ impl<'s> ScanRaster<'s> {
 
     /// Tests the samples of line `l` whose mirror angle lies in `[lo, hi]` modulo 2π.
     #[inline]
-    fn test_range(&self, e: &Entry, l: usize, lo: f64, hi: f64, cells: &mut [u64]) {
+    fn test_range(
+        &self,
+        e: &Entry,
+        l: usize,
+        lo: f64,
+        hi: f64,
+        cells: &mut [u64],
+        cover: &mut [[u64; 2]],
+    ) {
         let ns = self.mirrors.len();
         let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
         for k in self.mirror_turns.0..=self.mirror_turns.1 {
@@ -537,34 +630,18 @@ impl<'s> ScanRaster<'s> {
                 continue;
             }
             if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
-                self.test_cells(e, l, a as usize, b as usize, cells);
+                self.test_cells(e, l, a as usize, b as usize, cells, cover);
             }
         }
     }
 
-    /// Tests the cells of line `l` that entry `e`'s triangle can cover.
+    /// Tests the cells of line `l` that entry `e`'s triangle can cover: the triangle clipped to
+    /// the slab around the line's plane, projected on it.
     #[inline]
-    fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64]) {
-        let tri = e.tri;
+    fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64], cover: &mut [[u64; 2]]) {
         let ns = self.mirrors.len();
-        let test = |a: usize, b: usize, cells: &mut [u64]| {
-            for s in a..=b {
-                if ((cells[s] >> 32) as u32) < e.t_lo_bits {
-                    continue;
-                }
-                let ray = self.ray(l, s);
-                if let Some(h) =
-                    intersect_triangle_watertight(&ray, tri[0], tri[1], tri[2], 0.0, self.t_max)
-                {
-                    let key = (h.t.to_bits() as u64) << 32 | e.prim as u64;
-                    if key < cells[s] {
-                        cells[s] = key;
-                    }
-                }
-            }
-        };
         if e.w == f32::INFINITY {
-            test(0, ns - 1, cells);
+            self.test_cells(e, l, 0, ns - 1, cells, cover);
             return;
         }
         let w = e.w as f64;
@@ -573,7 +650,7 @@ impl<'s> ScanRaster<'s> {
         let mut poly = [(0.0f64, 0.0f64, 0.0f64); 5];
         let mut n = 0;
         let (mut above, mut below) = (0, 0);
-        for q in tri {
+        for q in e.tri {
             let v = q.as_dvec3() - self.o64;
             let d = -sh * v.x + ch * v.y;
             above += (d > w) as u32;
@@ -593,48 +670,10 @@ impl<'s> ScanRaster<'s> {
         if n == 0 {
             return;
         }
-        // Extreme vertices by angle (cross products; all vertices lie in an open half-plane
-        // unless the scanner's projection is inside or on the polygon).
-        let cross = |a: (f64, f64, f64), b: (f64, f64, f64)| a.0 * b.1 - a.1 * b.0;
-        let (mut pos, mut neg) = (0, 0);
-        for i in 0..n {
-            let c = cross(poly[i], poly[(i + 1) % n]);
-            pos += (c > 0.0) as usize;
-            neg += (c < 0.0) as usize;
-        }
-        let (mut lo, mut hi) = (poly[0], poly[0]);
-        for &q in &poly[1..n] {
-            if cross(lo, q) < 0.0 {
-                lo = q;
-            }
-            if cross(q, hi) < 0.0 {
-                hi = q;
-            }
-        }
-        let c = cross(lo, hi);
-        if (n >= 3 && (pos == n || neg == n))
-            || c < 0.0
-            || (c == 0.0 && lo.0 * hi.0 + lo.1 * hi.1 < 0.0)
-        {
-            // The scanner's projection lies inside: every sample is a candidate.
-            test(0, ns - 1, cells);
-            return;
-        }
-        let margin = e.eps as f64 + ATAN2_ERR;
-        let lo = atan2_fast(lo.1, lo.0) - margin;
-        let mut hi = atan2_fast(hi.1, hi.0) + margin;
-        if hi < lo - 2.0 * margin {
-            hi += TAU;
-        }
-        let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
-        for k in self.mirror_turns.0..=self.mirror_turns.1 {
-            let off = k as f64 * TAU;
-            if hi + off < m0 || lo + off > m1 {
-                continue;
-            }
-            if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
-                test(a as usize, b as usize, cells);
-            }
+        let p4 = poly.map(|q| (q.0, q.1, q.2, 0.0));
+        match angle_range(&p4[..n], e.eps as f64 + ATAN2_ERR) {
+            None => self.test_cells(e, l, 0, ns - 1, cells, cover),
+            Some((lo, hi)) => self.test_range(e, l, lo, hi, cells, cover),
         }
     }
 

@@ -339,7 +339,11 @@ fn embree_agrees_with_the_bvh() {
     let mut rng = Rng::new(5);
     let (mut n, mut agree) = (0, 0);
     for _ in 0..20_000 {
-        let d = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32);
+        let d = Vec3::new(
+            rng.normal() as f32,
+            rng.normal() as f32,
+            rng.normal() as f32,
+        );
         let a = s.cast(Vec3::ZERO, d, 100.0).map(|h| (h.t, h.prim));
         let b = e.cast(Vec3::ZERO, d, 100.0);
         n += 1;

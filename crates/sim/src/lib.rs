@@ -159,6 +159,8 @@ struct Pulser<'a> {
     mirror_sc: Vec<(f64, f64, f64)>,
     /// Per line: sine and cosine of the head angle.
     head_sc: Vec<(f64, f64)>,
+    /// Sum of the sub-ray weights.
+    beam_weight: f64,
 }
 
 /// One sub-ray's hit.
@@ -401,6 +403,7 @@ impl Pulser<'_> {
         echoes: &mut Vec<Echo>,
         hints: &mut [Option<u32>],
         pre: Option<Option<(scene::Hit, u32)>>,
+        cover: Option<[u64; 2]>,
         out: &mut Vec<ScanPoint>,
     ) {
         let cfg = self.cfg;
@@ -465,64 +468,73 @@ impl Pulser<'_> {
             // inner ray hits one of them unless something sits inside the footprint untouched
             // by the hull rays: test it against those triangles only, with the traversal's
             // arithmetic and tie rule; trace it only if it hits none.
-            let mut cands: [(u32, u32, u32); 4] = [(0, 0, 0); 4];
-            let mut nc = 0usize;
-            let mut misses = 0usize;
-            let tried = cfg.adaptive_footprint && self.beam.hull.len() < n;
-            let mut shortcut = tried;
-            if tried {
-                for &k in &self.beam.hull {
-                    let (o, d) = ray_of(k);
-                    *rays += 1;
-                    let h = self.cast(
-                        o,
-                        self.scene.to_local(o),
-                        d,
-                        t_max,
-                        &mut hints[k],
-                        pulse_id,
-                        k,
-                        None,
-                    );
-                    match &h {
-                        None => misses += 1,
-                        Some(h) if h.opaque => {
-                            if !cands[..nc].iter().any(|c| c.0 == h.prim) {
-                                if nc < 4 {
-                                    cands[nc] = (h.prim, h.r, h.element);
-                                    nc += 1;
-                                } else {
-                                    shortcut = false;
-                                }
+            // Rasterised footprint (exact): when every sub-ray hits the central ray's opaque
+            // triangle nearer than any other triangle the footprint can reach could be hit,
+            // tracing would find exactly these hits.
+            let mut exact_done = false;
+            if let Some(cov) = cover {
+                match pre.flatten() {
+                    None if cov[0] == scene::raster::EMPTY => return,
+                    Some((hc, rc)) if cfg.material(hc.element).transmission <= 0.0 => {
+                        let foreign = if cov[0] as u32 == hc.prim {
+                            cov[1]
+                        } else {
+                            cov[0]
+                        };
+                        let f_lo = if foreign == scene::raster::EMPTY {
+                            f32::INFINITY
+                        } else {
+                            f32::from_bits((foreign >> 32) as u32)
+                        };
+                        let tri = self.scene.reference_triangle(rc);
+                        exact_done = (0..n).all(|k| {
+                            let (o, d) = ray_of(k);
+                            let ray = geom::PreparedRay::new(self.scene.to_local(o), d.as_vec3());
+                            matches!(
+                                geom::intersect_triangle_watertight(
+                                    &ray, tri[0], tri[1], tri[2], 0.0, t_max,
+                                ),
+                                Some(h) if h.t < f_lo
+                            )
+                        });
+                        let flat =
+                            !cfg.round_surfaces || self.scene.corner_normals(hc.prim).is_none();
+                        if exact_done && cfg.adaptive_footprint && flat {
+                            // The whole footprint lies on one flat opaque triangle: its echo is
+                            // the central sub-ray's (the pattern is symmetric, so the
+                            // footprint's power-weighted mean range differs from it only to
+                            // second order in the beam angle) carrying the whole beam energy.
+                            let (o, d) = ray_of(0);
+                            let mut h = self.on_triangle(o, d, hc.prim, rc, hc.element);
+                            h.t *= d.dot(dir);
+                            h.weight = self.beam_weight;
+                            h.power *= self.beam_weight;
+                            slots[0] = Some(h);
+                        } else if exact_done {
+                            for k in 0..n {
+                                let (o, d) = ray_of(k);
+                                slots[k] = weigh(
+                                    k,
+                                    d,
+                                    Some(self.on_triangle(o, d, hc.prim, rc, hc.element)),
+                                );
                             }
                         }
-                        _ => shortcut = false,
                     }
-                    slots[k] = weigh(k, d, h);
-                }
-                if misses == self.beam.hull.len() {
-                    // Nothing around the footprint (sky): nothing inside it either.
-                    return;
-                }
-                if shortcut && nc > 1 {
-                    shortcut = self.coplanar(&cands[..nc]);
+                    _ => {}
                 }
             }
-            for k in 0..n {
-                if tried && self.on_hull[k] {
-                    continue;
-                }
-                let (o, d) = ray_of(k);
-                let direct = if shortcut {
-                    self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max)
-                } else {
-                    None
-                };
-                let h = match direct {
-                    Some((p, r, e)) => Some(self.on_triangle(o, d, p, r, e)),
-                    None => {
+            if !exact_done {
+                let mut cands: [(u32, u32, u32); 4] = [(0, 0, 0); 4];
+                let mut nc = 0usize;
+                let mut misses = 0usize;
+                let tried = cfg.adaptive_footprint && self.beam.hull.len() < n;
+                let mut shortcut = tried;
+                if tried {
+                    for &k in &self.beam.hull {
+                        let (o, d) = ray_of(k);
                         *rays += 1;
-                        self.cast(
+                        let h = self.cast(
                             o,
                             self.scene.to_local(o),
                             d,
@@ -531,10 +543,59 @@ impl Pulser<'_> {
                             pulse_id,
                             k,
                             None,
-                        )
+                        );
+                        match &h {
+                            None => misses += 1,
+                            Some(h) if h.opaque => {
+                                if !cands[..nc].iter().any(|c| c.0 == h.prim) {
+                                    if nc < 4 {
+                                        cands[nc] = (h.prim, h.r, h.element);
+                                        nc += 1;
+                                    } else {
+                                        shortcut = false;
+                                    }
+                                }
+                            }
+                            _ => shortcut = false,
+                        }
+                        slots[k] = weigh(k, d, h);
                     }
-                };
-                slots[k] = weigh(k, d, h);
+                    if misses == self.beam.hull.len() {
+                        // Nothing around the footprint (sky): nothing inside it either.
+                        return;
+                    }
+                    if shortcut && nc > 1 {
+                        shortcut = self.coplanar(&cands[..nc]);
+                    }
+                }
+                for k in 0..n {
+                    if tried && self.on_hull[k] {
+                        continue;
+                    }
+                    let (o, d) = ray_of(k);
+                    let direct = if shortcut {
+                        self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max)
+                    } else {
+                        None
+                    };
+                    let h = match direct {
+                        Some((p, r, e)) => Some(self.on_triangle(o, d, p, r, e)),
+                        None => {
+                            *rays += 1;
+                            self.cast(
+                                o,
+                                self.scene.to_local(o),
+                                d,
+                                t_max,
+                                &mut hints[k],
+                                pulse_id,
+                                k,
+                                None,
+                            )
+                        }
+                    };
+                    slots[k] = weigh(k, d, h);
+                }
             }
             hits.extend(slots.iter().flatten().copied());
             if hits.is_empty() {
@@ -630,6 +691,7 @@ pub fn scan_station(
         (brng.uniform() * 2.0 - 1.0) * cfg.spec.ranging_error_m
     };
     let beam = BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays });
+    let beam_weight = beam.rays.iter().map(|r| r.weight).sum();
     let p = Pulser {
         scene,
         labels,
@@ -656,26 +718,42 @@ pub fn scan_station(
                 (sm, cm, sm.asin().to_degrees())
             })
             .collect(),
+        beam_weight,
         head_sc: (0..g.lines)
             .map(|l| g.head_angle(l, station.heading_deg.to_radians()).sin_cos())
             .collect(),
     };
-    // Central rays only: rasterise the grid, one sector of lines per job (bigger jobs: a
-    // triangle's setup is shared by the lines of a sector).
-    let use_raster = cfg.raster && (cfg.ideal || cfg.subrays <= 1) && g.lines > 0 && g.samples > 0;
+    // Rasterise the grid, one sector of lines per job (bigger jobs: a triangle's setup is
+    // shared by the lines of a sector). Central rays: the hits themselves; footprints: also
+    // the triangles each footprint can reach.
+    let central = cfg.ideal || cfg.subrays <= 1;
+    let use_raster = cfg.raster && g.lines > 0 && g.samples > 0;
     let lines_per_job = (if use_raster { 262_144 } else { 32_768 } / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
     let raster = use_raster.then(|| {
         let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
         let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
         let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
-        scene::ScanRaster::new(
+        let reach = p
+            .beam
+            .rays
+            .iter()
+            .map(|r| r.x.hypot(r.y))
+            .fold(0.0, f64::max);
+        let footprint = (!central).then(|| {
+            (
+                reach * cfg.spec.beam_divergence_rad / 2.0,
+                reach * cfg.spec.beam_exit_diameter_m / 2.0,
+            )
+        });
+        scene::ScanRaster::with_footprint(
             scene,
             p.origin_local,
             &heads,
             &mirrors,
             t_max,
             lines_per_job,
+            footprint,
         )
     });
     let raster = raster.as_ref();
@@ -727,19 +805,18 @@ pub fn scan_station(
                     let mut hints = vec![None; p.beam.rays.len()];
                     let l0 = job * lines_per_job;
                     let l1 = (l0 + lines_per_job).min(g.lines);
-                    let mut cells = Vec::new();
+                    let (mut cells, mut cover) = (Vec::new(), Vec::new());
                     if let Some(r) = raster {
-                        r.cast_lines(l0, l1, &mut cells);
+                        r.cast_lines_footprint(l0, l1, &mut cells, &mut cover);
                     }
                     for line in l0..l1 {
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
                         for s in 0..g.samples {
-                            let pre = raster.map(|r| {
-                                let i = (line - l0) as usize * g.samples as usize + s as usize;
-                                r.hit(cells[i], line, s)
-                            });
+                            let i = (line - l0) as usize * g.samples as usize + s as usize;
+                            let pre = raster.map(|r| r.hit(cells[i], line, s));
+                            let cov = cover.get(i).copied();
                             p.pulse(
                                 line,
                                 s,
@@ -749,6 +826,7 @@ pub fn scan_station(
                                 &mut echoes,
                                 &mut hints,
                                 pre,
+                                cov,
                                 &mut out,
                             );
                         }

@@ -241,10 +241,9 @@ fn footprint_straddling_an_edge_mixes() {
     );
 }
 
-#[test]
-fn rasterised_scans_equal_traced_scans() {
-    // A room with pipes, tilted boards and small boxes; both realism settings; the scanner
-    // off-centre with a heading. The rasteriser must give the BVH's points, bit for bit.
+/// A room with pipes and small boxes (some flagged curved) and an off-centre station with a
+/// heading.
+fn clutter_room() -> (Scene, usize, Station) {
     let mut meshes = Vec::new();
     let mut room = Mesh::default();
     room.push_box(DVec3::new(-9.0, -7.0, -1.6), DVec3::new(11.0, 8.0, 4.5));
@@ -284,17 +283,90 @@ fn rasterised_scans_equal_traced_scans() {
         position: DVec3::new(0.7, -0.4, 0.2),
         heading_deg: 33.0,
     };
-    for ideal in [true, false] {
-        let mut cfg = faro("1/20", 4);
+    (scene, n, st)
+}
+
+#[test]
+fn rasterised_scans_equal_traced_scans() {
+    let (scene, n, st) = clutter_room();
+    // Ideal, one ray per pulse, and footprints of 19 sub-rays (the datasheet beam and one 20×
+    // wider, so that many footprints straddle edges): the rasterised footprint shortcut must
+    // give exactly what tracing every sub-ray gives.
+    for (ideal, subrays, widen) in [
+        (true, 1, 1.0),
+        (false, 1, 1.0),
+        (false, 19, 1.0),
+        (false, 19, 20.0),
+    ] {
+        let mut cfg = faro(if subrays > 1 { "1/32" } else { "1/20" }, 4);
         cfg.ideal = ideal;
-        cfg.subrays = 1;
+        cfg.subrays = subrays;
+        cfg.adaptive_footprint = false;
+        cfg.spec.beam_divergence_rad *= widen;
+        cfg.spec.beam_exit_diameter_m *= widen;
         let a = run(&scene, &cfg, &st, n);
         cfg.raster = false;
         let b = run(&scene, &cfg, &st, n);
-        assert!(a.len() > 100_000, "{} points", a.len());
+        assert!(a.len() > 40_000, "{} points", a.len());
         assert_eq!(a.len(), b.len());
         for (i, (p, q)) in a.iter().zip(&b).enumerate() {
             assert_eq!(format!("{p:?}"), format!("{q:?}"), "point {i}");
         }
+    }
+}
+
+#[test]
+fn fast_footprints_have_the_distribution_of_full_sampling() {
+    // Default footprint handling (a footprint wholly on one opaque triangle echoes like its
+    // central sub-ray) against tracing all 19 sub-rays of every pulse.
+    use std::collections::HashMap;
+    let (scene, n, st) = clutter_room();
+    for widen in [1.0, 20.0] {
+        let mut cfg = faro("1/32", 9);
+        cfg.subrays = 19;
+        cfg.spec.beam_divergence_rad *= widen;
+        cfg.spec.beam_exit_diameter_m *= widen;
+        let fast = run(&scene, &cfg, &st, n);
+        cfg.raster = false;
+        cfg.adaptive_footprint = false;
+        let full = run(&scene, &cfg, &st, n);
+        let key = |p: &ScanPoint| (p.line, p.sample, p.return_number);
+        let full_map: HashMap<_, _> = full.iter().map(|p| (key(p), p)).collect();
+        let (a, b) = (fast.len() as f64, full.len() as f64);
+        assert!(
+            (a - b).abs() <= 0.005 * b,
+            "{a} vs {b} points (widen {widen})"
+        );
+        let mut common = 0usize;
+        let mut same_instance = 0usize;
+        let mut dr: Vec<f64> = vec![];
+        for p in &fast {
+            if let Some(q) = full_map.get(&key(p)) {
+                common += 1;
+                same_instance += (p.instance == q.instance) as usize;
+                dr.push((p.range as f64 - q.range as f64).abs());
+            }
+        }
+        assert!(common as f64 >= 0.99 * b, "{common} common of {b}");
+        assert!(same_instance as f64 >= 0.995 * common as f64);
+        dr.sort_by(f64::total_cmp);
+        let q = |f: f64| dr[((dr.len() - 1) as f64 * f) as usize];
+        // The noise draws are the same, so ranges differ only by the model.
+        eprintln!(
+            "widen {widen}: {a} vs {b} points, |Δrange| median {:.2e} p99 {:.2e} max {:.2e}",
+            q(0.5),
+            q(0.99),
+            q(1.0)
+        );
+        assert!(
+            q(0.5) < 2e-5 * widen,
+            "median |Δrange| {} (widen {widen})",
+            q(0.5)
+        );
+        assert!(
+            q(0.99) < 5e-4 * widen,
+            "p99 |Δrange| {} (widen {widen})",
+            q(0.99)
+        );
     }
 }
