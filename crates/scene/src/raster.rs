@@ -96,6 +96,8 @@ pub struct ScanRaster<'s> {
     sector_lines: u32,
     /// Prepared with a footprint: cells record their two nearest covering triangles.
     footprint: bool,
+    /// The footprint's origin offset (m).
+    fp_offset: f64,
     /// Turns `k` such that a mirror angle range shifted by `k·2π` can meet the mirror angles.
     mirror_turns: (i64, i64),
     sector_start: Vec<usize>,
@@ -419,6 +421,7 @@ impl<'s> ScanRaster<'s> {
             t_max,
             sector_lines,
             footprint: footprint.is_some(),
+            fp_offset,
             mirror_turns,
             sector_start: count,
             entries,
@@ -436,6 +439,41 @@ impl<'s> ScanRaster<'s> {
         self.sector_lines
     }
 
+    /// The exact (f64) grid direction of cell `(line, sample)`.
+    #[inline]
+    fn ideal_dir(&self, line: usize, sample: usize) -> DVec3 {
+        let (sh, ch) = self.head_sc[line];
+        let (sm, cm) = self.mirror_sc[sample];
+        DVec3::new(cm * ch, cm * sh, sm)
+    }
+
+    /// The footprint reach test of entry `e` (everything passes unless `on`).
+    fn reach(&self, e: &Entry, on: bool) -> Reach {
+        if !on || e.w == f32::INFINITY {
+            return Reach::All;
+        }
+        let v = e.tri.map(|q| q.as_dvec3() - self.o64);
+        let mut n = [DVec3::ZERO; 3];
+        for i in 0..3 {
+            n[i] = v[i].cross(v[(i + 1) % 3]);
+        }
+        let side = n[0].dot(v[2]);
+        let len = n.map(|x| x.length());
+        if !(side.abs() > 1e-9 * len[0] * v[2].length()) || len.iter().any(|&l| !(l > 0.0)) {
+            return Reach::All;
+        }
+        let sg = side.signum();
+        let pn = n[0] + n[1] + n[2];
+        let pn = pn / pn.length().max(1e-300);
+        Reach::Cone {
+            n: [0, 1, 2].map(|i| n[i] * (sg / len[i])),
+            sin_phi: (e.eps as f64).min(1.0).sin(),
+            plane_n: pn,
+            plane_d: (pn.dot(v[0]).abs() - self.fp_offset).max(0.0),
+            phi: e.eps as f64,
+        }
+    }
+
     /// The ray of cell `(line, sample)`: exactly the simulator's central ray.
     #[inline]
     fn ray(&self, line: usize, sample: usize) -> PreparedRay {
@@ -451,9 +489,9 @@ impl<'s> ScanRaster<'s> {
     }
 
     /// As [`ScanRaster::cast_lines`]; when the raster was prepared with a footprint, `cover`
-    /// receives for every cell the two triangles nearest to the scanner (`t_lo.to_bits() <<
-    /// 32 | triangle`, `t_lo` a lower bound of their distance; [`EMPTY`] when fewer) among
-    /// all that any ray of the footprint around the cell's ray could hit.
+    /// receives for every cell the two triangles (`b.to_bits() << 32 | triangle`, sorted;
+    /// [`EMPTY`] when fewer) with the smallest `b` among all that any ray of the footprint
+    /// around the cell's ray could hit, `b` a lower bound of the distance of such a hit.
     pub fn cast_lines_footprint(
         &self,
         l0: u32,
@@ -535,6 +573,7 @@ impl<'s> ScanRaster<'s> {
             );
         }
         let margin = e.eps as f64 + ATAN2_ERR + 2.0 * delta * delta + 1e-12;
+        let reach = self.reach(e, !cover.is_empty());
         // Front wedge: da >= 0, db <= 0; back wedge (beyond the axis): da <= 0, db >= 0.
         for side in [1.0f64, -1.0] {
             let mut poly = base;
@@ -563,8 +602,8 @@ impl<'s> ScanRaster<'s> {
                     &mut cover[i..i + ns]
                 };
                 match range {
-                    None => self.test_cells(e, l as usize, 0, ns - 1, cells, cov),
-                    Some((lo, hi)) => self.test_range(e, l as usize, lo, hi, cells, cov),
+                    None => self.test_cells(e, l as usize, 0, ns - 1, cells, cov, &reach),
+                    Some((lo, hi)) => self.test_range(e, l as usize, lo, hi, cells, cov, &reach),
                 }
             }
         }
@@ -573,6 +612,7 @@ impl<'s> ScanRaster<'s> {
     /// Tests samples `a..=b` of line `l` against entry `e`'s triangle; with footprints,
     /// records the triangle among the two nearest (by distance bound) covering each cell.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn test_cells(
         &self,
         e: &Entry,
@@ -581,18 +621,25 @@ impl<'s> ScanRaster<'s> {
         b: usize,
         cells: &mut [u64],
         cover: &mut [[u64; 2]],
+        reach: &Reach,
     ) {
         let tri = e.tri;
         for s in a..=b {
-            if !cover.is_empty() {
-                // Entries come nearest first: the first two are the two nearest.
-                let c = &mut cover[s];
-                if c[1] == EMPTY && c[0] as u32 != e.prim {
-                    let k = (e.t_lo_bits as u64) << 32 | e.prim as u64;
-                    if c[0] == EMPTY {
-                        c[0] = k;
-                    } else {
-                        c[1] = k;
+            if !cover.is_empty() && ((e.t_lo_bits as u64) << 32) < cover[s][1] {
+                // Keep the two triangles with the smallest bound on where any ray of the
+                // footprint can hit them.
+                let d = self.ideal_dir(l, s);
+                if let Some(bound) = reach.bound(d) {
+                    let b = (bound.max(f32::from_bits(e.t_lo_bits) as f64) * (1.0 - 1e-6)) as f32;
+                    let key = (b.to_bits() as u64) << 32 | e.prim as u64;
+                    let c = &mut cover[s];
+                    if c[0] as u32 != e.prim && c[1] as u32 != e.prim {
+                        if key < c[0] {
+                            c[1] = c[0];
+                            c[0] = key;
+                        } else if key < c[1] {
+                            c[1] = key;
+                        }
                     }
                 }
             }
@@ -613,6 +660,7 @@ impl<'s> ScanRaster<'s> {
 
     /// Tests the samples of line `l` whose mirror angle lies in `[lo, hi]` modulo 2π.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn test_range(
         &self,
         e: &Entry,
@@ -621,6 +669,7 @@ impl<'s> ScanRaster<'s> {
         hi: f64,
         cells: &mut [u64],
         cover: &mut [[u64; 2]],
+        reach: &Reach,
     ) {
         let ns = self.mirrors.len();
         let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
@@ -630,7 +679,7 @@ impl<'s> ScanRaster<'s> {
                 continue;
             }
             if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
-                self.test_cells(e, l, a as usize, b as usize, cells, cover);
+                self.test_cells(e, l, a as usize, b as usize, cells, cover, reach);
             }
         }
     }
@@ -640,8 +689,9 @@ impl<'s> ScanRaster<'s> {
     #[inline]
     fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64], cover: &mut [[u64; 2]]) {
         let ns = self.mirrors.len();
+        let reach = self.reach(e, !cover.is_empty());
         if e.w == f32::INFINITY {
-            self.test_cells(e, l, 0, ns - 1, cells, cover);
+            self.test_cells(e, l, 0, ns - 1, cells, cover, &reach);
             return;
         }
         let w = e.w as f64;
@@ -672,8 +722,8 @@ impl<'s> ScanRaster<'s> {
         }
         let p4 = poly.map(|q| (q.0, q.1, q.2, 0.0));
         match angle_range(&p4[..n], e.eps as f64 + ATAN2_ERR) {
-            None => self.test_cells(e, l, 0, ns - 1, cells, cover),
-            Some((lo, hi)) => self.test_range(e, l, lo, hi, cells, cover),
+            None => self.test_cells(e, l, 0, ns - 1, cells, cover, &reach),
+            Some((lo, hi)) => self.test_range(e, l, lo, hi, cells, cover, &reach),
         }
     }
 
@@ -703,6 +753,46 @@ impl<'s> ScanRaster<'s> {
     /// Head angle of a line.
     pub fn head(&self, line: u32) -> f64 {
         self.heads[line as usize]
+    }
+}
+
+/// Which cell directions a triangle's footprint coverage includes: all, or those within
+/// angle φ of the triangle's cone (inside its three edge planes widened by φ; a superset of
+/// the φ-neighbourhood).
+enum Reach {
+    All,
+    Cone {
+        /// Unit edge-plane normals, pointing inwards.
+        n: [DVec3; 3],
+        sin_phi: f64,
+        /// Unit normal of the triangle's plane and its distance from the scanner, less the
+        /// footprint's origin offset.
+        plane_n: DVec3,
+        plane_d: f64,
+        phi: f64,
+    },
+}
+
+impl Reach {
+    /// `None` when no ray of the footprint around direction `d` can hit the triangle; else
+    /// a lower bound of the distance of such a hit: a ray leaving within the offset with a
+    /// direction within φ of `d` meets the plane at ≥ (|plane distance| − offset) /
+    /// (|n·d| + φ).
+    #[inline]
+    fn bound(&self, d: DVec3) -> Option<f64> {
+        match self {
+            Reach::All => Some(0.0),
+            Reach::Cone {
+                n,
+                sin_phi,
+                plane_n,
+                plane_d,
+                phi,
+            } => n
+                .iter()
+                .all(|n| n.dot(d) >= -sin_phi)
+                .then(|| plane_d / (plane_n.dot(d).abs() + phi)),
+        }
     }
 }
 
