@@ -294,6 +294,16 @@ impl Scene {
         })
     }
 
+    /// A reference of global triangle `prim` (for [`Scene::reference_triangle`]).
+    pub fn prim_ref(&self, prim: u32) -> u32 {
+        self.prim_ref[prim as usize]
+    }
+
+    /// The element of global triangle `prim`.
+    pub fn prim_element(&self, prim: u32) -> u32 {
+        self.prim_element[prim as usize]
+    }
+
     /// The vertices (local) of global triangle `prim`.
     pub fn prim_triangle(&self, prim: u32) -> [Vec3; 3] {
         self.leaf_tris[self.prim_ref[prim as usize] as usize]

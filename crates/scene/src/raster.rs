@@ -31,6 +31,9 @@ use std::f64::consts::{PI, TAU};
 /// Angular margin (rad) of every triangle's cell bounds.
 const EPS: f64 = 1e-6;
 
+/// Triangles recorded per cell by [`ScanRaster::cast_lines_footprint`].
+pub const COVER: usize = 3;
+
 /// Lines sharing one triangle setup (see [`ScanRaster::raster_group`]).
 const GROUP: u32 = 8;
 
@@ -489,22 +492,22 @@ impl<'s> ScanRaster<'s> {
     }
 
     /// As [`ScanRaster::cast_lines`]; when the raster was prepared with a footprint, `cover`
-    /// receives for every cell the two triangles (`b.to_bits() << 32 | triangle`, sorted;
-    /// [`EMPTY`] when fewer) with the smallest `b` among all that any ray of the footprint
+    /// receives for every cell the [`COVER`] triangles (`b.to_bits() << 32 | triangle`,
+    /// sorted; [`EMPTY`] when fewer) with the smallest `b` among all that any ray of the footprint
     /// around the cell's ray could hit, `b` a lower bound of the distance of such a hit.
     pub fn cast_lines_footprint(
         &self,
         l0: u32,
         l1: u32,
         out: &mut Vec<u64>,
-        cover: &mut Vec<[u64; 2]>,
+        cover: &mut Vec<[u64; COVER]>,
     ) {
         let ns = self.mirrors.len();
         out.clear();
         out.resize((l1 - l0) as usize * ns, EMPTY);
         cover.clear();
         if self.footprint {
-            cover.resize((l1 - l0) as usize * ns, [EMPTY; 2]);
+            cover.resize((l1 - l0) as usize * ns, [EMPTY; COVER]);
         }
         if l0 >= l1 {
             return;
@@ -546,7 +549,7 @@ impl<'s> ScanRaster<'s> {
         gb: u32,
         l0: u32,
         out: &mut [u64],
-        cover: &mut [[u64; 2]],
+        cover: &mut [[u64; COVER]],
     ) {
         let ns = self.mirrors.len();
         let beta = e.beta as f64;
@@ -620,25 +623,25 @@ impl<'s> ScanRaster<'s> {
         a: usize,
         b: usize,
         cells: &mut [u64],
-        cover: &mut [[u64; 2]],
+        cover: &mut [[u64; COVER]],
         reach: &Reach,
     ) {
         let tri = e.tri;
         for s in a..=b {
-            if !cover.is_empty() && ((e.t_lo_bits as u64) << 32) < cover[s][1] {
-                // Keep the two triangles with the smallest bound on where any ray of the
+            if !cover.is_empty() && ((e.t_lo_bits as u64) << 32) < cover[s][COVER - 1] {
+                // Keep the COVER triangles with the smallest bound on where any ray of the
                 // footprint can hit them.
                 let d = self.ideal_dir(l, s);
                 if let Some(bound) = reach.bound(d) {
                     let b = (bound.max(f32::from_bits(e.t_lo_bits) as f64) * (1.0 - 1e-6)) as f32;
                     let key = (b.to_bits() as u64) << 32 | e.prim as u64;
                     let c = &mut cover[s];
-                    if c[0] as u32 != e.prim && c[1] as u32 != e.prim {
-                        if key < c[0] {
-                            c[1] = c[0];
-                            c[0] = key;
-                        } else if key < c[1] {
-                            c[1] = key;
+                    if c.iter().all(|&k| k as u32 != e.prim || k == EMPTY) {
+                        let mut key = key;
+                        for slot in c.iter_mut() {
+                            if key < *slot {
+                                std::mem::swap(&mut key, slot);
+                            }
                         }
                     }
                 }
@@ -668,7 +671,7 @@ impl<'s> ScanRaster<'s> {
         lo: f64,
         hi: f64,
         cells: &mut [u64],
-        cover: &mut [[u64; 2]],
+        cover: &mut [[u64; COVER]],
         reach: &Reach,
     ) {
         let ns = self.mirrors.len();
@@ -687,7 +690,7 @@ impl<'s> ScanRaster<'s> {
     /// Tests the cells of line `l` that entry `e`'s triangle can cover: the triangle clipped to
     /// the slab around the line's plane, projected on it.
     #[inline]
-    fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64], cover: &mut [[u64; 2]]) {
+    fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64], cover: &mut [[u64; COVER]]) {
         let ns = self.mirrors.len();
         let reach = self.reach(e, !cover.is_empty());
         if e.w == f32::INFINITY {

@@ -161,6 +161,9 @@ struct Pulser<'a> {
     head_sc: Vec<(f64, f64)>,
     /// Sum of the sub-ray weights.
     beam_weight: f64,
+    /// Angular radius (rad) and origin offset (m) of the footprint's sub-rays.
+    fp_angle: f64,
+    fp_offset: f64,
 }
 
 /// One sub-ray's hit.
@@ -215,6 +218,48 @@ impl Pulser<'_> {
             }
         }
         (t, cos_inc)
+    }
+
+    /// True when the footprint's hit triangles `c` (all of one element) form one smooth
+    /// surface at the footprint's scale: coplanar flat triangles, or a curved element whose
+    /// curvature gives a sagitta below 0.02 mm over the footprint.
+    fn flat_or_smooth(&self, c: &[(u32, u32, u32)], first: (u32, u32, u32), dir: DVec3) -> bool {
+        if !self.cfg.round_surfaces || self.scene.corner_normals(first.0).is_none() {
+            return c.len() == 1
+                || c.iter().all(|x| self.scene.corner_normals(x.0).is_none()) && self.coplanar(c);
+        }
+        // Curvature from the corner normals' spread over the triangle.
+        let mut kappa = 0.0f64;
+        for x in c {
+            let Some(cn) = self.scene.corner_normals(x.0) else {
+                return false;
+            };
+            let t = self.scene.reference_triangle(x.1);
+            for i in 0..3 {
+                let j = (i + 1) % 3;
+                let ang = cn[i].angle_between(cn[j]) as f64;
+                let len = (t[i] - t[j]).length() as f64;
+                if len > 0.0 {
+                    kappa = kappa.max(ang / len);
+                }
+            }
+        }
+        let rho = self.fp_radius_at(first, dir);
+        kappa * rho * rho / 2.0 < 2e-5
+    }
+
+    /// Footprint radius (m) at the central ray's distance to triangle `c`.
+    fn fp_radius_at(&self, c: (u32, u32, u32), dir: DVec3) -> f64 {
+        let t = self.scene.reference_triangle(c.1).map(|v| v.as_dvec3());
+        let o = self.origin_local.as_dvec3();
+        let n = (t[1] - t[0]).cross(t[2] - t[0]);
+        let den = n.dot(dir);
+        let range = if den != 0.0 {
+            (n.dot(t[0] - o) / den).abs()
+        } else {
+            0.0
+        };
+        range * self.fp_angle + self.fp_offset
     }
 
     /// Uniform draw in [0, 1) for sub-ray `k` of pulse `pulse` at transparent layer `layer`:
@@ -403,7 +448,7 @@ impl Pulser<'_> {
         echoes: &mut Vec<Echo>,
         hints: &mut [Option<u32>],
         pre: Option<Option<(scene::Hit, u32)>>,
-        cover: Option<[u64; 2]>,
+        cover: Option<[u64; scene::raster::COVER]>,
         out: &mut Vec<ScanPoint>,
     ) {
         let cfg = self.cfg;
@@ -468,60 +513,90 @@ impl Pulser<'_> {
             // inner ray hits one of them unless something sits inside the footprint untouched
             // by the hull rays: test it against those triangles only, with the traversal's
             // arithmetic and tie rule; trace it only if it hits none.
-            // Rasterised footprint (exact): when every sub-ray hits the central ray's opaque
-            // triangle nearer than any other triangle the footprint can reach could be hit,
-            // tracing would find exactly these hits.
+            // Rasterised footprint: the cell names the triangles its footprint can reach, with
+            // lower bounds of where. When every sub-ray's nearest hit among all but the last
+            // named triangle is opaque and nearer than the last one's bound, tracing would find
+            // exactly these hits.
             let mut exact_done = false;
             if let Some(cov) = cover {
-                match pre.flatten() {
-                    None if cov[0] == scene::raster::EMPTY => return,
-                    Some((hc, rc)) if cfg.material(hc.element).transmission <= 0.0 => {
-                        let foreign = if cov[0] as u32 == hc.prim {
-                            cov[1]
-                        } else {
-                            cov[0]
-                        };
-                        let f_lo = if foreign == scene::raster::EMPTY {
-                            f32::INFINITY
-                        } else {
-                            f32::from_bits((foreign >> 32) as u32)
-                        };
-                        let tri = self.scene.reference_triangle(rc);
-                        exact_done = (0..n).all(|k| {
-                            let (o, d) = ray_of(k);
-                            let ray = geom::PreparedRay::new(self.scene.to_local(o), d.as_vec3());
-                            matches!(
-                                geom::intersect_triangle_watertight(
-                                    &ray, tri[0], tri[1], tri[2], 0.0, t_max,
-                                ),
-                                Some(h) if h.t < f_lo
-                            )
-                        });
-                        let flat =
-                            !cfg.round_surfaces || self.scene.corner_normals(hc.prim).is_none();
-                        if exact_done && cfg.adaptive_footprint && flat {
-                            // The whole footprint lies on one flat opaque triangle: its echo is
-                            // the central sub-ray's (the pattern is symmetric, so the
-                            // footprint's power-weighted mean range differs from it only to
-                            // second order in the beam angle) carrying the whole beam energy.
-                            let (o, d) = ray_of(0);
-                            let mut h = self.on_triangle(o, d, hc.prim, rc, hc.element);
-                            h.t *= d.dot(dir);
-                            h.weight = self.beam_weight;
-                            h.power *= self.beam_weight;
-                            slots[0] = Some(h);
-                        } else if exact_done {
-                            for k in 0..n {
-                                let (o, d) = ray_of(k);
-                                slots[k] = weigh(
-                                    k,
-                                    d,
-                                    Some(self.on_triangle(o, d, hc.prim, rc, hc.element)),
-                                );
+                use scene::raster::{COVER, EMPTY};
+                let central = pre.flatten();
+                if central.is_none() && cov[0] == EMPTY {
+                    return;
+                }
+                let full = cov[COVER - 1] != EMPTY;
+                let bound = if full {
+                    f32::from_bits((cov[COVER - 1] >> 32) as u32)
+                } else {
+                    f32::INFINITY
+                };
+                let mut cands: [(u32, u32, u32); COVER] = [(0, 0, 0); COVER];
+                let mut nc = 0;
+                for &k in &cov[..if full { COVER - 1 } else { COVER }] {
+                    if k != EMPTY {
+                        let prim = k as u32;
+                        cands[nc] = (
+                            prim,
+                            self.scene.prim_ref(prim),
+                            self.scene.prim_element(prim),
+                        );
+                        nc += 1;
+                    }
+                }
+                let mut hit_of = [0usize; 64];
+                exact_done = nc > 0 && n <= 64;
+                for k in 0..n {
+                    if !exact_done {
+                        break;
+                    }
+                    let (o, d) = ray_of(k);
+                    let ray = geom::PreparedRay::new(self.scene.to_local(o), d.as_vec3());
+                    let mut best: Option<(f32, usize)> = None;
+                    for (ci, c) in cands[..nc].iter().enumerate() {
+                        let t = self.scene.reference_triangle(c.1);
+                        if let Some(h) =
+                            geom::intersect_triangle_watertight(&ray, t[0], t[1], t[2], 0.0, t_max)
+                        {
+                            let better = match best {
+                                None => true,
+                                Some((bt, bi)) => h.t < bt || (h.t <= bt && c.0 < cands[bi].0),
+                            };
+                            if better {
+                                best = Some((h.t, ci));
                             }
                         }
                     }
-                    _ => {}
+                    match best {
+                        Some((t, ci))
+                            if t < bound && cfg.material(cands[ci].2).transmission <= 0.0 =>
+                        {
+                            hit_of[k] = ci;
+                        }
+                        _ => exact_done = false,
+                    }
+                }
+                if exact_done {
+                    let first = cands[hit_of[0]];
+                    let one_surface = (0..n).all(|k| cands[hit_of[k]].2 == first.2)
+                        && self.flat_or_smooth(&cands[..nc], first, dir);
+                    if cfg.adaptive_footprint && one_surface {
+                        // The whole footprint lies on one smooth surface (a plane or a gently
+                        // curved element): its echo is the central sub-ray's (the pattern is
+                        // symmetric, so the footprint's power-weighted mean range differs from
+                        // it only to second order) carrying the whole beam energy.
+                        let (o, d) = ray_of(0);
+                        let mut h = self.on_triangle(o, d, first.0, first.1, first.2);
+                        h.t *= d.dot(dir);
+                        h.weight = self.beam_weight;
+                        h.power *= self.beam_weight;
+                        slots[0] = Some(h);
+                    } else {
+                        for k in 0..n {
+                            let (o, d) = ray_of(k);
+                            let c = cands[hit_of[k]];
+                            slots[k] = weigh(k, d, Some(self.on_triangle(o, d, c.0, c.1, c.2)));
+                        }
+                    }
                 }
             }
             if !exact_done {
@@ -692,6 +767,7 @@ pub fn scan_station(
     };
     let beam = BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays });
     let beam_weight = beam.rays.iter().map(|r| r.weight).sum();
+    let reach = beam.rays.iter().map(|r| r.x.hypot(r.y)).fold(0.0, f64::max);
     let p = Pulser {
         scene,
         labels,
@@ -719,6 +795,8 @@ pub fn scan_station(
             })
             .collect(),
         beam_weight,
+        fp_angle: reach * cfg.spec.beam_divergence_rad / 2.0,
+        fp_offset: reach * cfg.spec.beam_exit_diameter_m / 2.0,
         head_sc: (0..g.lines)
             .map(|l| g.head_angle(l, station.heading_deg.to_radians()).sin_cos())
             .collect(),
@@ -734,18 +812,7 @@ pub fn scan_station(
         let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
         let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
         let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
-        let reach = p
-            .beam
-            .rays
-            .iter()
-            .map(|r| r.x.hypot(r.y))
-            .fold(0.0, f64::max);
-        let footprint = (!central).then(|| {
-            (
-                reach * cfg.spec.beam_divergence_rad / 2.0,
-                reach * cfg.spec.beam_exit_diameter_m / 2.0,
-            )
-        });
+        let footprint = (!central).then_some((p.fp_angle, p.fp_offset));
         scene::ScanRaster::with_footprint(
             scene,
             p.origin_local,

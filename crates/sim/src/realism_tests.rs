@@ -358,7 +358,9 @@ fn adaptive_footprint_matches_full_sub_ray_sampling() {
         c.spec.beam_divergence_rad = 0.003; // large footprints: many straddle edges
         let mut stats = vec![];
         let mut clouds = vec![];
-        for adaptive in [true, false] {
+        // Hull shortcut (traced), full trace, and the default (rasterised footprints).
+        for (raster, adaptive) in [(false, true), (false, false), (true, true)] {
+            c.raster = raster;
             c.adaptive_footprint = adaptive;
             let (out, s) = run_with_stats(scene, &c);
             stats.push(s);
@@ -384,6 +386,31 @@ fn adaptive_footprint_matches_full_sub_ray_sampling() {
             stats[0].rays < stats[1].rays / 2,
             "{name}: rays {} vs {}",
             stats[0].rays,
+            stats[1].rays
+        );
+        // The default: the same pulses, ranges within the fast model's second-order error.
+        let mut dr = vec![];
+        let mut present = 0usize;
+        for p in &clouds[2] {
+            if let Some(q) = mb.get(&key(p)) {
+                present += 1;
+                dr.push((p.range - q.range).abs());
+            }
+        }
+        dr.sort_by(f32::total_cmp);
+        let p99 = dr[(dr.len() - 1) * 99 / 100];
+        eprintln!(
+            "default ({name}): {present} of {} pulses present, p99 |Δrange| {p99:.2e} m, rays {} vs {}",
+            clouds[2].len(),
+            stats[2].rays,
+            stats[1].rays
+        );
+        assert!(present as f64 >= 0.995 * mb.len().max(clouds[2].len()) as f64);
+        assert!(p99 < 1e-3, "{name}: p99 |Δrange| {p99}");
+        assert!(
+            stats[2].rays < stats[1].rays / 4,
+            "{name}: rays {} vs {}",
+            stats[2].rays,
             stats[1].rays
         );
     }
