@@ -181,31 +181,35 @@ fn identical_bytes_across_threads_different_with_seed() {
         std::fs::read(outs[0].join("scan_000.las")).unwrap(),
         std::fs::read(outs[2].join("scan_000.las")).unwrap()
     );
-    // Rasterised central rays (the default) and BVH-traced ones give the same bytes.
-    let traced = t.path().join("traced");
-    let o = run(&[
-        "scan",
-        "-m",
-        m.to_str().unwrap(),
-        "--resolution",
-        "1/32",
-        "-p",
-        "0,0,0",
-        "-p",
-        "1,1,0.5,30",
-        "--seed",
-        "7",
-        "--trace-rays",
-        "-o",
-        traced.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    // Rasterised footprints sampled exactly and BVH-traced ones give the same bytes.
+    let mut exact = vec![];
+    for extra in [&[][..], &["--trace-rays"][..]] {
+        let out = t.path().join(format!("exact{}", extra.len()));
+        let mut args = vec![
+            "scan",
+            "-m",
+            m.to_str().unwrap(),
+            "--resolution",
+            "1/32",
+            "-p",
+            "0,0,0",
+            "-p",
+            "1,1,0.5,30",
+            "--seed",
+            "7",
+            "--trace-all-subrays",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        exact.push(out);
+    }
     for f in ["scan_000.las", "scan_001.las"] {
-        assert_eq!(
-            std::fs::read(outs[0].join(f)).unwrap(),
-            std::fs::read(traced.join(f)).unwrap(),
-            "{f}: rasterised and traced scans differ"
-        );
+        let same =
+            std::fs::read(exact[0].join(f)).unwrap() == std::fs::read(exact[1].join(f)).unwrap();
+        assert!(same, "{f}: rasterised and traced scans differ");
     }
     let (h, pd) = read_las(&outs[0].join("merged.las"));
     let (h0, _) = read_las(&outs[0].join("scan_000.las"));

@@ -595,7 +595,11 @@ impl<'s> ScanRaster<'s> {
             if n == 0 {
                 continue;
             }
-            let range = angle_range(&poly[..n], margin);
+            // The sample runs are the same for every line of the group.
+            let (runs, nr) = match angle_range(&poly[..n], margin) {
+                None => ([(0, ns as u32 - 1); 4], 1),
+                Some((lo, hi)) => self.sample_runs(lo, hi),
+            };
             for l in ga..=gb {
                 let i = (l - l0) as usize * ns;
                 let cells = &mut out[i..i + ns];
@@ -604,9 +608,8 @@ impl<'s> ScanRaster<'s> {
                 } else {
                     &mut cover[i..i + ns]
                 };
-                match range {
-                    None => self.test_cells(e, l as usize, 0, ns - 1, cells, cov, &reach),
-                    Some((lo, hi)) => self.test_range(e, l as usize, lo, hi, cells, cov, &reach),
+                for &(a, b) in &runs[..nr] {
+                    self.test_cells(e, l as usize, a as usize, b as usize, cells, cov, &reach);
                 }
             }
         }
@@ -661,30 +664,24 @@ impl<'s> ScanRaster<'s> {
         }
     }
 
-    /// Tests the samples of line `l` whose mirror angle lies in `[lo, hi]` modulo 2π.
+    /// The runs of samples whose mirror angle lies in `[lo, hi]` modulo 2π.
     #[inline]
-    #[allow(clippy::too_many_arguments)]
-    fn test_range(
-        &self,
-        e: &Entry,
-        l: usize,
-        lo: f64,
-        hi: f64,
-        cells: &mut [u64],
-        cover: &mut [[u64; COVER]],
-        reach: &Reach,
-    ) {
+    fn sample_runs(&self, lo: f64, hi: f64) -> ([(u32, u32); 4], usize) {
         let ns = self.mirrors.len();
         let (m0, m1) = (self.mirrors[0], self.mirrors[ns - 1]);
+        let mut runs = [(0, 0); 4];
+        let mut n = 0;
         for k in self.mirror_turns.0..=self.mirror_turns.1 {
             let off = k as f64 * TAU;
-            if hi + off < m0 || lo + off > m1 {
+            if hi + off < m0 || lo + off > m1 || n == 4 {
                 continue;
             }
-            if let Some((a, b)) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
-                self.test_cells(e, l, a as usize, b as usize, cells, cover, reach);
+            if let Some(r) = index_range(&self.mirrors, self.mirror_step, lo + off, hi + off) {
+                runs[n] = r;
+                n += 1;
             }
         }
+        (runs, n)
     }
 
     /// Tests the cells of line `l` that entry `e`'s triangle can cover: the triangle clipped to
@@ -726,7 +723,12 @@ impl<'s> ScanRaster<'s> {
         let p4 = poly.map(|q| (q.0, q.1, q.2, 0.0));
         match angle_range(&p4[..n], e.eps as f64 + ATAN2_ERR) {
             None => self.test_cells(e, l, 0, ns - 1, cells, cover, &reach),
-            Some((lo, hi)) => self.test_range(e, l, lo, hi, cells, cover, &reach),
+            Some((lo, hi)) => {
+                let (runs, nr) = self.sample_runs(lo, hi);
+                for &(a, b) in &runs[..nr] {
+                    self.test_cells(e, l, a as usize, b as usize, cells, cover, &reach);
+                }
+            }
         }
     }
 
