@@ -450,9 +450,10 @@ impl<'s> ScanRaster<'s> {
         DVec3::new(cm * ch, cm * sh, sm)
     }
 
-    /// The footprint reach test of entry `e` (everything passes unless `on`).
-    fn reach(&self, e: &Entry, on: bool) -> Reach {
-        if !on || e.w == f32::INFINITY {
+    /// The reach test of entry `e`: its edge planes seen from the scanner, widened by its
+    /// margin (everything passes for triangles the scanner touches or that are degenerate).
+    fn reach(&self, e: &Entry) -> Reach {
+        if e.w == f32::INFINITY {
             return Reach::All;
         }
         let v = e.tri.map(|q| q.as_dvec3() - self.o64);
@@ -576,7 +577,7 @@ impl<'s> ScanRaster<'s> {
             );
         }
         let margin = e.eps as f64 + ATAN2_ERR + 2.0 * delta * delta + 1e-12;
-        let reach = self.reach(e, !cover.is_empty());
+        let reach = self.reach(e);
         // Front wedge: da >= 0, db <= 0; back wedge (beyond the axis): da <= 0, db >= 0.
         for side in [1.0f64, -1.0] {
             let mut poly = base;
@@ -631,20 +632,24 @@ impl<'s> ScanRaster<'s> {
     ) {
         let tri = e.tri;
         for s in a..=b {
+            // Directions outside the triangle's widened edge planes cannot hit it (nor reach
+            // it with a footprint): skip them before preparing a ray.
+            let d = self.ideal_dir(l, s);
+            if !reach.covers(d) {
+                continue;
+            }
             if !cover.is_empty() && ((e.t_lo_bits as u64) << 32) < cover[s][COVER - 1] {
                 // Keep the COVER triangles with the smallest bound on where any ray of the
                 // footprint can hit them.
-                let d = self.ideal_dir(l, s);
-                if let Some(bound) = reach.bound(d) {
-                    let b = (bound.max(f32::from_bits(e.t_lo_bits) as f64) * (1.0 - 1e-6)) as f32;
-                    let key = (b.to_bits() as u64) << 32 | e.prim as u64;
-                    let c = &mut cover[s];
-                    if c.iter().all(|&k| k as u32 != e.prim || k == EMPTY) {
-                        let mut key = key;
-                        for slot in c.iter_mut() {
-                            if key < *slot {
-                                std::mem::swap(&mut key, slot);
-                            }
+                let bound = reach.plane_bound(d);
+                let b = (bound.max(f32::from_bits(e.t_lo_bits) as f64) * (1.0 - 1e-6)) as f32;
+                let key = (b.to_bits() as u64) << 32 | e.prim as u64;
+                let c = &mut cover[s];
+                if c.iter().all(|&k| k as u32 != e.prim || k == EMPTY) {
+                    let mut key = key;
+                    for slot in c.iter_mut() {
+                        if key < *slot {
+                            std::mem::swap(&mut key, slot);
                         }
                     }
                 }
@@ -689,7 +694,7 @@ impl<'s> ScanRaster<'s> {
     #[inline]
     fn raster_line(&self, e: &Entry, l: usize, cells: &mut [u64], cover: &mut [[u64; COVER]]) {
         let ns = self.mirrors.len();
-        let reach = self.reach(e, !cover.is_empty());
+        let reach = self.reach(e);
         if e.w == f32::INFINITY {
             self.test_cells(e, l, 0, ns - 1, cells, cover, &reach);
             return;
@@ -779,24 +784,29 @@ enum Reach {
 }
 
 impl Reach {
-    /// `None` when no ray of the footprint around direction `d` can hit the triangle; else
-    /// a lower bound of the distance of such a hit: a ray leaving within the offset with a
-    /// direction within φ of `d` meets the plane at ≥ (|plane distance| − offset) /
-    /// (|n·d| + φ).
+    /// False when no ray within the margin φ of direction `d` (or of the footprint around it)
+    /// can hit the triangle.
     #[inline]
-    fn bound(&self, d: DVec3) -> Option<f64> {
+    fn covers(&self, d: DVec3) -> bool {
         match self {
-            Reach::All => Some(0.0),
+            Reach::All => true,
+            Reach::Cone { n, sin_phi, .. } => n.iter().all(|n| n.dot(d) >= -sin_phi),
+        }
+    }
+
+    /// For a direction it [`covers`](Reach::covers): a lower bound of the distance of a hit
+    /// by a ray leaving within the footprint offset with a direction within φ of `d`; such a
+    /// ray meets the plane at ≥ (|plane distance| − offset) / (|n·d| + φ).
+    #[inline]
+    fn plane_bound(&self, d: DVec3) -> f64 {
+        match self {
+            Reach::All => 0.0,
             Reach::Cone {
-                n,
-                sin_phi,
                 plane_n,
                 plane_d,
                 phi,
-            } => n
-                .iter()
-                .all(|n| n.dot(d) >= -sin_phi)
-                .then(|| plane_d / (plane_n.dot(d).abs() + phi)),
+                ..
+            } => plane_d / (plane_n.dot(d).abs() + phi),
         }
     }
 }
