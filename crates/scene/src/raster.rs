@@ -103,8 +103,8 @@ pub struct ScanRaster<'s> {
     fp_offset: f64,
     /// Turns `k` such that a mirror angle range shifted by `k·2π` can meet the mirror angles.
     mirror_turns: (i64, i64),
-    sector_start: Vec<usize>,
-    entries: Vec<Entry>,
+    /// Per sector of lines: its triangles' entries, nearest first.
+    sector_entries: Vec<Vec<Entry>>,
     stats: RasterStats,
 }
 
@@ -257,9 +257,9 @@ impl<'s> ScanRaster<'s> {
         let head_step = mean_step(heads);
         // Per triangle: bounds and line intervals (up to 4; a plane is met twice when the
         // head turns a full circle).
-        let per_prim: Vec<Option<(Prep, [(u32, u32); 4], u8)>> = (0..scene.triangle_count() as u32)
+        let per_prim: Vec<(Prep, [(u32, u32); 4], u8)> = (0..scene.triangle_count() as u32)
             .into_par_iter()
-            .map(|prim| {
+            .filter_map(|prim| {
                 let tri = scene.prim_triangle(prim);
                 let v = tri.map(|p| p.as_dvec3() - o64);
                 let r_max = v.iter().map(|p| p.length()).fold(0.0, f64::max);
@@ -339,33 +339,9 @@ impl<'s> ScanRaster<'s> {
         let mut order: Vec<(u32, u32)> = per_prim
             .iter()
             .enumerate()
-            .filter_map(|(i, p)| p.as_ref().map(|p| (p.0.t_lo_bits, i as u32)))
+            .map(|(i, p)| (p.0.t_lo_bits, i as u32))
             .collect();
         order.par_sort_unstable();
-        let mut count = vec![0usize; sectors + 1];
-        for &(_, i) in &order {
-            let (_, iv, n) = per_prim[i as usize].as_ref().expect("kept triangle");
-            for &(a, b) in &iv[..*n as usize] {
-                for s in a / sector_lines..=b / sector_lines {
-                    count[s as usize + 1] += 1;
-                }
-            }
-        }
-        for s in 0..sectors {
-            count[s + 1] += count[s];
-        }
-        let mut fill = count.clone();
-        let blank = Entry {
-            tri: [Vec3::ZERO; 3],
-            prim: 0,
-            t_lo_bits: 0,
-            eps: 0.0,
-            w: 0.0,
-            beta: 0.0,
-            l0: 0,
-            l1: 0,
-        };
-        let mut entries = vec![blank; count[sectors]];
         let up = |x: f64| {
             let f = x as f32;
             if (f as f64) < x {
@@ -374,34 +350,57 @@ impl<'s> ScanRaster<'s> {
                 f
             }
         };
-        for &(_, i) in &order {
-            let (prep, iv, n) = per_prim[i as usize].as_ref().expect("kept triangle");
-            let e = Entry {
-                tri: scene.prim_triangle(prep.prim),
-                prim: prep.prim,
-                t_lo_bits: prep.t_lo_bits,
-                eps: up(prep.eps),
-                w: if prep.touching {
-                    f32::INFINITY
-                } else {
-                    up(prep.w)
-                },
-                beta: up(prep.beta),
-                l0: 0,
-                l1: 0,
-            };
-            for &(a, b) in &iv[..*n as usize] {
-                for s in a / sector_lines..=b / sector_lines {
-                    let f = &mut fill[s as usize];
-                    entries[*f] = Entry {
-                        l0: a.max(s * sector_lines),
-                        l1: b.min((s + 1) * sector_lines - 1),
-                        ..e
-                    };
-                    *f += 1;
+        // Sector lists, nearest first, built in parallel over groups of sectors (each group
+        // scans the sorted triangles and keeps those reaching its lines).
+        let groups = (rayon::current_num_threads() * 4).clamp(1, sectors.max(1));
+        let per_group = sectors.div_ceil(groups).max(1);
+        let lists: Vec<Vec<Vec<Entry>>> = (0..groups)
+            .into_par_iter()
+            .map(|g| {
+                let s0 = g * per_group;
+                let s1 = ((g + 1) * per_group).min(sectors);
+                let mut v: Vec<Vec<Entry>> = vec![Vec::new(); s1.saturating_sub(s0)];
+                if s0 >= s1 {
+                    return v;
                 }
-            }
-        }
+                let (la, lb) = (s0 as u32 * sector_lines, s1 as u32 * sector_lines - 1);
+                for &(_, i) in &order {
+                    let (prep, iv, n) = &per_prim[i as usize];
+                    let mut entry: Option<Entry> = None;
+                    for &(a, b) in &iv[..*n as usize] {
+                        if b < la || a > lb {
+                            continue;
+                        }
+                        let e = *entry.get_or_insert_with(|| Entry {
+                            tri: scene.prim_triangle(prep.prim),
+                            prim: prep.prim,
+                            t_lo_bits: prep.t_lo_bits,
+                            eps: up(prep.eps),
+                            w: if prep.touching {
+                                f32::INFINITY
+                            } else {
+                                up(prep.w)
+                            },
+                            beta: up(prep.beta),
+                            l0: 0,
+                            l1: 0,
+                        });
+                        let first = ((a / sector_lines) as usize).max(s0);
+                        let last = ((b / sector_lines) as usize).min(s1 - 1);
+                        for sc in first..=last {
+                            let sc32 = sc as u32;
+                            v[sc - s0].push(Entry {
+                                l0: a.max(sc32 * sector_lines),
+                                l1: b.min((sc32 + 1) * sector_lines - 1),
+                                ..e
+                            });
+                        }
+                    }
+                }
+                v
+            })
+            .collect();
+        let sector_entries: Vec<Vec<Entry>> = lists.into_iter().flatten().collect();
         let (m0, m1) = (mirrors[0], mirrors[mirrors.len() - 1]);
         let mirror_turns = (
             ((m0 - 3.0 * PI - 1.0) / TAU).floor() as i64,
@@ -409,7 +408,7 @@ impl<'s> ScanRaster<'s> {
         );
         let stats = RasterStats {
             triangles: order.len(),
-            entries: entries.len(),
+            entries: sector_entries.iter().map(|v| v.len()).sum(),
             prepare_seconds: t0.elapsed().as_secs_f64(),
         };
         ScanRaster {
@@ -426,8 +425,7 @@ impl<'s> ScanRaster<'s> {
             footprint: footprint.is_some(),
             fp_offset,
             mirror_turns,
-            sector_start: count,
-            entries,
+            sector_entries,
             stats,
         }
     }
@@ -514,7 +512,7 @@ impl<'s> ScanRaster<'s> {
             return;
         }
         for sector in (l0 / self.sector_lines) as usize..=((l1 - 1) / self.sector_lines) as usize {
-            for e in &self.entries[self.sector_start[sector]..self.sector_start[sector + 1]] {
+            for e in &self.sector_entries[sector] {
                 let (a, b) = (e.l0.max(l0), e.l1.min(l1 - 1));
                 if e.beta > 0.0 && e.w != f32::INFINITY {
                     let mut g = a;
