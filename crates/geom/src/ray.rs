@@ -13,9 +13,8 @@ pub struct PreparedRay {
     pub dir: Vec3,
     /// Reciprocal direction for slab tests.
     pub inv_dir: Vec3,
-    kx: usize,
-    ky: usize,
-    kz: usize,
+    /// (kx, ky, kz) as one of six permutations, for monomorphised tests.
+    perm: u8,
     sx: f64,
     sy: f64,
     sz: f64,
@@ -34,6 +33,7 @@ pub struct TriHit {
 
 impl PreparedRay {
     /// Prepares a ray. `dir` must not be zero.
+    #[inline(always)]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
         let a = dir.abs();
         let kz = if a.x > a.y {
@@ -53,13 +53,19 @@ impl PreparedRay {
             std::mem::swap(&mut kx, &mut ky);
         }
         let sz = 1.0 / dir[kz] as f64;
+        let perm = match (kx, ky, kz) {
+            (1, 2, 0) => 0,
+            (2, 1, 0) => 1,
+            (2, 0, 1) => 2,
+            (0, 2, 1) => 3,
+            (0, 1, 2) => 4,
+            _ => 5, // (1, 0, 2)
+        };
         PreparedRay {
+            perm,
             origin,
             dir,
             inv_dir: dir.recip(),
-            kx,
-            ky,
-            kz,
             sx: dir[kx] as f64 * sz,
             sy: dir[ky] as f64 * sz,
             sz,
@@ -85,7 +91,27 @@ pub fn intersect_triangle_watertight(
     t_min: f32,
     t_max: f32,
 ) -> Option<TriHit> {
-    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    // The axis permutation as constants: coordinates are then read without indexing.
+    match r.perm {
+        0 => watertight::<1, 2, 0>(r, p0, p1, p2, t_min, t_max),
+        1 => watertight::<2, 1, 0>(r, p0, p1, p2, t_min, t_max),
+        2 => watertight::<2, 0, 1>(r, p0, p1, p2, t_min, t_max),
+        3 => watertight::<0, 2, 1>(r, p0, p1, p2, t_min, t_max),
+        4 => watertight::<0, 1, 2>(r, p0, p1, p2, t_min, t_max),
+        _ => watertight::<1, 0, 2>(r, p0, p1, p2, t_min, t_max),
+    }
+}
+
+#[inline(always)]
+fn watertight<const KX: usize, const KY: usize, const KZ: usize>(
+    r: &PreparedRay,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+    t_min: f32,
+    t_max: f32,
+) -> Option<TriHit> {
+    let (kx, ky, kz) = (KX, KY, KZ);
     let o = [r.origin.x as f64, r.origin.y as f64, r.origin.z as f64];
     // Differences of two f32 are exact in f64 unless their exponents differ by > 29.
     let rel = |p: Vec3| [p.x as f64 - o[0], p.y as f64 - o[1], p.z as f64 - o[2]];
