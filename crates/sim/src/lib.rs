@@ -520,8 +520,9 @@ impl Pulser<'_> {
             let mut exact_done = false;
             if let Some(cov) = cover {
                 use scene::raster::{COVER, EMPTY};
-                let central = pre.flatten();
-                if central.is_none() && cov[0] == EMPTY {
+                // Nothing the footprint can reach (the central ray's own triangle would be
+                // named): no echo.
+                if cov[0] == EMPTY {
                     return;
                 }
                 let full = cov[COVER - 1] != EMPTY;
@@ -882,7 +883,9 @@ pub fn scan_station(
                         }
                         for s in 0..g.samples {
                             let i = (line - l0) as usize * g.samples as usize + s as usize;
-                            let pre = raster.map(|r| r.hit(cells[i], line, s));
+                            // Central rays take their hit from the raster; footprints only
+                            // need the cell's named triangles.
+                            let pre = raster.filter(|_| central).map(|r| r.hit(cells[i], line, s));
                             let cov = cover.get(i).copied();
                             p.pulse(
                                 line,
