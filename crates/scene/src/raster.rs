@@ -699,8 +699,9 @@ impl<'s> ScanRaster<'s> {
         }
         let w = e.w as f64;
         let (sh, ch) = self.head_sc[l];
-        // (in-plane horizontal coordinate, z, signed distance to the plane) of each vertex.
-        let mut poly = [(0.0f64, 0.0f64, 0.0f64); 5];
+        // (in-plane horizontal coordinate, z, signed distance to the plane, unused) of each
+        // vertex.
+        let mut poly = [(0.0f64, 0.0f64, 0.0f64, 0.0f64); 5];
         let mut n = 0;
         let (mut above, mut below) = (0, 0);
         for q in e.tri {
@@ -708,23 +709,22 @@ impl<'s> ScanRaster<'s> {
             let d = -sh * v.x + ch * v.y;
             above += (d > w) as u32;
             below += (d < -w) as u32;
-            poly[n] = (ch * v.x + sh * v.y, v.z, d);
+            poly[n] = (ch * v.x + sh * v.y, v.z, d, 0.0);
             n += 1;
         }
         if above == 3 || below == 3 {
             return;
         }
         if above > 0 {
-            n = clip(&mut poly, n, w, 1.0);
+            n = clip4(&mut poly, n, |q| q.2 - w);
         }
-        if below > 0 {
-            n = clip(&mut poly, n, w, -1.0);
+        if below > 0 && n > 0 {
+            n = clip4(&mut poly, n, |q| -q.2 - w);
         }
         if n == 0 {
             return;
         }
-        let p4 = poly.map(|q| (q.0, q.1, q.2, 0.0));
-        match angle_range(&p4[..n], e.eps as f64 + ATAN2_ERR) {
+        match angle_range(&poly[..n], e.eps as f64 + ATAN2_ERR) {
             None => self.test_cells(e, l, 0, ns - 1, cells, cover, &reach),
             Some((lo, hi)) => {
                 let (runs, nr) = self.sample_runs(lo, hi);
@@ -881,36 +881,6 @@ fn clip4(
                     a.1 + (b.1 - a.1) * t,
                     a.2 + (b.2 - a.2) * t,
                     a.3 + (b.3 - a.3) * t,
-                );
-            }
-            m += 1;
-        }
-    }
-    m.min(5)
-}
-
-/// Clips the polygon (in-plane x, z, signed distance d) to `side·d <= w`, in place.
-#[inline(always)]
-fn clip(poly: &mut [(f64, f64, f64); 5], n: usize, w: f64, side: f64) -> usize {
-    let src = *poly;
-    let mut m = 0;
-    for i in 0..n {
-        let a = src[i];
-        let b = src[(i + 1) % n];
-        let (da, db) = (side * a.2 - w, side * b.2 - w);
-        if da <= 0.0 {
-            if m < 5 {
-                poly[m] = a;
-            }
-            m += 1;
-        }
-        if (da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0) {
-            let t = da / (da - db);
-            if m < 5 {
-                poly[m] = (
-                    a.0 + (b.0 - a.0) * t,
-                    a.1 + (b.1 - a.1) * t,
-                    a.2 + (b.2 - a.2) * t,
                 );
             }
             m += 1;
