@@ -19,9 +19,16 @@
 //! conditioned triangles) cannot lose a cell.
 //!
 //! Triangles are processed nearest first (by their distance to the scanner): a cell already
-//! holding a hit nearer than a triangle's nearest point is not tested again. Work is split in
-//! sectors of whole lines, so sectors run in parallel and the output does not depend on the
-//! thread count. Design notes: `shared/design/tls-raster.md`.
+//! holding a hit nearer than a triangle's nearest point is not tested again, and directions
+//! outside a triangle's edge planes (widened by ε) are rejected before a ray is prepared. One
+//! setup serves a group of [`GROUP`] lines: the triangle is clipped to the wedge of azimuths
+//! their slabs reach and projected on the middle plane. Work is split in sectors of whole
+//! lines, so sectors run in parallel and the output does not depend on the thread count.
+//!
+//! With a footprint ([`ScanRaster::with_footprint`]) every triangle's cells are widened by the
+//! beam's angular radius and origin offset, and each cell names the [`COVER`] triangles its
+//! footprint can reach with the smallest lower bounds on where, which lets the simulator
+//! compute sub-ray hits without tracing. Design notes: `shared/design/tls-raster.md`.
 
 use crate::{Hit, Scene};
 use geom::{intersect_triangle_watertight, DVec3, PreparedRay, Vec3};
@@ -97,7 +104,8 @@ pub struct ScanRaster<'s> {
     mirror_step: f64,
     t_max: f32,
     sector_lines: u32,
-    /// Prepared with a footprint: cells record their two nearest covering triangles.
+    /// Prepared with a footprint: cells record the [`COVER`] triangles their footprint can
+    /// reach with the smallest distance bounds.
     footprint: bool,
     /// The footprint's origin offset (m).
     fp_offset: f64,
@@ -615,7 +623,8 @@ impl<'s> ScanRaster<'s> {
     }
 
     /// Tests samples `a..=b` of line `l` against entry `e`'s triangle; with footprints,
-    /// records the triangle among the two nearest (by distance bound) covering each cell.
+    /// records the triangle among the [`COVER`] nearest (by distance bound) each cell's
+    /// footprint can reach.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     fn test_cells(
