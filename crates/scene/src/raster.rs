@@ -21,7 +21,7 @@
 //! Triangles are processed nearest first (by their distance to the scanner): a cell already
 //! holding a hit nearer than a triangle's nearest point is not tested again, and directions
 //! outside a triangle's edge planes (widened by ε) are rejected before a ray is prepared. One
-//! setup serves a group of [`GROUP`] lines: the triangle is clipped to the wedge of azimuths
+//! setup serves a group of 8 lines: the triangle is clipped to the wedge of azimuths
 //! their slabs reach and projected on the middle plane. Work is split in sectors of whole
 //! lines, so sectors run in parallel and the output does not depend on the thread count.
 //!
