@@ -144,9 +144,7 @@ fn floor(file: &str) -> f64 {
         // Known gaps (see the printed table for the worst elements and why).
         f if f.contains("ACCA - RFI - Signalling") => 0.0,
         f if f.contains("1001--reinforcingBar") => 0.0,
-        f if f.contains("acad2010_objects") => 0.0,
         f if f.contains("ISSUE_171") => 0.96,
-        f if f.contains("Github_issue_512") => 0.0,
         _ => 0.99,
     }
 }

@@ -270,6 +270,16 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     drop(decoder);
     // Pass 2: geometry, in parallel chunks with one decoder and router per chunk.
     let index = Arc::new(ifc_lite_core::build_entity_index(content));
+    // Georeferenced models (coordinates of hundreds of km): the kernel narrows positions to
+    // f32, so have it subtract an anchor first (its own detector) and add it back in f64.
+    let rtc = {
+        let mut dec = EntityDecoder::with_arc_index(content, index.clone());
+        let router = GeometryRouter::with_units(content, &mut dec);
+        match router.detect_rtc_offset_for_file(content, &mut dec) {
+            Some(ifc_lite_core::RtcVerdict::Large { anchor }) => anchor,
+            _ => (0.0, 0.0, 0.0),
+        }
+    };
     let threads = rayon::current_num_threads().max(1);
     let chunk = products.len().div_ceil(threads * 4).max(1);
     let src = path.display().to_string();
@@ -281,8 +291,12 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
                 let mut dec = EntityDecoder::with_arc_index(content, index.clone());
                 let mut router = GeometryRouter::with_units(content, &mut dec);
                 router.set_tessellation_quality(quality(opts.curve_quality));
+                router.set_rtc_offset(rtc);
+                let rtc = DVec3::new(rtc.0, rtc.1, rtc.2);
                 ps.iter()
-                    .map(|(id, ty)| build_element(&router, &mut dec, *id, ty, &voids, &src, opts))
+                    .map(|(id, ty)| {
+                        build_element(&router, &mut dec, *id, ty, &voids, &src, opts, rtc)
+                    })
                     .collect()
             })
             .collect()
@@ -368,6 +382,7 @@ fn derive_common(e: &mut Element) {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn build_element(
     router: &GeometryRouter,
     dec: &mut EntityDecoder,
@@ -376,6 +391,7 @@ fn build_element(
     voids: &FxHashMap<u32, Vec<u32>>,
     src: &str,
     opts: &ImportOptions,
+    rtc: DVec3,
 ) -> Result<Element, Failure> {
     if std::env::var_os("BIM2SCAN_IFC_TRACE").is_some() {
         eprintln!("ifc: #{id} {ty}");
@@ -410,7 +426,7 @@ fn build_element(
     if mesh.indices.is_empty() {
         return Err(fail(NO_GEOMETRY.into()));
     }
-    let o = DVec3::from_array(mesh.origin);
+    let o = rtc + DVec3::from_array(mesh.origin);
     let positions: Vec<DVec3> = mesh
         .positions
         .chunks_exact(3)
