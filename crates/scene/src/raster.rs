@@ -443,11 +443,6 @@ impl<'s> ScanRaster<'s> {
         &self.stats
     }
 
-    /// Lines per sector.
-    pub fn sector_lines(&self) -> u32 {
-        self.sector_lines
-    }
-
     /// The exact (f64) grid direction of cell `(line, sample)`.
     #[inline]
     fn ideal_dir(&self, line: usize, sample: usize) -> DVec3 {
@@ -487,9 +482,7 @@ impl<'s> ScanRaster<'s> {
     /// The ray of cell `(line, sample)`: exactly the simulator's central ray.
     #[inline]
     fn ray(&self, line: usize, sample: usize) -> PreparedRay {
-        let (sh, ch) = self.head_sc[line];
-        let (sm, cm) = self.mirror_sc[sample];
-        PreparedRay::new(self.origin, DVec3::new(cm * ch, cm * sh, sm).as_vec3())
+        PreparedRay::new(self.origin, self.ideal_dir(line, sample).as_vec3())
     }
 
     /// Nearest hits of lines `l0..l1`: `out[(l - l0) * samples + s]` is the minimum of
@@ -664,7 +657,7 @@ impl<'s> ScanRaster<'s> {
             if ((cells[s] >> 32) as u32) < e.t_lo_bits {
                 continue;
             }
-            let ray = self.ray(l, s);
+            let ray = PreparedRay::new(self.origin, d.as_vec3());
             if let Some(h) =
                 intersect_triangle_watertight(&ray, tri[0], tri[1], tri[2], 0.0, self.t_max)
             {
@@ -765,11 +758,6 @@ impl<'s> ScanRaster<'s> {
             },
             self.scene.prim_ref[prim as usize],
         ))
-    }
-
-    /// Head angle of a line.
-    pub fn head(&self, line: u32) -> f64 {
-        self.heads[line as usize]
     }
 }
 
