@@ -277,13 +277,12 @@ fn ray_pass(
     use rayon::prelude::*;
     let heads: Vec<f64> = (0..grid.lines).map(|l| grid.head_angle(l, 0.0)).collect();
     let mirrors: Vec<f64> = (0..grid.samples).map(|s| grid.mirror_angle(s)).collect();
-    let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
+    let t_max = sim::trace_limit(&cfg.spec);
     let o = scene.to_local(pos);
     let spl = (262_144 / grid.samples.max(1)).max(1);
     let n = grid.pulses() as f64;
-    let t = Instant::now();
     let r = scene::ScanRaster::new(scene, o, &heads, &mirrors, t_max, spl);
-    let tp = t.elapsed().as_secs_f64();
+    let tp = r.stats().prepare_seconds;
     let t = Instant::now();
     let sectors = grid.lines.div_ceil(spl);
     let hits: usize = (0..sectors)

@@ -350,31 +350,31 @@ impl Pulser<'_> {
         })
     }
 
-    /// Nearest of the candidate triangles along a ray (local coordinates), with the
-    /// traversal's tie rule (lower triangle index).
+    /// Nearest of the candidate triangles along a ray (local coordinates): its `t` and index
+    /// in `c`, with the traversal's tie rule (equal `t`: the lower triangle index wins).
     fn first_of(
         &self,
         c: &[(u32, u32, u32)],
         o_local: Vec3,
         dir: DVec3,
         t_max: f32,
-    ) -> Option<(u32, u32, u32)> {
+    ) -> Option<(f32, usize)> {
         let ray = geom::PreparedRay::new(o_local, dir.as_vec3());
-        let mut best: Option<(f32, (u32, u32, u32))> = None;
-        for &x in c {
+        let mut best: Option<(f32, usize)> = None;
+        for (i, x) in c.iter().enumerate() {
             let t = self.scene.reference_triangle(x.1);
             if let Some(h) = geom::intersect_triangle_watertight(&ray, t[0], t[1], t[2], 0.0, t_max)
             {
                 let better = match best {
                     None => true,
-                    Some((bt, b)) => h.t < bt || (h.t <= bt.next_up() && x.0 < b.0),
+                    Some((bt, b)) => h.t < bt || (h.t <= bt && x.0 < c[b].0),
                 };
                 if better {
-                    best = Some((h.t, x));
+                    best = Some((h.t, i));
                 }
             }
         }
-        best.map(|b| b.1)
+        best
     }
 
     /// The hit of a ray known to hit triangle `prim` (reference `r`) first: what
@@ -459,7 +459,7 @@ impl Pulser<'_> {
         let (sm, cm, elevation) = self.mirror_sc[sample as usize];
         let dir = DVec3::new(cm * ch, cm * sh, sm);
         let pos = self.station.position;
-        let t_max = (spec.max_range_m * 1.05 + 1.0) as f32;
+        let t_max = trace_limit(spec);
         let pulse_id = line as u64 * g.samples as u64 + sample as u64;
         let mut rng = Rng::for_pulse(cfg.seed, self.station.index, pulse_id);
         echoes.clear();
@@ -551,22 +551,7 @@ impl Pulser<'_> {
                         break;
                     }
                     let (o, d) = ray_of(k);
-                    let ray = geom::PreparedRay::new(self.scene.to_local(o), d.as_vec3());
-                    let mut best: Option<(f32, usize)> = None;
-                    for (ci, c) in cands[..nc].iter().enumerate() {
-                        let t = self.scene.reference_triangle(c.1);
-                        if let Some(h) =
-                            geom::intersect_triangle_watertight(&ray, t[0], t[1], t[2], 0.0, t_max)
-                        {
-                            let better = match best {
-                                None => true,
-                                Some((bt, bi)) => h.t < bt || (h.t <= bt && c.0 < cands[bi].0),
-                            };
-                            if better {
-                                best = Some((h.t, ci));
-                            }
-                        }
-                    }
+                    let best = self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max);
                     match best {
                         Some((t, ci))
                             if t < bound && cfg.material(cands[ci].2).transmission <= 0.0 =>
@@ -651,6 +636,7 @@ impl Pulser<'_> {
                     let (o, d) = ray_of(k);
                     let direct = if shortcut {
                         self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max)
+                            .map(|(_, i)| cands[i])
                     } else {
                         None
                     };
@@ -743,6 +729,12 @@ impl Pulser<'_> {
     }
 }
 
+/// Ray parameter up to which hits are searched for a scanner: 5 % (+ 1 m) beyond its
+/// maximum range, so echoes near the limit are decided by the range check, not the cast.
+pub fn trace_limit(spec: &ScannerSpec) -> f32 {
+    (spec.max_range_m * 1.05 + 1.0) as f32
+}
+
 /// Simulates one station. Points reach `sink` in pulse order (line-major), in batches.
 /// `progress` is called with the number of pulses done since the last call. `time_offset`
 /// (s) is added to every pulse time (the survey time at which this scan starts).
@@ -812,7 +804,7 @@ pub fn scan_station(
     let raster = use_raster.then(|| {
         let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
         let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
-        let t_max = (cfg.spec.max_range_m * 1.05 + 1.0) as f32;
+        let t_max = trace_limit(&cfg.spec);
         let footprint = (!central).then_some((p.fp_angle, p.fp_offset));
         scene::ScanRaster::with_footprint(
             scene,
