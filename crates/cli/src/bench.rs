@@ -275,8 +275,8 @@ fn ray_pass(
     backend: Option<&str>,
 ) -> Result<()> {
     use rayon::prelude::*;
-    let heads: Vec<f64> = (0..grid.lines).map(|l| grid.head_angle(l, 0.0)).collect();
-    let mirrors: Vec<f64> = (0..grid.samples).map(|s| grid.mirror_angle(s)).collect();
+    let heads = grid.head_angles(0.0);
+    let mirrors = grid.mirror_angles();
     let t_max = sim::trace_limit(&cfg.spec);
     let o = scene.to_local(pos);
     let spl = (262_144 / grid.samples.max(1)).max(1);

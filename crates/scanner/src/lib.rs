@@ -599,6 +599,16 @@ impl ScanGrid {
     pub fn head_angle(&self, line: u32, heading_rad: f64) -> f64 {
         heading_rad + self.head_start_rad + line as f64 * self.head_step_rad
     }
+    /// Head angle (rad) of every line, including the station heading.
+    pub fn head_angles(&self, heading_rad: f64) -> Vec<f64> {
+        (0..self.lines)
+            .map(|l| self.head_angle(l, heading_rad))
+            .collect()
+    }
+    /// Mirror angle (rad) of every sample of a line.
+    pub fn mirror_angles(&self) -> Vec<f64> {
+        (0..self.samples).map(|s| self.mirror_angle(s)).collect()
+    }
     /// Mirror angle (rad) of a sample.
     #[inline]
     pub fn mirror_angle(&self, sample: u32) -> f64 {

@@ -146,7 +146,6 @@ struct Pulser<'a> {
     cfg: &'a ScanConfig,
     station: &'a Station,
     origin_local: Vec3,
-    heading: f64,
     beam: BeamPattern,
     /// Per sub-ray: on the hull of the pattern (traced first by the footprint shortcut).
     on_hull: Vec<bool>,
@@ -761,13 +760,15 @@ pub fn scan_station(
     let beam = BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays });
     let beam_weight = beam.rays.iter().map(|r| r.weight).sum();
     let reach = beam.rays.iter().map(|r| r.x.hypot(r.y)).fold(0.0, f64::max);
+    // The grid's angles, once: the pulse tables and the rasteriser use the same values.
+    let heads = g.head_angles(station.heading_deg.to_radians());
+    let mirrors = g.mirror_angles();
     let p = Pulser {
         scene,
         labels,
         cfg,
         station,
         origin_local: scene.to_local(station.position),
-        heading: station.heading_deg.to_radians(),
         on_hull: {
             let mut m = vec![false; beam.rays.len()];
             for &k in &beam.hull {
@@ -781,18 +782,17 @@ pub fn scan_station(
         window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
         p_min: cfg.spec.min_power(),
         p_max: 1.0 / cfg.spec.min_range_m.max(0.1).powi(2),
-        mirror_sc: (0..g.samples)
-            .map(|s| {
-                let (sm, cm) = g.mirror_angle(s).sin_cos();
+        mirror_sc: mirrors
+            .iter()
+            .map(|m| {
+                let (sm, cm) = m.sin_cos();
                 (sm, cm, sm.asin().to_degrees())
             })
             .collect(),
         beam_weight,
         fp_angle: reach * cfg.spec.beam_divergence_rad / 2.0,
         fp_offset: reach * cfg.spec.beam_exit_diameter_m / 2.0,
-        head_sc: (0..g.lines)
-            .map(|l| g.head_angle(l, station.heading_deg.to_radians()).sin_cos())
-            .collect(),
+        head_sc: heads.iter().map(|h| h.sin_cos()).collect(),
     };
     // Rasterise the grid, one sector of lines per job (bigger jobs: a triangle's setup is
     // shared by the lines of a sector). Central rays: the hits themselves; footprints: also
@@ -802,8 +802,6 @@ pub fn scan_station(
     let lines_per_job = (if use_raster { 262_144 } else { 32_768 } / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
     let raster = use_raster.then(|| {
-        let heads: Vec<f64> = (0..g.lines).map(|l| g.head_angle(l, p.heading)).collect();
-        let mirrors: Vec<f64> = (0..g.samples).map(|s| g.mirror_angle(s)).collect();
         let t_max = trace_limit(&cfg.spec);
         let footprint = (!central).then_some((p.fp_angle, p.fp_offset));
         scene::ScanRaster::with_footprint(
