@@ -153,7 +153,8 @@ struct Pulser<'a> {
     time_offset: f64,
     window: f64,
     p_min: f64,
-    p_max: f64,
+    /// 65535 / ln(p_max / p_min): intensity = ln(p / p_min) times this, clamped.
+    intensity_scale: f64,
     /// Per sample: sine and cosine of the mirror angle, and the elevation (degrees).
     mirror_sc: Vec<(f64, f64, f64)>,
     /// Per line: sine and cosine of the head angle.
@@ -460,7 +461,6 @@ impl Pulser<'_> {
         let pos = self.station.position;
         let t_max = trace_limit(spec);
         let pulse_id = line as u64 * g.samples as u64 + sample as u64;
-        let mut rng = Rng::for_pulse(cfg.seed, self.station.index, pulse_id);
         echoes.clear();
         if cfg.ideal || cfg.subrays <= 1 {
             *rays += 1;
@@ -664,9 +664,13 @@ impl Pulser<'_> {
             }
             self.echoes(hits, echoes);
         }
+        if echoes.is_empty() {
+            return;
+        }
         for e in echoes.iter_mut() {
             e.incidence_deg = e.cos_inc.clamp(0.0, 1.0).acos().to_degrees();
         }
+        let mut rng = Rng::for_pulse(cfg.seed, self.station.index, pulse_id);
         if !cfg.ideal {
             // Grazing-incidence dropouts.
             echoes.retain(|e| {
@@ -704,9 +708,7 @@ impl Pulser<'_> {
                 (r, DVec3::new(cm2 * ch2, cm2 * sh2, sm2))
             };
             let p = e.power.max(1e-15);
-            let intensity = ((p / self.p_min).log10() / (self.p_max / self.p_min).log10())
-                .clamp(0.0, 1.0)
-                * 65535.0;
+            let intensity = ((p / self.p_min).ln() * self.intensity_scale).clamp(0.0, 65535.0);
             let ei = e.element as usize;
             out.push(ScanPoint {
                 position: pos + mdir * measured,
@@ -781,7 +783,8 @@ pub fn scan_station(
         time_offset,
         window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
         p_min: cfg.spec.min_power(),
-        p_max: 1.0 / cfg.spec.min_range_m.max(0.1).powi(2),
+        intensity_scale: 65535.0
+            / (1.0 / cfg.spec.min_range_m.max(0.1).powi(2) / cfg.spec.min_power()).ln(),
         mirror_sc: mirrors
             .iter()
             .map(|m| {
