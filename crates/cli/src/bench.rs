@@ -100,6 +100,7 @@ fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
                 scale: 1e-5,
                 source_id: 0,
                 pose: Some((DVec3::ZERO, 0.0)),
+                index_limit: 65_536,
             },
         )?;
         let mut left = n;

@@ -686,6 +686,14 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let ext = p.format.extension();
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut min_dist = p.subsample_min_distance.map(MinDistance::new);
+    // Bound of the line/sample indices of every scan (LAS stores them as u16 when it allows).
+    let index_limit = leg_grids
+        .iter()
+        .map(|(_, g)| g)
+        .chain([&grid])
+        .map(|g| g.lines.max(g.samples))
+        .max()
+        .unwrap_or(u32::MAX);
     let mut merged = if p.merged {
         let first = stations[0].position;
         Some(io::create_sink(
@@ -696,6 +704,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 scale: 1e-5,
                 source_id: 0,
                 pose: None,
+                index_limit,
             },
         )?)
     } else {
@@ -703,7 +712,8 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     };
     let mut scans = Vec::new();
     let mut scan_json = Vec::new();
-    let mut class_counts: BTreeMap<u16, u64> = BTreeMap::new();
+    // Points per L1 class id (a flat table: a map look-up per point shows in profiles).
+    let mut class_table = vec![0u64; 1 << 16];
     let mut split: BTreeMap<u16, Box<dyn io::PointSink>> = BTreeMap::new();
     let split_dir = p.split_level.map(|l| p.out.join(format!("classes_l{l}")));
     if let Some(d) = &split_dir {
@@ -732,6 +742,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 scale: 1e-5,
                 source_id: s.index as u16,
                 pose: Some((s.position, s.heading_deg)),
+                index_limit: grid.lines.max(grid.samples),
             },
         )?;
         let pb = ProgressBar::new(grid.pulses());
@@ -764,7 +775,6 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         } else {
             None
         };
-        let mut reg_buf: Vec<io::ScanPoint> = vec![];
         let stats = sim::scan_station(
             &scene,
             &labels,
@@ -772,20 +782,14 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             s,
             time_offset,
             &mut |pts| {
-                let pts: &[io::ScanPoint] = match reg {
-                    Some((rot, t)) => {
-                        reg_buf.clear();
-                        reg_buf.extend(pts.iter().map(|q| {
-                            let mut q = *q;
-                            q.position = s.position + rot * (q.position - s.position) + t;
-                            q
-                        }));
-                        &reg_buf
+                if let Some((rot, t)) = reg {
+                    for q in pts.iter_mut() {
+                        q.position = s.position + rot * (q.position - s.position) + t;
                     }
-                    None => pts,
-                };
+                }
+                let pts: &[io::ScanPoint] = pts;
                 for q in pts {
-                    *class_counts.entry(q.classes[0]).or_default() += 1;
+                    class_table[q.classes[0] as usize] += 1;
                 }
                 if let (Some(level), Some(dir)) = (p.split_level, &split_dir) {
                     let mut groups: BTreeMap<u16, Vec<io::ScanPoint>> = BTreeMap::new();
@@ -806,6 +810,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                                     scale: 1e-5,
                                     source_id: 0,
                                     pose: None,
+                                    index_limit,
                                 },
                             ) {
                                 Ok(sk) => {
@@ -884,6 +889,10 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             stats.seconds,
         ));
     }
+    let class_counts: BTreeMap<u16, u64> = (0..=u16::MAX)
+        .zip(class_table)
+        .filter(|&(_, n)| n > 0)
+        .collect();
     let merged_json = match merged {
         Some(m) => {
             let s = m.finish()?;

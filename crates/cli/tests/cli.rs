@@ -596,7 +596,10 @@ import sys, json, laspy, numpy as np
 f = laspy.read(sys.argv[1])
 names = list(f.point_format.extra_dimension_names)
 print(json.dumps({"version": str(f.header.version), "format": f.header.point_format.id, "n": int(f.header.point_count),
-  "names": names, "instance_dtype": str(f["instance"].dtype), "range_dtype": str(f["range"].dtype),
+  "names": names, "instance_dtype": str(f["instance"].dtype),
+  "range_stored": [str(f.point_format.dimension_by_name(d).dtype) for d in ["range", "incidence_angle", "line"]],
+  "range_scale": [float(f.point_format.dimension_by_name(d).scales[0]) for d in ["range", "incidence_angle"]],
+  "inc_max": float(np.max(np.asarray(f["incidence_angle"]))),
   "inst_set": sorted(set(int(i) for i in np.unique(f["instance"]))),
   "range_err": float(np.max(np.abs(np.sqrt((f.x-0.5)**2+(f.y-0.5)**2+(f.z-0.5)**2) - f["range"]))),
   "src": sorted(set(int(s) for s in np.unique(f.point_source_id))),
@@ -625,7 +628,14 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
         ])
     );
     assert_eq!(v["instance_dtype"], "uint32");
-    assert_eq!(v["range_dtype"], "float32");
+    // Physical values are scaled integers; laspy applies the VLR's scales.
+    assert_eq!(
+        v["range_stored"],
+        serde_json::json!(["uint32", "uint16", "uint16"])
+    );
+    assert_eq!(v["range_scale"], serde_json::json!([1e-4, 0.01]));
+    let inc_max = v["inc_max"].as_f64().unwrap();
+    assert!(inc_max > 10.0 && inc_max <= 90.0, "{inc_max}");
     assert_eq!(v["inst_set"], serde_json::json!([1, 2, 3]));
     let labels: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("labels.json")).unwrap()).unwrap();

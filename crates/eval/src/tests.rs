@@ -210,6 +210,7 @@ fn laz_parallel_read_equals_las_read() {
                 scale: 1e-5,
                 source_id: 0,
                 pose: None,
+                index_limit: u32::MAX,
             },
         )
         .unwrap();

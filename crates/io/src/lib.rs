@@ -92,6 +92,9 @@ pub struct SinkHeader {
     pub source_id: u16,
     /// Scanner position and heading (degrees) of a single-scan file (E57 stores points in the scanner frame).
     pub pose: Option<(DVec3, f64)>,
+    /// Upper bound (exclusive) of every line and sample index the sink will receive, e.g.
+    /// the larger grid dimension: up to 65536 LAS stores them as u16.
+    pub index_limit: u32,
 }
 
 impl Default for SinkHeader {
@@ -101,6 +104,7 @@ impl Default for SinkHeader {
             scale: 1e-5,
             source_id: 0,
             pose: None,
+            index_limit: u32::MAX,
         }
     }
 }

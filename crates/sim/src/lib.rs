@@ -746,7 +746,7 @@ pub fn scan_station(
     cfg: &ScanConfig,
     station: &Station,
     time_offset: f64,
-    sink: &mut (dyn FnMut(&[ScanPoint]) -> Result<(), io::IoError> + Send),
+    sink: &mut (dyn FnMut(&mut [ScanPoint]) -> Result<(), io::IoError> + Send),
     progress: &(dyn Fn(u64) + Sync),
     cancel: &AtomicBool,
 ) -> Result<ScanStats, SimError> {
@@ -833,7 +833,7 @@ pub fn scan_station(
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(4);
         let writer = scope.spawn(move || -> Result<(), io::IoError> {
             for mut pts in rx {
-                sink(&pts)?;
+                sink(&mut pts)?;
                 pts.clear();
                 if let Ok(mut p) = pool.lock() {
                     if p.len() < 64 {

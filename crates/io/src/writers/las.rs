@@ -15,8 +15,6 @@ pub enum ExtraType {
     U16,
     /// u32 (code 5).
     U32,
-    /// f32 (code 9).
-    F32,
 }
 
 impl ExtraType {
@@ -25,43 +23,120 @@ impl ExtraType {
         match self {
             ExtraType::U16 => 3,
             ExtraType::U32 => 5,
-            ExtraType::F32 => 9,
         }
     }
     /// Size in bytes.
     pub fn size(self) -> usize {
         match self {
             ExtraType::U16 => 2,
-            ExtraType::U32 | ExtraType::F32 => 4,
+            ExtraType::U32 => 4,
         }
     }
 }
 
-/// The extra bytes of every point, in record order: (name, type, description).
-pub const EXTRA_BYTES: &[(&str, ExtraType, &str)] = &[
-    ("instance", ExtraType::U32, "instance id, see labels.json"),
-    ("class_l1", ExtraType::U16, "class id, taxonomy level 1"),
-    ("class_l2", ExtraType::U16, "class id, taxonomy level 2"),
-    ("class_l3", ExtraType::U16, "class id, taxonomy level 3"),
-    ("range", ExtraType::F32, "measured range [m]"),
-    ("incidence_angle", ExtraType::F32, "incidence angle [deg]"),
-    ("line", ExtraType::U32, "mirror line (scan column) index"),
-    ("sample", ExtraType::U32, "sample (scan row) index in line"),
-];
+/// One extra-bytes field: name, type, scale (readers apply `value · scale`; `None`: the raw
+/// integer) and description.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExtraField {
+    /// Field name in the VLR.
+    pub name: &'static str,
+    /// Stored type.
+    pub ty: ExtraType,
+    /// Scale of a quantised physical value.
+    pub scale: Option<f64>,
+    /// Description in the VLR.
+    pub description: &'static str,
+}
+
+const fn field(
+    name: &'static str,
+    ty: ExtraType,
+    scale: Option<f64>,
+    description: &'static str,
+) -> ExtraField {
+    ExtraField {
+        name,
+        ty,
+        scale,
+        description,
+    }
+}
+
+/// Range step of the `range` field (m).
+pub const RANGE_STEP: f64 = 1e-4;
+/// Angle step of the `incidence_angle` field (degrees).
+pub const INCIDENCE_STEP: f64 = 0.01;
+
+/// The extra bytes of every point, in record order. Physical values are scaled integers (a
+/// reader applies the VLR's scale): they compress far better and faster in LAZ than floats.
+/// `line` and `sample` are u16 when every grid index fits (`SinkHeader::index_limit`
+/// ≤ 65536), else u32.
+pub fn extra_fields(wide_indices: bool) -> [ExtraField; 8] {
+    let idx = if wide_indices {
+        ExtraType::U32
+    } else {
+        ExtraType::U16
+    };
+    [
+        field(
+            "instance",
+            ExtraType::U32,
+            None,
+            "instance id, see labels.json",
+        ),
+        field(
+            "class_l1",
+            ExtraType::U16,
+            None,
+            "class id, taxonomy level 1",
+        ),
+        field(
+            "class_l2",
+            ExtraType::U16,
+            None,
+            "class id, taxonomy level 2",
+        ),
+        field(
+            "class_l3",
+            ExtraType::U16,
+            None,
+            "class id, taxonomy level 3",
+        ),
+        field(
+            "range",
+            ExtraType::U32,
+            Some(RANGE_STEP),
+            "measured range [m]",
+        ),
+        field(
+            "incidence_angle",
+            ExtraType::U16,
+            Some(INCIDENCE_STEP),
+            "incidence angle [deg]",
+        ),
+        field("line", idx, None, "mirror line (scan column) index"),
+        field("sample", idx, None, "sample (scan row) index in line"),
+    ]
+}
 
 const HEADER_SIZE: usize = 375;
 const BASE_RECORD: usize = 30;
-/// Record length of PF6 + our extra bytes (checked against the VLR in tests).
-const REC: usize = 56;
+/// Longest record: PF6 + extra bytes with u32 indices.
+const MAX_REC: usize = 54;
 
 /// Bytes of one point record.
-pub fn record_length() -> usize {
-    BASE_RECORD + EXTRA_BYTES.iter().map(|e| e.1.size()).sum::<usize>()
+pub fn record_length(wide_indices: bool) -> usize {
+    BASE_RECORD
+        + extra_fields(wide_indices)
+            .iter()
+            .map(|e| e.ty.size())
+            .sum::<usize>()
 }
 
-fn extra_bytes_vlr() -> Vec<u8> {
+fn extra_bytes_vlr(wide_indices: bool) -> Vec<u8> {
+    let fields = extra_fields(wide_indices);
     let mut v = Vec::new();
-    let payload = EXTRA_BYTES.len() * 192;
+    let payload = fields.len() * 192;
     v.extend_from_slice(&0u16.to_le_bytes()); // reserved
     let mut uid = [0u8; 16];
     uid[..9].copy_from_slice(b"LASF_Spec");
@@ -71,16 +146,29 @@ fn extra_bytes_vlr() -> Vec<u8> {
     let mut desc = [0u8; 32];
     desc[..11].copy_from_slice(b"Extra Bytes");
     v.extend_from_slice(&desc);
-    for (name, ty, d) in EXTRA_BYTES {
+    for f in fields {
         let mut rec = [0u8; 192];
-        rec[2] = ty.code();
-        rec[3] = 0; // options: no no_data/min/max/scale/offset
-        rec[4..4 + name.len()].copy_from_slice(name.as_bytes());
-        let d = &d.as_bytes()[..d.len().min(31)];
+        rec[2] = f.ty.code();
+        rec[4..4 + f.name.len()].copy_from_slice(f.name.as_bytes());
+        if let Some(scale) = f.scale {
+            rec[3] = 1 << 3; // options: scale present (no no_data/min/max/offset)
+            rec[112..120].copy_from_slice(&scale.to_le_bytes());
+        }
+        let d = &f.description.as_bytes()[..f.description.len().min(31)];
         rec[160..160 + d.len()].copy_from_slice(d);
         v.extend_from_slice(&rec);
     }
     v
+}
+
+/// `x` rounded half away from zero, as `f64::round`, without the libm call (x86-64 has no
+/// rounding instruction before SSE4.1); saturating beyond the i64 range, NaN gives 0.
+#[inline(always)]
+fn round_i64(x: f64) -> i64 {
+    let i = x as i64;
+    let f = x - i as f64;
+    // Branch-free: scan values are random enough to defeat a branch predictor.
+    i.saturating_add((f >= 0.5) as i64 - (f <= -0.5) as i64)
 }
 
 enum Out {
@@ -99,10 +187,14 @@ pub struct LasWriter {
     source_id: u16,
     count: u64,
     by_return: [u64; 15],
-    min: DVec3,
-    max: DVec3,
+    /// Bounds of the stored integers (readers see `q · scale + offset`, monotonic in q).
+    qmin: [i32; 3],
+    qmax: [i32; 3],
     buf: Vec<u8>,
     data_offset: u32,
+    /// u32 line/sample fields (else u16).
+    wide: bool,
+    index_limit: u32,
 }
 
 fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
@@ -125,11 +217,12 @@ impl LasWriter {
 
     fn create_with(path: &Path, h: &SinkHeader, compressed: bool) -> Result<Self, IoError> {
         let mut file = AtomicFile::create(path)?;
-        let mut vlrs = extra_bytes_vlr();
+        let wide = h.index_limit > 1 << 16;
+        let mut vlrs = extra_bytes_vlr(wide);
         let lazvlr = if compressed {
             let items = laz::LazItemRecordBuilder::default_for_point_format_id(
                 6,
-                (record_length() - BASE_RECORD) as u16,
+                (record_length(wide) - BASE_RECORD) as u16,
             )
             .map_err(|e| other(path, e))?;
             let v = laz::LazVlr::from_laz_items(items);
@@ -163,10 +256,12 @@ impl LasWriter {
             source_id: h.source_id,
             count: 0,
             by_return: [0; 15],
-            min: DVec3::splat(f64::INFINITY),
-            max: DVec3::splat(f64::NEG_INFINITY),
+            qmin: [i32::MAX; 3],
+            qmax: [i32::MIN; 3],
             buf: Vec::with_capacity(1 << 20),
             data_offset,
+            wide,
+            index_limit: h.index_limit,
         };
         let header = w.header();
         file.write_all(&header)?;
@@ -201,7 +296,7 @@ impl LasWriter {
         h.extend_from_slice(&self.data_offset.to_le_bytes());
         h.extend_from_slice(&(if self.compressed { 2u32 } else { 1u32 }).to_le_bytes()); // number of VLRs
         h.push(if self.compressed { 6 | 0x80 } else { 6 }); // point data record format (bit 7: LASzip)
-        h.extend_from_slice(&(record_length() as u16).to_le_bytes());
+        h.extend_from_slice(&(record_length(self.wide) as u16).to_le_bytes());
         h.extend_from_slice(&0u32.to_le_bytes()); // legacy point count (0 for format 6)
         h.extend_from_slice(&[0u8; 20]); // legacy points by return
         for _ in 0..3 {
@@ -213,7 +308,14 @@ impl LasWriter {
         let (mn, mx) = if self.count == 0 {
             (DVec3::ZERO, DVec3::ZERO)
         } else {
-            (self.min, self.max)
+            let stored = |q: [i32; 3]| {
+                DVec3::new(
+                    q[0] as f64 * self.scale + self.offset.x,
+                    q[1] as f64 * self.scale + self.offset.y,
+                    q[2] as f64 * self.scale + self.offset.z,
+                )
+            };
+            (stored(self.qmin), stored(self.qmax))
         };
         for k in 0..3 {
             h.extend_from_slice(&mx[k].to_le_bytes());
@@ -231,74 +333,37 @@ impl LasWriter {
     }
 
     fn quantize(&self, v: f64, k: usize) -> i32 {
-        ((v - self.offset[k]) * self.inv_scale)
-            .round()
-            .clamp(i32::MIN as f64, i32::MAX as f64) as i32
+        round_i64((v - self.offset[k]) * self.inv_scale).clamp(i32::MIN as i64, i32::MAX as i64)
+            as i32
     }
 }
 
 impl PointSink for LasWriter {
     fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
-        self.buf.clear();
-        let rl = record_length();
-        debug_assert_eq!(rl, REC);
-        self.buf.reserve(points.len() * REC);
-        let (mut mn, mut mx) = (self.min, self.max);
-        for p in points {
-            let q = [
-                self.quantize(p.position.x, 0),
-                self.quantize(p.position.y, 1),
-                self.quantize(p.position.z, 2),
-            ];
-            // Bounds from the stored (quantised) values, as readers will see them.
-            let stored = DVec3::new(
-                q[0] as f64 * self.scale + self.offset.x,
-                q[1] as f64 * self.scale + self.offset.y,
-                q[2] as f64 * self.scale + self.offset.z,
-            );
-            mn = mn.min(stored);
-            mx = mx.max(stored);
-            let rn = p.return_number.clamp(1, 15);
-            let nr = p.returns.clamp(1, 15);
-            let sa = (p.elevation_deg as f64 / 0.006)
-                .round()
-                .clamp(-30000.0, 30000.0) as i16;
-            // One fixed-size record, then a single copy.
-            let mut r = [0u8; REC];
-            r[0..4].copy_from_slice(&q[0].to_le_bytes());
-            r[4..8].copy_from_slice(&q[1].to_le_bytes());
-            r[8..12].copy_from_slice(&q[2].to_le_bytes());
-            r[12..14].copy_from_slice(&p.intensity.to_le_bytes());
-            r[14] = rn | (nr << 4);
-            r[15] = 0; // classification flags, channel, scan direction, edge
-            r[16] = p.label.min(255) as u8;
-            r[17] = 0; // user data
-            r[18..20].copy_from_slice(&sa.to_le_bytes());
-            r[20..22].copy_from_slice(&p.scan.to_le_bytes());
-            r[22..30].copy_from_slice(&p.gps_time.to_le_bytes());
-            r[30..34].copy_from_slice(&p.instance.to_le_bytes());
-            r[34..36].copy_from_slice(&p.classes[0].to_le_bytes());
-            r[36..38].copy_from_slice(&p.classes[1].to_le_bytes());
-            r[38..40].copy_from_slice(&p.classes[2].to_le_bytes());
-            r[40..44].copy_from_slice(&p.range.to_le_bytes());
-            r[44..48].copy_from_slice(&p.incidence_deg.to_le_bytes());
-            r[48..52].copy_from_slice(&p.line.to_le_bytes());
-            r[52..56].copy_from_slice(&p.sample.to_le_bytes());
-            self.buf.extend_from_slice(&r);
-            self.by_return[(rn - 1) as usize] += 1;
-        }
-        self.min = mn;
-        self.max = mx;
-        self.count += points.len() as u64;
-        let dest = self.dest.clone();
+        // Records go straight into the LAZ compressor's pending chunks (or the LAS buffer).
+        let mut buf = match self.out.as_mut().expect("open until finish") {
+            Out::Laz(_, pending) => std::mem::take(pending),
+            Out::Plain(_) => {
+                let mut b = std::mem::take(&mut self.buf);
+                b.clear();
+                b
+            }
+        };
+        let res = self.encode(points, &mut buf);
+        let dest = &self.dest;
         match self.out.as_mut().expect("open until finish") {
-            Out::Plain(f) => f.write_all(&self.buf),
+            Out::Plain(f) => {
+                let w = res.and_then(|()| f.write_all(&buf));
+                self.buf = buf;
+                w
+            }
             Out::Laz(c, pending) => {
-                pending.extend_from_slice(&self.buf);
+                *pending = buf;
+                res?;
                 // Enough for several chunks: compress them in parallel.
-                if pending.len() >= 16 * 50_000 * record_length() {
+                if pending.len() >= 16 * 50_000 * record_length(self.wide) {
                     c.compress_many(pending).map_err(|e| IoError::Write {
-                        path: dest,
+                        path: dest.clone(),
                         source: e,
                     })?;
                     pending.clear();
@@ -333,13 +398,96 @@ impl PointSink for LasWriter {
     }
 }
 
+impl LasWriter {
+    /// Appends the records of `points` to `buf` and updates the header's statistics.
+    fn encode(&mut self, points: &[ScanPoint], buf: &mut Vec<u8>) -> Result<(), IoError> {
+        if !self.wide {
+            if let Some(p) = points
+                .iter()
+                .find(|p| (p.line | p.sample) > u16::MAX as u32)
+            {
+                return Err(other(
+                    &self.dest,
+                    format!(
+                        "line {} / sample {} beyond the header's index limit {} (u16 fields)",
+                        p.line, p.sample, self.index_limit
+                    ),
+                ));
+            }
+        }
+        if self.wide {
+            self.encode_records::<MAX_REC>(points, buf);
+        } else {
+            self.encode_records::<{ MAX_REC - 4 }>(points, buf);
+        }
+        Ok(())
+    }
+
+    /// The records proper, `RL` bytes each (a constant, so the copies stay inline).
+    fn encode_records<const RL: usize>(&mut self, points: &[ScanPoint], buf: &mut Vec<u8>) {
+        debug_assert_eq!(RL, record_length(self.wide));
+        buf.reserve(points.len() * RL);
+        let (mut mn, mut mx) = (self.qmin, self.qmax);
+        for p in points {
+            let q = [
+                self.quantize(p.position.x, 0),
+                self.quantize(p.position.y, 1),
+                self.quantize(p.position.z, 2),
+            ];
+            for k in 0..3 {
+                mn[k] = mn[k].min(q[k]);
+                mx[k] = mx[k].max(q[k]);
+            }
+            let rn = p.return_number.clamp(1, 15);
+            let nr = p.returns.clamp(1, 15);
+            let sa = round_i64(p.elevation_deg as f64 * (1.0 / 0.006)).clamp(-30000, 30000) as i16;
+            // One fixed-size record, then a single copy.
+            let mut r = [0u8; RL];
+            r[0..4].copy_from_slice(&q[0].to_le_bytes());
+            r[4..8].copy_from_slice(&q[1].to_le_bytes());
+            r[8..12].copy_from_slice(&q[2].to_le_bytes());
+            r[12..14].copy_from_slice(&p.intensity.to_le_bytes());
+            r[14] = rn | (nr << 4);
+            r[15] = 0; // classification flags, channel, scan direction, edge
+            r[16] = p.label.min(255) as u8;
+            r[17] = 0; // user data
+            r[18..20].copy_from_slice(&sa.to_le_bytes());
+            r[20..22].copy_from_slice(&p.scan.to_le_bytes());
+            r[22..30].copy_from_slice(&p.gps_time.to_le_bytes());
+            r[30..34].copy_from_slice(&p.instance.to_le_bytes());
+            r[34..36].copy_from_slice(&p.classes[0].to_le_bytes());
+            r[36..38].copy_from_slice(&p.classes[1].to_le_bytes());
+            r[38..40].copy_from_slice(&p.classes[2].to_le_bytes());
+            let range =
+                round_i64(p.range as f64 * (1.0 / RANGE_STEP)).clamp(0, u32::MAX as i64) as u32;
+            let inc = round_i64(p.incidence_deg as f64 * (1.0 / INCIDENCE_STEP))
+                .clamp(0, u16::MAX as i64) as u16;
+            r[40..44].copy_from_slice(&range.to_le_bytes());
+            r[44..46].copy_from_slice(&inc.to_le_bytes());
+            if RL == MAX_REC {
+                r[46..50].copy_from_slice(&p.line.to_le_bytes());
+                r[50..54].copy_from_slice(&p.sample.to_le_bytes());
+            } else {
+                r[46..48].copy_from_slice(&(p.line as u16).to_le_bytes());
+                r[48..50].copy_from_slice(&(p.sample as u16).to_le_bytes());
+            }
+            buf.extend_from_slice(&r);
+            self.by_return[(rn - 1) as usize] += 1;
+        }
+        self.qmin = mn;
+        self.qmax = mx;
+        self.count += points.len() as u64;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn fixed_record_matches_the_extra_bytes_layout() {
-        assert_eq!(record_length(), REC);
+    fn records_match_the_extra_bytes_layout() {
+        assert_eq!(record_length(true), MAX_REC);
+        assert_eq!(record_length(false), MAX_REC - 4);
     }
 
     #[test]
@@ -356,6 +504,7 @@ mod tests {
                     scale: 1e-5,
                     source_id: 3,
                     pose: None,
+                    index_limit: 100,
                 },
             )
             .unwrap(),
@@ -387,7 +536,10 @@ mod tests {
         assert_eq!(h.number_of_points(), 1000);
         assert_eq!(h.version(), las::Version::new(1, 4));
         assert_eq!(h.point_format().to_u8().unwrap(), 6);
-        assert_eq!(h.point_format().extra_bytes as usize, record_length() - 30);
+        assert_eq!(
+            h.point_format().extra_bytes as usize,
+            record_length(false) - 30
+        );
         let pd = r.read_all().unwrap();
         let ours: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
         // Raw class bytes: the las crate's Point maps class 12 (legacy 'overlap') to 1.
@@ -410,10 +562,17 @@ mod tests {
                     p.classes[k]
                 );
             }
-            assert_eq!(f32::from_le_bytes(e[10..14].try_into().unwrap()), p.range);
+            let range = u32::from_le_bytes(e[10..14].try_into().unwrap()) as f64 * RANGE_STEP;
+            assert!((range - p.range as f64).abs() <= RANGE_STEP / 2.0 + 1e-9);
+            let inc = u16::from_le_bytes(e[14..16].try_into().unwrap()) as f64 * INCIDENCE_STEP;
+            assert!((inc - p.incidence_deg as f64).abs() <= INCIDENCE_STEP / 2.0 + 1e-9);
             assert_eq!(
-                f32::from_le_bytes(e[14..18].try_into().unwrap()),
-                p.incidence_deg
+                u16::from_le_bytes(e[16..18].try_into().unwrap()) as u32,
+                p.line
+            );
+            assert_eq!(
+                u16::from_le_bytes(e[18..20].try_into().unwrap()) as u32,
+                p.sample
             );
         }
         // The Extra Bytes VLR names the fields.
@@ -422,9 +581,17 @@ mod tests {
             .iter()
             .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
             .expect("extra bytes VLR");
-        assert_eq!(vlr.data.len(), 192 * EXTRA_BYTES.len());
+        assert_eq!(vlr.data.len(), 192 * 8);
         assert_eq!(&vlr.data[4..12], b"instance");
         assert_eq!(vlr.data[2], 5);
+        // range: u32 with the scale option and its step.
+        let range = &vlr.data[4 * 192..5 * 192];
+        assert_eq!(&range[4..9], b"range");
+        assert_eq!((range[2], range[3]), (5, 8));
+        assert_eq!(
+            f64::from_le_bytes(range[112..120].try_into().unwrap()),
+            RANGE_STEP
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 
@@ -437,6 +604,7 @@ mod tests {
             scale: 1e-5,
             source_id: 1,
             pose: None,
+            index_limit: u32::MAX,
         };
         let pts: Vec<ScanPoint> = (0..300_000u32)
             .map(|i| ScanPoint {
@@ -488,6 +656,51 @@ mod tests {
             std::fs::metadata(dir.join("a.laz")).unwrap().len()
                 < std::fs::metadata(dir.join("a.las")).unwrap().len() / 2
         );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn round_i64_is_f64_round() {
+        let mut x = 0x1234_5678u64;
+        let mut vals = vec![
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -2.5000001,
+            4.5e15 + 0.5,
+        ];
+        for _ in 0..100_000 {
+            x = geom::mix64(x);
+            let v = (x >> 11) as f64 / (1u64 << 53) as f64;
+            vals.push((v - 0.5) * 2e6);
+            vals.push(((v * 4000.0).floor() - 2000.0) / 2.0); // exact halves
+        }
+        for v in vals {
+            assert_eq!(round_i64(v), v.round() as i64, "{v}");
+        }
+        assert_eq!(round_i64(f64::NAN), 0);
+        assert_eq!(round_i64(1e300), i64::MAX);
+    }
+
+    #[test]
+    fn indices_beyond_the_limit_are_an_error() {
+        let dir = std::env::temp_dir().join(format!("las-lim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.las");
+        let h = SinkHeader {
+            index_limit: 1000,
+            ..SinkHeader::default()
+        };
+        let mut w = LasWriter::create(&path, &h).unwrap();
+        let p = ScanPoint {
+            line: 70_000,
+            ..ScanPoint::default()
+        };
+        let e = w.write(&[p]).unwrap_err().to_string();
+        assert!(e.contains("70000") && e.contains("t.las"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 
