@@ -101,6 +101,7 @@ fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
                 source_id: 0,
                 pose: Some((DVec3::ZERO, 0.0)),
                 index_limit: 65_536,
+                class_limit: 256,
             },
         )?;
         let mut left = n;

@@ -686,6 +686,14 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let ext = p.format.extension();
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut min_dist = p.subsample_min_distance.map(MinDistance::new);
+    // Bound of the class ids points carry (LAS stores them as u8 when it allows).
+    let class_limit = labels
+        .classes
+        .iter()
+        .flatten()
+        .map(|&c| c as u32 + 1)
+        .max()
+        .unwrap_or(1);
     // Bound of the line/sample indices of every scan (LAS stores them as u16 when it allows).
     let index_limit = leg_grids
         .iter()
@@ -705,6 +713,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 source_id: 0,
                 pose: None,
                 index_limit,
+                class_limit,
             },
         )?)
     } else {
@@ -743,6 +752,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                 source_id: s.index as u16,
                 pose: Some((s.position, s.heading_deg)),
                 index_limit: grid.lines.max(grid.samples),
+                class_limit,
             },
         )?;
         let pb = ProgressBar::new(grid.pulses());
@@ -811,6 +821,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
                                     source_id: 0,
                                     pose: None,
                                     index_limit,
+                                    class_limit,
                                 },
                             ) {
                                 Ok(sk) => {

@@ -212,21 +212,30 @@ fn push_point(
         (p[1] - origin.y) as f32,
         (p[2] - origin.z) as f32,
     ]);
-    let u16at = |o: Option<(usize, u8)>| {
-        o.and_then(|(off, _)| eb.get(off..off + 2))
-            .map(|b| u16::from_le_bytes([b[0], b[1]]))
+    // An integer extra-bytes field of any width (LAS data types 1–8), as its VLR declares.
+    let int_at = |o: Option<(usize, u8)>| -> u64 {
+        let Some((off, ty)) = o else { return 0 };
+        let n = match ty {
+            1 | 2 => 1,
+            3 | 4 => 2,
+            5 | 6 => 4,
+            7 | 8 => 8,
+            _ => return 0,
+        };
+        eb.get(off..off + n)
+            .map(|b| b.iter().rev().fold(0u64, |v, &x| v << 8 | x as u64))
             .unwrap_or(0)
     };
     if c.has_taxonomy {
-        c.classes.push([u16at(cl[0]), u16at(cl[1]), u16at(cl[2])]);
+        c.classes.push([
+            int_at(cl[0]) as u16,
+            int_at(cl[1]) as u16,
+            int_at(cl[2]) as u16,
+        ]);
     } else {
         c.classes.push([0, las_class as u16, 0]);
     }
-    c.instance.push(
-        inst.and_then(|(off, _)| eb.get(off..off + 4))
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .unwrap_or(0),
-    );
+    c.instance.push(int_at(inst) as u32);
 }
 
 fn read_e57(path: &Path) -> Result<Cloud, CloudError> {

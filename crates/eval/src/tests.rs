@@ -199,34 +199,39 @@ fn laz_parallel_read_equals_las_read() {
             returns: 1,
         })
         .collect();
-    let mut clouds = vec![];
-    for f in [io::Format::Las, io::Format::Laz] {
-        let p = dir.join(format!("t.{}", f.extension()));
-        let mut s = io::create_sink(
-            f,
-            &p,
-            &io::SinkHeader {
-                offset: DVec3::new(500.0, 0.0, 0.0),
-                scale: 1e-5,
-                source_id: 0,
-                pose: None,
-                index_limit: u32::MAX,
-            },
-        )
-        .unwrap();
-        for c in pts.chunks(10_000) {
-            s.write(c).unwrap();
+    // u16 and u8 class fields (the writer picks u8 when the class limit allows).
+    for class_limit in [u32::MAX, 85] {
+        let mut clouds = vec![];
+        for f in [io::Format::Las, io::Format::Laz] {
+            let p = dir.join(format!("t{class_limit}.{}", f.extension()));
+            let mut s = io::create_sink(
+                f,
+                &p,
+                &io::SinkHeader {
+                    offset: DVec3::new(500.0, 0.0, 0.0),
+                    scale: 1e-5,
+                    source_id: 0,
+                    pose: None,
+                    index_limit: u32::MAX,
+                    class_limit,
+                },
+            )
+            .unwrap();
+            for c in pts.chunks(10_000) {
+                s.write(c).unwrap();
+            }
+            s.finish().unwrap();
+            clouds.push(crate::cloud::read_cloud(&p).unwrap());
         }
-        s.finish().unwrap();
-        clouds.push(crate::cloud::read_cloud(&p).unwrap());
+        let (a, b) = (&clouds[0], &clouds[1]);
+        assert_eq!(a.len(), pts.len());
+        assert_eq!(a.origin, b.origin);
+        assert_eq!(a.xyz, b.xyz);
+        assert_eq!(a.classes, b.classes);
+        assert_eq!(a.instance, b.instance);
+        assert!(b.has_taxonomy);
+        assert_eq!(b.instance[700], 100);
+        assert!(a.classes.iter().zip(&pts).all(|(c, p)| *c == p.classes));
     }
-    let (a, b) = (&clouds[0], &clouds[1]);
-    assert_eq!(a.len(), pts.len());
-    assert_eq!(a.origin, b.origin);
-    assert_eq!(a.xyz, b.xyz);
-    assert_eq!(a.classes, b.classes);
-    assert_eq!(a.instance, b.instance);
-    assert!(b.has_taxonomy);
-    assert_eq!(b.instance[700], 100);
     let _ = std::fs::remove_dir_all(&dir);
 }

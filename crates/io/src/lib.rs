@@ -95,6 +95,8 @@ pub struct SinkHeader {
     /// Upper bound (exclusive) of every line and sample index the sink will receive, e.g.
     /// the larger grid dimension: up to 65536 LAS stores them as u16.
     pub index_limit: u32,
+    /// Upper bound (exclusive) of every class id (all levels): up to 256 LAS stores them as u8.
+    pub class_limit: u32,
 }
 
 impl Default for SinkHeader {
@@ -105,6 +107,7 @@ impl Default for SinkHeader {
             source_id: 0,
             pose: None,
             index_limit: u32::MAX,
+            class_limit: u32::MAX,
         }
     }
 }

@@ -824,13 +824,15 @@ pub fn scan_station(
         ..Default::default()
     };
     // The sink runs on its own thread, fed in job order through a bounded channel, so writing
-    // overlaps with ray casting; the order (and so the bytes written) does not change.
+    // overlaps with ray casting; the order (and so the bytes written) does not change. The
+    // channel holds two batches: while the sink waits for a parallel LAZ compression, the
+    // next batch can still be handed over instead of stalling the pool.
     // Written batches come back for reuse: fresh multi-megabyte buffers would cost the kernel
     // a page clear each (≈ 10 % of a scan).
     let pool: std::sync::Mutex<Vec<Vec<ScanPoint>>> = std::sync::Mutex::new(Vec::new());
     let pool = &pool;
     let outcome: Result<(), SimError> = std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(4);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(2 * batch as usize);
         let writer = scope.spawn(move || -> Result<(), io::IoError> {
             for mut pts in rx {
                 sink(&mut pts)?;

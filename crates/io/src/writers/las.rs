@@ -11,6 +11,8 @@ use std::path::Path;
 /// LAS data type codes of the Extra Bytes VLR (LAS 1.4 R15, table 24).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ExtraType {
+    /// u8 (code 1).
+    U8,
     /// u16 (code 3).
     U16,
     /// u32 (code 5).
@@ -21,6 +23,7 @@ impl ExtraType {
     /// Code in the VLR.
     pub fn code(self) -> u8 {
         match self {
+            ExtraType::U8 => 1,
             ExtraType::U16 => 3,
             ExtraType::U32 => 5,
         }
@@ -28,6 +31,7 @@ impl ExtraType {
     /// Size in bytes.
     pub fn size(self) -> usize {
         match self {
+            ExtraType::U8 => 1,
             ExtraType::U16 => 2,
             ExtraType::U32 => 4,
         }
@@ -67,13 +71,36 @@ pub const RANGE_STEP: f64 = 1e-4;
 /// Angle step of the `incidence_angle` field (degrees).
 pub const INCIDENCE_STEP: f64 = 0.01;
 
+/// The record layout of one file, chosen from its [`SinkHeader`]: the smallest integer types
+/// that hold every value (LAZ compresses each extra byte separately: fewer bytes, less time).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// `line` and `sample` as u32 (else u16: `index_limit` ≤ 65536).
+    pub wide_indices: bool,
+    /// `class_l1..3` as u8 (`class_limit` ≤ 256; else u16).
+    pub small_classes: bool,
+}
+
+impl Layout {
+    /// The layout for a header's index and class limits.
+    pub fn for_header(h: &SinkHeader) -> Self {
+        Layout {
+            wide_indices: h.index_limit > 1 << 16,
+            small_classes: h.class_limit <= 1 << 8,
+        }
+    }
+}
+
 /// The extra bytes of every point, in record order. Physical values are scaled integers (a
 /// reader applies the VLR's scale): they compress far better and faster in LAZ than floats.
-/// `line` and `sample` are u16 when every grid index fits (`SinkHeader::index_limit`
-/// ≤ 65536), else u32.
-pub fn extra_fields(wide_indices: bool) -> [ExtraField; 8] {
-    let idx = if wide_indices {
+pub fn extra_fields(l: Layout) -> [ExtraField; 8] {
+    let idx = if l.wide_indices {
         ExtraType::U32
+    } else {
+        ExtraType::U16
+    };
+    let cls = if l.small_classes {
+        ExtraType::U8
     } else {
         ExtraType::U16
     };
@@ -84,24 +111,9 @@ pub fn extra_fields(wide_indices: bool) -> [ExtraField; 8] {
             None,
             "instance id, see labels.json",
         ),
-        field(
-            "class_l1",
-            ExtraType::U16,
-            None,
-            "class id, taxonomy level 1",
-        ),
-        field(
-            "class_l2",
-            ExtraType::U16,
-            None,
-            "class id, taxonomy level 2",
-        ),
-        field(
-            "class_l3",
-            ExtraType::U16,
-            None,
-            "class id, taxonomy level 3",
-        ),
+        field("class_l1", cls, None, "class id, taxonomy level 1"),
+        field("class_l2", cls, None, "class id, taxonomy level 2"),
+        field("class_l3", cls, None, "class id, taxonomy level 3"),
         field(
             "range",
             ExtraType::U32,
@@ -120,21 +132,22 @@ pub fn extra_fields(wide_indices: bool) -> [ExtraField; 8] {
 }
 
 const HEADER_SIZE: usize = 375;
+/// LAZ chunk (points): 200 k points compress about 3 % faster and 2 % smaller than LASzip's
+/// default 50 k (fewer model resets), and remain small units for readers seeking by chunk.
+const CHUNK: u32 = 200_000;
+/// Chunks gathered before they are compressed in parallel.
+const CHUNKS_PER_BATCH: usize = 8;
 const BASE_RECORD: usize = 30;
-/// Longest record: PF6 + extra bytes with u32 indices.
+/// Longest record: PF6 + extra bytes with u16 classes and u32 indices.
 const MAX_REC: usize = 54;
 
 /// Bytes of one point record.
-pub fn record_length(wide_indices: bool) -> usize {
-    BASE_RECORD
-        + extra_fields(wide_indices)
-            .iter()
-            .map(|e| e.ty.size())
-            .sum::<usize>()
+pub fn record_length(l: Layout) -> usize {
+    BASE_RECORD + extra_fields(l).iter().map(|e| e.ty.size()).sum::<usize>()
 }
 
-fn extra_bytes_vlr(wide_indices: bool) -> Vec<u8> {
-    let fields = extra_fields(wide_indices);
+fn extra_bytes_vlr(l: Layout) -> Vec<u8> {
+    let fields = extra_fields(l);
     let mut v = Vec::new();
     let payload = fields.len() * 192;
     v.extend_from_slice(&0u16.to_le_bytes()); // reserved
@@ -192,9 +205,9 @@ pub struct LasWriter {
     qmax: [i32; 3],
     buf: Vec<u8>,
     data_offset: u32,
-    /// u32 line/sample fields (else u16).
-    wide: bool,
+    layout: Layout,
     index_limit: u32,
+    class_limit: u32,
 }
 
 fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
@@ -217,15 +230,14 @@ impl LasWriter {
 
     fn create_with(path: &Path, h: &SinkHeader, compressed: bool) -> Result<Self, IoError> {
         let mut file = AtomicFile::create(path)?;
-        let wide = h.index_limit > 1 << 16;
-        let mut vlrs = extra_bytes_vlr(wide);
+        let layout = Layout::for_header(h);
+        let mut vlrs = extra_bytes_vlr(layout);
         let lazvlr = if compressed {
-            let items = laz::LazItemRecordBuilder::default_for_point_format_id(
-                6,
-                (record_length(wide) - BASE_RECORD) as u16,
-            )
-            .map_err(|e| other(path, e))?;
-            let v = laz::LazVlr::from_laz_items(items);
+            let v = laz::LazVlrBuilder::default()
+                .with_point_format(6, (record_length(layout) - BASE_RECORD) as u16)
+                .map_err(|e| other(path, e))?
+                .with_fixed_chunk_size(CHUNK)
+                .build();
             let mut payload = Vec::new();
             v.write_to(&mut payload).map_err(|e| IoError::Write {
                 path: path.into(),
@@ -260,8 +272,9 @@ impl LasWriter {
             qmax: [i32::MIN; 3],
             buf: Vec::with_capacity(1 << 20),
             data_offset,
-            wide,
+            layout,
             index_limit: h.index_limit,
+            class_limit: h.class_limit,
         };
         let header = w.header();
         file.write_all(&header)?;
@@ -296,7 +309,7 @@ impl LasWriter {
         h.extend_from_slice(&self.data_offset.to_le_bytes());
         h.extend_from_slice(&(if self.compressed { 2u32 } else { 1u32 }).to_le_bytes()); // number of VLRs
         h.push(if self.compressed { 6 | 0x80 } else { 6 }); // point data record format (bit 7: LASzip)
-        h.extend_from_slice(&(record_length(self.wide) as u16).to_le_bytes());
+        h.extend_from_slice(&(record_length(self.layout) as u16).to_le_bytes());
         h.extend_from_slice(&0u32.to_le_bytes()); // legacy point count (0 for format 6)
         h.extend_from_slice(&[0u8; 20]); // legacy points by return
         for _ in 0..3 {
@@ -361,7 +374,7 @@ impl PointSink for LasWriter {
                 *pending = buf;
                 res?;
                 // Enough for several chunks: compress them in parallel.
-                if pending.len() >= 16 * 50_000 * record_length(self.wide) {
+                if pending.len() >= CHUNKS_PER_BATCH * CHUNK as usize * record_length(self.layout) {
                     c.compress_many(pending).map_err(|e| IoError::Write {
                         path: dest.clone(),
                         source: e,
@@ -401,7 +414,8 @@ impl PointSink for LasWriter {
 impl LasWriter {
     /// Appends the records of `points` to `buf` and updates the header's statistics.
     fn encode(&mut self, points: &[ScanPoint], buf: &mut Vec<u8>) -> Result<(), IoError> {
-        if !self.wide {
+        let l = self.layout;
+        if !l.wide_indices {
             if let Some(p) = points
                 .iter()
                 .find(|p| (p.line | p.sample) > u16::MAX as u32)
@@ -415,17 +429,36 @@ impl LasWriter {
                 ));
             }
         }
-        if self.wide {
-            self.encode_records::<MAX_REC>(points, buf);
-        } else {
-            self.encode_records::<{ MAX_REC - 4 }>(points, buf);
+        if l.small_classes {
+            if let Some(p) = points
+                .iter()
+                .find(|p| p.classes.iter().any(|&c| c > u8::MAX as u16))
+            {
+                return Err(other(
+                    &self.dest,
+                    format!(
+                        "classes {:?} beyond the header's class limit {} (u8 fields)",
+                        p.classes, self.class_limit
+                    ),
+                ));
+            }
+        }
+        match (l.wide_indices, l.small_classes) {
+            (true, false) => self.encode_records::<MAX_REC, true, false>(points, buf),
+            (false, false) => self.encode_records::<{ MAX_REC - 4 }, false, false>(points, buf),
+            (true, true) => self.encode_records::<{ MAX_REC - 3 }, true, true>(points, buf),
+            (false, true) => self.encode_records::<{ MAX_REC - 7 }, false, true>(points, buf),
         }
         Ok(())
     }
 
-    /// The records proper, `RL` bytes each (a constant, so the copies stay inline).
-    fn encode_records<const RL: usize>(&mut self, points: &[ScanPoint], buf: &mut Vec<u8>) {
-        debug_assert_eq!(RL, record_length(self.wide));
+    /// The records proper, `RL` bytes each (constants, so the copies stay inline).
+    fn encode_records<const RL: usize, const WIDE: bool, const SMALL: bool>(
+        &mut self,
+        points: &[ScanPoint],
+        buf: &mut Vec<u8>,
+    ) {
+        debug_assert_eq!(RL, record_length(self.layout));
         buf.reserve(points.len() * RL);
         let (mut mn, mut mx) = (self.qmin, self.qmax);
         for p in points {
@@ -442,7 +475,7 @@ impl LasWriter {
             let nr = p.returns.clamp(1, 15);
             let sa = round_i64(p.elevation_deg as f64 * (1.0 / 0.006)).clamp(-30000, 30000) as i16;
             // One fixed-size record, then a single copy.
-            let mut r = [0u8; RL];
+            let mut r = [0u8; MAX_REC];
             r[0..4].copy_from_slice(&q[0].to_le_bytes());
             r[4..8].copy_from_slice(&q[1].to_le_bytes());
             r[8..12].copy_from_slice(&q[2].to_le_bytes());
@@ -455,23 +488,31 @@ impl LasWriter {
             r[20..22].copy_from_slice(&p.scan.to_le_bytes());
             r[22..30].copy_from_slice(&p.gps_time.to_le_bytes());
             r[30..34].copy_from_slice(&p.instance.to_le_bytes());
-            r[34..36].copy_from_slice(&p.classes[0].to_le_bytes());
-            r[36..38].copy_from_slice(&p.classes[1].to_le_bytes());
-            r[38..40].copy_from_slice(&p.classes[2].to_le_bytes());
+            let mut o = 34;
+            for c in p.classes {
+                if SMALL {
+                    r[o] = c as u8;
+                    o += 1;
+                } else {
+                    r[o..o + 2].copy_from_slice(&c.to_le_bytes());
+                    o += 2;
+                }
+            }
             let range =
                 round_i64(p.range as f64 * (1.0 / RANGE_STEP)).clamp(0, u32::MAX as i64) as u32;
             let inc = round_i64(p.incidence_deg as f64 * (1.0 / INCIDENCE_STEP))
                 .clamp(0, u16::MAX as i64) as u16;
-            r[40..44].copy_from_slice(&range.to_le_bytes());
-            r[44..46].copy_from_slice(&inc.to_le_bytes());
-            if RL == MAX_REC {
-                r[46..50].copy_from_slice(&p.line.to_le_bytes());
-                r[50..54].copy_from_slice(&p.sample.to_le_bytes());
+            r[o..o + 4].copy_from_slice(&range.to_le_bytes());
+            r[o + 4..o + 6].copy_from_slice(&inc.to_le_bytes());
+            o += 6;
+            if WIDE {
+                r[o..o + 4].copy_from_slice(&p.line.to_le_bytes());
+                r[o + 4..o + 8].copy_from_slice(&p.sample.to_le_bytes());
             } else {
-                r[46..48].copy_from_slice(&(p.line as u16).to_le_bytes());
-                r[48..50].copy_from_slice(&(p.sample as u16).to_le_bytes());
+                r[o..o + 2].copy_from_slice(&(p.line as u16).to_le_bytes());
+                r[o + 2..o + 4].copy_from_slice(&(p.sample as u16).to_le_bytes());
             }
-            buf.extend_from_slice(&r);
+            buf.extend_from_slice(&r[..RL]);
             self.by_return[(rn - 1) as usize] += 1;
         }
         self.qmin = mn;
@@ -486,8 +527,14 @@ mod tests {
 
     #[test]
     fn records_match_the_extra_bytes_layout() {
-        assert_eq!(record_length(true), MAX_REC);
-        assert_eq!(record_length(false), MAX_REC - 4);
+        let l = |wide_indices, small_classes| Layout {
+            wide_indices,
+            small_classes,
+        };
+        assert_eq!(record_length(l(true, false)), MAX_REC);
+        assert_eq!(record_length(l(false, false)), MAX_REC - 4);
+        assert_eq!(record_length(l(true, true)), MAX_REC - 3);
+        assert_eq!(record_length(l(false, true)), MAX_REC - 7);
     }
 
     #[test]
@@ -505,6 +552,7 @@ mod tests {
                     source_id: 3,
                     pose: None,
                     index_limit: 100,
+                    class_limit: u32::MAX,
                 },
             )
             .unwrap(),
@@ -538,7 +586,10 @@ mod tests {
         assert_eq!(h.point_format().to_u8().unwrap(), 6);
         assert_eq!(
             h.point_format().extra_bytes as usize,
-            record_length(false) - 30
+            record_length(Layout::for_header(&SinkHeader {
+                index_limit: 100,
+                ..SinkHeader::default()
+            })) - 30
         );
         let pd = r.read_all().unwrap();
         let ours: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
@@ -599,13 +650,6 @@ mod tests {
     fn laz_roundtrip_equals_las() {
         let dir = std::env::temp_dir().join(format!("laz-rt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let h = SinkHeader {
-            offset: DVec3::new(10.0, 20.0, 0.0),
-            scale: 1e-5,
-            source_id: 1,
-            pose: None,
-            index_limit: u32::MAX,
-        };
         let pts: Vec<ScanPoint> = (0..300_000u32)
             .map(|i| ScanPoint {
                 position: DVec3::new(
@@ -628,34 +672,77 @@ mod tests {
                 returns: 1,
             })
             .collect();
-        for (name, laz) in [("a.las", false), ("a.laz", true)] {
-            let mut w: Box<dyn PointSink> = Box::new(
-                if laz {
-                    LasWriter::create_laz(&dir.join(name), &h)
-                } else {
-                    LasWriter::create(&dir.join(name), &h)
+        // Every layout: u16/u32 indices × u8/u16 classes.
+        for (index_limit, class_limit) in [
+            (u32::MAX, u32::MAX),
+            (1000, 256),
+            (1 << 16, 1 << 16),
+            (u32::MAX, 109),
+        ] {
+            let h = SinkHeader {
+                offset: DVec3::new(10.0, 20.0, 0.0),
+                scale: 1e-5,
+                source_id: 1,
+                pose: None,
+                index_limit,
+                class_limit,
+            };
+            let layout = Layout::for_header(&h);
+            for (name, laz) in [("a.las", false), ("a.laz", true)] {
+                let mut w: Box<dyn PointSink> = Box::new(
+                    if laz {
+                        LasWriter::create_laz(&dir.join(name), &h)
+                    } else {
+                        LasWriter::create(&dir.join(name), &h)
+                    }
+                    .unwrap(),
+                );
+                for c in pts.chunks(70_000) {
+                    w.write(c).unwrap();
                 }
-                .unwrap(),
-            );
-            for c in pts.chunks(70_000) {
-                w.write(c).unwrap();
+                w.finish().unwrap();
             }
-            w.finish().unwrap();
+            let read = |n: &str| {
+                let mut r = las::Reader::from_path(dir.join(n)).unwrap();
+                let pd = r.read_all().unwrap();
+                let v: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
+                v
+            };
+            let a = read("a.las");
+            let b = read("a.laz");
+            assert_eq!(a.len(), pts.len());
+            assert_eq!(a, b);
+            assert_eq!(a[0].extra_bytes.len(), record_length(layout) - BASE_RECORD);
+            // The fields decode from the offsets and types the VLR declares.
+            let fields = extra_fields(layout);
+            let get = |q: &las::Point, name: &str| -> u64 {
+                let mut o = 0;
+                for f in &fields {
+                    if f.name == name {
+                        let e = &q.extra_bytes[o..o + f.ty.size()];
+                        return e.iter().rev().fold(0u64, |v, &b| v << 8 | b as u64);
+                    }
+                    o += f.ty.size();
+                }
+                panic!("{name}")
+            };
+            for (p, q) in pts.iter().zip(&b).step_by(997) {
+                assert_eq!(get(q, "instance"), p.instance as u64);
+                for (k, n) in ["class_l1", "class_l2", "class_l3"].iter().enumerate() {
+                    assert_eq!(get(q, n), p.classes[k] as u64);
+                }
+                assert_eq!(get(q, "line"), p.line as u64);
+                assert_eq!(get(q, "sample"), p.sample as u64);
+                assert_eq!(
+                    get(q, "incidence_angle"),
+                    (p.incidence_deg * 100.0).round() as u64
+                );
+            }
+            assert!(
+                std::fs::metadata(dir.join("a.laz")).unwrap().len()
+                    < std::fs::metadata(dir.join("a.las")).unwrap().len() / 2
+            );
         }
-        let read = |n: &str| {
-            let mut r = las::Reader::from_path(dir.join(n)).unwrap();
-            let pd = r.read_all().unwrap();
-            let v: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
-            v
-        };
-        let a = read("a.las");
-        let b = read("a.laz");
-        assert_eq!(a.len(), pts.len());
-        assert_eq!(a, b);
-        assert!(
-            std::fs::metadata(dir.join("a.laz")).unwrap().len()
-                < std::fs::metadata(dir.join("a.las")).unwrap().len() / 2
-        );
         std::fs::remove_dir_all(&dir).ok();
     }
 
@@ -692,6 +779,7 @@ mod tests {
         let path = dir.join("t.las");
         let h = SinkHeader {
             index_limit: 1000,
+            class_limit: u32::MAX,
             ..SinkHeader::default()
         };
         let mut w = LasWriter::create(&path, &h).unwrap();
