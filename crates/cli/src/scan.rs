@@ -473,6 +473,28 @@ pub struct Summary {
     pub points: u64,
 }
 
+/// A scan file being completed on its own thread; dropping it (an error or an interrupt in
+/// the next scan) still waits, so no file is left half-written.
+struct Finishing(Option<std::thread::JoinHandle<Result<io::SinkSummary, io::IoError>>>);
+
+impl Finishing {
+    fn wait(&mut self) -> Result<(), io::IoError> {
+        match self.0.take() {
+            Some(h) => h
+                .join()
+                .expect("finishing a scan file does not panic")
+                .map(|_| ()),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Finishing {
+    fn drop(&mut self) {
+        let _ = self.wait();
+    }
+}
+
 /// Prints a short summary.
 pub fn print_summary(s: &Summary) {
     for (name, file, pts, pulses, secs) in &s.scans {
@@ -720,6 +742,7 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         None
     };
     let mut scans = Vec::new();
+    let mut finishing = Finishing(None);
     let mut scan_json = Vec::new();
     // Points per L1 class id (a flat table: a map look-up per point shows in profiles).
     let mut class_table = vec![0u64; 1 << 16];
@@ -879,8 +902,12 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
         if let Some(e) = merr.or(split_err.take()) {
             return Err(e.into());
         }
-        let sum = sink.finish()?;
-        total += sum.points;
+        // The file is completed (the last LAZ chunks compressed, renamed into place) on its
+        // own thread while the next scan runs; every point sent was written to it.
+        let points = stats.points;
+        finishing.wait()?;
+        finishing.0 = Some(std::thread::spawn(move || sink.finish()));
+        total += points;
         time_offset += grid.duration_s();
         scan_json.push(json!({
             "index": s.index,
@@ -889,17 +916,12 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
             "position": [s.position.x, s.position.y, s.position.z],
             "heading_deg": s.heading_deg,
             "pulses": stats.pulses,
-            "points": sum.points,
+            "points": points,
             "rays": stats.rays,
         }));
-        scans.push((
-            s.name.clone(),
-            file,
-            sum.points,
-            stats.pulses,
-            stats.seconds,
-        ));
+        scans.push((s.name.clone(), file, points, stats.pulses, stats.seconds));
     }
+    finishing.wait()?;
     let class_counts: BTreeMap<u16, u64> = (0..=u16::MAX)
         .zip(class_table)
         .filter(|&(_, n)| n > 0)

@@ -48,8 +48,38 @@ pub fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
     )
 }
 
+/// arccos of `x` in [0, 1] (clamped) to within 2·10⁻⁸ rad, without the libm call: the
+/// polynomial of Abramowitz & Stegun 4.4.46, `√(1−x)·Σ aᵢxⁱ`. For incidence angles, which are
+/// stored to 0.01° at best.
+#[inline]
+pub fn acos_unit(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    let p = -0.001_262_491_1;
+    let p = p * x + 0.006_670_090_1;
+    let p = p * x - 0.017_088_125_6;
+    let p = p * x + 0.030_891_881_0;
+    let p = p * x - 0.050_174_304_6;
+    let p = p * x + 0.088_978_987_4;
+    let p = p * x - 0.214_598_801_6;
+    let p = p * x + 1.570_796_305_0;
+    (1.0 - x).sqrt() * p
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn acos_unit_is_within_its_bound() {
+        let mut worst = 0.0f64;
+        for i in 0..=1_000_000 {
+            let x = i as f64 / 1e6;
+            worst = worst.max((super::acos_unit(x) - x.acos()).abs());
+        }
+        assert!(worst < 2.5e-8, "{worst}");
+        assert_eq!(super::acos_unit(1.0), 0.0);
+        assert_eq!(super::acos_unit(2.0), 0.0);
+        assert!((super::acos_unit(-1.0) - std::f64::consts::FRAC_PI_2).abs() < 2.5e-8);
+    }
+
     use super::*;
     #[test]
     fn basis_is_orthonormal() {

@@ -668,7 +668,7 @@ impl Pulser<'_> {
             return;
         }
         for e in echoes.iter_mut() {
-            e.incidence_deg = e.cos_inc.clamp(0.0, 1.0).acos().to_degrees();
+            e.incidence_deg = geom::acos_unit(e.cos_inc).to_degrees();
         }
         let mut rng = Rng::for_pulse(cfg.seed, self.station.index, pulse_id);
         if !cfg.ideal {
