@@ -53,23 +53,45 @@ pub struct BenchArgs {
 /// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
 fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
     let dir = tempfile_dir()?;
+    // Scan-like points (neighbours are neighbours, as in a real scan, which is what the
+    // LAZ predictors expect): a station in a 30 × 20 × 8 m hall, one panorama line after the
+    // other, ranges to the walls with 1 mm noise; classes and instances per wall.
     let mut rng = Rng::new(7);
-    let chunk: Vec<io::ScanPoint> = (0..65_536u32)
+    let (lines, samples) = (1024u32, 4096u32);
+    let half = DVec3::new(15.0, 10.0, 4.0);
+    let chunk: Vec<io::ScanPoint> = (0..lines * samples)
         .map(|i| {
-            let p = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 0.2) * 50.0;
+            let (line, sample) = (i / samples, i % samples);
+            let head = line as f64 / lines as f64 * std::f64::consts::PI;
+            let mirror = (sample as f64 / samples as f64 - 0.5) * std::f64::consts::TAU;
+            let d = geom::direction_from_angles(head, mirror);
+            // Nearest wall of the box around the station (at its centre, 1.5 m above the floor).
+            let o = DVec3::new(0.0, 0.0, 1.5 - half.z);
+            let (mut t, mut wall) = (f64::INFINITY, 0usize);
+            for k in 0..3 {
+                if d[k] != 0.0 {
+                    let tk = ((half[k] * d[k].signum()) - o[k]) / d[k];
+                    if tk < t {
+                        (t, wall) = (tk, 2 * k + (d[k] > 0.0) as usize);
+                    }
+                }
+            }
+            let r = t + rng.normal() * 1e-3;
+            let cos_inc = d[wall / 2].abs();
             io::ScanPoint {
-                position: p,
-                intensity: (rng.uniform() * 65535.0) as u16,
-                gps_time: i as f64 * 1e-6,
-                label: (i % 40) as u16,
-                classes: [(i % 6) as u16 + 1, (i % 36) as u16 + 1, (i % 84) as u16 + 1],
-                instance: i / 100,
-                range: p.length() as f32,
-                incidence_deg: (rng.uniform() * 90.0) as f32,
-                elevation_deg: 0.0,
+                position: o + d * r,
+                intensity: (cos_inc * 40_000.0 / (1.0 + 0.01 * r * r)) as u16
+                    + (rng.uniform() * 500.0) as u16,
+                gps_time: i as f64 / 122_000.0,
+                label: wall as u16 + 1,
+                classes: [1, wall as u16 + 1, 100 + wall as u16],
+                instance: wall as u32 + 1,
+                range: r as f32,
+                incidence_deg: cos_inc.acos().to_degrees() as f32,
+                elevation_deg: (mirror.sin().asin().to_degrees()) as f32,
                 scan: 0,
-                line: i / 1000,
-                sample: i % 1000,
+                line,
+                sample,
                 return_number: 1,
                 returns: 1,
             }
@@ -100,15 +122,17 @@ fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
                 scale: 1e-5,
                 source_id: 0,
                 pose: Some((DVec3::ZERO, 0.0)),
-                index_limit: 65_536,
-                class_limit: 256,
+                index_limit: samples,
+                class_limit: [256, 256, 1 << 16], // as the default taxonomy
             },
         )?;
-        let mut left = n;
+        // Batches of 64 Ki points, as the simulator hands them over, cycling through the scan.
+        let (mut left, mut at) = (n, 0usize);
         while left > 0 {
-            let k = left.min(chunk.len() as u64) as usize;
-            sink.write(&chunk[..k])?;
+            let k = (left.min(65_536) as usize).min(chunk.len() - at);
+            sink.write(&chunk[at..at + k])?;
             left -= k as u64;
+            at = (at + k) % chunk.len();
         }
         sink.finish()?;
         let w = n as f64 / t.elapsed().as_secs_f64() / 1e6;

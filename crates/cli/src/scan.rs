@@ -709,13 +709,14 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     let mut voxels: std::collections::HashSet<(i64, i64, i64)> = Default::default();
     let mut min_dist = p.subsample_min_distance.map(MinDistance::new);
     // Bound of the class ids points carry (LAS stores them as u8 when it allows).
-    let class_limit = labels
-        .classes
-        .iter()
-        .flatten()
-        .map(|&c| c as u32 + 1)
-        .max()
-        .unwrap_or(1);
+    let class_limit = [0, 1, 2].map(|k| {
+        labels
+            .classes
+            .iter()
+            .map(|c| c[k] as u32 + 1)
+            .max()
+            .unwrap_or(1)
+    });
     // Bound of the line/sample indices of every scan (LAS stores them as u16 when it allows).
     let index_limit = leg_grids
         .iter()

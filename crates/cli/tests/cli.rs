@@ -114,19 +114,47 @@ fn ideal_box_room_scan_via_cli() {
             "LAS classification holds level 2 by default"
         );
     }
-    // Every point's instance exists and its classes match its element's.
+    // Every point's instance exists and its classes match its element's. The fields are
+    // found through the Extra Bytes VLR (types: 1 u8, 3 u16, 5 u32).
+    let vlr = h
+        .vlrs()
+        .iter()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+        .expect("extra bytes VLR");
+    let mut fields = std::collections::HashMap::new();
+    let mut off = 0usize;
+    for rec in vlr.data.chunks(192) {
+        let name = String::from_utf8_lossy(&rec[4..36])
+            .trim_end_matches('\0')
+            .to_string();
+        let size = match rec[2] {
+            1 => 1,
+            3 => 2,
+            5 => 4,
+            t => panic!("unexpected type {t}"),
+        };
+        fields.insert(name, (off, size));
+        off += size;
+    }
+    let field = |p: &las::Point, name: &str| -> u64 {
+        let (o, n) = fields[name];
+        p.extra_bytes[o..o + n]
+            .iter()
+            .rev()
+            .fold(0u64, |v, &b| v << 8 | b as u64)
+    };
+    assert_eq!(fields["class_l1"].1, 1, "L1 ids below 256: u8");
     let classes: Vec<u8> = pd.classification().collect();
     let pts: Vec<las::Point> = pd.points().map(|p| p.unwrap()).collect();
     for (p, c) in pts.iter().zip(classes) {
-        let id = u32::from_le_bytes(p.extra_bytes[0..4].try_into().unwrap());
+        let id = field(p, "instance") as u32;
         let e = inst
             .iter()
             .find(|i| i["id"].as_u64() == Some(id as u64))
             .expect("instance in labels.json");
         assert_eq!(e["label"].as_u64().unwrap(), c as u64);
-        for (k, key) in ["class_l1", "class_l2", "class_l3"].iter().enumerate() {
-            let v = u16::from_le_bytes(p.extra_bytes[4 + 2 * k..6 + 2 * k].try_into().unwrap());
-            assert_eq!(e[*key].as_u64().unwrap(), v as u64);
+        for key in ["class_l1", "class_l2", "class_l3"] {
+            assert_eq!(e[key].as_u64().unwrap(), field(p, key));
         }
     }
     let man: serde_json::Value =

@@ -200,10 +200,10 @@ fn laz_parallel_read_equals_las_read() {
         })
         .collect();
     // u16 and u8 class fields (the writer picks u8 when the class limit allows).
-    for class_limit in [u32::MAX, 85] {
+    for class_limit in [[u32::MAX; 3], [7, 37, 85]] {
         let mut clouds = vec![];
         for f in [io::Format::Las, io::Format::Laz] {
-            let p = dir.join(format!("t{class_limit}.{}", f.extension()));
+            let p = dir.join(format!("t{}.{}", class_limit[0], f.extension()));
             let mut s = io::create_sink(
                 f,
                 &p,

@@ -95,8 +95,9 @@ pub struct SinkHeader {
     /// Upper bound (exclusive) of every line and sample index the sink will receive, e.g.
     /// the larger grid dimension: up to 65536 LAS stores them as u16.
     pub index_limit: u32,
-    /// Upper bound (exclusive) of every class id (all levels): up to 256 LAS stores them as u8.
-    pub class_limit: u32,
+    /// Upper bound (exclusive) of the class ids of each taxonomy level: up to 256 LAS stores
+    /// that level as u8.
+    pub class_limit: [u32; 3],
 }
 
 impl Default for SinkHeader {
@@ -107,7 +108,7 @@ impl Default for SinkHeader {
             source_id: 0,
             pose: None,
             index_limit: u32::MAX,
-            class_limit: u32::MAX,
+            class_limit: [u32::MAX; 3],
         }
     }
 }

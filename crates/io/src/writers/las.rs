@@ -77,8 +77,8 @@ pub const INCIDENCE_STEP: f64 = 0.01;
 pub struct Layout {
     /// `line` and `sample` as u32 (else u16: `index_limit` ≤ 65536).
     pub wide_indices: bool,
-    /// `class_l1..3` as u8 (`class_limit` ≤ 256; else u16).
-    pub small_classes: bool,
+    /// `class_l1..3`, each as u8 (that level's `class_limit` ≤ 256) or u16.
+    pub small_classes: [bool; 3],
 }
 
 impl Layout {
@@ -86,7 +86,7 @@ impl Layout {
     pub fn for_header(h: &SinkHeader) -> Self {
         Layout {
             wide_indices: h.index_limit > 1 << 16,
-            small_classes: h.class_limit <= 1 << 8,
+            small_classes: h.class_limit.map(|c| c <= 1 << 8),
         }
     }
 }
@@ -99,11 +99,9 @@ pub fn extra_fields(l: Layout) -> [ExtraField; 8] {
     } else {
         ExtraType::U16
     };
-    let cls = if l.small_classes {
-        ExtraType::U8
-    } else {
-        ExtraType::U16
-    };
+    let cls = l
+        .small_classes
+        .map(|s| if s { ExtraType::U8 } else { ExtraType::U16 });
     [
         field(
             "instance",
@@ -111,9 +109,9 @@ pub fn extra_fields(l: Layout) -> [ExtraField; 8] {
             None,
             "instance id, see labels.json",
         ),
-        field("class_l1", cls, None, "class id, taxonomy level 1"),
-        field("class_l2", cls, None, "class id, taxonomy level 2"),
-        field("class_l3", cls, None, "class id, taxonomy level 3"),
+        field("class_l1", cls[0], None, "class id, taxonomy level 1"),
+        field("class_l2", cls[1], None, "class id, taxonomy level 2"),
+        field("class_l3", cls[2], None, "class id, taxonomy level 3"),
         field(
             "range",
             ExtraType::U32,
@@ -186,7 +184,78 @@ fn round_i64(x: f64) -> i64 {
 
 enum Out {
     Plain(AtomicFile),
-    Laz(Box<laz::ParLasZipCompressor<AtomicFile>>, Vec<u8>),
+    Laz(LazPipe, Vec<u8>),
+}
+
+/// LAZ compression on its own thread: record batches (whole chunks) go to it while the next
+/// ones are encoded; it compresses each batch's chunks in parallel (rayon) and hands the
+/// buffer back for reuse.
+struct LazPipe {
+    tx: Option<std::sync::mpsc::SyncSender<Vec<u8>>>,
+    back: std::sync::mpsc::Receiver<Vec<u8>>,
+    thread: Option<std::thread::JoinHandle<Result<AtomicFile, IoError>>>,
+    path: std::path::PathBuf,
+}
+
+impl LazPipe {
+    fn new(c: laz::ParLasZipCompressor<AtomicFile>, path: &Path) -> Self {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(1);
+        let (back_tx, back) = std::sync::mpsc::channel::<Vec<u8>>();
+        let dest = path.to_owned();
+        let path = path.to_owned();
+        let thread = std::thread::spawn(move || -> Result<AtomicFile, IoError> {
+            let mut c = c;
+            for mut buf in rx {
+                c.compress_many(&buf).map_err(|e| IoError::Write {
+                    path: path.clone(),
+                    source: e,
+                })?;
+                buf.clear();
+                let _ = back_tx.send(buf);
+            }
+            c.done().map_err(|e| other(&path, e))?;
+            Ok(c.into_inner())
+        });
+        LazPipe {
+            tx: Some(tx),
+            back,
+            thread: Some(thread),
+            path: dest,
+        }
+    }
+
+    /// An empty buffer: one the thread has finished with, or a new one.
+    fn spare(&self) -> Vec<u8> {
+        self.back.try_recv().unwrap_or_default()
+    }
+
+    /// Queues a batch of whole chunks (waits while the previous one is being compressed).
+    fn send(&mut self, buf: Vec<u8>) -> Result<(), IoError> {
+        if self.tx.as_ref().is_some_and(|tx| tx.send(buf).is_ok()) {
+            return Ok(());
+        }
+        // The thread stopped on an error: report it.
+        Err(self
+            .join()
+            .err()
+            .unwrap_or_else(|| other(&self.path, "the LAZ compressor stopped")))
+    }
+
+    /// Waits for the last batch and the chunk table; returns the file.
+    fn join(&mut self) -> Result<AtomicFile, IoError> {
+        self.tx = None;
+        match self.thread.take() {
+            Some(t) => t.join().expect("the LAZ compressor does not panic"),
+            None => Err(other(&self.path, "the LAZ compressor was already finished")),
+        }
+    }
+}
+
+impl Drop for LazPipe {
+    fn drop(&mut self) {
+        // An unfinished file: let the thread end (its temporary file is then removed).
+        let _ = self.join();
+    }
 }
 
 /// Streaming LAS 1.4 / LAZ writer.
@@ -206,8 +275,11 @@ pub struct LasWriter {
     buf: Vec<u8>,
     data_offset: u32,
     layout: Layout,
+    /// LAZ chunk size (points) and chunks per batch handed to the compressor.
+    chunk: u32,
+    batch_chunks: usize,
     index_limit: u32,
-    class_limit: u32,
+    class_limit: [u32; 3],
 }
 
 fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
@@ -220,15 +292,22 @@ fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
 impl LasWriter {
     /// Creates a LAS file (a temporary until `finish`).
     pub fn create(path: &Path, h: &SinkHeader) -> Result<Self, IoError> {
-        Self::create_with(path, h, false)
+        Self::create_with(path, h, None)
     }
 
     /// Creates a LAZ file (LASzip, fixed chunks compressed in parallel).
     pub fn create_laz(path: &Path, h: &SinkHeader) -> Result<Self, IoError> {
-        Self::create_with(path, h, true)
+        Self::create_with(path, h, Some((CHUNK, CHUNKS_PER_BATCH)))
     }
 
-    fn create_with(path: &Path, h: &SinkHeader, compressed: bool) -> Result<Self, IoError> {
+    /// `laz`: chunk size (points) and chunks per compressed batch.
+    fn create_with(
+        path: &Path,
+        h: &SinkHeader,
+        laz: Option<(u32, usize)>,
+    ) -> Result<Self, IoError> {
+        let compressed = laz.is_some();
+        let (chunk, batch_chunks) = laz.unwrap_or((CHUNK, CHUNKS_PER_BATCH));
         let mut file = AtomicFile::create(path)?;
         let layout = Layout::for_header(h);
         let mut vlrs = extra_bytes_vlr(layout);
@@ -236,7 +315,7 @@ impl LasWriter {
             let v = laz::LazVlrBuilder::default()
                 .with_point_format(6, (record_length(layout) - BASE_RECORD) as u16)
                 .map_err(|e| other(path, e))?
-                .with_fixed_chunk_size(CHUNK)
+                .with_fixed_chunk_size(chunk)
                 .build();
             let mut payload = Vec::new();
             v.write_to(&mut payload).map_err(|e| IoError::Write {
@@ -273,6 +352,8 @@ impl LasWriter {
             buf: Vec::with_capacity(1 << 20),
             data_offset,
             layout,
+            chunk,
+            batch_chunks,
             index_limit: h.index_limit,
             class_limit: h.class_limit,
         };
@@ -282,7 +363,10 @@ impl LasWriter {
         w.out = Some(match lazvlr {
             None => Out::Plain(file),
             Some(v) => Out::Laz(
-                Box::new(laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?),
+                LazPipe::new(
+                    laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?,
+                    path,
+                ),
                 Vec::new(),
             ),
         });
@@ -363,7 +447,6 @@ impl PointSink for LasWriter {
             }
         };
         let res = self.encode(points, &mut buf);
-        let dest = &self.dest;
         match self.out.as_mut().expect("open until finish") {
             Out::Plain(f) => {
                 let w = res.and_then(|()| f.write_all(&buf));
@@ -373,13 +456,16 @@ impl PointSink for LasWriter {
             Out::Laz(c, pending) => {
                 *pending = buf;
                 res?;
-                // Enough for several chunks: compress them in parallel.
-                if pending.len() >= CHUNKS_PER_BATCH * CHUNK as usize * record_length(self.layout) {
-                    c.compress_many(pending).map_err(|e| IoError::Write {
-                        path: dest.clone(),
-                        source: e,
-                    })?;
-                    pending.clear();
+                // Whole chunks, enough for several: off to the compressor thread (the rest
+                // of the last chunk stays for the next batch).
+                let rl = record_length(self.layout);
+                let chunk = self.chunk as usize * rl;
+                if pending.len() >= self.batch_chunks * chunk {
+                    let whole = pending.len() / chunk * chunk;
+                    let mut next = c.spare();
+                    next.extend_from_slice(&pending[whole..]);
+                    pending.truncate(whole);
+                    c.send(std::mem::replace(pending, next))?;
                 }
                 Ok(())
             }
@@ -393,13 +479,9 @@ impl PointSink for LasWriter {
             Out::Plain(f) => f,
             Out::Laz(mut c, pending) => {
                 if !pending.is_empty() {
-                    c.compress_many(&pending).map_err(|e| IoError::Write {
-                        path: path.clone(),
-                        source: e,
-                    })?;
+                    c.send(pending)?;
                 }
-                c.done().map_err(|e| other(&path, e))?;
-                c.into_inner()
+                c.join()?
             }
         };
         file.write_at(0, &header)?;
@@ -429,37 +511,30 @@ impl LasWriter {
                 ));
             }
         }
-        if l.small_classes {
+        if l.small_classes.iter().any(|&s| s) {
             if let Some(p) = points
                 .iter()
-                .find(|p| p.classes.iter().any(|&c| c > u8::MAX as u16))
+                .find(|p| (0..3).any(|k| l.small_classes[k] && p.classes[k] > u8::MAX as u16))
             {
                 return Err(other(
                     &self.dest,
                     format!(
-                        "classes {:?} beyond the header's class limit {} (u8 fields)",
+                        "classes {:?} beyond the header's class limits {:?} (u8 fields)",
                         p.classes, self.class_limit
                     ),
                 ));
             }
         }
-        match (l.wide_indices, l.small_classes) {
-            (true, false) => self.encode_records::<MAX_REC, true, false>(points, buf),
-            (false, false) => self.encode_records::<{ MAX_REC - 4 }, false, false>(points, buf),
-            (true, true) => self.encode_records::<{ MAX_REC - 3 }, true, true>(points, buf),
-            (false, true) => self.encode_records::<{ MAX_REC - 7 }, false, true>(points, buf),
-        }
+        self.encode_records(points, buf);
         Ok(())
     }
 
-    /// The records proper, `RL` bytes each (constants, so the copies stay inline).
-    fn encode_records<const RL: usize, const WIDE: bool, const SMALL: bool>(
-        &mut self,
-        points: &[ScanPoint],
-        buf: &mut Vec<u8>,
-    ) {
-        debug_assert_eq!(RL, record_length(self.layout));
-        buf.reserve(points.len() * RL);
+    /// The records proper. Each is assembled in a fixed-size array and copied whole (a
+    /// constant-size copy stays inline), then the buffer is cut back to the record length.
+    fn encode_records(&mut self, points: &[ScanPoint], buf: &mut Vec<u8>) {
+        let l = self.layout;
+        let rl = record_length(l);
+        buf.reserve(points.len() * rl + MAX_REC);
         let (mut mn, mut mx) = (self.qmin, self.qmax);
         for p in points {
             let q = [
@@ -489,8 +564,8 @@ impl LasWriter {
             r[22..30].copy_from_slice(&p.gps_time.to_le_bytes());
             r[30..34].copy_from_slice(&p.instance.to_le_bytes());
             let mut o = 34;
-            for c in p.classes {
-                if SMALL {
+            for (c, small) in p.classes.into_iter().zip(l.small_classes) {
+                if small {
                     r[o] = c as u8;
                     o += 1;
                 } else {
@@ -505,14 +580,15 @@ impl LasWriter {
             r[o..o + 4].copy_from_slice(&range.to_le_bytes());
             r[o + 4..o + 6].copy_from_slice(&inc.to_le_bytes());
             o += 6;
-            if WIDE {
+            if l.wide_indices {
                 r[o..o + 4].copy_from_slice(&p.line.to_le_bytes());
                 r[o + 4..o + 8].copy_from_slice(&p.sample.to_le_bytes());
             } else {
                 r[o..o + 2].copy_from_slice(&(p.line as u16).to_le_bytes());
                 r[o + 2..o + 4].copy_from_slice(&(p.sample as u16).to_le_bytes());
             }
-            buf.extend_from_slice(&r[..RL]);
+            buf.extend_from_slice(&r);
+            buf.truncate(buf.len() - (MAX_REC - rl));
             self.by_return[(rn - 1) as usize] += 1;
         }
         self.qmin = mn;
@@ -531,10 +607,10 @@ mod tests {
             wide_indices,
             small_classes,
         };
-        assert_eq!(record_length(l(true, false)), MAX_REC);
-        assert_eq!(record_length(l(false, false)), MAX_REC - 4);
-        assert_eq!(record_length(l(true, true)), MAX_REC - 3);
-        assert_eq!(record_length(l(false, true)), MAX_REC - 7);
+        assert_eq!(record_length(l(true, [false; 3])), MAX_REC);
+        assert_eq!(record_length(l(false, [false; 3])), MAX_REC - 4);
+        assert_eq!(record_length(l(true, [true; 3])), MAX_REC - 3);
+        assert_eq!(record_length(l(false, [true, true, false])), MAX_REC - 6);
     }
 
     #[test]
@@ -552,7 +628,7 @@ mod tests {
                     source_id: 3,
                     pose: None,
                     index_limit: 100,
-                    class_limit: u32::MAX,
+                    class_limit: [u32::MAX; 3],
                 },
             )
             .unwrap(),
@@ -674,10 +750,11 @@ mod tests {
             .collect();
         // Every layout: u16/u32 indices × u8/u16 classes.
         for (index_limit, class_limit) in [
-            (u32::MAX, u32::MAX),
-            (1000, 256),
-            (1 << 16, 1 << 16),
-            (u32::MAX, 109),
+            (u32::MAX, [u32::MAX; 3]),
+            (1000, [256; 3]),
+            (1 << 16, [1 << 16; 3]),
+            (u32::MAX, [7, 40, 109]),
+            (1000, [7, 1000, 109]),
         ] {
             let h = SinkHeader {
                 offset: DVec3::new(10.0, 20.0, 0.0),
@@ -688,15 +765,15 @@ mod tests {
                 class_limit,
             };
             let layout = Layout::for_header(&h);
-            for (name, laz) in [("a.las", false), ("a.laz", true)] {
-                let mut w: Box<dyn PointSink> = Box::new(
-                    if laz {
-                        LasWriter::create_laz(&dir.join(name), &h)
-                    } else {
-                        LasWriter::create(&dir.join(name), &h)
-                    }
-                    .unwrap(),
-                );
+            // LAZ with the production chunks, and with small ones so that batches of whole
+            // chunks (and the carried-over partial chunk) pass through the compressor thread.
+            for (name, laz) in [
+                ("a.las", None),
+                ("a.laz", Some((CHUNK, CHUNKS_PER_BATCH))),
+                ("b.laz", Some((9_999, 3))),
+            ] {
+                let mut w: Box<dyn PointSink> =
+                    Box::new(LasWriter::create_with(&dir.join(name), &h, laz).unwrap());
                 for c in pts.chunks(70_000) {
                     w.write(c).unwrap();
                 }
@@ -712,6 +789,7 @@ mod tests {
             let b = read("a.laz");
             assert_eq!(a.len(), pts.len());
             assert_eq!(a, b);
+            assert_eq!(a, read("b.laz"));
             assert_eq!(a[0].extra_bytes.len(), record_length(layout) - BASE_RECORD);
             // The fields decode from the offsets and types the VLR declares.
             let fields = extra_fields(layout);
@@ -779,7 +857,7 @@ mod tests {
         let path = dir.join("t.las");
         let h = SinkHeader {
             index_limit: 1000,
-            class_limit: u32::MAX,
+            class_limit: [u32::MAX; 3],
             ..SinkHeader::default()
         };
         let mut w = LasWriter::create(&path, &h).unwrap();
@@ -800,6 +878,15 @@ mod tests {
         {
             let mut w = LasWriter::create(&path, &SinkHeader::default()).unwrap();
             w.write(&[ScanPoint::default()]).unwrap();
+        }
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        // LAZ, with whole chunks already handed to the compressor thread.
+        {
+            let mut w = LasWriter::create_laz(&dir.join("t.laz"), &SinkHeader::default()).unwrap();
+            let pts = vec![ScanPoint::default(); CHUNK as usize];
+            for _ in 0..CHUNKS_PER_BATCH + 1 {
+                w.write(&pts).unwrap();
+            }
         }
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
         std::fs::remove_dir_all(&dir).ok();
