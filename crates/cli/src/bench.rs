@@ -465,18 +465,38 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
         let t = Instant::now();
         let scene = scene::Scene::build(&model);
         let bs = t.elapsed().as_secs_f64();
-        let mut cfg = sim::ScanConfig::new(spec.clone(), grid.clone(), 1);
-        cfg.subrays = 1;
-        let (st, _) = scan_once(&scene, model.elements.len(), &cfg, pos)?;
         let tri = scene.triangle_count();
+        // Both engines (identical points); the default (`RasterUse::Auto`) picks one by the
+        // pulses per triangle, and its curve is the one plotted.
+        let mut runs = vec![];
+        for mode in [sim::RasterUse::Always, sim::RasterUse::Never] {
+            let mut cfg = sim::ScanConfig::new(spec.clone(), grid.clone(), 1);
+            cfg.subrays = 1;
+            cfg.raster = mode;
+            runs.push(scan_once(&scene, model.elements.len(), &cfg, pos)?.0);
+        }
+        let auto = sim::RasterUse::Auto.rasterise(grid.pulses(), tri);
+        let st = &runs[if auto { 0 } else { 1 }];
         println!(
-            "triangles {:>9}: build {:.2} s, {:.1} bytes/triangle, scan {:.2} s ({:.2} M pulses/s)",
+            "triangles {:>9}: build {:.2} s, {:.1} bytes/triangle, scan raster {:.2} s, BVH {:.2} s -> default ({}) {:.2} M pulses/s",
             tri,
             bs,
             scene.memory_bytes() as f64 / tri as f64,
-            st.seconds,
+            runs[0].seconds,
+            runs[1].seconds,
+            if auto { "raster" } else { "BVH" },
             st.pulses as f64 / st.seconds / 1e6
         );
+        for (name, r) in [("triangles_raster", &runs[0]), ("triangles_bvh", &runs[1])] {
+            csv += &format!(
+                "{name},{},{},{:.4},{:.0},{:.4}\n",
+                tri,
+                r.pulses,
+                r.seconds,
+                r.pulses as f64 / r.seconds,
+                bs
+            );
+        }
         csv += &format!(
             "triangles,{},{},{:.4},{:.0},{:.4}\n",
             tri,

@@ -656,7 +656,11 @@ pub fn execute(p: &Plan, model: &import::Model) -> Result<Summary> {
     cfg.max_returns = p.max_returns;
     cfg.round_surfaces = p.round_surfaces;
     cfg.adaptive_footprint = !p.trace_all_subrays;
-    cfg.raster = !p.trace_rays;
+    cfg.raster = if p.trace_rays {
+        sim::RasterUse::Never
+    } else {
+        sim::RasterUse::Auto
+    };
     cfg.materials = p.materials.materials.clone();
     cfg.element_material = crate::materials::assign(model, &labelling, &p.taxonomy, &p.materials);
     let mut material_use: BTreeMap<&str, usize> = BTreeMap::new();

@@ -93,10 +93,38 @@ pub struct ScanConfig {
     /// directly instead of traced (identical unless something thinner than the footprint sits
     /// inside it untouched by the hull rays).
     pub adaptive_footprint: bool,
-    /// Central-ray scans (`ideal` or one sub-ray) find their hits by angular rasterisation
-    /// of the scan grid ([`scene::ScanRaster`]) instead of tracing every ray through the
-    /// BVH: identical hits, several times faster.
-    pub raster: bool,
+    /// Whether the grid is rasterised ([`scene::ScanRaster`]: central rays' hits, footprints'
+    /// candidate triangles) instead of tracing every ray through the BVH. Identical hits
+    /// either way; only the speed differs.
+    pub raster: RasterUse,
+}
+
+/// When a scan rasterises its grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RasterUse {
+    /// When it is expected to be faster: the raster visits every triangle once per station,
+    /// the BVH costs per ray, so grids with fewer than [`AUTO_RASTER_PULSES_PER_TRIANGLE`]
+    /// pulses per scene triangle are traced.
+    Auto,
+    /// Always rasterise.
+    Always,
+    /// Always trace (`scan --trace-rays`).
+    Never,
+}
+
+/// Pulses per scene triangle from which [`RasterUse::Auto`] rasterises (measured crossover,
+/// see BENCHMARKS.md).
+pub const AUTO_RASTER_PULSES_PER_TRIANGLE: f64 = 2.0;
+
+impl RasterUse {
+    /// The decision for a grid of `pulses` over a scene of `triangles`.
+    pub fn rasterise(self, pulses: u64, triangles: usize) -> bool {
+        match self {
+            RasterUse::Always => true,
+            RasterUse::Never => false,
+            RasterUse::Auto => pulses as f64 >= AUTO_RASTER_PULSES_PER_TRIANGLE * triangles as f64,
+        }
+    }
 }
 
 impl ScanConfig {
@@ -116,7 +144,7 @@ impl ScanConfig {
             round_surfaces: true,
             max_returns,
             adaptive_footprint: true,
-            raster: true,
+            raster: RasterUse::Auto,
         }
     }
 
@@ -801,7 +829,8 @@ pub fn scan_station(
     // shared by the lines of a sector). Central rays: the hits themselves; footprints: also
     // the triangles each footprint can reach.
     let central = cfg.ideal || cfg.subrays <= 1;
-    let use_raster = cfg.raster && g.lines > 0 && g.samples > 0;
+    let use_raster =
+        cfg.raster.rasterise(g.pulses(), scene.triangle_count()) && g.lines > 0 && g.samples > 0;
     let lines_per_job = (if use_raster { 262_144 } else { 32_768 } / g.samples.max(1)).max(1);
     let jobs = g.lines.div_ceil(lines_per_job);
     let raster = use_raster.then(|| {

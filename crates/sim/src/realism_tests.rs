@@ -359,7 +359,11 @@ fn adaptive_footprint_matches_full_sub_ray_sampling() {
         let mut stats = vec![];
         let mut clouds = vec![];
         // Hull shortcut (traced), full trace, and the default (rasterised footprints).
-        for (raster, adaptive) in [(false, true), (false, false), (true, true)] {
+        for (raster, adaptive) in [
+            (RasterUse::Never, true),
+            (RasterUse::Never, false),
+            (RasterUse::Always, true),
+        ] {
             c.raster = raster;
             c.adaptive_footprint = adaptive;
             let (out, s) = run_with_stats(scene, &c);

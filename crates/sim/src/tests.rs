@@ -304,8 +304,9 @@ fn rasterised_scans_equal_traced_scans() {
         cfg.adaptive_footprint = false;
         cfg.spec.beam_divergence_rad *= widen;
         cfg.spec.beam_exit_diameter_m *= widen;
+        cfg.raster = RasterUse::Always;
         let a = run(&scene, &cfg, &st, n);
-        cfg.raster = false;
+        cfg.raster = RasterUse::Never;
         let b = run(&scene, &cfg, &st, n);
         assert!(a.len() > 40_000, "{} points", a.len());
         assert_eq!(a.len(), b.len());
@@ -326,8 +327,9 @@ fn fast_footprints_have_the_distribution_of_full_sampling() {
         cfg.subrays = 19;
         cfg.spec.beam_divergence_rad *= widen;
         cfg.spec.beam_exit_diameter_m *= widen;
+        cfg.raster = RasterUse::Always;
         let fast = run(&scene, &cfg, &st, n);
-        cfg.raster = false;
+        cfg.raster = RasterUse::Never;
         cfg.adaptive_footprint = false;
         let full = run(&scene, &cfg, &st, n);
         let key = |p: &ScanPoint| (p.line, p.sample, p.return_number);
