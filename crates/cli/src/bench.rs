@@ -487,7 +487,11 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
             if auto { "raster" } else { "BVH" },
             st.pulses as f64 / st.seconds / 1e6
         );
-        for (name, r) in [("triangles_raster", &runs[0]), ("triangles_bvh", &runs[1])] {
+        for (name, r) in [
+            ("triangles_raster", &runs[0]),
+            ("triangles_bvh", &runs[1]),
+            ("triangles", st),
+        ] {
             csv += &format!(
                 "{name},{},{},{:.4},{:.0},{:.4}\n",
                 tri,
@@ -497,14 +501,6 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
                 bs
             );
         }
-        csv += &format!(
-            "triangles,{},{},{:.4},{:.0},{:.4}\n",
-            tri,
-            st.pulses,
-            st.seconds,
-            st.pulses as f64 / st.seconds,
-            bs
-        );
         by_tris.push((tri as f64 / 1e6, st.seconds * 1e9 / st.pulses as f64));
         build.push((tri as f64 / 1e6, bs));
     }
