@@ -39,7 +39,7 @@ use std::f64::consts::{PI, TAU};
 const EPS: f64 = 1e-6;
 
 /// Triangles recorded per cell by [`ScanRaster::cast_lines_footprint`].
-pub const COVER: usize = 3;
+pub const COVER: usize = 4;
 
 /// Lines sharing one triangle setup (see [`ScanRaster::raster_group`]).
 const GROUP: u32 = 8;

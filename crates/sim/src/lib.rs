@@ -571,7 +571,11 @@ impl Pulser<'_> {
                         nc += 1;
                     }
                 }
-                let mut hit_of = [0usize; 64];
+                // Per sub-ray: the index of its candidate, or MISS. With fewer than COVER
+                // triangles named, they are every triangle the footprint can reach, so a
+                // sub-ray that hits none of them hits nothing.
+                const MISS: usize = usize::MAX;
+                let mut hit_of = [MISS; 64];
                 exact_done = nc > 0 && n <= 64;
                 for k in 0..n {
                     if !exact_done {
@@ -585,18 +589,22 @@ impl Pulser<'_> {
                         {
                             hit_of[k] = ci;
                         }
+                        None if !full => hit_of[k] = MISS,
                         _ => exact_done = false,
                     }
                 }
                 if exact_done {
-                    let first = cands[hit_of[0]];
-                    let one_surface = (0..n).all(|k| cands[hit_of[k]].2 == first.2)
-                        && self.flat_or_smooth(&cands[..nc], first, dir);
+                    let one_surface = hit_of[0] != MISS && {
+                        let first = cands[hit_of[0]];
+                        (0..n).all(|k| hit_of[k] != MISS && cands[hit_of[k]].2 == first.2)
+                            && self.flat_or_smooth(&cands[..nc], first, dir)
+                    };
                     if cfg.adaptive_footprint && one_surface {
                         // The whole footprint lies on one smooth surface (a plane or a gently
                         // curved element): its echo is the central sub-ray's (the pattern is
                         // symmetric, so the footprint's power-weighted mean range differs from
                         // it only to second order) carrying the whole beam energy.
+                        let first = cands[hit_of[0]];
                         let (o, d) = ray_of(0);
                         let mut h = self.on_triangle(o, d, first.0, first.1, first.2);
                         h.t *= d.dot(dir);
@@ -605,6 +613,9 @@ impl Pulser<'_> {
                         slots[0] = Some(h);
                     } else {
                         for k in 0..n {
+                            if hit_of[k] == MISS {
+                                continue; // slots[k] stays None
+                            }
                             let (o, d) = ray_of(k);
                             let c = cands[hit_of[k]];
                             slots[k] = weigh(k, d, Some(self.on_triangle(o, d, c.0, c.1, c.2)));

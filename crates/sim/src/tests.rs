@@ -244,10 +244,21 @@ fn footprint_straddling_an_edge_mixes() {
 /// A room with pipes and small boxes (some flagged curved) and an off-centre station with a
 /// heading.
 fn clutter_room() -> (Scene, usize, Station) {
+    clutter(true)
+}
+
+/// Boxes and pipes around the station, inside a closed room or in the open (`room` false:
+/// footprints straddle edges against the sky).
+fn clutter(room: bool) -> (Scene, usize, Station) {
     let mut meshes = Vec::new();
-    let mut room = Mesh::default();
-    room.push_box(DVec3::new(-9.0, -7.0, -1.6), DVec3::new(11.0, 8.0, 4.5));
-    meshes.push(room);
+    let mut walls = Mesh::default();
+    if room {
+        walls.push_box(DVec3::new(-9.0, -7.0, -1.6), DVec3::new(11.0, 8.0, 4.5));
+    } else {
+        // A floor only.
+        walls.push_box(DVec3::new(-9.0, -7.0, -1.7), DVec3::new(11.0, 8.0, -1.6));
+    }
+    meshes.push(walls);
     let mut rng = geom::Rng::new(77);
     for i in 0..40 {
         let mut m = Mesh::default();
@@ -288,7 +299,13 @@ fn clutter_room() -> (Scene, usize, Station) {
 
 #[test]
 fn rasterised_scans_equal_traced_scans() {
-    let (scene, n, st) = clutter_room();
+    for room in [true, false] {
+        rasterised_equals_traced(room);
+    }
+}
+
+fn rasterised_equals_traced(room: bool) {
+    let (scene, n, st) = clutter(room);
     // Ideal, one ray per pulse, and footprints of 19 sub-rays (the datasheet beam and one 20×
     // wider, so that many footprints straddle edges): the rasterised footprint shortcut must
     // give exactly what tracing every sub-ray gives.
