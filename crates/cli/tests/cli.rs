@@ -164,6 +164,28 @@ fn ideal_box_room_scan_via_cli() {
     assert_eq!(man["scanner"]["derived"]["columns"].as_u64().unwrap(), 1280);
 }
 
+/// `scan` of model `m` at 1/32 from two stations (the second turned by 30°) with `seed`
+/// into `out`, plus `flags`.
+fn two_station_scan(m: &Path, seed: &str, out: &Path, flags: &[&str]) -> Output {
+    let mut args = vec![
+        "scan",
+        "-m",
+        m.to_str().unwrap(),
+        "--resolution",
+        "1/32",
+        "-p",
+        "0,0,0",
+        "-p",
+        "1,1,0.5,30",
+        "--seed",
+        seed,
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(flags);
+    run(&args)
+}
+
 #[test]
 fn identical_bytes_across_threads_different_with_seed() {
     let t = tempfile::tempdir().unwrap();
@@ -171,24 +193,7 @@ fn identical_bytes_across_threads_different_with_seed() {
     let mut outs = vec![];
     for (threads, seed) in [("1", "7"), ("2", "7"), ("2", "8")] {
         let out = t.path().join(format!("o{threads}_{seed}"));
-        let o = run(&[
-            "--threads",
-            threads,
-            "scan",
-            "-m",
-            m.to_str().unwrap(),
-            "--resolution",
-            "1/32",
-            "-p",
-            "0,0,0",
-            "-p",
-            "1,1,0.5,30",
-            "--seed",
-            seed,
-            "--merged",
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        let o = two_station_scan(&m, seed, &out, &["--threads", threads, "--merged"]);
         assert!(o.status.success(), "{}", stderr(&o));
         outs.push(out);
     }
@@ -213,24 +218,9 @@ fn identical_bytes_across_threads_different_with_seed() {
     let mut exact = vec![];
     for extra in [&[][..], &["--trace-rays"][..]] {
         let out = t.path().join(format!("exact{}", extra.len()));
-        let mut args = vec![
-            "scan",
-            "-m",
-            m.to_str().unwrap(),
-            "--resolution",
-            "1/32",
-            "-p",
-            "0,0,0",
-            "-p",
-            "1,1,0.5,30",
-            "--seed",
-            "7",
-            "--trace-all-subrays",
-            "-o",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let o = run(&args);
+        let mut flags = vec!["--trace-all-subrays"];
+        flags.extend_from_slice(extra);
+        let o = two_station_scan(&m, "7", &out, &flags);
         assert!(o.status.success(), "{}", stderr(&o));
         exact.push(out);
     }
