@@ -80,8 +80,9 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
     let mut r = las::Reader::from_path(path).map_err(|e| bad(path, e))?;
     let h = r.header().clone();
     let n = h.number_of_points() as usize;
-    // Extra bytes layout from the VLR.
-    let mut offsets: std::collections::HashMap<String, (usize, u8)> = Default::default();
+    // Extra bytes layout from the VLR: per field, its offset and its width if it is an
+    // integer (LAS data types 1–8; 0 otherwise).
+    let mut offsets: std::collections::HashMap<String, (usize, usize)> = Default::default();
     if let Some(v) = h
         .vlrs()
         .iter()
@@ -101,7 +102,8 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
                 0 => rec[3] as usize,
                 _ => 0,
             };
-            offsets.insert(name, (off, ty));
+            let int_width = if (1..=8).contains(&ty) { size } else { 0 };
+            offsets.insert(name, (off, int_width));
             off += size;
         }
     }
@@ -203,8 +205,8 @@ fn push_point(
     origin: DVec3,
     p: [f64; 3],
     eb: &[u8],
-    cl: [Option<(usize, u8)>; 3],
-    inst: Option<(usize, u8)>,
+    cl: [Option<(usize, usize)>; 3],
+    inst: Option<(usize, usize)>,
     las_class: u8,
 ) {
     c.xyz.push([
@@ -212,15 +214,11 @@ fn push_point(
         (p[1] - origin.y) as f32,
         (p[2] - origin.z) as f32,
     ]);
-    // An integer extra-bytes field of any width (LAS data types 1–8), as its VLR declares.
-    let int_at = |o: Option<(usize, u8)>| -> u64 {
-        let Some((off, ty)) = o else { return 0 };
-        let n = match ty {
-            1 | 2 => 1,
-            3 | 4 => 2,
-            5 | 6 => 4,
-            7 | 8 => 8,
-            _ => return 0,
+    // An integer extra-bytes field (offset, width) as its VLR declares; 0 if absent or not
+    // an integer.
+    let int_at = |o: Option<(usize, usize)>| -> u64 {
+        let Some((off, n)) = o.filter(|&(_, n)| n > 0) else {
+            return 0;
         };
         eb.get(off..off + n)
             .map(|b| b.iter().rev().fold(0u64, |v, &x| v << 8 | x as u64))
