@@ -144,19 +144,23 @@ pub fn record_length(l: Layout) -> usize {
     BASE_RECORD + extra_fields(l).iter().map(|e| e.ty.size()).sum::<usize>()
 }
 
+/// The 54-byte header of a VLR whose payload has `len` bytes.
+fn vlr_header(v: &mut Vec<u8>, user_id: &[u8], record_id: u16, len: usize, description: &[u8]) {
+    v.extend_from_slice(&0u16.to_le_bytes()); // reserved
+    let mut uid = [0u8; 16];
+    uid[..user_id.len()].copy_from_slice(user_id);
+    v.extend_from_slice(&uid);
+    v.extend_from_slice(&record_id.to_le_bytes());
+    v.extend_from_slice(&(len as u16).to_le_bytes());
+    let mut desc = [0u8; 32];
+    desc[..description.len()].copy_from_slice(description);
+    v.extend_from_slice(&desc);
+}
+
 fn extra_bytes_vlr(l: Layout) -> Vec<u8> {
     let fields = extra_fields(l);
     let mut v = Vec::new();
-    let payload = fields.len() * 192;
-    v.extend_from_slice(&0u16.to_le_bytes()); // reserved
-    let mut uid = [0u8; 16];
-    uid[..9].copy_from_slice(b"LASF_Spec");
-    v.extend_from_slice(&uid);
-    v.extend_from_slice(&4u16.to_le_bytes()); // record id: extra bytes
-    v.extend_from_slice(&(payload as u16).to_le_bytes());
-    let mut desc = [0u8; 32];
-    desc[..11].copy_from_slice(b"Extra Bytes");
-    v.extend_from_slice(&desc);
+    vlr_header(&mut v, b"LASF_Spec", 4, fields.len() * 192, b"Extra Bytes");
     for f in fields {
         let mut rec = [0u8; 192];
         rec[2] = f.ty.code();
@@ -322,15 +326,13 @@ impl LasWriter {
                 path: path.into(),
                 source: e,
             })?;
-            vlrs.extend_from_slice(&0u16.to_le_bytes());
-            let mut uid = [0u8; 16];
-            uid[..14].copy_from_slice(b"laszip encoded");
-            vlrs.extend_from_slice(&uid);
-            vlrs.extend_from_slice(&22204u16.to_le_bytes());
-            vlrs.extend_from_slice(&(payload.len() as u16).to_le_bytes());
-            let mut desc = [0u8; 32];
-            desc[..18].copy_from_slice(b"https://laszip.org");
-            vlrs.extend_from_slice(&desc);
+            vlr_header(
+                &mut vlrs,
+                b"laszip encoded",
+                22204,
+                payload.len(),
+                b"https://laszip.org",
+            );
             vlrs.extend_from_slice(&payload);
             Some(v)
         } else {
