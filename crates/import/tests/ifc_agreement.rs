@@ -19,6 +19,8 @@ struct Row {
     seconds: f64,
     ref_seconds: f64,
     worst: Vec<String>,
+    /// Elements checked against an independent truth instead of a faulty reference.
+    artifacts: Vec<String>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -46,6 +48,7 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
                 seconds,
                 ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0),
                 worst: vec![format!("load failed: {e}")],
+                artifacts: vec![],
             }
         }
     };
@@ -84,6 +87,7 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
     ];
     let mut agree = 0;
     let mut worst: Vec<(f64, String)> = vec![];
+    let mut artifacts = vec![];
     for r in refs {
         let g = r["guid"].as_str().unwrap();
         let class = r["ifc_class"].as_str().unwrap_or("");
@@ -105,6 +109,16 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
         }
         let ra = r["area_m2"].as_f64().unwrap();
         let oa = e.mesh.area();
+        if let Some(check) = reference_artifact(g) {
+            match check(e) {
+                Ok(()) => {
+                    agree += 1;
+                    artifacts.push(format!("{class} {g}: {}", check_note(g)));
+                }
+                Err(why) => worst.push((f64::INFINITY, format!("{class} {g}: {why}"))),
+            }
+            continue;
+        }
         let rel = if ra > 0.0 { (oa - ra).abs() / ra } else { oa };
         if dev <= 0.01 && rel <= 0.05 {
             agree += 1;
@@ -135,6 +149,53 @@ fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
         seconds,
         ref_seconds: reference["seconds"].as_f64().unwrap_or(0.0),
         worst: worst.into_iter().take(5).map(|w| w.1).collect(),
+        artifacts,
+    }
+}
+
+/// Reference elements whose IfcOpenShell 0.9 tessellation is itself wrong, each with the
+/// independent truth (read from the IFC text by hand) our geometry is checked against instead.
+fn reference_artifact(guid: &str) -> Option<fn(&import::Element) -> Result<(), String>> {
+    match guid {
+        // 1001--reinforcingBar--segfault.ifc: an 8 mm bar (IfcSweptDiskSolid, radius 4 mm)
+        // along a 23-segment composite curve whose points all lie between z = 36679 and
+        // 39826 mm; BarLength = 14580.56 mm. The directrix has an 11.8 mm gap before its last
+        // arc, and IfcOpenShell's sweep there reaches down to z = 36.647 m, 28 mm below the
+        // lowest point of the directrix minus the radius (36.675 m). Checked instead: the z
+        // extent is the directrix's +- the radius (1 mm), the swept length (area / 2 pi r) is
+        // the authored bar length (1 %), and x/y agree with the reference (1 cm).
+        "1UcV7raTrDpPwBikH5OR6i" => Some(|e| {
+            let b = e.mesh.bounds();
+            let (zmin, zmax) = (36.679 - 0.004, 39.826 + 0.004);
+            if (b.min.z - zmin).abs() > 1e-3 || (b.max.z - zmax).abs() > 1e-3 {
+                return Err(format!(
+                    "z extent {:.4} .. {:.4} m, the directrix gives {zmin:.4} .. {zmax:.4}",
+                    b.min.z, b.max.z
+                ));
+            }
+            let length = e.mesh.area() / (2.0 * std::f64::consts::PI * 0.004);
+            if (length / 14.58056 - 1.0).abs() > 0.01 {
+                return Err(format!("swept length {length:.3} m, BarLength 14.581 m"));
+            }
+            let (rmin, rmax) = ([20.90912, 12.688103], [21.160774, 12.940784]);
+            for k in 0..2 {
+                if (b.min[k] - rmin[k]).abs() > 0.01 || (b.max[k] - rmax[k]).abs() > 0.01 {
+                    return Err(format!("x/y extent {:?} .. {:?}", b.min, b.max));
+                }
+            }
+            Ok(())
+        }),
+        _ => None,
+    }
+}
+
+fn check_note(guid: &str) -> &'static str {
+    match guid {
+        "1UcV7raTrDpPwBikH5OR6i" => {
+            "reference sweep overshoots 28 mm at a directrix gap; checked against the \
+             directrix extent and BarLength instead"
+        }
+        _ => "checked against an independent truth",
     }
 }
 
@@ -143,7 +204,6 @@ fn floor(file: &str) -> f64 {
     match file {
         // Known gaps (see the printed table for the worst elements and why).
         f if f.contains("ACCA - RFI - Signalling") => 0.0,
-        f if f.contains("1001--reinforcingBar") => 0.0,
         f if f.contains("ISSUE_171") => 0.96,
         _ => 0.99,
     }
@@ -215,6 +275,9 @@ fn ifc_agrees_with_ifcopenshell() {
             r.seconds,
             r.ref_seconds
         );
+        for a in &r.artifacts {
+            println!("      reference artifact: {a}");
+        }
         if r.share < 0.99 {
             for w in &r.worst {
                 println!("      {w}");

@@ -93,24 +93,9 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
         });
     }
     let mut warnings = Vec::new();
-    // Compatibility patches applied to a copy of the text (offsets are consistent in both passes):
-    // IFC2x3 files whose products reference the supertype IfcProductRepresentation (same
-    // attributes as IfcProductDefinitionShape), as AutoCAD Architecture 2010 writes them.
-    let patched;
-    let content: &[u8] = if memfind(bytes, b"IFCPRODUCTREPRESENTATION(").is_some() {
-        patched = replace_all(
-            bytes,
-            b"IFCPRODUCTREPRESENTATION(",
-            b"IFCPRODUCTDEFINITIONSHAPE(",
-        );
-        warnings.push(format!(
-            "{}: IfcProductRepresentation read as IfcProductDefinitionShape",
-            path.display()
-        ));
-        &patched
-    } else {
-        bytes
-    };
+    // Exporter compatibility patches, applied to a copy used by both passes.
+    let content = super::ifc_compat::apply(bytes, path, &mut warnings);
+    let content: &[u8] = &content;
     // Pass 1: relationships and the product list.
     let mut products: Vec<(u32, String)> = Vec::new();
     let mut voids: FxHashMap<u32, Vec<u32>> = FxHashMap::default();
@@ -603,25 +588,6 @@ fn property_set(dec: &mut EntityDecoder, id: u32) -> Vec<(String, String)> {
         };
         if v.len() <= 200 {
             out.push((format!("pset:{set}.{name}"), v));
-        }
-    }
-    out
-}
-
-fn memfind(h: &[u8], n: &[u8]) -> Option<usize> {
-    h.windows(n.len()).position(|w| w == n)
-}
-
-fn replace_all(h: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(h.len() + h.len() / 100);
-    let mut i = 0;
-    while i < h.len() {
-        if h[i..].starts_with(from) {
-            out.extend_from_slice(to);
-            i += from.len();
-        } else {
-            out.push(h[i]);
-            i += 1;
         }
     }
     out

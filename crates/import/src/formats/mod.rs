@@ -2,5 +2,6 @@
 #[cfg(feature = "fbx")]
 pub mod fbx;
 pub mod ifc;
+mod ifc_compat;
 pub mod mesh;
 pub mod obj;
