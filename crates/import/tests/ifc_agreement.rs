@@ -185,6 +185,112 @@ fn reference_artifact(guid: &str) -> Option<fn(&import::Element) -> Result<(), S
             }
             Ok(())
         }),
+        // ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc, the parapet: three profiles (#2851,
+        // #2884, #2900) swept around the same closed planar polyline (#2915). IfcOpenShell
+        // fails on the third item (#2922, "Failed to process shape") and leaves it out, and
+        // closes the first (#2918) with two coincident mitre faces at its seam (2 x 0.1847 m2
+        // of inner surface). Checked instead, with the points read from the file text here:
+        // the area is the sum over the three profiles of each profile edge times the perimeter
+        // of the directrix offset by the edge's mean lateral coordinate (offset polygons by
+        // line intersection), the z extent is 5.4 .. 6.4 m (base 5.5 m, profile x -0.1 ..
+        // 0.9), and x/y are the offset polygons' extent at each profile's lateral extremes.
+        "34NVzrh5jAM8RBktlh_PA$" => Some(|e| {
+            let text = std::fs::read_to_string(
+                shared()
+                    .unwrap()
+                    .join("thatopen-engine_web-ifc/ISSUE_171_IfcSurfaceCurveSweptAreaSolid.ifc"),
+            )
+            .map_err(|e| e.to_string())?;
+            let polyline = |id: u32| -> Vec<[f64; 2]> {
+                let rec = |id: &str| {
+                    let head = format!("\n{id}=");
+                    let at = text.find(&head).unwrap() + head.len();
+                    text[at..at + text[at..].find(';').unwrap()].to_string()
+                };
+                let r = rec(&format!("#{id}"));
+                let inner = &r[r.find("((").unwrap() + 2..r.rfind("))").unwrap()];
+                let mut v: Vec<[f64; 2]> = inner
+                    .split(',')
+                    .map(|p| {
+                        let c = rec(p.trim());
+                        let c = &c[c.find("((").unwrap() + 2..c.find("))").unwrap()];
+                        let mut it = c.split(',').map(|x| x.trim().parse::<f64>().unwrap());
+                        [it.next().unwrap(), it.next().unwrap()]
+                    })
+                    .collect();
+                if v.first() == v.last() {
+                    v.pop();
+                }
+                v
+            };
+            let d = polyline(2915);
+            // Directrix offset by y to the right of travel (Axis2 = t x z), closed.
+            let offset = |y: f64| -> Vec<[f64; 2]> {
+                let n = d.len();
+                let line = |k: usize| {
+                    let (a, b) = (d[k], d[(k + 1) % n]);
+                    let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                    let t = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+                    ([a[0] + y * t[1], a[1] - y * t[0]], t)
+                };
+                (0..n)
+                    .map(|k| {
+                        let ((p, u), (r, v)) = (line((k + n - 1) % n), line(k));
+                        // p + s u = r + w v
+                        let det = u[0] * (-v[1]) - u[1] * (-v[0]);
+                        let s = ((r[0] - p[0]) * (-v[1]) - (r[1] - p[1]) * (-v[0])) / det;
+                        [p[0] + s * u[0], p[1] + s * u[1]]
+                    })
+                    .collect()
+            };
+            let dist =
+                |a: [f64; 2], b: [f64; 2]| ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let perimeter = |y: f64| {
+                let o = offset(y);
+                (0..o.len())
+                    .map(|k| dist(o[k], o[(k + 1) % o.len()]))
+                    .sum::<f64>()
+            };
+            let (mut want, mut lo, mut hi) = (0.0, [f64::MAX; 2], [f64::MIN; 2]);
+            for profile in [2851, 2884, 2900] {
+                let q = polyline(profile);
+                want += (0..q.len())
+                    .map(|j| {
+                        let (a, b) = (q[j], q[(j + 1) % q.len()]);
+                        dist(a, b) * perimeter(0.5 * (a[1] + b[1]))
+                    })
+                    .sum::<f64>();
+                let ys = q.iter().map(|p| p[1]);
+                for y in [
+                    ys.clone().fold(f64::MAX, f64::min),
+                    ys.fold(f64::MIN, f64::max),
+                ] {
+                    for p in offset(y) {
+                        for k in 0..2 {
+                            lo[k] = f64::min(lo[k], p[k]);
+                            hi[k] = f64::max(hi[k], p[k]);
+                        }
+                    }
+                }
+            }
+            let got = e.mesh.area();
+            if (got / want - 1.0).abs() > 1e-4 {
+                return Err(format!("area {got:.4} m2, the three sweeps give {want:.4}"));
+            }
+            let b = e.mesh.bounds();
+            if (b.min.z - 5.4).abs() > 1e-3 || (b.max.z - 6.4).abs() > 1e-3 {
+                return Err(format!("z extent {:.4} .. {:.4} m", b.min.z, b.max.z));
+            }
+            for k in 0..2 {
+                if (b.min[k] - lo[k]).abs() > 1e-3 || (b.max[k] - hi[k]).abs() > 1e-3 {
+                    return Err(format!(
+                        "x/y extent {:?} .. {:?}, want {lo:?} .. {hi:?}",
+                        b.min, b.max
+                    ));
+                }
+            }
+            Ok(())
+        }),
         _ => None,
     }
 }
@@ -195,6 +301,10 @@ fn check_note(guid: &str) -> &'static str {
             "reference sweep overshoots 28 mm at a directrix gap; checked against the \
              directrix extent and BarLength instead"
         }
+        "34NVzrh5jAM8RBktlh_PA$" => {
+            "IfcOpenShell drops one of three swept items and adds seam faces to another; \
+             checked against the analytic area and extent of the three mitred sweeps"
+        }
         _ => "checked against an independent truth",
     }
 }
@@ -204,7 +314,6 @@ fn floor(file: &str) -> f64 {
     match file {
         // Known gaps (see the printed table for the worst elements and why).
         f if f.contains("ACCA - RFI - Signalling") => 0.0,
-        f if f.contains("ISSUE_171") => 0.96,
         _ => 0.99,
     }
 }

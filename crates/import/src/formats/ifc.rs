@@ -108,8 +108,15 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     let mut scanner = EntityScanner::new(content);
     let mut decoder = EntityDecoder::new(content);
     let mut undecodable = 0usize;
+    let mut max_id = 0u32;
+    let mut own_sweeps: Vec<u32> = Vec::new();
     while let Some((id, ty, start, end)) = scanner.next_entity() {
+        max_id = max_id.max(id);
         let rel = match ty {
+            "IFCSURFACECURVESWEPTAREASOLID" => {
+                own_sweeps.push(id);
+                false
+            }
             "IFCRELVOIDSELEMENT"
             | "IFCRELDEFINESBYTYPE"
             | "IFCRELASSIGNSTOGROUP"
@@ -252,7 +259,32 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             }
         }
     }
+    // Entities we evaluate ourselves, substituted into the text the kernel reads.
+    let mut rewrites = super::ifc_rewrite::Rewrites::new(max_id);
+    let whole_range = super::ifc_compat::params_zero_one_mean_whole(content);
+    let swept = own_sweeps
+        .iter()
+        .filter(|&&id| super::ifc_sweep::rewrite(&mut decoder, id, whole_range, &mut rewrites))
+        .count();
+    if swept > 0 {
+        warnings.push(format!(
+            "{}: {swept} IfcSurfaceCurveSweptAreaSolid on planar polylines swept with exact mitres{}",
+            path.display(),
+            if whole_range {
+                " (StartParam 0 / EndParam 1 read as the whole directrix, as this exporter means)"
+            } else {
+                ""
+            }
+        ));
+    }
     drop(decoder);
+    let rewritten;
+    let content: &[u8] = if rewrites.len() > 0 {
+        rewritten = rewrites.apply(content);
+        &rewritten
+    } else {
+        content
+    };
     // Pass 2: geometry, in parallel chunks with one decoder and router per chunk.
     let index = Arc::new(ifc_lite_core::build_entity_index(content));
     // Georeferenced models (coordinates of hundreds of km): the kernel narrows positions to

@@ -44,6 +44,18 @@ pub(crate) fn apply<'a>(bytes: &'a [u8], path: &Path, warnings: &mut Vec<String>
     text
 }
 
+/// True when the file comes from IfcOpenShell's writers (IfcOpenShell, BlenderBIM, Bonsai,
+/// per the header's FILE_NAME), which write StartParam 0 / EndParam 1 on directrix sweeps to
+/// mean the whole directrix (IfcOpenShell itself ignores both when reading).
+pub(crate) fn params_zero_one_mean_whole(text: &[u8]) -> bool {
+    let head = &text[..text.len().min(8192)];
+    let end = memfind(head, b"ENDSEC").unwrap_or(head.len());
+    let header = String::from_utf8_lossy(&head[..end]).to_ascii_lowercase();
+    ["ifcopenshell", "blenderbim", "bonsai"]
+        .iter()
+        .any(|w| header.contains(w))
+}
+
 /// True when an `IFCAPPLICATION` entity names Revit (as its identifier or full name).
 fn authored_by_revit(text: &[u8]) -> bool {
     let mut from = 0;

@@ -3,5 +3,7 @@
 pub mod fbx;
 pub mod ifc;
 mod ifc_compat;
+mod ifc_rewrite;
+mod ifc_sweep;
 pub mod mesh;
 pub mod obj;

@@ -1,0 +1,426 @@
+//! Mitred sweeps of polygonal profiles along polylines lying on a plane.
+//!
+//! `IfcSurfaceCurveSweptAreaSolid` with an `IfcPlane` reference surface and an `IfcPolyline`
+//! directrix is a profile extruded along each edge, the pieces meeting in mitre planes at the
+//! vertices (and at the closing vertex of a closed directrix). The kernel sweeps these without
+//! mitres (and without closing closed loops), which loses up to 80 % of the surface on
+//! Homemaker/BlenderBIM walls, roofs and footings. We build the solid exactly and hand it to
+//! the kernel as an `IfcTriangulatedFaceSet` with the same id ([`super::ifc_rewrite`]).
+//!
+//! Frame (ISO 10303-42): Axis1 = the plane's normal `n` (the profile's x), Axis3 = the edge
+//! tangent `t`, Axis2 = `t × n` (the profile's y). At a vertex joining edges with Axis2 `a`
+//! and `b`, the section point `(x, y)` lies at `P + x n + y (a + b) / (1 + a·b)`: the
+//! intersection of the two offset lines, which is the mitre. Anything else (a curved
+//! directrix, a profile with voids or curves, a directrix off the plane) is left to the kernel.
+
+use super::ifc_rewrite::{
+    axis2_placement, coords, entity, is, ref_at, triangulated_face_set, Rewrites,
+};
+use glam::{DMat4, DVec2, DVec3};
+use ifc_lite_core::EntityDecoder;
+
+/// Rewrites the `IfcSurfaceCurveSweptAreaSolid` `id` into a triangulated face set when it is
+/// a polygonal profile on a planar polyline. `whole_range`: the exporter writes
+/// StartParam/EndParam 0 .. 1 for the whole directrix (see `ifc_compat`). Returns whether
+/// the solid was rewritten.
+pub(crate) fn rewrite(
+    dec: &mut EntityDecoder,
+    id: u32,
+    whole_range: bool,
+    rw: &mut Rewrites,
+) -> bool {
+    let Some((points, triangles)) = sweep(dec, id, whole_range) else {
+        return false;
+    };
+    let pid = rw.fresh();
+    rw.replace(id, triangulated_face_set(id, pid, &points, &triangles));
+    true
+}
+
+/// Vertices (file units, in the representation's frame) and triangles of a rewritten solid.
+type FaceSet = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+fn sweep(dec: &mut EntityDecoder, id: u32, whole_range: bool) -> Option<FaceSet> {
+    let e = entity(dec, id)?;
+    if !is(&e, "IfcSurfaceCurveSweptAreaSolid") {
+        return None;
+    }
+    let profile = profile_polygon(dec, ref_at(&e, 0)?, 0)?;
+    let position = match e.get(1) {
+        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
+        _ => DMat4::IDENTITY,
+    };
+    let directrix = entity(dec, ref_at(&e, 2)?)?;
+    if !is(&directrix, "IfcPolyline") {
+        return None;
+    }
+    let mut pts = vec![];
+    for r in directrix.get_refs(0)? {
+        pts.push(DVec3::from_array(coords(dec, r)?.0));
+    }
+    let (start, end) = if whole_range {
+        (None, None)
+    } else {
+        (e.get_float(3), e.get_float(4))
+    };
+    let pts = trim_polyline(&pts, start, end)?;
+    let surface = entity(dec, ref_at(&e, 5)?)?;
+    if !is(&surface, "IfcPlane") {
+        return None;
+    }
+    let n = axis2_placement(dec, ref_at(&surface, 0)?)?
+        .z_axis
+        .truncate();
+    let (points, triangles) = mitred_sweep(&profile, &pts, n)?;
+    let points = points
+        .into_iter()
+        .map(|p| position.transform_point3(p).to_array())
+        .collect();
+    Some((points, triangles))
+}
+
+/// Outer boundary of a polygonal profile in its own xy, without the closing duplicate.
+fn profile_polygon(dec: &mut EntityDecoder, id: u32, depth: u32) -> Option<Vec<DVec2>> {
+    if depth > 8 {
+        return None;
+    }
+    let e = entity(dec, id)?;
+    let name = e.ifc_type.name().to_ascii_uppercase();
+    let mut poly = match name.as_str() {
+        "IFCARBITRARYCLOSEDPROFILEDEF" => {
+            let c = entity(dec, ref_at(&e, 2)?)?;
+            if !is(&c, "IfcPolyline") {
+                return None;
+            }
+            let mut v = vec![];
+            for r in c.get_refs(0)? {
+                let (p, _) = coords(dec, r)?;
+                v.push(DVec2::new(p[0], p[1]));
+            }
+            v
+        }
+        "IFCRECTANGLEPROFILEDEF" => {
+            let (x, y) = (e.get_float(3)? / 2.0, e.get_float(4)? / 2.0);
+            let m = match e.get(2) {
+                Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
+                _ => DMat4::IDENTITY,
+            };
+            [(-x, -y), (x, -y), (x, y), (-x, y)]
+                .into_iter()
+                .map(|(a, b)| m.transform_point3(DVec3::new(a, b, 0.0)).truncate())
+                .collect()
+        }
+        "IFCDERIVEDPROFILEDEF" => {
+            let parent = profile_polygon(dec, ref_at(&e, 2)?, depth + 1)?;
+            let op = entity(dec, ref_at(&e, 3)?)?;
+            let op_name = op.ifc_type.name().to_ascii_uppercase();
+            if !op_name.starts_with("IFCCARTESIANTRANSFORMATIONOPERATOR2D") {
+                return None;
+            }
+            let dir = |dec: &mut EntityDecoder, i: usize| -> Option<Option<DVec2>> {
+                match ref_at(&op, i) {
+                    None => Some(None),
+                    Some(r) => {
+                        let (c, _) = coords(dec, r)?;
+                        Some(DVec2::new(c[0], c[1]).try_normalize())
+                    }
+                }
+            };
+            let a1 = dir(dec, 0)?.unwrap_or(DVec2::X);
+            let a2 = dir(dec, 1)?.unwrap_or(a1.perp());
+            let (o, _) = coords(dec, ref_at(&op, 2)?)?;
+            let s1 = op.get_float(3).unwrap_or(1.0);
+            let s2 = if op_name.ends_with("NONUNIFORM") {
+                op.get_float(4).unwrap_or(s1)
+            } else {
+                s1
+            };
+            parent
+                .into_iter()
+                .map(|p| DVec2::new(o[0], o[1]) + a1 * (s1 * p.x) + a2 * (s2 * p.y))
+                .collect()
+        }
+        _ => return None,
+    };
+    if poly.len() > 1 && poly[0].distance(poly[poly.len() - 1]) < 1e-12 {
+        poly.pop();
+    }
+    poly.dedup_by(|a, b| a.distance(*b) < 1e-12);
+    (poly.len() >= 3 && poly.iter().all(|p| p.is_finite())).then_some(poly)
+}
+
+/// The part of a polyline between IFC parameters `start` and `end` (one unit per edge).
+fn trim_polyline(pts: &[DVec3], start: Option<f64>, end: Option<f64>) -> Option<Vec<DVec3>> {
+    let edges = pts.len().checked_sub(1)? as f64;
+    let s = start.unwrap_or(0.0).clamp(0.0, edges);
+    let t = end.unwrap_or(edges).clamp(0.0, edges);
+    if !(t > s) {
+        return None;
+    }
+    let at = |u: f64| {
+        let k = (u.floor() as usize).min(pts.len() - 2);
+        pts[k].lerp(pts[k + 1], u - k as f64)
+    };
+    let mut out = vec![at(s)];
+    let mut k = s.floor() as usize + 1;
+    while (k as f64) < t {
+        out.push(pts[k]);
+        k += 1;
+    }
+    out.push(at(t));
+    Some(out)
+}
+
+/// Profile `profile` (x along `n`, y along `t × n`) swept along `pts`, mitred at vertices.
+fn mitred_sweep(profile: &[DVec2], pts: &[DVec3], n: DVec3) -> Option<(Vec<DVec3>, Vec<[u32; 3]>)> {
+    let mut p: Vec<DVec3> = pts.to_vec();
+    let length: f64 = p.windows(2).map(|w| w[0].distance(w[1])).sum();
+    if !(length > 0.0) {
+        return None;
+    }
+    let eps = 1e-9 * length;
+    p.dedup_by(|a, b| a.distance(*b) <= eps);
+    let closed = p.len() >= 4 && p[0].distance(p[p.len() - 1]) <= eps;
+    if closed {
+        p.pop();
+    }
+    if p.len() < 2 {
+        return None;
+    }
+    let edges = if closed { p.len() } else { p.len() - 1 };
+    let mut axis2 = Vec::with_capacity(edges);
+    for k in 0..edges {
+        let t = (p[(k + 1) % p.len()] - p[k]).normalize();
+        if t.dot(n).abs() > 1e-6 {
+            return None; // the directrix leaves the plane
+        }
+        axis2.push(t.cross(n).normalize());
+    }
+    // Section direction for the profile's y at each vertex.
+    let mitre = |a: DVec3, b: DVec3| -> Option<DVec3> {
+        let d = 1.0 + a.dot(b);
+        (d > 1e-6).then(|| (a + b) / d)
+    };
+    let sections = p.len();
+    let mut m = Vec::with_capacity(sections);
+    for i in 0..sections {
+        let v = if closed {
+            mitre(axis2[(i + edges - 1) % edges], axis2[i])?
+        } else if i == 0 {
+            axis2[0]
+        } else if i == sections - 1 {
+            axis2[edges - 1]
+        } else {
+            mitre(axis2[i - 1], axis2[i])?
+        };
+        m.push(v);
+    }
+    // Counter-clockwise sections (x, y, t right-handed) give outward faces throughout.
+    let mut profile = profile.to_vec();
+    let area2: f64 = (0..profile.len())
+        .map(|i| profile[i].perp_dot(profile[(i + 1) % profile.len()]))
+        .sum();
+    if area2 < 0.0 {
+        profile.reverse();
+    }
+    let np = profile.len();
+    let mut verts = Vec::with_capacity(sections * np);
+    for i in 0..sections {
+        for q in &profile {
+            verts.push(p[i] + n * q.x + m[i] * q.y);
+        }
+    }
+    let mut tris = Vec::with_capacity(2 * edges * np + 2 * np);
+    let v = |i: usize, j: usize| (i * np + j) as u32;
+    for k in 0..edges {
+        let k1 = (k + 1) % sections;
+        for j in 0..np {
+            let j1 = (j + 1) % np;
+            tris.push([v(k, j), v(k1, j1), v(k1, j)]);
+            tris.push([v(k, j), v(k, j1), v(k1, j1)]);
+        }
+    }
+    if !closed {
+        let cap = ear_clip(&profile)?;
+        let last = sections - 1;
+        for t in cap {
+            tris.push([v(0, t[0]), v(0, t[2]), v(0, t[1])]);
+            tris.push([v(last, t[0]), v(last, t[1]), v(last, t[2])]);
+        }
+    }
+    Some((verts, tris))
+}
+
+/// Triangles of a simple polygon (either orientation), by ear clipping.
+fn ear_clip(poly: &[DVec2]) -> Option<Vec<[usize; 3]>> {
+    let area2: f64 = (0..poly.len())
+        .map(|i| poly[i].perp_dot(poly[(i + 1) % poly.len()]))
+        .sum();
+    let mut idx: Vec<usize> = (0..poly.len()).collect();
+    if area2 < 0.0 {
+        idx.reverse();
+    }
+    let cross = |a: DVec2, b: DVec2, c: DVec2| (b - a).perp_dot(c - a);
+    let mut out = Vec::with_capacity(poly.len().saturating_sub(2));
+    let mut guard = 0;
+    while idx.len() > 3 {
+        guard += 1;
+        if guard > 4 * poly.len() * poly.len() + 16 {
+            return None;
+        }
+        let n = idx.len();
+        let mut clipped = false;
+        for i in 0..n {
+            let (ia, ib, ic) = (idx[(i + n - 1) % n], idx[i], idx[(i + 1) % n]);
+            let (a, b, c) = (poly[ia], poly[ib], poly[ic]);
+            if cross(a, b, c) <= 0.0 {
+                continue; // reflex or flat
+            }
+            let inside = idx.iter().any(|&j| {
+                if j == ia || j == ib || j == ic {
+                    return false;
+                }
+                let q = poly[j];
+                cross(a, b, q) >= 0.0 && cross(b, c, q) >= 0.0 && cross(c, a, q) >= 0.0
+            });
+            if inside {
+                continue;
+            }
+            out.push([ia, ib, ic]);
+            idx.remove(i);
+            clipped = true;
+            break;
+        }
+        if !clipped {
+            // Only collinear vertices left to clip: drop one flat vertex.
+            let flat = (0..n).find(|&i| {
+                let (a, b, c) = (
+                    poly[idx[(i + n - 1) % n]],
+                    poly[idx[i]],
+                    poly[idx[(i + 1) % n]],
+                );
+                cross(a, b, c).abs() <= 1e-15
+            })?;
+            idx.remove(flat);
+        }
+    }
+    if idx.len() == 3 {
+        out.push([idx[0], idx[1], idx[2]]);
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn area(v: &[DVec3], t: &[[u32; 3]]) -> f64 {
+        t.iter()
+            .map(|t| {
+                let (a, b, c) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    }
+
+    fn volume(v: &[DVec3], t: &[[u32; 3]]) -> f64 {
+        t.iter()
+            .map(|t| {
+                let (a, b, c) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+
+    #[test]
+    fn square_tube_around_a_closed_rectangle_is_a_frame() {
+        // A 0.2 x 0.2 section centred on a 4 x 2 rectangle: a frame 4.2 x 2.2 outside,
+        // 3.8 x 1.8 inside, 0.2 high.
+        let prof =
+            [(-0.1, -0.1), (0.1, -0.1), (0.1, 0.1), (-0.1, 0.1)].map(|(x, y)| DVec2::new(x, y));
+        let path =
+            [(0., 0.), (4., 0.), (4., 2.), (0., 2.), (0., 0.)].map(|(x, y)| DVec3::new(x, y, 0.0));
+        let (v, t) = mitred_sweep(&prof, &path, DVec3::Z).unwrap();
+        let top = 4.2 * 2.2 - 3.8 * 1.8;
+        let sides = 0.2 * 2.0 * (4.2 + 2.2) + 0.2 * 2.0 * (3.8 + 1.8);
+        assert!(
+            (area(&v, &t) - (2.0 * top + sides)).abs() < 1e-9,
+            "{}",
+            area(&v, &t)
+        );
+        assert!((volume(&v, &t) - 0.2 * top).abs() < 1e-9);
+        let (lo, hi) = v
+            .iter()
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(l, h), p| {
+                (l.min(*p), h.max(*p))
+            });
+        assert!(
+            lo.abs_diff_eq(DVec3::new(-0.1, -0.1, -0.1), 1e-12)
+                && hi.abs_diff_eq(DVec3::new(4.1, 2.1, 0.1), 1e-12)
+        );
+    }
+
+    #[test]
+    fn open_l_with_an_l_shaped_section_has_caps_and_a_mitre() {
+        // A concave section (an L: 0.3 x 0.3 minus 0.2 x 0.2) along an open path turning
+        // left, legs 3 and 2. Axis2 = t x n is the right of travel, the outside of the turn,
+        // so a section point at offset y runs along legs 3 + y and 2 + y (caps square, mitre
+        // exact): V = 5 A + 2 Sy with Sy the first moment of the section about its x axis.
+        let prof = [
+            (0., 0.),
+            (0.3, 0.),
+            (0.3, 0.1),
+            (0.1, 0.1),
+            (0.1, 0.3),
+            (0., 0.3),
+        ]
+        .map(|(x, y)| DVec2::new(x, y));
+        let a = 0.3 * 0.3 - 0.2 * 0.2;
+        let path = [(0., 0.), (3., 0.), (3., 2.)].map(|(x, y)| DVec3::new(x, y, 0.0));
+        let (v, t) = mitred_sweep(&prof, &path, DVec3::Z).unwrap();
+        let sy = 0.3 * 0.1 * 0.05 + 0.1 * 0.2 * 0.2;
+        let want = a * 5.0 + 2.0 * sy;
+        assert!(
+            (volume(&v, &t) - want).abs() < 1e-9,
+            "{} vs {want}",
+            volume(&v, &t)
+        );
+    }
+
+    #[test]
+    fn trims_by_edge_parameter_and_ear_clips_concave_polygons() {
+        let pts = [(0., 0.), (1., 0.), (1., 1.), (0., 1.)].map(|(x, y)| DVec3::new(x, y, 0.0));
+        let t = trim_polyline(&pts, Some(0.5), Some(2.0)).unwrap();
+        assert_eq!(
+            t,
+            vec![
+                DVec3::new(0.5, 0., 0.),
+                DVec3::new(1., 0., 0.),
+                DVec3::new(1., 1., 0.)
+            ]
+        );
+        assert!(trim_polyline(&pts, Some(2.0), Some(1.0)).is_none());
+        let star: Vec<DVec2> = (0..10)
+            .map(|i| {
+                let r = if i % 2 == 0 { 1.0 } else { 0.4 };
+                let a = i as f64 * std::f64::consts::PI / 5.0;
+                DVec2::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let tris = ear_clip(&star).unwrap();
+        assert_eq!(tris.len(), 8);
+        let sum: f64 = tris
+            .iter()
+            .map(|t| {
+                0.5 * (star[t[1]] - star[t[0]])
+                    .perp_dot(star[t[2]] - star[t[0]])
+                    .abs()
+            })
+            .sum();
+        let want: f64 = 0.5
+            * (0..10)
+                .map(|i| star[i].perp_dot(star[(i + 1) % 10]))
+                .sum::<f64>();
+        assert!((sum - want).abs() < 1e-12);
+    }
+}
