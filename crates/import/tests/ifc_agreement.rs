@@ -309,14 +309,8 @@ fn check_note(guid: &str) -> &'static str {
     }
 }
 
-/// Per-file floors while known gaps are being closed (target: 0.99 everywhere).
-fn floor(file: &str) -> f64 {
-    match file {
-        // Known gaps (see the printed table for the worst elements and why).
-        f if f.contains("ACCA - RFI - Signalling") => 0.0,
-        _ => 0.99,
-    }
-}
+/// Required share of agreeing reference elements, on every file.
+const TARGET: f64 = 0.99;
 
 #[test]
 fn ifc_agrees_with_ifcopenshell() {
@@ -387,16 +381,16 @@ fn ifc_agrees_with_ifcopenshell() {
         for a in &r.artifacts {
             println!("      reference artifact: {a}");
         }
-        if r.share < 0.99 {
+        if r.share < TARGET {
             for w in &r.worst {
                 println!("      {w}");
             }
         }
-        if r.share + 1e-9 < floor(&r.file) {
+        if r.share + 1e-9 < TARGET {
             bad.push(r.file.clone());
         }
     }
     std::fs::remove_dir_all(&tmp).ok();
     assert!(rows.len() >= 20, "expected the shared reference files");
-    assert!(bad.is_empty(), "below the documented floor: {bad:?}");
+    assert!(bad.is_empty(), "below the {TARGET} target: {bad:?}");
 }

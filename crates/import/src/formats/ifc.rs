@@ -110,11 +110,16 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     let mut undecodable = 0usize;
     let mut max_id = 0u32;
     let mut own_sweeps: Vec<u32> = Vec::new();
+    let mut linear_placements: Vec<u32> = Vec::new();
     while let Some((id, ty, start, end)) = scanner.next_entity() {
         max_id = max_id.max(id);
         let rel = match ty {
             "IFCSURFACECURVESWEPTAREASOLID" => {
                 own_sweeps.push(id);
+                false
+            }
+            "IFCLINEARPLACEMENT" => {
+                linear_placements.push(id);
                 false
             }
             "IFCRELVOIDSELEMENT"
@@ -275,6 +280,18 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             } else {
                 ""
             }
+        ));
+    }
+    let mut lp = super::ifc_alignment::LinearPlacements::default();
+    let placed = linear_placements
+        .iter()
+        .filter(|&&id| lp.rewrite(&mut decoder, id, &mut rewrites))
+        .count();
+    if placed > 0 {
+        warnings.push(format!(
+            "{}: {placed} of {} IfcLinearPlacement evaluated on their alignment curves by bim2scan",
+            path.display(),
+            linear_placements.len()
         ));
     }
     drop(decoder);

@@ -2,6 +2,7 @@
 #[cfg(feature = "fbx")]
 pub mod fbx;
 pub mod ifc;
+mod ifc_alignment;
 mod ifc_compat;
 mod ifc_rewrite;
 mod ifc_sweep;
