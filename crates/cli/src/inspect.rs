@@ -23,6 +23,10 @@ pub struct InspectArgs {
     /// Tessellation density of curved surfaces: lowest, low, medium, high, highest.
     #[arg(long, default_value = "high")]
     curve_quality: String,
+    /// Largest chord error (m) on circular extrusions (pipes, vessels), which bim2scan
+    /// tessellates itself; default: the curve quality's density, refined to 5 mm.
+    #[arg(long, value_name = "M")]
+    chord_tolerance: Option<f64>,
 }
 
 /// Per-element JSON in the schema of `shared/data/reference/*.json`, plus semantics.
@@ -61,6 +65,7 @@ pub fn run(a: InspectArgs) -> Result<()> {
         up: a.up.parse()?,
         scale: a.scale,
         curve_quality: a.curve_quality.parse()?,
+        chord_tolerance: crate::scan::chord_tolerance(a.chord_tolerance)?,
     };
     let model = import::load_allow_empty(&a.model, &opts)?;
     let secs = t0.elapsed().as_secs_f64();

@@ -27,6 +27,10 @@ pub struct ScanArgs {
     /// Tessellation density of curved surfaces: lowest, low, medium, high (default), highest.
     #[arg(long)]
     pub curve_quality: Option<String>,
+    /// Largest chord error (m) on circular extrusions (pipes, vessels), which bim2scan
+    /// tessellates itself; default: the curve quality's density, refined to 5 mm.
+    #[arg(long, value_name = "M")]
+    pub chord_tolerance: Option<f64>,
     /// Scanner preset or scanner TOML file.
     #[arg(long)]
     pub scanner: Option<String>,
@@ -156,6 +160,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
                         (None, Some(c)) => c.parse()?,
                         _ => Default::default(),
                     },
+                    chord_tolerance: chord_tolerance(a.chord_tolerance.or(m.chord_tolerance))?,
                 },
                 transform: None,
             });
@@ -168,6 +173,7 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
                     up: cli_up.unwrap_or_default(),
                     scale: a.scale.unwrap_or(1.0),
                     curve_quality: cli_cq.unwrap_or_default(),
+                    chord_tolerance: chord_tolerance(a.chord_tolerance)?,
                 },
                 transform: None,
             });
@@ -330,6 +336,16 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
 
 /// Builds the plan of a HELIOS++ survey: its scene parts, and one scan per active leg with
 /// the leg's scanner settings. Command-line options override as for TOML surveys.
+/// Checks a chord tolerance given on the command line or in a survey file.
+pub(crate) fn chord_tolerance(t: Option<f64>) -> Result<Option<f64>> {
+    match t {
+        Some(t) if !(t > 0.0 && t.is_finite()) => {
+            bail!("chord tolerance must be a positive length in metres, got {t}")
+        }
+        t => Ok(t),
+    }
+}
+
 fn plan_helios(a: &ScanArgs, path: &Path) -> Result<Plan> {
     let hs = crate::helios::read(path, &a.assets)?;
     for w in &hs.warnings {

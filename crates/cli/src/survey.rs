@@ -44,6 +44,9 @@ pub struct ModelSection {
     /// Curved-surface tessellation: lowest, low, medium, high, highest.
     #[serde(default)]
     pub curve_quality: Option<String>,
+    /// Largest chord error (m) on circular extrusions (see `--chord-tolerance`).
+    #[serde(default)]
+    pub chord_tolerance: Option<f64>,
 }
 
 /// `[[position]]` entries.

@@ -128,7 +128,16 @@ pub struct ImportOptions {
     /// Tessellation density of curved surfaces.
     #[serde(default)]
     pub curve_quality: CurveQuality,
+    /// Largest distance (m) between a chord and the true surface on the circular solids that
+    /// bim2scan tessellates itself (IFC extrusions of circle and hollow-circle profiles:
+    /// pipes, vessels, columns). `None`: the kernel's density, refined wherever its chords
+    /// would be further than [`DEFAULT_CHORD_TOLERANCE`] from the surface.
+    #[serde(default)]
+    pub chord_tolerance: Option<f64>,
 }
+
+/// Chord error (m) that circular extrusions are refined to when no tolerance is set.
+pub const DEFAULT_CHORD_TOLERANCE: f64 = 0.005;
 
 impl Default for ImportOptions {
     fn default() -> Self {
@@ -136,6 +145,7 @@ impl Default for ImportOptions {
             up: UpAxis::Z,
             scale: 1.0,
             curve_quality: CurveQuality::High,
+            chord_tolerance: None,
         }
     }
 }

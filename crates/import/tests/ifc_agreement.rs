@@ -31,9 +31,14 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn compare(ifc: &Path, reference: &serde_json::Value, label: &str) -> Row {
+fn compare(
+    ifc: &Path,
+    reference: &serde_json::Value,
+    label: &str,
+    opts: &import::ImportOptions,
+) -> Row {
     let t0 = std::time::Instant::now();
-    let model = import::load(ifc, &import::ImportOptions::default());
+    let model = import::load(ifc, opts);
     let seconds = t0.elapsed().as_secs_f64();
     let refs = reference["elements"].as_array().unwrap();
     let model = match model {
@@ -360,7 +365,19 @@ fn ifc_agrees_with_ifcopenshell() {
         }
         let reference: serde_json::Value =
             serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap();
-        rows.push(compare(&ifc, &reference, &rel.display().to_string()));
+        let label = rel.display().to_string();
+        rows.push(compare(&ifc, &reference, &label, &Default::default()));
+        // Circular extrusions tessellated by us to a tight chord tolerance must agree too.
+        let fine = import::ImportOptions {
+            chord_tolerance: Some(0.002),
+            ..Default::default()
+        };
+        rows.push(compare(
+            &ifc,
+            &reference,
+            &format!("{label} [2 mm chords]"),
+            &fine,
+        ));
     }
     println!(
         "\n{:<70} {:>6} {:>6} {:>6} {:>7} {:>8} {:>8}",

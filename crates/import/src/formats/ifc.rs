@@ -111,6 +111,8 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     let mut max_id = 0u32;
     let mut own_sweeps: Vec<u32> = Vec::new();
     let mut linear_placements: Vec<u32> = Vec::new();
+    let mut extrusions: Vec<(u32, u32)> = Vec::new();
+    let mut circle_profiles: rustc_hash::FxHashSet<u32> = Default::default();
     while let Some((id, ty, start, end)) = scanner.next_entity() {
         max_id = max_id.max(id);
         let rel = match ty {
@@ -120,6 +122,16 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             }
             "IFCLINEARPLACEMENT" => {
                 linear_placements.push(id);
+                false
+            }
+            "IFCEXTRUDEDAREASOLID" => {
+                if let Some(p) = first_ref(&content[start..end]) {
+                    extrusions.push((id, p));
+                }
+                false
+            }
+            "IFCCIRCLEPROFILEDEF" | "IFCCIRCLEHOLLOWPROFILEDEF" => {
+                circle_profiles.insert(id);
                 false
             }
             "IFCRELVOIDSELEMENT"
@@ -282,6 +294,39 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             }
         ));
     }
+    // Circular extrusions tessellated to the chord tolerance (file units).
+    let unit = decoder.length_unit_scale() * opts.scale;
+    let (tolerance, refine_only) = match opts.chord_tolerance {
+        Some(t) => (t, None),
+        None => (
+            crate::DEFAULT_CHORD_TOLERANCE,
+            Some(quality(opts.curve_quality).circle_profile_segments(36)),
+        ),
+    };
+    let mut curved_rewrites: rustc_hash::FxHashSet<u32> = Default::default();
+    if unit > 0.0 && unit.is_finite() {
+        for &(id, profile) in &extrusions {
+            if circle_profiles.contains(&profile)
+                && super::ifc_sweep::rewrite_circular_extrusion(
+                    &mut decoder,
+                    id,
+                    tolerance / unit,
+                    refine_only,
+                    &mut rewrites,
+                )
+            {
+                curved_rewrites.insert(id);
+            }
+        }
+    }
+    if !curved_rewrites.is_empty() {
+        warnings.push(format!(
+            "{}: {} circular extrusions tessellated to a {} mm chord tolerance",
+            path.display(),
+            curved_rewrites.len(),
+            tolerance * 1000.0
+        ));
+    }
     let mut lp = super::ifc_alignment::LinearPlacements::default();
     let placed = linear_placements
         .iter()
@@ -329,7 +374,17 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
                 let rtc = DVec3::new(rtc.0, rtc.1, rtc.2);
                 ps.iter()
                     .map(|(id, ty)| {
-                        build_element(&router, &mut dec, *id, ty, &voids, &src, opts, rtc)
+                        build_element(
+                            &router,
+                            &mut dec,
+                            *id,
+                            ty,
+                            &voids,
+                            &src,
+                            opts,
+                            rtc,
+                            &curved_rewrites,
+                        )
                     })
                     .collect()
             })
@@ -426,6 +481,7 @@ fn build_element(
     src: &str,
     opts: &ImportOptions,
     rtc: DVec3,
+    curved_rewrites: &rustc_hash::FxHashSet<u32>,
 ) -> Result<Element, Failure> {
     if std::env::var_os("BIM2SCAN_IFC_TRACE").is_some() {
         eprintln!("ifc: #{id} {ty}");
@@ -497,7 +553,7 @@ fn build_element(
     let curved = ent
         .get(6)
         .and_then(|r| r.as_entity_ref())
-        .is_some_and(|rep| has_curved_geometry(dec, rep));
+        .is_some_and(|rep| has_curved_geometry(dec, rep, curved_rewrites));
     Ok(Element {
         curved,
         name: attr_str(&ent, 2).unwrap_or_default(),
@@ -508,6 +564,19 @@ fn build_element(
         attributes,
         mesh: m,
     })
+}
+
+/// The first entity reference in a record's text (`#12=IFCX(#34,...)` -> 34).
+fn first_ref(rec: &[u8]) -> Option<u32> {
+    let open = rec.iter().position(|&c| c == b'(')?;
+    let rest = &rec[open + 1..];
+    let start = rest.iter().position(|c| !c.is_ascii_whitespace())?;
+    let rest = &rest[start..];
+    if rest.first() != Some(&b'#') {
+        return None;
+    }
+    let digits = rest[1..].iter().take_while(|c| c.is_ascii_digit()).count();
+    std::str::from_utf8(&rest[1..1 + digits]).ok()?.parse().ok()
 }
 
 /// Entities whose tessellation approximates a curved (circular) surface.
@@ -529,7 +598,12 @@ const CURVED_ENTITIES: &[&str] = &[
 
 /// True when the product representation `rep` uses a circular profile, a swept disk, a
 /// revolution or a quadric surface anywhere (bounded breadth-first walk over its references).
-fn has_curved_geometry(dec: &mut EntityDecoder, rep: u32) -> bool {
+/// `rewritten`: ids of curved solids we replaced by face sets.
+fn has_curved_geometry(
+    dec: &mut EntityDecoder,
+    rep: u32,
+    rewritten: &rustc_hash::FxHashSet<u32>,
+) -> bool {
     let mut queue = std::collections::VecDeque::from([rep]);
     let mut seen = rustc_hash::FxHashSet::default();
     while let Some(id) = queue.pop_front() {
@@ -538,6 +612,9 @@ fn has_curved_geometry(dec: &mut EntityDecoder, rep: u32) -> bool {
         }
         if seen.len() > 2000 {
             return false;
+        }
+        if rewritten.contains(&id) {
+            return true;
         }
         let Ok(e) = dec.decode_by_id(id) else {
             continue;

@@ -37,6 +37,151 @@ pub(crate) fn rewrite(
     true
 }
 
+/// Rewrites the `IfcExtrudedAreaSolid` `id` of a circle or hollow-circle profile into a
+/// triangulated face set whose chords stay within `tolerance` (file units) of the cylinder:
+/// `n = ceil(pi / acos(1 - tolerance / r))` segments. `refine_only`: only when that is more
+/// than the kernel's `kernel_segments`. Returns whether it did.
+pub(crate) fn rewrite_circular_extrusion(
+    dec: &mut EntityDecoder,
+    id: u32,
+    tolerance: f64,
+    refine_only: Option<usize>,
+    rw: &mut Rewrites,
+) -> bool {
+    let Some((points, triangles)) = circular_extrusion(dec, id, tolerance, refine_only) else {
+        return false;
+    };
+    let pid = rw.fresh();
+    rw.replace(id, triangulated_face_set(id, pid, &points, &triangles));
+    true
+}
+
+/// Segments for a circle of radius `r` whose chords stay within `tolerance` of it.
+pub(crate) fn circle_segments(r: f64, tolerance: f64) -> usize {
+    if !(tolerance < r) {
+        return 8;
+    }
+    (std::f64::consts::PI / (1.0 - tolerance / r).acos())
+        .ceil()
+        .clamp(8.0, 4096.0) as usize
+}
+
+fn circular_extrusion(
+    dec: &mut EntityDecoder,
+    id: u32,
+    tolerance: f64,
+    refine_only: Option<usize>,
+) -> Option<FaceSet> {
+    let e = entity(dec, id)?;
+    if !is(&e, "IfcExtrudedAreaSolid") {
+        return None;
+    }
+    let prof = entity(dec, ref_at(&e, 0)?)?;
+    let hollow = is(&prof, "IfcCircleHollowProfileDef");
+    if !hollow && !is(&prof, "IfcCircleProfileDef") {
+        return None;
+    }
+    let r = prof.get_float(3).filter(|r| *r > 0.0 && r.is_finite())?;
+    let inner = if hollow {
+        let w = prof.get_float(4).filter(|w| *w > 0.0 && *w < r)?;
+        Some(r - w)
+    } else {
+        None
+    };
+    let n = circle_segments(r, tolerance);
+    if refine_only.is_some_and(|k| n <= k) {
+        return None;
+    }
+    let place2 = match prof.get(2) {
+        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
+        _ => DMat4::IDENTITY,
+    };
+    let position = match e.get(1) {
+        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
+        _ => DMat4::IDENTITY,
+    };
+    let (dir, _) = coords(dec, ref_at(&e, 2)?)?;
+    let dir = DVec3::from_array(dir).try_normalize()?;
+    let depth = e.get_float(3).filter(|d| *d > 0.0 && d.is_finite())?;
+    if dir.z.abs() < 1e-9 {
+        return None; // extruded within the profile plane: no solid
+    }
+    let (v, t) = extruded_circle(r, inner, n, place2, dir, depth);
+    let points = v
+        .into_iter()
+        .map(|p| position.transform_point3(p).to_array())
+        .collect();
+    Some((points, t))
+}
+
+/// A closed mesh of the circle (or annulus, `inner`) of radius `r` placed by `place2` in the
+/// xy plane, extruded by `depth` along the unit `dir`; `n` vertices per circle, on it.
+fn extruded_circle(
+    r: f64,
+    inner: Option<f64>,
+    n: usize,
+    place2: DMat4,
+    dir: DVec3,
+    depth: f64,
+) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let top = dir * depth;
+    let ring = |radius: f64, lift: DVec3| -> Vec<DVec3> {
+        (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                let (sn, cs) = a.sin_cos();
+                place2.transform_point3(DVec3::new(radius * cs, radius * sn, 0.0)) + lift
+            })
+            .collect()
+    };
+    // Outward faces for an extrusion towards +z (profile counter-clockwise seen from +z);
+    // flipped when the direction points down.
+    let flip = dir.z < 0.0;
+    let mut v: Vec<DVec3> = vec![];
+    let mut t: Vec<[u32; 3]> = vec![];
+    let push = |t: &mut Vec<[u32; 3]>, a: u32, b: u32, c: u32| {
+        t.push(if flip { [a, c, b] } else { [a, b, c] })
+    };
+    let n32 = n as u32;
+    v.extend(ring(r, DVec3::ZERO));
+    v.extend(ring(r, top));
+    // Outer wall: bottom ring 0..n, top ring n..2n.
+    for i in 0..n32 {
+        let j = (i + 1) % n32;
+        push(&mut t, i, j, n32 + j);
+        push(&mut t, i, n32 + j, n32 + i);
+    }
+    match inner {
+        None => {
+            let c0 = v.len() as u32;
+            v.push(place2.transform_point3(DVec3::ZERO));
+            v.push(place2.transform_point3(DVec3::ZERO) + top);
+            for i in 0..n32 {
+                let j = (i + 1) % n32;
+                push(&mut t, c0, j, i);
+                push(&mut t, c0 + 1, n32 + i, n32 + j);
+            }
+        }
+        Some(ri) => {
+            let b = v.len() as u32;
+            v.extend(ring(ri, DVec3::ZERO));
+            v.extend(ring(ri, top));
+            for i in 0..n32 {
+                let j = (i + 1) % n32;
+                // Inner wall faces the axis.
+                push(&mut t, b + i, b + n32 + j, b + j);
+                push(&mut t, b + i, b + n32 + i, b + n32 + j);
+                // Annular caps.
+                push(&mut t, i, b + j, j);
+                push(&mut t, i, b + i, b + j);
+                push(&mut t, n32 + i, n32 + j, b + n32 + j);
+                push(&mut t, n32 + i, b + n32 + j, b + n32 + i);
+            }
+        }
+    }
+    (v, t)
+}
+
 /// Vertices (file units, in the representation's frame) and triangles of a rewritten solid.
 type FaceSet = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
@@ -385,6 +530,36 @@ mod tests {
             "{} vs {want}",
             volume(&v, &t)
         );
+    }
+
+    #[test]
+    fn circular_extrusions_are_closed_polygonal_prisms() {
+        let n = 40;
+        let poly = |r: f64| 0.5 * n as f64 * r * r * (std::f64::consts::TAU / n as f64).sin();
+        let side = |r: f64| n as f64 * 2.0 * r * (std::f64::consts::PI / n as f64).sin();
+        let place = DMat4::from_translation(DVec3::new(1.0, 2.0, 0.0));
+        // Upright solid: volume = polygon area x depth; area = 2 caps + walls.
+        let (v, t) = extruded_circle(0.5, None, n, place, DVec3::Z, 3.0);
+        assert!((volume(&v, &t) - poly(0.5) * 3.0).abs() < 1e-12);
+        assert!((area(&v, &t) - (2.0 * poly(0.5) + side(0.5) * 3.0)).abs() < 1e-12);
+        // Oblique and downwards, hollow: volume = annulus x depth x |cos|, still outward.
+        let d = DVec3::new(0.6, 0.0, -0.8);
+        let (v, t) = extruded_circle(0.5, Some(0.4), n, place, d, 2.0);
+        let want = (poly(0.5) - poly(0.4)) * 2.0 * 0.8;
+        assert!(
+            (volume(&v, &t) - want).abs() < 1e-12,
+            "{} vs {want}",
+            volume(&v, &t)
+        );
+        // Chord rule: sagitta r (1 - cos(pi / n)) within the tolerance, n - 1 not.
+        for (r, tol) in [(3.0, 0.005), (0.05, 0.001), (10.0, 0.002)] {
+            let k = circle_segments(r, tol);
+            let sag = |k: usize| r * (1.0 - (std::f64::consts::PI / k as f64).cos());
+            assert!(
+                sag(k) <= tol && (k == 8 || sag(k - 1) > tol),
+                "{r} {tol} {k}"
+            );
+        }
     }
 
     #[test]
