@@ -573,6 +573,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let scene = scene::Scene::build(&model);
     let build_s = tb.elapsed().as_secs_f64();
     let st = scene.stats().clone();
+    println!(
+        "model: {} elements, {} triangles (load/generate {:.2} s)",
+        model.elements.len(),
+        st.triangles,
+        load_s
+    );
+    println!(
+        "build: {:.3} s, {} references ({:.2}/triangle), {} nodes, {:.1} bytes/triangle",
+        build_s,
+        st.references,
+        st.references as f64 / st.triangles.max(1) as f64,
+        st.nodes,
+        scene.memory_bytes() as f64 / st.triangles.max(1) as f64
+    );
     let b = model.bounds();
     let pos = match &a.position {
         Some(s) => crate::survey::parse_position(s)?.0,
@@ -611,20 +625,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
             "diagnostics (every 49th pulse): {miss} misses, {near} closer than the minimum range"
         );
     }
-    println!(
-        "model: {} elements, {} triangles (load/generate {:.2} s)",
-        model.elements.len(),
-        st.triangles,
-        load_s
-    );
-    println!(
-        "build: {:.3} s, {} references ({:.2}/triangle), {} nodes, {:.1} bytes/triangle",
-        build_s,
-        st.references,
-        st.references as f64 / st.triangles.max(1) as f64,
-        st.nodes,
-        scene.memory_bytes() as f64 / st.triangles.max(1) as f64
-    );
     println!(
         "scan: {} at {}, {} pulses, {} sub-rays, {} points, {:.2} s",
         a.scanner, a.resolution, stats.pulses, a.subrays, points, stats.seconds
