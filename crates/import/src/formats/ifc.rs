@@ -359,40 +359,55 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             _ => (0.0, 0.0, 0.0),
         }
     };
-    let threads = rayon::current_num_threads().max(1);
-    let chunk = products.len().div_ceil(threads * 4).max(1);
     let src = path.display().to_string();
-    let results: Vec<Vec<Result<Element, Failure>>> = {
-        use rayon::prelude::*;
-        products
-            .par_chunks(chunk)
-            .map(|ps| {
-                let mut dec = EntityDecoder::with_arc_index(content, index.clone());
-                let mut router = GeometryRouter::with_units(content, &mut dec);
-                router.set_tessellation_quality(quality(opts.curve_quality));
-                router.set_rtc_offset(rtc);
-                let rtc = DVec3::new(rtc.0, rtc.1, rtc.2);
-                ps.iter()
-                    .map(|(id, ty)| {
-                        build_element(
-                            &router,
-                            &mut dec,
-                            *id,
-                            ty,
-                            &voids,
-                            &src,
-                            opts,
-                            rtc,
-                            &curved_rewrites,
-                        )
+    // Elements are handed out one at a time from a shared counter (a single wall's exact CSG
+    // can take seconds), each worker keeping its decoder and router (and their caches);
+    // results are put back in product order whatever the thread count.
+    let results: Vec<Result<Element, Failure>> = {
+        let rtc3 = DVec3::new(rtc.0, rtc.1, rtc.2);
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let workers = rayon::current_num_threads().clamp(1, products.len().max(1));
+        // Plain scoped threads: the caller may itself be a rayon worker, and the workers
+        // must not wait on each other inside the pool.
+        let parts: Vec<Vec<(usize, Result<Element, Failure>)>> = std::thread::scope(|sc| {
+            let handles: Vec<_> = (0..workers)
+                .map(|_| {
+                    let (next, index, voids, src, curved, products) =
+                        (&next, &index, &voids, &src, &curved_rewrites, &products);
+                    sc.spawn(move || {
+                        let mut dec = EntityDecoder::with_arc_index(content, index.clone());
+                        let mut router = GeometryRouter::with_units(content, &mut dec);
+                        router.set_tessellation_quality(quality(opts.curve_quality));
+                        router.set_rtc_offset(rtc);
+                        let mut out = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some((id, ty)) = products.get(i) else {
+                                break;
+                            };
+                            out.push((
+                                i,
+                                build_element(
+                                    &router, &mut dec, *id, ty, voids, src, opts, rtc3, curved,
+                                ),
+                            ));
+                        }
+                        out
                     })
-                    .collect()
-            })
-            .collect()
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        let mut all: Vec<(usize, Result<Element, Failure>)> = parts.into_iter().flatten().collect();
+        all.sort_unstable_by_key(|(i, _)| *i);
+        all.into_iter().map(|(_, r)| r).collect()
     };
     let mut elements = Vec::new();
     let mut failures = Vec::new();
-    for r in results.into_iter().flatten() {
+    for r in results {
         match r {
             Ok(mut e) => {
                 let id: u32 = e.source_id.parse().unwrap_or(0);
