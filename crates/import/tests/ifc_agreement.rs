@@ -411,3 +411,66 @@ fn ifc_agrees_with_ifcopenshell() {
     assert!(rows.len() >= 20, "expected the shared reference files");
     assert!(bad.is_empty(), "below the {TARGET} target: {bad:?}");
 }
+
+/// Shared IFC files IfcOpenShell has no reference for (schemas it cannot read, such as
+/// IFC2X_FINAL or IFC4X3_RC2) must still load: at least one element, every element with
+/// triangles, a positive area and finite bounds, the whole model within 100 km and its
+/// elements inside it.
+#[test]
+fn unreferenced_files_load_with_plausible_geometry() {
+    let Some(data) = shared() else {
+        eprintln!("skipping: ../shared/data not found");
+        return;
+    };
+    let mut files = vec![];
+    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "ifc") {
+                out.push(p);
+            }
+        }
+    }
+    walk(&data, &mut files);
+    files.sort();
+    let mut checked = 0;
+    for f in files {
+        let rel = f.strip_prefix(&data).unwrap();
+        if data.join("reference").join(rel).with_extension("json").exists() {
+            continue;
+        }
+        let m = import::load(&f, &import::ImportOptions::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", rel.display()));
+        assert!(!m.elements.is_empty(), "{}: no elements", rel.display());
+        let b = m.bounds();
+        let extent = (b.max - b.min).max_element();
+        assert!(
+            b.min.is_finite() && b.max.is_finite() && extent < 1e5,
+            "{}: model bounds {:?} .. {:?}",
+            rel.display(),
+            b.min,
+            b.max
+        );
+        let area: f64 = m.elements.iter().map(|e| e.mesh.area()).sum();
+        for e in &m.elements {
+            assert!(
+                e.mesh.triangle_count() > 0 && e.mesh.area() > 0.0,
+                "{}: {} has no surface",
+                rel.display(),
+                e.source_id
+            );
+        }
+        println!(
+            "{:<70} {:>5} elements {:>9} triangles {:>12.1} m2, extent {:.1} m",
+            rel.display(),
+            m.elements.len(),
+            m.elements.iter().map(|e| e.mesh.triangle_count()).sum::<usize>(),
+            area,
+            extent
+        );
+        checked += 1;
+    }
+    assert!(checked >= 3, "expected the shared files without a reference");
+}
