@@ -155,7 +155,7 @@ fn top_level_arguments(text: &[u8], open: usize) -> Option<Vec<(usize, usize)>> 
 }
 
 pub(crate) fn memfind(h: &[u8], n: &[u8]) -> Option<usize> {
-    h.windows(n.len()).position(|w| w == n)
+    memchr::memmem::find(h, n)
 }
 
 fn replace_all(h: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
