@@ -141,8 +141,17 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
         let data_off = u32::from_le_bytes([head[96], head[97], head[98], head[99]]) as u64;
         f.seek(std::io::SeekFrom::Start(data_off))
             .map_err(|e| bad(path, e))?;
-        let mut dec = laz::ParLasZipDecompressor::new(std::io::BufReader::new(f), vlr)
-            .map_err(|e| bad(path, e))?;
+        // Only the layers the cloud keeps: x, y, z, classification and the extra bytes
+        // (intensity, times, angles and flags are left compressed).
+        let selection = laz::DecompressionSelection(
+            laz::DecompressionSelection::XY_RETURNS_CHANNEL
+                | laz::DecompressionSelection::Z
+                | laz::DecompressionSelection::CLASSIFICATION
+                | laz::DecompressionSelection::ALL_EXTRA_BYTES,
+        );
+        let mut dec =
+            laz::ParLasZipDecompressor::selective(std::io::BufReader::new(f), vlr, selection)
+                .map_err(|e| bad(path, e))?;
         let rl = h.point_format().len() as usize;
         let t = h.transforms();
         let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
