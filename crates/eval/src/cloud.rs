@@ -149,16 +149,21 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
                 | laz::DecompressionSelection::CLASSIFICATION
                 | laz::DecompressionSelection::ALL_EXTRA_BYTES,
         );
+        let chunk_size = vlr.chunk_size();
         let mut dec =
             laz::ParLasZipDecompressor::selective(std::io::BufReader::new(f), vlr, selection)
                 .map_err(|e| bad(path, e))?;
         let rl = h.point_format().len() as usize;
         let t = h.transforms();
         let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
+        // Whole chunks, a multiple of the thread count per call: the decompressor works a
+        // chunk per thread, so 5 chunks on 2 threads would leave one idle a third of the time.
+        let per_call =
+            (chunk_size as usize).clamp(1, 262_144) * rayon::current_num_threads().max(1) * 4;
         let mut left = n;
         let mut buf = vec![];
         while left > 0 {
-            let k = left.min(1 << 20);
+            let k = left.min(per_call);
             buf.resize(k * rl, 0);
             dec.decompress_many(&mut buf).map_err(|e| bad(path, e))?;
             for rec in buf.chunks_exact(rl) {

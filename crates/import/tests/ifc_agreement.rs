@@ -438,7 +438,12 @@ fn unreferenced_files_load_with_plausible_geometry() {
     let mut checked = 0;
     for f in files {
         let rel = f.strip_prefix(&data).unwrap();
-        if data.join("reference").join(rel).with_extension("json").exists() {
+        if data
+            .join("reference")
+            .join(rel)
+            .with_extension("json")
+            .exists()
+        {
             continue;
         }
         let m = import::load(&f, &import::ImportOptions::default())
@@ -466,11 +471,17 @@ fn unreferenced_files_load_with_plausible_geometry() {
             "{:<70} {:>5} elements {:>9} triangles {:>12.1} m2, extent {:.1} m",
             rel.display(),
             m.elements.len(),
-            m.elements.iter().map(|e| e.mesh.triangle_count()).sum::<usize>(),
+            m.elements
+                .iter()
+                .map(|e| e.mesh.triangle_count())
+                .sum::<usize>(),
             area,
             extent
         );
         checked += 1;
     }
-    assert!(checked >= 3, "expected the shared files without a reference");
+    assert!(
+        checked >= 3,
+        "expected the shared files without a reference"
+    );
 }
