@@ -187,40 +187,55 @@ fn round_i64(x: f64) -> i64 {
 }
 
 enum Out {
-    Plain(AtomicFile),
-    Laz(LazPipe, Vec<u8>),
+    Plain(OutputPipe),
+    Laz(OutputPipe, Vec<u8>),
 }
 
-/// LAZ compression on its own thread: record batches (whole chunks) go to it while the next
-/// ones are encoded; it compresses each batch's chunks in parallel (rayon) and hands the
-/// buffer back for reuse.
-struct LazPipe {
+/// What the output thread does with each batch of records.
+enum Stage {
+    /// Compresses the batch's whole chunks in parallel (rayon) into the file.
+    Laz(laz::ParLasZipCompressor<AtomicFile>),
+    /// Writes the records as they are.
+    Plain(AtomicFile),
+}
+
+/// Output on its own thread: record batches go to it while the next ones are encoded; it
+/// compresses (LAZ) or writes (LAS) them and hands each buffer back for reuse.
+struct OutputPipe {
     tx: Option<std::sync::mpsc::SyncSender<Vec<u8>>>,
     back: std::sync::mpsc::Receiver<Vec<u8>>,
     thread: Option<std::thread::JoinHandle<Result<AtomicFile, IoError>>>,
     path: std::path::PathBuf,
 }
 
-impl LazPipe {
-    fn new(c: laz::ParLasZipCompressor<AtomicFile>, path: &Path) -> Self {
+impl OutputPipe {
+    fn new(stage: Stage, path: &Path) -> Self {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(1);
         let (back_tx, back) = std::sync::mpsc::channel::<Vec<u8>>();
         let dest = path.to_owned();
         let path = path.to_owned();
         let thread = std::thread::spawn(move || -> Result<AtomicFile, IoError> {
-            let mut c = c;
+            let mut stage = stage;
             for mut buf in rx {
-                c.compress_many(&buf).map_err(|e| IoError::Write {
-                    path: path.clone(),
-                    source: e,
-                })?;
+                match &mut stage {
+                    Stage::Laz(c) => c.compress_many(&buf).map_err(|e| IoError::Write {
+                        path: path.clone(),
+                        source: e,
+                    })?,
+                    Stage::Plain(f) => f.write_all(&buf)?,
+                }
                 buf.clear();
                 let _ = back_tx.send(buf);
             }
-            c.done().map_err(|e| other(&path, e))?;
-            Ok(c.into_inner())
+            match stage {
+                Stage::Laz(mut c) => {
+                    c.done().map_err(|e| other(&path, e))?;
+                    Ok(c.into_inner())
+                }
+                Stage::Plain(f) => Ok(f),
+            }
         });
-        LazPipe {
+        OutputPipe {
             tx: Some(tx),
             back,
             thread: Some(thread),
@@ -242,20 +257,20 @@ impl LazPipe {
         Err(self
             .join()
             .err()
-            .unwrap_or_else(|| other(&self.path, "the LAZ compressor stopped")))
+            .unwrap_or_else(|| other(&self.path, "the output thread stopped")))
     }
 
     /// Waits for the last batch and the chunk table; returns the file.
     fn join(&mut self) -> Result<AtomicFile, IoError> {
         self.tx = None;
         match self.thread.take() {
-            Some(t) => t.join().expect("the LAZ compressor does not panic"),
-            None => Err(other(&self.path, "the LAZ compressor was already finished")),
+            Some(t) => t.join().expect("the output thread does not panic"),
+            None => Err(other(&self.path, "the output thread was already finished")),
         }
     }
 }
 
-impl Drop for LazPipe {
+impl Drop for OutputPipe {
     fn drop(&mut self) {
         // An unfinished file: let the thread end (its temporary file is then removed).
         let _ = self.join();
@@ -363,10 +378,10 @@ impl LasWriter {
         file.write_all(&header)?;
         file.write_all(&vlrs)?;
         w.out = Some(match lazvlr {
-            None => Out::Plain(file),
+            None => Out::Plain(OutputPipe::new(Stage::Plain(file), path)),
             Some(v) => Out::Laz(
-                LazPipe::new(
-                    laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?,
+                OutputPipe::new(
+                    Stage::Laz(laz::ParLasZipCompressor::new(file, v).map_err(|e| other(path, e))?),
                     path,
                 ),
                 Vec::new(),
@@ -430,11 +445,6 @@ impl LasWriter {
         debug_assert_eq!(h.len(), HEADER_SIZE);
         h
     }
-
-    fn quantize(&self, v: f64, k: usize) -> i32 {
-        round_i64((v - self.offset[k]) * self.inv_scale).clamp(i32::MIN as i64, i32::MAX as i64)
-            as i32
-    }
 }
 
 impl PointSink for LasWriter {
@@ -442,18 +452,20 @@ impl PointSink for LasWriter {
         // Records go straight into the LAZ compressor's pending chunks (or the LAS buffer).
         let mut buf = match self.out.as_mut().expect("open until finish") {
             Out::Laz(_, pending) => std::mem::take(pending),
-            Out::Plain(_) => {
-                let mut b = std::mem::take(&mut self.buf);
+            Out::Plain(p) => {
+                let mut b = p.spare();
+                if b.capacity() == 0 {
+                    b = std::mem::take(&mut self.buf);
+                }
                 b.clear();
                 b
             }
         };
         let res = self.encode(points, &mut buf);
         match self.out.as_mut().expect("open until finish") {
-            Out::Plain(f) => {
-                let w = res.and_then(|()| f.write_all(&buf));
-                self.buf = buf;
-                w
+            Out::Plain(p) => {
+                res?;
+                p.send(buf)
             }
             Out::Laz(c, pending) => {
                 *pending = buf;
@@ -478,7 +490,7 @@ impl PointSink for LasWriter {
         let header = self.header();
         let path = self.dest.clone();
         let mut file = match self.out.take().expect("open until finish") {
-            Out::Plain(f) => f,
+            Out::Plain(mut p) => p.join()?,
             Out::Laz(mut c, pending) => {
                 if !pending.is_empty() {
                     c.send(pending)?;
@@ -531,27 +543,73 @@ impl LasWriter {
         Ok(())
     }
 
-    /// The records proper. Each is assembled in a fixed-size array and copied whole (a
-    /// constant-size copy stays inline), then the buffer is cut back to the record length.
+    /// The records proper, encoded in parallel parts straight into `buf` (byte-identical
+    /// whatever the split: the bounds and return counts are merged by min, max and sum).
     fn encode_records(&mut self, points: &[ScanPoint], buf: &mut Vec<u8>) {
+        use rayon::prelude::*;
+        let rl = record_length(self.layout);
+        let start = buf.len();
+        buf.resize(start + points.len() * rl, 0);
+        let out = &mut buf[start..];
+        let part = points
+            .len()
+            .div_ceil(2 * rayon::current_num_threads().max(1))
+            .max(PARALLEL_RECORDS);
+        let enc = Encoder {
+            layout: self.layout,
+            offset: self.offset,
+            inv_scale: self.inv_scale,
+        };
+        let stats = points
+            .par_chunks(part)
+            .zip(out.par_chunks_mut(part * rl))
+            .map(|(ps, out)| enc.encode_part(ps, out))
+            .reduce(PartStats::empty, PartStats::merge);
+        for k in 0..3 {
+            self.qmin[k] = self.qmin[k].min(stats.min[k]);
+            self.qmax[k] = self.qmax[k].max(stats.max[k]);
+        }
+        for (a, b) in self.by_return.iter_mut().zip(stats.by_return) {
+            *a += b;
+        }
+        self.count += points.len() as u64;
+    }
+}
+
+/// What encoding a record needs (shared by the parallel parts).
+#[derive(Clone, Copy)]
+struct Encoder {
+    layout: Layout,
+    offset: DVec3,
+    inv_scale: f64,
+}
+
+impl Encoder {
+    fn quantize(&self, v: f64, k: usize) -> i32 {
+        round_i64((v - self.offset[k]) * self.inv_scale).clamp(i32::MIN as i64, i32::MAX as i64)
+            as i32
+    }
+
+    /// Encodes `points` into `out` (exactly their records). Each record is assembled in a
+    /// fixed-size array and copied whole (a constant-size copy stays inline; it overlaps the
+    /// next record, which overwrites it), the last one by its length.
+    fn encode_part(&self, points: &[ScanPoint], out: &mut [u8]) -> PartStats {
         let l = self.layout;
         let rl = record_length(l);
-        buf.reserve(points.len() * rl + MAX_REC);
-        let (mut mn, mut mx) = (self.qmin, self.qmax);
-        for p in points {
+        let mut st = PartStats::empty();
+        for (i, p) in points.iter().enumerate() {
             let q = [
                 self.quantize(p.position.x, 0),
                 self.quantize(p.position.y, 1),
                 self.quantize(p.position.z, 2),
             ];
             for k in 0..3 {
-                mn[k] = mn[k].min(q[k]);
-                mx[k] = mx[k].max(q[k]);
+                st.min[k] = st.min[k].min(q[k]);
+                st.max[k] = st.max[k].max(q[k]);
             }
             let rn = p.return_number.clamp(1, 15);
             let nr = p.returns.clamp(1, 15);
             let sa = round_i64(p.elevation_deg as f64 * (1.0 / 0.006)).clamp(-30000, 30000) as i16;
-            // One fixed-size record, then a single copy.
             let mut r = [0u8; MAX_REC];
             r[0..4].copy_from_slice(&q[0].to_le_bytes());
             r[4..8].copy_from_slice(&q[1].to_le_bytes());
@@ -589,13 +647,45 @@ impl LasWriter {
                 r[o..o + 2].copy_from_slice(&(p.line as u16).to_le_bytes());
                 r[o + 2..o + 4].copy_from_slice(&(p.sample as u16).to_le_bytes());
             }
-            buf.extend_from_slice(&r);
-            buf.truncate(buf.len() - (MAX_REC - rl));
-            self.by_return[(rn - 1) as usize] += 1;
+            let at = i * rl;
+            match out.get_mut(at..at + MAX_REC) {
+                Some(dst) => dst.copy_from_slice(&r),
+                None => out[at..at + rl].copy_from_slice(&r[..rl]),
+            }
+            st.by_return[(rn - 1) as usize] += 1;
         }
-        self.qmin = mn;
-        self.qmax = mx;
-        self.count += points.len() as u64;
+        st
+    }
+}
+
+/// Points below which a batch is encoded on one thread.
+const PARALLEL_RECORDS: usize = 16_384;
+
+/// Header statistics of one encoded part.
+struct PartStats {
+    min: [i32; 3],
+    max: [i32; 3],
+    by_return: [u64; 15],
+}
+
+impl PartStats {
+    fn empty() -> Self {
+        PartStats {
+            min: [i32::MAX; 3],
+            max: [i32::MIN; 3],
+            by_return: [0; 15],
+        }
+    }
+
+    fn merge(mut self, o: Self) -> Self {
+        for k in 0..3 {
+            self.min[k] = self.min[k].min(o.min[k]);
+            self.max[k] = self.max[k].max(o.max[k]);
+        }
+        for (a, b) in self.by_return.iter_mut().zip(o.by_return) {
+            *a += b;
+        }
+        self
     }
 }
 
@@ -869,6 +959,79 @@ mod tests {
         };
         let e = w.write(&[p]).unwrap_err().to_string();
         assert!(e.contains("70000") && e.contains("t.las"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn bytes_do_not_depend_on_batches_or_threads() {
+        // Enough points for the parallel encoder to split them, written whole on 1 and 3
+        // threads and in uneven batches: every file is the same, byte for byte.
+        let dir = std::env::temp_dir().join(format!("las-split-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pts: Vec<ScanPoint> = (0..100_000u32)
+            .map(|i| ScanPoint {
+                position: DVec3::new(
+                    (i % 317) as f64 * 0.013,
+                    (i / 317) as f64 * 0.011,
+                    (i % 13) as f64 * -0.2,
+                ),
+                intensity: (i * 7) as u16,
+                gps_time: i as f64 * 1e-5,
+                label: (i % 9) as u16,
+                classes: [(i % 5) as u16, (i % 9) as u16, 100 + (i % 40) as u16],
+                instance: i % 777,
+                range: (i % 1000) as f32 * 0.01,
+                incidence_deg: (i % 90) as f32,
+                elevation_deg: (i % 180) as f32 - 90.0,
+                scan: 1,
+                line: i / 400,
+                sample: i % 400,
+                return_number: 1 + (i % 2) as u8,
+                returns: 2,
+            })
+            .collect();
+        let header = SinkHeader {
+            offset: DVec3::ZERO,
+            scale: 1e-4,
+            source_id: 1,
+            pose: None,
+            index_limit: 400,
+            class_limit: [256, 256, 1 << 16],
+        };
+        for ext in ["las", "laz"] {
+            let write = |name: &str, threads: usize, batches: &[usize]| -> Vec<u8> {
+                let path = dir.join(format!("{name}.{ext}"));
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut w = LasWriter::create(&path, &header).unwrap();
+                    let mut at = 0;
+                    for &b in batches.iter().cycle() {
+                        if at == pts.len() {
+                            break;
+                        }
+                        let end = (at + b).min(pts.len());
+                        w.write(&pts[at..end]).unwrap();
+                        at = end;
+                    }
+                    Box::new(w).finish().unwrap();
+                });
+                std::fs::read(&path).unwrap()
+            };
+            let one = write("one", 1, &[pts.len()]);
+            assert_eq!(
+                one,
+                write("three", 3, &[pts.len()]),
+                "{ext}: 1 vs 3 threads"
+            );
+            assert_eq!(
+                one,
+                write("batches", 2, &[1, 40_000, 17, 9_999, 33_333]),
+                "{ext}: batches"
+            );
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 
