@@ -107,3 +107,30 @@ fn circular_extrusions_meet_the_chord_tolerance() {
         assert!(err < 0.0004);
     }
 }
+
+#[test]
+fn damaged_circular_extrusions_never_panic() {
+    let text = vessel(3000.0, true);
+    let data = text.find("DATA;").unwrap();
+    for tol in [None, Some(1e-4)] {
+        let opts = import::ImportOptions {
+            chord_tolerance: tol,
+            ..Default::default()
+        };
+        for (i, c) in text.char_indices().skip(data) {
+            if !(c.is_ascii_digit() || c == '-' || c == '#' || c == '.') {
+                continue;
+            }
+            for r in ["0", "-", "$"] {
+                let mut m = text.clone();
+                m.replace_range(i..i + 1, r);
+                let ok = std::panic::catch_unwind(|| {
+                    let _ =
+                        import::formats::ifc::read_bytes(m.as_bytes(), Path::new("v.ifc"), &opts);
+                })
+                .is_ok();
+                assert!(ok, "panicked with {r:?} at byte {i}");
+            }
+        }
+    }
+}

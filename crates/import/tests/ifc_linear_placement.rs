@@ -123,3 +123,32 @@ fn cube_lands_where_the_closed_form_puts_it() {
         );
     }
 }
+
+#[test]
+fn damaged_alignments_never_panic() {
+    // Every truncation and single-character damage of the alignment's numbers and references
+    // (zero or negative radii, lengths, missing segments) is a warning or a skipped element.
+    let text = model(250.0, 1.0, true, true);
+    let bytes = text.as_bytes();
+    let opts = import::ImportOptions::default();
+    let read = |b: &[u8]| {
+        std::panic::catch_unwind(|| {
+            let _ = import::formats::ifc::read_bytes(b, Path::new("a.ifc"), &opts);
+        })
+        .is_ok()
+    };
+    for cut in (0..bytes.len()).step_by(5) {
+        assert!(read(&bytes[..cut]), "panicked on the first {cut} bytes");
+    }
+    let data = text.find("DATA;").unwrap();
+    for (i, c) in text.char_indices().skip(data) {
+        if !(c.is_ascii_digit() || c == '-' || c == '#') {
+            continue;
+        }
+        for r in ["0", "-", "$", "9"] {
+            let mut m = text.clone();
+            m.replace_range(i..i + 1, r);
+            assert!(read(m.as_bytes()), "panicked with {r:?} at byte {i}");
+        }
+    }
+}
