@@ -788,3 +788,94 @@ fn bench_formats_round_trips() {
     let o = run(&["bench", "--formats", "1000", "--format", "nope"]);
     assert!(!o.status.success());
 }
+
+#[test]
+fn eval_reads_clouds_written_by_laspy() {
+    // Files from another writer: LAS 1.2 point format 3 (classification in the low 5 bits of
+    // byte 15) and LAS 1.4 point format 6 with our extra-bytes names, as LAS and as LAZ
+    // (lazrs). `eval` must read the same coordinates, classes and instances laspy wrote.
+    let have = Command::new("python3")
+        .args(["-c", "import laspy, lazrs"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !have {
+        if std::env::var("CI").is_ok() {
+            panic!("laspy and lazrs must be installed in CI (see .ci/run)");
+        }
+        eprintln!("skipping: laspy not installed");
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let script = r#"
+import sys, laspy, numpy as np
+d = sys.argv[1]
+rng = np.random.default_rng(4)
+n = 300_001
+x = 500000 + rng.uniform(0, 80, n); y = 4000000 + rng.uniform(0, 60, n); z = rng.uniform(-2, 30, n)
+h = laspy.LasHeader(point_format=3, version="1.2"); h.offsets = [500000, 4000000, 0]; h.scales = [0.001] * 3
+a = laspy.LasData(h); a.x = x; a.y = y; a.z = z; a.classification = (np.arange(n) % 31).astype(np.uint8)
+a.write(d + "/pf3.las")
+h = laspy.LasHeader(point_format=6, version="1.4"); h.offsets = [500000, 4000000, 0]; h.scales = [0.0001] * 3
+h.add_extra_dims([laspy.ExtraBytesParams(name="instance", type=np.uint32),
+                  laspy.ExtraBytesParams(name="class_l1", type=np.uint8),
+                  laspy.ExtraBytesParams(name="class_l2", type=np.uint16),
+                  laspy.ExtraBytesParams(name="class_l3", type=np.uint16)])
+b = laspy.LasData(h); b.x = x; b.y = y; b.z = z
+b.classification = (np.arange(n) % 200).astype(np.uint8)
+b.instance = (np.arange(n) * 7919 % 100003).astype(np.uint32)
+b.class_l1 = (np.arange(n) % 6 + 1).astype(np.uint8)
+b.class_l2 = (np.arange(n) % 300).astype(np.uint16)
+b.class_l3 = (np.arange(n) % 4000).astype(np.uint16)
+b.write(d + "/pf6.las")
+b.write(d + "/pf6.laz", laz_backend=laspy.LazBackend.Lazrs)
+"#;
+    let o = Command::new("python3")
+        .args(["-c", script, t.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let n = 300_001usize;
+    for name in ["pf3.las", "pf6.las", "pf6.laz"] {
+        let c = eval::cloud::read_cloud(&t.path().join(name)).unwrap();
+        assert_eq!(c.len(), n, "{name}");
+        let pf6 = name.starts_with("pf6");
+        assert_eq!(c.has_taxonomy, pf6, "{name}");
+        // The same pseudo-random coordinates laspy wrote (checked by range and spread).
+        let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+        for i in 0..n {
+            let p = c.world(i);
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        assert!(
+            lo[0] >= 500000.0 && hi[0] <= 500080.0 && hi[0] - lo[0] > 79.9,
+            "{name} x"
+        );
+        assert!(lo[1] >= 4000000.0 && hi[1] <= 4000060.0, "{name} y");
+        assert!(
+            lo[2] >= -2.0 && hi[2] <= 30.0 && hi[2] - lo[2] > 31.9,
+            "{name} z"
+        );
+        for i in [0, 1, 17, 4242, n - 1] {
+            if pf6 {
+                assert_eq!(
+                    c.classes[i],
+                    [(i % 6 + 1) as u16, (i % 300) as u16, (i % 4000) as u16],
+                    "{name} {i}"
+                );
+                assert_eq!(c.instance[i], (i * 7919 % 100003) as u32, "{name} {i}");
+            } else {
+                assert_eq!(c.classes[i][1], (i % 31) as u16, "{name} {i}");
+            }
+        }
+    }
+    // LAS and LAZ of the same points read the same.
+    let a = eval::cloud::read_cloud(&t.path().join("pf6.las")).unwrap();
+    let b = eval::cloud::read_cloud(&t.path().join("pf6.laz")).unwrap();
+    assert_eq!(a.xyz, b.xyz);
+    assert_eq!(a.classes, b.classes);
+    assert_eq!(a.instance, b.instance);
+}

@@ -77,8 +77,10 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
 }
 
 fn read_las(path: &Path) -> Result<Cloud, CloudError> {
-    let mut r = las::Reader::from_path(path).map_err(|e| bad(path, e))?;
-    let h = r.header().clone();
+    let h = las::Reader::from_path(path)
+        .map_err(|e| bad(path, e))?
+        .header()
+        .clone();
     let n = h.number_of_points() as usize;
     // Extra bytes layout from the VLR: per field, its offset and its width if it is an
     // integer (LAS data types 1–8; 0 otherwise).
@@ -127,77 +129,65 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
     let cl = ["class_l1", "class_l2", "class_l3"].map(|k| offsets.get(k).copied());
     let inst = offsets.get("instance").copied();
     c.has_taxonomy = cl.iter().all(|x| x.is_some());
-    // LAZ: decompress the chunks in parallel (laz's ParLasZipDecompressor) and parse the raw
-    // records; plain LAS goes through the las crate.
-    if let Some(v) = h
+    // Raw records, parsed here: LAZ decompressed in parallel (laz's ParLasZipDecompressor,
+    // only the layers the cloud keeps), LAS read as it is.
+    let mut f = std::fs::File::open(path).map_err(|e| bad(path, e))?;
+    let mut head = [0u8; 100];
+    f.read_exact(&mut head).map_err(|e| bad(path, e))?;
+    let data_off = u32::from_le_bytes([head[96], head[97], head[98], head[99]]) as u64;
+    f.seek(std::io::SeekFrom::Start(data_off))
+        .map_err(|e| bad(path, e))?;
+    let laz_vlr = h
         .vlrs()
         .iter()
-        .find(|v| v.user_id == laz::LazVlr::USER_ID && v.record_id == laz::LazVlr::RECORD_ID)
-    {
-        let vlr = laz::LazVlr::read_from(v.data.as_slice()).map_err(|e| bad(path, e))?;
-        let mut f = std::fs::File::open(path).map_err(|e| bad(path, e))?;
-        let mut head = [0u8; 100];
-        f.read_exact(&mut head).map_err(|e| bad(path, e))?;
-        let data_off = u32::from_le_bytes([head[96], head[97], head[98], head[99]]) as u64;
-        f.seek(std::io::SeekFrom::Start(data_off))
-            .map_err(|e| bad(path, e))?;
-        // Only the layers the cloud keeps: x, y, z, classification and the extra bytes
-        // (intensity, times, angles and flags are left compressed).
-        let selection = laz::DecompressionSelection(
-            laz::DecompressionSelection::XY_RETURNS_CHANNEL
-                | laz::DecompressionSelection::Z
-                | laz::DecompressionSelection::CLASSIFICATION
-                | laz::DecompressionSelection::ALL_EXTRA_BYTES,
-        );
-        let chunk_size = vlr.chunk_size();
-        let mut dec =
-            laz::ParLasZipDecompressor::selective(std::io::BufReader::new(f), vlr, selection)
-                .map_err(|e| bad(path, e))?;
-        let rl = h.point_format().len() as usize;
-        let t = h.transforms();
-        let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
-        // Whole chunks, a multiple of the thread count per call: the decompressor works a
-        // chunk per thread, so 5 chunks on 2 threads would leave one idle a third of the time.
-        let per_call =
-            (chunk_size as usize).clamp(1, 262_144) * rayon::current_num_threads().max(1) * 4;
-        let mut left = n;
-        let mut buf = vec![];
-        while left > 0 {
-            let k = left.min(per_call);
-            buf.resize(k * rl, 0);
-            dec.decompress_many(&mut buf).map_err(|e| bad(path, e))?;
-            for rec in buf.chunks_exact(rl) {
-                let i32at =
-                    |o: usize| i32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
-                let x = t.x.direct(i32at(0));
-                let y = t.y.direct(i32at(4));
-                let z = t.z.direct(i32at(8));
-                let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
-                push_point(
-                    &mut c,
-                    origin,
-                    [x, y, z],
-                    &rec[base.min(rec.len())..],
-                    cl,
-                    inst,
-                    cls,
-                );
-            }
-            left -= k;
-        }
-        return Ok(c);
+        .find(|v| v.user_id == laz::LazVlr::USER_ID && v.record_id == laz::LazVlr::RECORD_ID);
+    enum Records {
+        Laz(laz::ParLasZipDecompressor<std::io::BufReader<std::fs::File>>),
+        Plain(std::fs::File),
     }
-    let mut pd = las::PointDataBuilder::new().for_header(&h).build();
-    loop {
-        let got = r.fill_points(1 << 20, &mut pd).map_err(|e| bad(path, e))?;
-        if got == 0 {
-            break;
+    let threads = rayon::current_num_threads().max(1);
+    let (mut src, per_call) = match laz_vlr {
+        Some(v) => {
+            let vlr = laz::LazVlr::read_from(v.data.as_slice()).map_err(|e| bad(path, e))?;
+            // x, y, z, classification and the extra bytes; intensity, times, angles and
+            // flags stay compressed.
+            let selection = laz::DecompressionSelection(
+                laz::DecompressionSelection::XY_RETURNS_CHANNEL
+                    | laz::DecompressionSelection::Z
+                    | laz::DecompressionSelection::CLASSIFICATION
+                    | laz::DecompressionSelection::ALL_EXTRA_BYTES,
+            );
+            // Whole chunks, a multiple of the thread count per call: the decompressor works a
+            // chunk per thread, so 5 chunks on 2 threads would leave one idle a third of the
+            // time.
+            let per_call = (vlr.chunk_size() as usize).clamp(1, 262_144) * threads * 4;
+            let dec =
+                laz::ParLasZipDecompressor::selective(std::io::BufReader::new(f), vlr, selection)
+                    .map_err(|e| bad(path, e))?;
+            (Records::Laz(dec), per_call)
         }
-        let rl = pd.record_len();
-        let raw = pd.raw_bytes();
-        let cls: Vec<u8> = pd.classification().collect();
-        for ((x, y), (z, k)) in pd.x().zip(pd.y()).zip(pd.z().zip(0..)) {
-            let rec = &raw[k * rl..(k + 1) * rl];
+        None => (Records::Plain(f), 1 << 20),
+    };
+    let rl = h.point_format().len() as usize;
+    let t = h.transforms();
+    let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
+    let mut left = n;
+    let mut buf = vec![];
+    while left > 0 {
+        let k = left.min(per_call);
+        buf.resize(k * rl, 0);
+        match &mut src {
+            Records::Laz(dec) => dec.decompress_many(&mut buf).map_err(|e| bad(path, e))?,
+            Records::Plain(f) => f
+                .read_exact(&mut buf)
+                .map_err(|e| bad(path, format!("point records end early: {e}")))?,
+        }
+        for rec in buf.chunks_exact(rl) {
+            let i32at = |o: usize| i32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+            let x = t.x.direct(i32at(0));
+            let y = t.y.direct(i32at(4));
+            let z = t.z.direct(i32at(8));
+            let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
             push_point(
                 &mut c,
                 origin,
@@ -205,15 +195,14 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
                 &rec[base.min(rec.len())..],
                 cl,
                 inst,
-                cls[k],
+                cls,
             );
         }
+        left -= k;
     }
     Ok(c)
 }
 
-/// Appends one LAS record: position, classes (bim2scan's extra bytes, else the LAS
-/// classification as level 2) and instance.
 fn push_point(
     c: &mut Cloud,
     origin: DVec3,
