@@ -369,37 +369,45 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
         let workers = rayon::current_num_threads().clamp(1, products.len().max(1));
         // Plain scoped threads: the caller may itself be a rayon worker, and the workers
         // must not wait on each other inside the pool.
+        let (index, voids, curved, products) = (&index, &voids, &curved_rewrites, &products);
+        let src = &src;
+        let next = &next;
+        let work = move || {
+            let mut dec = EntityDecoder::with_arc_index(content, index.clone());
+            let mut router = GeometryRouter::with_units(content, &mut dec);
+            router.set_tessellation_quality(quality(opts.curve_quality));
+            router.set_rtc_offset(rtc);
+            let mut out = Vec::new();
+            loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some((id, ty)) = products.get(i) else {
+                    break;
+                };
+                out.push((
+                    i,
+                    build_element(&router, &mut dec, *id, ty, voids, src, opts, rtc3, curved),
+                ));
+            }
+            out
+        };
         let parts: Vec<Vec<(usize, Result<Element, Failure>)>> = std::thread::scope(|sc| {
+            // A roomy stack: exact CSG on deep boolean trees recurses. A thread the system
+            // refuses leaves its share to the others (or to this thread).
             let handles: Vec<_> = (0..workers)
-                .map(|_| {
-                    let (next, index, voids, src, curved, products) =
-                        (&next, &index, &voids, &src, &curved_rewrites, &products);
-                    sc.spawn(move || {
-                        let mut dec = EntityDecoder::with_arc_index(content, index.clone());
-                        let mut router = GeometryRouter::with_units(content, &mut dec);
-                        router.set_tessellation_quality(quality(opts.curve_quality));
-                        router.set_rtc_offset(rtc);
-                        let mut out = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some((id, ty)) = products.get(i) else {
-                                break;
-                            };
-                            out.push((
-                                i,
-                                build_element(
-                                    &router, &mut dec, *id, ty, voids, src, opts, rtc3, curved,
-                                ),
-                            ));
-                        }
-                        out
-                    })
+                .filter_map(|_| {
+                    std::thread::Builder::new()
+                        .name("ifc-geometry".into())
+                        .stack_size(32 << 20)
+                        .spawn_scoped(sc, work)
+                        .ok()
                 })
                 .collect();
-            handles
+            let mut parts: Vec<_> = handles
                 .into_iter()
                 .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
+                .collect();
+            parts.push(work());
+            parts
         });
         let mut all: Vec<(usize, Result<Element, Failure>)> = parts.into_iter().flatten().collect();
         all.sort_unstable_by_key(|(i, _)| *i);
