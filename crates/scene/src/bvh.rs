@@ -197,23 +197,43 @@ fn build_rec(refs: &mut [Ref], offset: usize, depth: u32) -> BNode {
             max: mx,
         };
     }
-    // Binned SAH over the three axes.
+    // Binned SAH over the three axes, all binned in one pass over the references.
     let mut best = (f32::INFINITY, 0usize, 0usize); // cost, axis, split bin
     let cext = cmx - cmn;
+    let scale3 = Vec3::new(
+        if cext.x > 0.0 {
+            BINS as f32 / cext.x
+        } else {
+            0.0
+        },
+        if cext.y > 0.0 {
+            BINS as f32 / cext.y
+        } else {
+            0.0
+        },
+        if cext.z > 0.0 {
+            BINS as f32 / cext.z
+        } else {
+            0.0
+        },
+    );
+    let mut cnt = [[0usize; BINS]; 3];
+    let mut bmin = [[Vec3::splat(f32::INFINITY); BINS]; 3];
+    let mut bmax = [[Vec3::splat(f32::NEG_INFINITY); BINS]; 3];
+    for r in refs.iter() {
+        let c = r.centroid();
+        for axis in 0..3 {
+            let b = (((c[axis] - cmn[axis]) * scale3[axis]) as usize).min(BINS - 1);
+            cnt[axis][b] += 1;
+            bmin[axis][b] = bmin[axis][b].min(r.min);
+            bmax[axis][b] = bmax[axis][b].max(r.max);
+        }
+    }
     for axis in 0..3 {
         if cext[axis] <= 0.0 {
             continue;
         }
-        let scale = BINS as f32 / cext[axis];
-        let mut cnt = [0usize; BINS];
-        let mut bmin = [Vec3::splat(f32::INFINITY); BINS];
-        let mut bmax = [Vec3::splat(f32::NEG_INFINITY); BINS];
-        for r in refs.iter() {
-            let b = (((r.centroid()[axis] - cmn[axis]) * scale) as usize).min(BINS - 1);
-            cnt[b] += 1;
-            bmin[b] = bmin[b].min(r.min);
-            bmax[b] = bmax[b].max(r.max);
-        }
+        let (cnt, bmin, bmax) = (&cnt[axis], &bmin[axis], &bmax[axis]);
         let mut right_area = [0f32; BINS];
         let mut right_cnt = [0usize; BINS];
         let (mut rmn, mut rmx, mut rc) = (
