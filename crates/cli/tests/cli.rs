@@ -501,15 +501,7 @@ fn interrupt_leaves_no_half_file() {
 
 #[test]
 fn pye57_reads_our_e57() {
-    let have = Command::new("python3")
-        .args(["-c", "import pye57"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !have {
-        if std::env::var("CI").is_ok() {
-            panic!("pye57 must be installed in CI (see .ci/run)");
-        }
+    if !python_has("pye57") {
         return;
     }
     let t = tempfile::tempdir().unwrap();
@@ -579,18 +571,27 @@ print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(
         .is_some_and(|a| !a.is_empty()));
 }
 
-#[test]
-fn laspy_reads_our_las() {
+/// True when python3 imports `modules` (e.g. `"laspy, lazrs"`); in CI, where .ci/run installs
+/// them, their absence is a failure.
+fn python_has(modules: &str) -> bool {
     let have = Command::new("python3")
-        .args(["-c", "import laspy"])
+        .args(["-c", &format!("import {modules}")])
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
     if !have {
-        if std::env::var("CI").is_ok() {
-            panic!("laspy must be installed in CI (see .ci/run)");
-        }
-        eprintln!("skipping: laspy not installed");
+        assert!(
+            std::env::var("CI").is_err(),
+            "{modules} must be installed in CI (see .ci/run)"
+        );
+        eprintln!("skipping: python3 cannot import {modules}");
+    }
+    have
+}
+
+#[test]
+fn laspy_reads_our_las() {
+    if !python_has("laspy") {
         return;
     }
     let t = tempfile::tempdir().unwrap();
@@ -712,15 +713,7 @@ print("same")
 
 #[test]
 fn min_distance_subsampling_checked_by_scipy() {
-    let ok = Command::new("python3")
-        .args(["-c", "import scipy, numpy"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        if std::env::var_os("CI").is_some() {
-            panic!("scipy is required in CI");
-        }
-        eprintln!("skipping: scipy not installed");
+    if !python_has("scipy, numpy") {
         return;
     }
     let t = tempfile::tempdir().unwrap();
@@ -794,16 +787,7 @@ fn eval_reads_clouds_written_by_laspy() {
     // Files from another writer: LAS 1.2 point format 3 (classification in the low 5 bits of
     // byte 15) and LAS 1.4 point format 6 with our extra-bytes names, as LAS and as LAZ
     // (lazrs). `eval` must read the same coordinates, classes and instances laspy wrote.
-    let have = Command::new("python3")
-        .args(["-c", "import laspy, lazrs"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !have {
-        if std::env::var("CI").is_ok() {
-            panic!("laspy and lazrs must be installed in CI (see .ci/run)");
-        }
-        eprintln!("skipping: laspy not installed");
+    if !python_has("laspy, lazrs") {
         return;
     }
     let t = tempfile::tempdir().unwrap();

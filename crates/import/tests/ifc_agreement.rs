@@ -10,6 +10,24 @@ fn shared() -> Option<PathBuf> {
     p.exists().then_some(p)
 }
 
+/// Every file below `dir` with extension `ext`, sorted.
+fn files_with_extension(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    fn walk(d: &Path, ext: &str, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, ext, out);
+            } else if p.extension().is_some_and(|x| x == ext) {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = vec![];
+    walk(dir, ext, &mut out);
+    out.sort();
+    out
+}
+
 struct Row {
     file: String,
     reference: usize,
@@ -324,19 +342,7 @@ fn ifc_agrees_with_ifcopenshell() {
         return;
     };
     let refdir = data.join("reference");
-    let mut files = vec![];
-    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "json") {
-                out.push(p);
-            }
-        }
-    }
-    walk(&refdir, &mut files);
-    files.sort();
+    let files = files_with_extension(&refdir, "json");
     let tmp = std::env::temp_dir().join(format!("bim2scan-ifc-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
     let mut rows = vec![];
@@ -422,19 +428,7 @@ fn unreferenced_files_load_with_plausible_geometry() {
         eprintln!("skipping: ../shared/data not found");
         return;
     };
-    let mut files = vec![];
-    fn walk(d: &Path, out: &mut Vec<PathBuf>) {
-        for e in std::fs::read_dir(d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "ifc") {
-                out.push(p);
-            }
-        }
-    }
-    walk(&data, &mut files);
-    files.sort();
+    let files = files_with_extension(&data, "ifc");
     let mut checked = 0;
     for f in files {
         let rel = f.strip_prefix(&data).unwrap();
