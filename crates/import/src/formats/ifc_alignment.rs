@@ -193,8 +193,9 @@ impl Chain {
     /// Point and tangent at arc length `d` along the chain (extrapolating past its ends
     /// along the first and last segments).
     fn at_length(&self, d: f64) -> (DVec2, DVec2) {
+        // The last segment starting at or before d: a zero-length segment shares its start
+        // with the next one, which is chosen.
         let k = self.starts.partition_point(|&s| s <= d).saturating_sub(1);
-        // Skip zero-length segments at a shared start (the last one found wins otherwise).
         let seg = &self.segments[k];
         seg.eval(d - self.starts[k])
     }
