@@ -142,7 +142,7 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
         .iter()
         .find(|v| v.user_id == laz::LazVlr::USER_ID && v.record_id == laz::LazVlr::RECORD_ID);
     enum Records {
-        Laz(laz::ParLasZipDecompressor<std::io::BufReader<std::fs::File>>),
+        Laz(Box<laz::ParLasZipDecompressor<std::io::BufReader<std::fs::File>>>),
         Plain(std::fs::File),
     }
     let threads = rayon::current_num_threads().max(1);
@@ -164,7 +164,7 @@ fn read_las(path: &Path) -> Result<Cloud, CloudError> {
             let dec =
                 laz::ParLasZipDecompressor::selective(std::io::BufReader::new(f), vlr, selection)
                     .map_err(|e| bad(path, e))?;
-            (Records::Laz(dec), per_call)
+            (Records::Laz(Box::new(dec)), per_call)
         }
         None => (Records::Plain(f), 1 << 20),
     };

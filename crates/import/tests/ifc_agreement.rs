@@ -176,9 +176,12 @@ fn compare(
     }
 }
 
+/// A check of one element against an independent truth: `Err` says what disagrees.
+type Check = fn(&import::Element) -> Result<(), String>;
+
 /// Reference elements whose IfcOpenShell 0.9 tessellation is itself wrong, each with the
 /// independent truth (read from the IFC text by hand) our geometry is checked against instead.
-fn reference_artifact(guid: &str) -> Option<fn(&import::Element) -> Result<(), String>> {
+fn reference_artifact(guid: &str) -> Option<Check> {
     match guid {
         // 1001--reinforcingBar--segfault.ifc: an 8 mm bar (IfcSweptDiskSolid, radius 4 mm)
         // along a 23-segment composite curve whose points all lie between z = 36679 and
