@@ -341,7 +341,7 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     }
     drop(decoder);
     let rewritten;
-    let content: &[u8] = if rewrites.len() > 0 {
+    let content: &[u8] = if !rewrites.is_empty() {
         rewritten = rewrites.apply(content);
         &rewritten
     } else {

@@ -16,7 +16,7 @@
 //! left, z = x × y; lateral offsets go left, vertical offsets up, longitudinal along the
 //! plan tangent. An authored `Axis`/`RefDirection` replaces the frame's axes.
 
-use super::ifc_rewrite::{coords, entity, is, real, ref_at, Rewrites};
+use super::ifc_rewrite::{coords, entity, is, real_tuple, ref_at, Rewrites};
 use glam::{DVec2, DVec3};
 use ifc_lite_core::{AttributeValue, EntityDecoder};
 use rustc_hash::FxHashMap;
@@ -149,9 +149,9 @@ impl Chain {
             if !is(&pl, "IfcAxis2Placement2D") {
                 return None;
             }
-            let (o, _) = coords(dec, ref_at(&pl, 0)?)?;
+            let o = coords(dec, ref_at(&pl, 0)?)?;
             let dir = match ref_at(&pl, 1) {
-                Some(r) => DVec2::from_slice(&coords(dec, r)?.0[..2]).try_normalize()?,
+                Some(r) => coords(dec, r)?.truncate().try_normalize()?,
                 None => DVec2::X,
             };
             let start = length_measure(s.get(2)?)?;
@@ -171,7 +171,7 @@ impl Chain {
                 return None;
             };
             segments.push(Segment {
-                origin: DVec2::new(o[0], o[1]),
+                origin: o.truncate(),
                 dir,
                 parent,
                 start,
@@ -280,14 +280,9 @@ impl LinearPlacements {
         let _ = write!(s, "#{id}=IFCLINEARPLACEMENT({relto},#{rel},#{a});\n#{a}=IFCAXIS2PLACEMENT3D(#{p},#{zd},#{xd});\n");
         let triple = |s: &mut String, head: &str, v: DVec3| {
             s.push_str(head);
-            s.push_str("((");
-            for (k, c) in v.to_array().into_iter().enumerate() {
-                if k > 0 {
-                    s.push(',');
-                }
-                real(s, c);
-            }
-            s.push_str("));\n");
+            s.push('(');
+            real_tuple(s, v);
+            s.push_str(");\n");
         };
         triple(&mut s, &format!("#{p}=IFCCARTESIANPOINT"), origin);
         triple(&mut s, &format!("#{zd}=IFCDIRECTION"), z);
@@ -320,14 +315,13 @@ impl LinearPlacements {
         let along = length_measure(loc.get(0)?)?;
         let off = |i: usize| loc.get(i).and_then(AttributeValue::as_float).unwrap_or(0.0);
         let (lateral, vertical, longitudinal) = (off(1), off(2), off(3));
-        let axis = match ref_at(&rel, 1) {
-            Some(r) => Some(DVec3::from_array(coords(dec, r)?.0).try_normalize()?),
-            None => None,
+        // Authored axes; a zero one makes the placement the kernel's.
+        let mut axis_at = |i: usize| match ref_at(&rel, i) {
+            Some(r) => coords(dec, r)?.try_normalize().map(Some),
+            None => Some(None),
         };
-        let refdir = match ref_at(&rel, 2) {
-            Some(r) => Some(DVec3::from_array(coords(dec, r)?.0).try_normalize()?),
-            None => None,
-        };
+        let axis = axis_at(1)?;
+        let refdir = axis_at(2)?;
         let al = self.alignment(dec, ref_at(&loc, 4)?)?;
         let d = along + longitudinal;
         let (p, t) = al.plan.at_length(d);

@@ -7,7 +7,7 @@
 //! entities get fresh ids above the file's largest. The rewritten text is what the geometry
 //! pass reads, so every reference to the substituted id keeps working.
 
-use glam::DMat4;
+use glam::{DMat4, DVec3};
 use ifc_lite_core::{AttributeValue, DecodedEntity, EntityDecoder, EntityScanner};
 use rustc_hash::FxHashMap;
 use std::fmt::Write;
@@ -40,9 +40,26 @@ impl Rewrites {
         self.by_id.insert(id, text);
     }
 
-    /// Number of substituted instances.
-    pub(crate) fn len(&self) -> usize {
-        self.by_id.len()
+    /// Replaces the solid `id` by an `IfcTriangulatedFaceSet` of `vertices` (in the solid's
+    /// frame, file units) placed by `position`, with a fresh helper id for its point list.
+    pub(crate) fn replace_with_face_set(
+        &mut self,
+        id: u32,
+        position: DMat4,
+        vertices: &[DVec3],
+        triangles: &[[u32; 3]],
+    ) {
+        let pid = self.fresh();
+        let points: Vec<DVec3> = vertices
+            .iter()
+            .map(|&p| position.transform_point3(p))
+            .collect();
+        self.replace(id, triangulated_face_set(id, pid, &points, triangles));
+    }
+
+    /// True when nothing is substituted.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.by_id.is_empty()
     }
 
     /// The text with every substituted record replaced.
@@ -81,33 +98,32 @@ pub(crate) fn real(out: &mut String, v: f64) {
     }
 }
 
-/// Appends `#id=IFCCARTESIANPOINTLIST3D(((x,y,z),...));` and returns nothing; the caller
-/// references `id`.
-pub(crate) fn point_list_3d(out: &mut String, id: u32, points: &[[f64; 3]]) {
+/// Appends `(x,y,z)` as STEP reals.
+pub(crate) fn real_tuple(out: &mut String, v: DVec3) {
+    out.push('(');
+    for (k, c) in v.to_array().into_iter().enumerate() {
+        if k > 0 {
+            out.push(',');
+        }
+        real(out, c);
+    }
+    out.push(')');
+}
+
+/// Appends `#id=IFCCARTESIANPOINTLIST3D(((x,y,z),...));`.
+fn point_list_3d(out: &mut String, id: u32, points: &[DVec3]) {
     let _ = write!(out, "#{id}=IFCCARTESIANPOINTLIST3D((");
     for (i, p) in points.iter().enumerate() {
         if i > 0 {
             out.push(',');
         }
-        out.push('(');
-        for (k, c) in p.iter().enumerate() {
-            if k > 0 {
-                out.push(',');
-            }
-            real(out, *c);
-        }
-        out.push(')');
+        real_tuple(out, *p);
     }
     out.push_str("));");
 }
 
 /// `#id=IFCTRIANGULATEDFACESET(...)` over `points` (written as helper `#pid`), 1-based indices.
-pub(crate) fn triangulated_face_set(
-    id: u32,
-    pid: u32,
-    points: &[[f64; 3]],
-    triangles: &[[u32; 3]],
-) -> String {
+fn triangulated_face_set(id: u32, pid: u32, points: &[DVec3], triangles: &[[u32; 3]]) -> String {
     let mut s = String::with_capacity(48 * points.len() + 24 * triangles.len());
     let _ = write!(s, "#{id}=IFCTRIANGULATEDFACESET(#{pid},$,.T.,(");
     for (i, t) in triangles.iter().enumerate() {
@@ -133,7 +149,7 @@ pub(crate) fn is(e: &DecodedEntity, name: &str) -> bool {
 
 /// Coordinates of an `IfcCartesianPoint` or the ratios of an `IfcDirection` (2 or 3 values;
 /// a missing z is 0).
-pub(crate) fn coords(dec: &mut EntityDecoder, id: u32) -> Option<([f64; 3], usize)> {
+pub(crate) fn coords(dec: &mut EntityDecoder, id: u32) -> Option<DVec3> {
     let e = entity(dec, id)?;
     let l = e.get_list(0)?;
     if !(2..=3).contains(&l.len()) {
@@ -143,7 +159,36 @@ pub(crate) fn coords(dec: &mut EntityDecoder, id: u32) -> Option<([f64; 3], usiz
     for (k, v) in l.iter().enumerate() {
         c[k] = v.as_float().filter(|x| x.is_finite())?;
     }
-    Some((c, l.len()))
+    Some(DVec3::from_array(c))
+}
+
+/// The optional direction at attribute `i` of `e`, normalised: `Some(None)` when absent or
+/// of (near) zero length, so that the default applies; `None` when unreadable.
+pub(crate) fn optional_direction(
+    dec: &mut EntityDecoder,
+    e: &DecodedEntity,
+    i: usize,
+) -> Option<Option<DVec3>> {
+    match ref_at(e, i) {
+        None => Some(None),
+        Some(r) => {
+            let v = coords(dec, r)?;
+            Some((v.length() > 1e-12).then(|| v.normalize()))
+        }
+    }
+}
+
+/// The optional `IfcAxis2Placement` at attribute `i` of `e`: identity when absent, `None`
+/// when unreadable.
+pub(crate) fn optional_placement(
+    dec: &mut EntityDecoder,
+    e: &DecodedEntity,
+    i: usize,
+) -> Option<DMat4> {
+    match e.get(i) {
+        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?),
+        _ => Some(DMat4::IDENTITY),
+    }
 }
 
 /// The attribute at `i` as a reference, when it is one.
@@ -154,26 +199,20 @@ pub(crate) fn ref_at(e: &DecodedEntity, i: usize) -> Option<u32> {
 /// Matrix of an `IfcAxis2Placement3D` (or 2D, in its plane): columns x, y, z, origin.
 /// `None` for anything else or unreadable data.
 pub(crate) fn axis2_placement(dec: &mut EntityDecoder, id: u32) -> Option<DMat4> {
-    use glam::{DVec3, DVec4};
+    use glam::DVec4;
     let e = entity(dec, id)?;
     let three = is(&e, "IfcAxis2Placement3D");
     if !three && !is(&e, "IfcAxis2Placement2D") {
         return None;
     }
-    let o = DVec3::from_array(coords(dec, ref_at(&e, 0)?)?.0);
-    let dir = |dec: &mut EntityDecoder, i: usize| -> Option<Option<DVec3>> {
-        match ref_at(&e, i) {
-            None => Some(None),
-            Some(r) => {
-                let v = DVec3::from_array(coords(dec, r)?.0);
-                Some((v.length() > 1e-12).then(|| v.normalize()))
-            }
-        }
-    };
+    let o = coords(dec, ref_at(&e, 0)?)?;
     let (z, xr) = if three {
-        (dir(dec, 1)?.unwrap_or(DVec3::Z), dir(dec, 2)?)
+        (
+            optional_direction(dec, &e, 1)?.unwrap_or(DVec3::Z),
+            optional_direction(dec, &e, 2)?,
+        )
     } else {
-        (DVec3::Z, dir(dec, 1)?)
+        (DVec3::Z, optional_direction(dec, &e, 1)?)
     };
     let xr = xr.unwrap_or(if z.x.abs() < 0.9 { DVec3::X } else { DVec3::Y });
     let x = (xr - z * xr.dot(z)).try_normalize()?;

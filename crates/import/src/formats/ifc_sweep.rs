@@ -14,7 +14,7 @@
 //! directrix, a profile with voids or curves, a directrix off the plane) is left to the kernel.
 
 use super::ifc_rewrite::{
-    axis2_placement, coords, entity, is, ref_at, triangulated_face_set, Rewrites,
+    axis2_placement, coords, entity, is, optional_direction, optional_placement, ref_at, Rewrites,
 };
 use glam::{DMat4, DVec2, DVec3};
 use ifc_lite_core::EntityDecoder;
@@ -29,18 +29,17 @@ pub(crate) fn rewrite(
     whole_range: bool,
     rw: &mut Rewrites,
 ) -> bool {
-    let Some((points, triangles)) = sweep(dec, id, whole_range) else {
+    let Some((position, vertices, triangles)) = sweep(dec, id, whole_range) else {
         return false;
     };
-    let pid = rw.fresh();
-    rw.replace(id, triangulated_face_set(id, pid, &points, &triangles));
+    rw.replace_with_face_set(id, position, &vertices, &triangles);
     true
 }
 
 /// Rewrites the `IfcExtrudedAreaSolid` `id` of a circle or hollow-circle profile into a
 /// triangulated face set whose chords stay within `tolerance` (file units) of the cylinder:
-/// `n = ceil(pi / acos(1 - tolerance / r))` segments. `refine_only`: only when that is more
-/// than the kernel's `kernel_segments`. Returns whether it did.
+/// `n = ceil(pi / acos(1 - tolerance / r))` segments. `refine_only: Some(k)`: only when that
+/// is more than the kernel's `k` segments. Returns whether it did.
 pub(crate) fn rewrite_circular_extrusion(
     dec: &mut EntityDecoder,
     id: u32,
@@ -48,11 +47,11 @@ pub(crate) fn rewrite_circular_extrusion(
     refine_only: Option<usize>,
     rw: &mut Rewrites,
 ) -> bool {
-    let Some((points, triangles)) = circular_extrusion(dec, id, tolerance, refine_only) else {
+    let Some((position, vertices, triangles)) = circular_extrusion(dec, id, tolerance, refine_only)
+    else {
         return false;
     };
-    let pid = rw.fresh();
-    rw.replace(id, triangulated_face_set(id, pid, &points, &triangles));
+    rw.replace_with_face_set(id, position, &vertices, &triangles);
     true
 }
 
@@ -92,26 +91,15 @@ fn circular_extrusion(
     if refine_only.is_some_and(|k| n <= k) {
         return None;
     }
-    let place2 = match prof.get(2) {
-        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
-        _ => DMat4::IDENTITY,
-    };
-    let position = match e.get(1) {
-        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
-        _ => DMat4::IDENTITY,
-    };
-    let (dir, _) = coords(dec, ref_at(&e, 2)?)?;
-    let dir = DVec3::from_array(dir).try_normalize()?;
+    let place2 = optional_placement(dec, &prof, 2)?;
+    let position = optional_placement(dec, &e, 1)?;
+    let dir = coords(dec, ref_at(&e, 2)?)?.try_normalize()?;
     let depth = e.get_float(3).filter(|d| *d > 0.0 && d.is_finite())?;
     if dir.z.abs() < 1e-9 {
         return None; // extruded within the profile plane: no solid
     }
     let (v, t) = extruded_circle(r, inner, n, place2, dir, depth);
-    let points = v
-        .into_iter()
-        .map(|p| position.transform_point3(p).to_array())
-        .collect();
-    Some((points, t))
+    Some((position, v, t))
 }
 
 /// A closed mesh of the circle (or annulus, `inner`) of radius `r` placed by `place2` in the
@@ -182,8 +170,9 @@ fn extruded_circle(
     (v, t)
 }
 
-/// Vertices (file units, in the representation's frame) and triangles of a rewritten solid.
-type FaceSet = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+/// A rewritten solid: its placement, and vertices (file units, in the solid's own frame) and
+/// triangles.
+type FaceSet = (DMat4, Vec<DVec3>, Vec<[u32; 3]>);
 
 fn sweep(dec: &mut EntityDecoder, id: u32, whole_range: bool) -> Option<FaceSet> {
     let e = entity(dec, id)?;
@@ -191,17 +180,14 @@ fn sweep(dec: &mut EntityDecoder, id: u32, whole_range: bool) -> Option<FaceSet>
         return None;
     }
     let profile = profile_polygon(dec, ref_at(&e, 0)?, 0)?;
-    let position = match e.get(1) {
-        Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
-        _ => DMat4::IDENTITY,
-    };
+    let position = optional_placement(dec, &e, 1)?;
     let directrix = entity(dec, ref_at(&e, 2)?)?;
     if !is(&directrix, "IfcPolyline") {
         return None;
     }
     let mut pts = vec![];
     for r in directrix.get_refs(0)? {
-        pts.push(DVec3::from_array(coords(dec, r)?.0));
+        pts.push(coords(dec, r)?);
     }
     let (start, end) = if whole_range {
         (None, None)
@@ -216,12 +202,8 @@ fn sweep(dec: &mut EntityDecoder, id: u32, whole_range: bool) -> Option<FaceSet>
     let n = axis2_placement(dec, ref_at(&surface, 0)?)?
         .z_axis
         .truncate();
-    let (points, triangles) = mitred_sweep(&profile, &pts, n)?;
-    let points = points
-        .into_iter()
-        .map(|p| position.transform_point3(p).to_array())
-        .collect();
-    Some((points, triangles))
+    let (vertices, triangles) = mitred_sweep(&profile, &pts, n)?;
+    Some((position, vertices, triangles))
 }
 
 /// Outer boundary of a polygonal profile in its own xy, without the closing duplicate.
@@ -239,17 +221,13 @@ fn profile_polygon(dec: &mut EntityDecoder, id: u32, depth: u32) -> Option<Vec<D
             }
             let mut v = vec![];
             for r in c.get_refs(0)? {
-                let (p, _) = coords(dec, r)?;
-                v.push(DVec2::new(p[0], p[1]));
+                v.push(coords(dec, r)?.truncate());
             }
             v
         }
         "IFCRECTANGLEPROFILEDEF" => {
             let (x, y) = (e.get_float(3)? / 2.0, e.get_float(4)? / 2.0);
-            let m = match e.get(2) {
-                Some(a) if !a.is_null() => axis2_placement(dec, a.as_entity_ref()?)?,
-                _ => DMat4::IDENTITY,
-            };
+            let m = optional_placement(dec, &e, 2)?;
             [(-x, -y), (x, -y), (x, y), (-x, y)]
                 .into_iter()
                 .map(|(a, b)| m.transform_point3(DVec3::new(a, b, 0.0)).truncate())
@@ -262,18 +240,9 @@ fn profile_polygon(dec: &mut EntityDecoder, id: u32, depth: u32) -> Option<Vec<D
             if !op_name.starts_with("IFCCARTESIANTRANSFORMATIONOPERATOR2D") {
                 return None;
             }
-            let dir = |dec: &mut EntityDecoder, i: usize| -> Option<Option<DVec2>> {
-                match ref_at(&op, i) {
-                    None => Some(None),
-                    Some(r) => {
-                        let (c, _) = coords(dec, r)?;
-                        Some(DVec2::new(c[0], c[1]).try_normalize())
-                    }
-                }
-            };
-            let a1 = dir(dec, 0)?.unwrap_or(DVec2::X);
-            let a2 = dir(dec, 1)?.unwrap_or(a1.perp());
-            let (o, _) = coords(dec, ref_at(&op, 2)?)?;
+            let a1 = optional_direction(dec, &op, 0)?.map_or(DVec2::X, |d| d.truncate());
+            let a2 = optional_direction(dec, &op, 1)?.map_or(a1.perp(), |d| d.truncate());
+            let o = coords(dec, ref_at(&op, 2)?)?;
             let s1 = op.get_float(3).unwrap_or(1.0);
             let s2 = if op_name.ends_with("NONUNIFORM") {
                 op.get_float(4).unwrap_or(s1)
@@ -282,7 +251,7 @@ fn profile_polygon(dec: &mut EntityDecoder, id: u32, depth: u32) -> Option<Vec<D
             };
             parent
                 .into_iter()
-                .map(|p| DVec2::new(o[0], o[1]) + a1 * (s1 * p.x) + a2 * (s2 * p.y))
+                .map(|p| o.truncate() + a1 * (s1 * p.x) + a2 * (s2 * p.y))
                 .collect()
         }
         _ => return None,
