@@ -334,8 +334,6 @@ pub fn plan(a: &ScanArgs) -> Result<Plan> {
     })
 }
 
-/// Builds the plan of a HELIOS++ survey: its scene parts, and one scan per active leg with
-/// the leg's scanner settings. Command-line options override as for TOML surveys.
 /// Checks a chord tolerance given on the command line or in a survey file.
 pub(crate) fn chord_tolerance(t: Option<f64>) -> Result<Option<f64>> {
     match t {
@@ -346,6 +344,8 @@ pub(crate) fn chord_tolerance(t: Option<f64>) -> Result<Option<f64>> {
     }
 }
 
+/// Builds the plan of a HELIOS++ survey: its scene parts, and one scan per active leg with
+/// the leg's scanner settings. Command-line options override as for TOML surveys.
 fn plan_helios(a: &ScanArgs, path: &Path) -> Result<Plan> {
     let hs = crate::helios::read(path, &a.assets)?;
     for w in &hs.warnings {
