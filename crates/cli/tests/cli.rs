@@ -164,26 +164,23 @@ fn ideal_box_room_scan_via_cli() {
     assert_eq!(man["scanner"]["derived"]["columns"].as_u64().unwrap(), 1280);
 }
 
+/// `scan` of model `m` at resolution 1/32 from `positions` into `out`, plus `flags`.
+fn scan_1_32(m: &Path, out: &Path, positions: &[&str], flags: &[&str]) -> Output {
+    let mut args = vec!["scan", "-m", m.to_str().unwrap(), "--resolution", "1/32"];
+    for p in positions {
+        args.extend_from_slice(&["-p", p]);
+    }
+    args.extend_from_slice(flags);
+    args.extend_from_slice(&["-o", out.to_str().unwrap()]);
+    run(&args)
+}
+
 /// `scan` of model `m` at 1/32 from two stations (the second turned by 30°) with `seed`
 /// into `out`, plus `flags`.
 fn two_station_scan(m: &Path, seed: &str, out: &Path, flags: &[&str]) -> Output {
-    let mut args = vec![
-        "scan",
-        "-m",
-        m.to_str().unwrap(),
-        "--resolution",
-        "1/32",
-        "-p",
-        "0,0,0",
-        "-p",
-        "1,1,0.5,30",
-        "--seed",
-        seed,
-        "-o",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(flags);
-    run(&args)
+    let mut f = vec!["--seed", seed];
+    f.extend_from_slice(flags);
+    scan_1_32(m, out, &["0,0,0", "1,1,0.5,30"], &f)
 }
 
 #[test]
@@ -243,21 +240,12 @@ fn identical_bytes_across_threads_different_with_seed() {
     );
     // Voxel subsampling: at most one point per 13 cm voxel (faces of the room are not on voxel planes), and fewer points.
     let out = t.path().join("vox");
-    let o = run(&[
-        "scan",
-        "-m",
-        m.to_str().unwrap(),
-        "--resolution",
-        "1/32",
-        "-p",
-        "0,0,0",
-        "-p",
-        "1,1,0.5",
-        "--subsample-voxel",
-        "0.13",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = scan_1_32(
+        &m,
+        &out,
+        &["0,0,0", "1,1,0.5"],
+        &["--subsample-voxel", "0.13"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let (hv, pdv) = read_las(&out.join("merged.las"));
     assert!(hv.number_of_points() < h.number_of_points() && hv.number_of_points() > 1000);
@@ -286,20 +274,7 @@ fn ply_and_xyz_outputs() {
     let m = box_room(t.path());
     for fmt in ["ply", "xyz"] {
         let out = t.path().join(fmt);
-        let o = run(&[
-            "scan",
-            "-m",
-            m.to_str().unwrap(),
-            "--resolution",
-            "1/32",
-            "-p",
-            "0,0,0",
-            "--ideal",
-            "--format",
-            fmt,
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        let o = scan_1_32(&m, &out, &["0,0,0"], &["--ideal", "--format", fmt]);
         assert!(o.status.success(), "{}", stderr(&o));
         let bytes = std::fs::read(out.join(format!("scan_000.{fmt}"))).unwrap();
         if fmt == "xyz" {
@@ -406,17 +381,7 @@ fn bad_inputs_fail_cleanly() {
     }
     // Outside the model: a warning, not an error.
     let out = t.path().join("outside");
-    let o = run(&[
-        "scan",
-        "-m",
-        ms,
-        "--resolution",
-        "1/32",
-        "-p",
-        "50,0,0",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = scan_1_32(Path::new(ms), &out, &["50,0,0"], &[]);
     assert!(o.status.success());
     assert!(stderr(&o).contains("outside the model"), "{}", stderr(&o));
 }
@@ -507,20 +472,12 @@ fn pye57_reads_our_e57() {
     let t = tempfile::tempdir().unwrap();
     let m = box_room(t.path());
     let out = t.path().join("e");
-    let o = run(&[
-        "scan",
-        "-m",
-        m.to_str().unwrap(),
-        "--resolution",
-        "1/32",
-        "-p",
-        "0.5,0.25,0.1,30",
-        "--ideal",
-        "--format",
-        "e57",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = scan_1_32(
+        &m,
+        &out,
+        &["0.5,0.25,0.1,30"],
+        &["--ideal", "--format", "e57"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let script = r#"
 import sys, json, pye57, numpy as np
@@ -597,17 +554,7 @@ fn laspy_reads_our_las() {
     let t = tempfile::tempdir().unwrap();
     let m = box_room(t.path());
     let out = t.path().join("o");
-    let o = run(&[
-        "scan",
-        "-m",
-        m.to_str().unwrap(),
-        "--resolution",
-        "1/32",
-        "-p",
-        "0.5,0.5,0.5",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = scan_1_32(&m, &out, &["0.5,0.5,0.5"], &[]);
     assert!(o.status.success());
     let las = out.join("scan_000.las");
     let script = r#"
@@ -677,19 +624,7 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
     );
     // LAZ: laspy (lazrs backend) reads the same points.
     let out2 = t.path().join("z");
-    let o = run(&[
-        "scan",
-        "-m",
-        m.to_str().unwrap(),
-        "--resolution",
-        "1/32",
-        "-p",
-        "0.5,0.5,0.5",
-        "--format",
-        "laz",
-        "-o",
-        out2.to_str().unwrap(),
-    ]);
+    let o = scan_1_32(&m, &out2, &["0.5,0.5,0.5"], &["--format", "laz"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let cmp = r#"
 import sys, laspy, numpy as np
