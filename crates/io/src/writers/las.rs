@@ -291,7 +291,6 @@ pub struct LasWriter {
     /// Bounds of the stored integers (readers see `q · scale + offset`, monotonic in q).
     qmin: [i32; 3],
     qmax: [i32; 3],
-    buf: Vec<u8>,
     data_offset: u32,
     layout: Layout,
     /// LAZ chunk size (points) and chunks per batch handed to the compressor.
@@ -366,7 +365,6 @@ impl LasWriter {
             by_return: [0; 15],
             qmin: [i32::MAX; 3],
             qmax: [i32::MIN; 3],
-            buf: Vec::with_capacity(1 << 20),
             data_offset,
             layout,
             chunk,
@@ -449,17 +447,11 @@ impl LasWriter {
 
 impl PointSink for LasWriter {
     fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
-        // Records go straight into the LAZ compressor's pending chunks (or the LAS buffer).
+        // Records go straight into the LAZ compressor's pending chunks, or into a buffer the
+        // output thread has written (cleared) or a new one.
         let mut buf = match self.out.as_mut().expect("open until finish") {
             Out::Laz(_, pending) => std::mem::take(pending),
-            Out::Plain(p) => {
-                let mut b = p.spare();
-                if b.capacity() == 0 {
-                    b = std::mem::take(&mut self.buf);
-                }
-                b.clear();
-                b
-            }
+            Out::Plain(p) => p.spare(),
         };
         let res = self.encode(points, &mut buf);
         match self.out.as_mut().expect("open until finish") {
