@@ -281,10 +281,10 @@ fn scan_once(
         cfg,
         &station,
         0.0,
-        &mut |p| {
+        &mut io::filters::FnSink(|p: &[io::ScanPoint]| {
             points += p.len() as u64;
             Ok(())
-        },
+        }),
         &|_| {},
         &cancel,
     )?;
@@ -589,7 +589,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     );
     let b = model.bounds();
     let pos = match &a.position {
-        Some(s) => crate::survey::parse_position(s)?.0,
+        Some(s) => survey::parse_position(s)?.0,
         None => DVec3::new(b.center().x + 0.37, b.center().y + 0.21, b.min.z + 1.5),
     };
     let spec = scanner::load(&a.scanner)?;

@@ -44,7 +44,7 @@ pub fn run(a: ClassifyArgs) -> Result<()> {
         print!("{}", taxonomy::file_default_toml());
         return Ok(());
     }
-    let tax = crate::scan::load_taxonomy(a.taxonomy.as_deref())?;
+    let tax = taxonomy::Taxonomy::load_or_builtin(a.taxonomy.as_deref())?;
     let model = import::load_allow_empty(&a.model, &import::ImportOptions::default())?;
     if let Some(g) = &a.explain {
         let Some((i, e)) = model.elements.iter().enumerate().find(|(_, e)| {

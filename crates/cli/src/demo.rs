@@ -1,7 +1,7 @@
 //! `bim2scan demo`: the whole job on a built-in scene, no files needed.
 
-use crate::scan::{execute, print_summary};
-use crate::survey::Plan;
+use crate::scan::{print_summary, Terminal};
+use survey::{Plan, StationPlan};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -48,11 +48,15 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .positions
         .iter()
         .enumerate()
-        .map(|(i, p)| sim::Station {
-            index: i as u32,
-            name: p.name.clone(),
-            position: p.xyz,
-            heading_deg: 0.0,
+        .map(|(i, p)| StationPlan {
+            station: sim::Station {
+                index: i as u32,
+                name: p.name.clone(),
+                position: p.xyz,
+                heading_deg: 0.0,
+            },
+            leg: None,
+            ground_snap: None,
         })
         .collect();
     let scans = a.out.join("scans");
@@ -70,7 +74,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         merged: false,
         subsample_voxel: None,
         subsample_min_distance: None,
-        realism: crate::survey::Realism::Scanner,
+        realism: survey::Realism::Scanner,
         stations,
         taxonomy: taxonomy::Taxonomy::default_taxonomy(),
         label_level: 2,
@@ -79,17 +83,15 @@ pub fn run(a: DemoArgs) -> Result<()> {
         materials: sim::MaterialTable::default_table(),
         round_surfaces: true,
         as_built: Default::default(),
-        station_settings: vec![],
         export_helios: None,
         trace_all_subrays: false,
         trace_rays: false,
-        ground_snap: vec![],
         registration: Default::default(),
     };
-    let s = execute(&plan, &model)?;
+    let s = survey::run_on_model(&plan, &model, &mut Terminal::new())?;
     print_summary(&s);
     // 2. Evaluate the clouds against the model.
-    let clouds: Vec<PathBuf> = s.scans.iter().map(|x| x.1.clone()).collect();
+    let clouds: Vec<PathBuf> = s.scans.iter().map(|x| x.file.clone()).collect();
     let report = crate::eval::evaluate(&crate::eval::EvalRequest {
         clouds,
         model: Some(model),

@@ -65,7 +65,7 @@ pub fn run(a: InspectArgs) -> Result<()> {
         up: a.up.parse()?,
         scale: a.scale,
         curve_quality: a.curve_quality.parse()?,
-        chord_tolerance: crate::scan::chord_tolerance(a.chord_tolerance)?,
+        chord_tolerance: import::check_chord_tolerance(a.chord_tolerance)?,
     };
     let model = import::load_allow_empty(&a.model, &opts)?;
     let secs = t0.elapsed().as_secs_f64();

@@ -6,12 +6,10 @@ mod convert;
 mod demo;
 mod eval;
 mod generate;
-mod helios;
 mod inspect;
 mod materials;
 mod scan;
 mod scanners;
-mod survey;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -84,9 +82,11 @@ fn main() -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            if e.downcast_ref::<sim::SimError>()
+            let interrupted = e
+                .downcast_ref::<sim::SimError>()
                 .is_some_and(|s| matches!(s, sim::SimError::Interrupted))
-            {
+                || e.downcast_ref::<survey::SurveyError>().is_some_and(|s| s.is_interrupted());
+            if interrupted {
                 eprintln!("interrupted: unfinished files were removed");
                 return ExitCode::from(130);
             }

@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `materials`.
 #[derive(clap::Args, Debug)]
@@ -21,55 +21,13 @@ pub struct MaterialsArgs {
     pub print_default: bool,
 }
 
-/// Loads the table named on the command line or in a survey, or the built-in one.
-pub fn load_table(path: Option<&Path>) -> Result<sim::MaterialTable> {
-    Ok(match path {
-        Some(p) => sim::MaterialTable::load(p)?,
-        None => sim::MaterialTable::default_table(),
-    })
-}
-
-/// The text an element's material is matched against: material names, name, object type,
-/// IFC class and taxonomy class names.
-pub fn description(e: &import::Element, classes: [u16; 3], tax: &taxonomy::Taxonomy) -> String {
-    let mut parts: Vec<String> = e.materials.clone();
-    parts.push(e.name.clone());
-    for k in ["object_type", "ifc_class"] {
-        if let Some(v) = e.attributes.get(k) {
-            parts.push(v.clone());
-        }
-    }
-    parts.push(e.label_source.clone());
-    for (l, id) in classes.iter().enumerate() {
-        if let Some(n) = tax.class_name(l as u8 + 1, *id) {
-            parts.push(n.to_string());
-        }
-    }
-    parts.join(" | ")
-}
-
-/// Material index of every element.
-pub fn assign(
-    model: &import::Model,
-    labelling: &taxonomy::Labelling,
-    tax: &taxonomy::Taxonomy,
-    table: &sim::MaterialTable,
-) -> Vec<u16> {
-    model
-        .elements
-        .iter()
-        .enumerate()
-        .map(|(i, e)| table.assign(&description(e, labelling.element_classes(i), tax)))
-        .collect()
-}
-
 /// Runs `materials`.
 pub fn run(a: MaterialsArgs) -> Result<()> {
     if a.print_default {
         print!("{}", sim::materials::DEFAULT_TOML);
         return Ok(());
     }
-    let table = load_table(a.materials.as_deref())?;
+    let table = sim::MaterialTable::load_or_builtin(a.materials.as_deref())?;
     let Some(model_path) = &a.model else {
         println!(
             "{:<24} {:>11} {:>8} {:>9} {:>12}",
@@ -84,9 +42,9 @@ pub fn run(a: MaterialsArgs) -> Result<()> {
         return Ok(());
     };
     let model = import::load(model_path, &import::ImportOptions::default())?;
-    let tax = crate::scan::load_taxonomy(a.taxonomy.as_deref())?;
+    let tax = taxonomy::Taxonomy::load_or_builtin(a.taxonomy.as_deref())?;
     let labelling = tax.classify(&model);
-    let idx = assign(&model, &labelling, &tax, &table);
+    let idx = survey::materials::assign(&model, &labelling, &tax, &table);
     let mut count: BTreeMap<&str, (usize, f64)> = BTreeMap::new();
     for (e, i) in model.elements.iter().zip(&idx) {
         let c = count

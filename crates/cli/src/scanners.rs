@@ -20,37 +20,6 @@ pub struct ScannersArgs {
     toml: bool,
 }
 
-/// Prints the grid a scanner setting gives.
-pub fn describe_grid(spec: &scanner::ScannerSpec, g: &ScanGrid) -> String {
-    let (sv, sh) = g.spacing_at(10.0);
-    format!(
-        "grid: {} columns x {} rows (panorama) = {} pulses ({} mirror lines x {} samples)\n\
-         angular step: {:.4} mrad vertical, {:.4} mrad horizontal\n\
-         point spacing at 10 m: {:.2} mm vertical, {:.2} mm horizontal\n\
-         pulse rate: {} Hz, scan (mirror) frequency: {:.3} Hz, head rotation: {:.4} deg/s\n\
-         duration: {:.1} s ({:.1} min)\n\
-         fov: {} deg horizontal x {} deg vertical, range {}-{} m",
-        g.panorama_columns(),
-        g.panorama_rows(),
-        g.pulses(),
-        g.lines,
-        g.samples,
-        g.mirror_step_rad * 1e3,
-        g.head_step_rad * 1e3,
-        sv * 1e3,
-        sh * 1e3,
-        g.pulse_rate_hz,
-        g.scan_freq_hz(),
-        g.head_step_rad.to_degrees() * g.scan_freq_hz(),
-        g.duration_s(),
-        g.duration_s() / 60.0,
-        spec.horizontal_fov_deg,
-        spec.vertical_fov_deg,
-        spec.min_range_m,
-        spec.max_range_m
-    )
-}
-
 /// Runs `scanners`.
 pub fn run(a: ScannersArgs) -> Result<()> {
     match a.show {
@@ -80,7 +49,7 @@ pub fn run(a: ScannersArgs) -> Result<()> {
                 "{} — {}\nsource: {}\nresolution: {}",
                 spec.name, spec.description, spec.source, res
             );
-            println!("{}", describe_grid(&spec, &g));
+            println!("{}", g.describe(&spec));
             println!(
                 "noise: range sigma {} mm at {} m ({}% reflectance), ranging error +-{} mm, angular {:.1} urad; beam divergence {} mrad, exit {} mm, {} sub-rays",
                 spec.range_noise_m * 1e3,

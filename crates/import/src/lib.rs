@@ -59,7 +59,7 @@ pub enum ImportError {
 }
 
 /// Which axis of the file points up.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     /// Z up (bim2scan's own convention, IFC's).
@@ -84,7 +84,7 @@ impl std::str::FromStr for UpAxis {
 
 /// Tessellation density of curved surfaces (IFC arcs, circles, B-splines). Each step doubles
 /// the segment count; `high` keeps chord errors below 1 cm on plant-sized pipes and vessels.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum CurveQuality {
     /// Quarter density.
@@ -138,6 +138,17 @@ pub struct ImportOptions {
 
 /// Chord error (m) that circular extrusions are refined to when no tolerance is set.
 pub const DEFAULT_CHORD_TOLERANCE: f64 = 0.005;
+
+/// Checks a chord tolerance given on a command line or in a survey file: a positive,
+/// finite length in metres, or none.
+pub fn check_chord_tolerance(t: Option<f64>) -> Result<Option<f64>, ImportError> {
+    match t {
+        Some(t) if !(t > 0.0 && t.is_finite()) => Err(ImportError::Option(format!(
+            "chord tolerance must be a positive length in metres, got {t}"
+        ))),
+        t => Ok(t),
+    }
+}
 
 impl Default for ImportOptions {
     fn default() -> Self {

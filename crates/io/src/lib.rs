@@ -21,6 +21,7 @@ use geom::DVec3;
 use std::path::{Path, PathBuf};
 
 mod atomic;
+pub mod filters;
 pub mod writers;
 pub use atomic::{write_atomic, AtomicFile};
 
@@ -114,12 +115,16 @@ impl Default for SinkHeader {
 }
 
 /// What a finished sink wrote.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct SinkSummary {
-    /// File written.
+    /// File written (empty for sinks without a file of their own, such as a split).
     pub path: PathBuf,
     /// Points written.
     pub points: u64,
+    /// Summaries of further sinks a filter fed (a tee's other sinks, a split's classes).
+    pub parts: Vec<SinkSummary>,
+    /// The class id a [`filters::SplitBy`] part holds.
+    pub class: Option<u16>,
 }
 
 /// A streaming destination of points (after pbrt's `Film`).
@@ -130,8 +135,18 @@ pub trait PointSink: Send {
     fn finish(self: Box<Self>) -> Result<SinkSummary, IoError>;
 }
 
+/// A boxed sink is a sink (so filters can wrap trait objects).
+impl<S: PointSink + ?Sized> PointSink for Box<S> {
+    fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
+        (**self).write(points)
+    }
+    fn finish(self: Box<Self>) -> Result<SinkSummary, IoError> {
+        <S as PointSink>::finish(*self)
+    }
+}
+
 /// Output point formats.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
     /// LAS 1.4, point format 6, Extra Bytes.
@@ -141,6 +156,7 @@ pub enum Format {
     /// Binary little-endian PLY.
     Ply,
     /// ASCII `x y z intensity label instance class_l1 class_l2 class_l3`.
+    #[value(alias = "txt")]
     Xyz,
     /// E57 (one Data3D per scan, scanner frame + pose, labels as the `bim2scan` extension).
     E57,

@@ -394,7 +394,7 @@ pub enum Timing {
 /// Mirror line `l` is emitted at head angle `head_start + l·head_step`; its sample `j` at mirror
 /// angle `mirror_start + j·mirror_step` (0 = horizontal forward, π/2 = zenith, beyond π/2 the beam
 /// points behind the head). Pulse `(l, j)` is emitted at `l·line_period + j / pulse_rate`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ScanGrid {
     /// Mirror lines (head steps).
     pub lines: u32,
@@ -593,6 +593,38 @@ impl ScanGrid {
     /// Scan frequency (mirror revolutions per second).
     pub fn scan_freq_hz(&self) -> f64 {
         1.0 / self.line_period_s
+    }
+
+    /// The grid a scanner setting gives, as `bim2scan scanners --show` prints it.
+    pub fn describe(&self, spec: &ScannerSpec) -> String {
+        let g = self;
+        let (sv, sh) = g.spacing_at(10.0);
+        format!(
+            "grid: {} columns x {} rows (panorama) = {} pulses ({} mirror lines x {} samples)\n\
+             angular step: {:.4} mrad vertical, {:.4} mrad horizontal\n\
+             point spacing at 10 m: {:.2} mm vertical, {:.2} mm horizontal\n\
+             pulse rate: {} Hz, scan (mirror) frequency: {:.3} Hz, head rotation: {:.4} deg/s\n\
+             duration: {:.1} s ({:.1} min)\n\
+             fov: {} deg horizontal x {} deg vertical, range {}-{} m",
+            g.panorama_columns(),
+            g.panorama_rows(),
+            g.pulses(),
+            g.lines,
+            g.samples,
+            g.mirror_step_rad * 1e3,
+            g.head_step_rad * 1e3,
+            sv * 1e3,
+            sh * 1e3,
+            g.pulse_rate_hz,
+            g.scan_freq_hz(),
+            g.head_step_rad.to_degrees() * g.scan_freq_hz(),
+            g.duration_s(),
+            g.duration_s() / 60.0,
+            spec.horizontal_fov_deg,
+            spec.vertical_fov_deg,
+            spec.min_range_m,
+            spec.max_range_m
+        )
     }
     /// Head angle (rad) of a line, including the station heading.
     #[inline]

@@ -785,7 +785,7 @@ pub fn scan_station(
     cfg: &ScanConfig,
     station: &Station,
     time_offset: f64,
-    sink: &mut (dyn FnMut(&mut [ScanPoint]) -> Result<(), io::IoError> + Send),
+    sink: &mut dyn io::PointSink,
     progress: &(dyn Fn(u64) + Sync),
     cancel: &AtomicBool,
 ) -> Result<ScanStats, SimError> {
@@ -875,7 +875,7 @@ pub fn scan_station(
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(2 * batch as usize);
         let writer = scope.spawn(move || -> Result<(), io::IoError> {
             for mut pts in rx {
-                sink(&mut pts)?;
+                sink.write(&pts)?;
                 pts.clear();
                 if let Ok(mut p) = pool.lock() {
                     if p.len() < 64 {

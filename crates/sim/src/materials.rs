@@ -98,7 +98,15 @@ impl MaterialTable {
         Self::from_toml(DEFAULT_TOML, "<built-in materials.toml>").expect("built-in table is valid")
     }
 
-    /// Reads a table file.
+    /// Reads the table file at `path`, or gives the built-in table.
+    pub fn load_or_builtin(path: Option<&std::path::Path>) -> Result<Self, MaterialError> {
+        match path {
+            Some(p) => MaterialTable::load(p),
+            None => Ok(MaterialTable::default_table()),
+        }
+    }
+
+    /// Reads a material table (TOML).
     pub fn load(path: &std::path::Path) -> Result<Self, MaterialError> {
         let text = std::fs::read_to_string(path).map_err(|e| MaterialError {
             path: path.display().to_string(),

@@ -43,10 +43,10 @@ fn run_with_stats(scene: &Scene, cfg: &ScanConfig) -> (Vec<ScanPoint>, ScanStats
         cfg,
         &st,
         0.0,
-        &mut |p| {
+        &mut io::filters::FnSink(|p: &[ScanPoint]| {
             out.extend_from_slice(p);
             Ok(())
-        },
+        }),
         &|_| {},
         &cancel,
     )

@@ -30,10 +30,10 @@ fn run(scene: &Scene, cfg: &ScanConfig, st: &Station, n: usize) -> Vec<ScanPoint
         cfg,
         st,
         0.0,
-        &mut |p| {
+        &mut io::filters::FnSink(|p: &[ScanPoint]| {
             out.extend_from_slice(p);
             Ok(())
-        },
+        }),
         &|_| {},
         &cancel,
     )

@@ -10,7 +10,7 @@ use crate::Labelling;
 use geom::{DVec3, Mesh, Rng};
 
 /// What the deviation did.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AsBuiltReport {
     /// Elements moved/rotated.
     pub moved: usize,
@@ -30,7 +30,7 @@ pub struct AsBuiltReport {
 
 /// Deviation magnitudes (the `[as_built]` section of a survey file; omitted keys keep their
 /// defaults).
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AsBuiltParams {
     /// σ of the translation of small-bore pipes, valves, fittings, instruments (m).

@@ -136,6 +136,14 @@ impl Taxonomy {
             .expect("the built-in taxonomy is valid (tested)")
     }
 
+    /// Reads the taxonomy file at `path`, or gives the built-in taxonomy.
+    pub fn load_or_builtin(path: Option<&std::path::Path>) -> Result<Taxonomy, TaxonomyError> {
+        match path {
+            Some(p) => Taxonomy::load(p),
+            None => Ok(Taxonomy::default_taxonomy()),
+        }
+    }
+
     /// Reads a taxonomy file.
     pub fn load(path: &std::path::Path) -> Result<Taxonomy, TaxonomyError> {
         let text = std::fs::read_to_string(path).map_err(|e| TaxonomyError::Io {

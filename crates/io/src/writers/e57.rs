@@ -259,6 +259,8 @@ impl PointSink for E57Writer {
         Ok(SinkSummary {
             path: self.dest.clone(),
             points: self.count,
+            parts: vec![],
+            class: None,
         })
     }
 }

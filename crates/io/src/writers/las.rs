@@ -495,6 +495,8 @@ impl PointSink for LasWriter {
         Ok(SinkSummary {
             path,
             points: self.count,
+            parts: vec![],
+            class: None,
         })
     }
 }

@@ -55,6 +55,7 @@ impl PointSink for XyzWriter {
         let n = self.count;
         let path = self.file.dest().to_owned();
         self.file.commit()?;
-        Ok(SinkSummary { path, points: n })
+        Ok(SinkSummary { path, points: n, parts: vec![],
+            class: None })
     }
 }

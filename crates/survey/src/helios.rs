@@ -7,7 +7,7 @@
 //! every directory above the survey file and its `python/pyhelios/` data folder. What cannot be
 //! reproduced is reported as a warning, never silently ignored.
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{bail, invalid, Context, Result};
 use geom::{DMat3, DMat4, DVec3};
 use std::path::{Path, PathBuf};
 
@@ -91,7 +91,7 @@ fn open_asset(
 ) -> Result<(PathBuf, Option<String>, String)> {
     let (file, id) = split_ref(r);
     let path = resolve(file, survey, assets).ok_or_else(|| {
-        anyhow!(
+        invalid!(
             "{}: {what} file '{file}' not found (looked relative to the working directory, --assets DIR and the survey's parent directories)",
             survey.display()
         )
@@ -105,7 +105,7 @@ fn read_doc(path: &Path) -> Result<String> {
 }
 
 fn parse_doc<'a>(text: &'a str, path: &Path) -> Result<roxmltree::Document<'a>> {
-    roxmltree::Document::parse(text).map_err(|e| anyhow!("{}: malformed XML: {e}", path.display()))
+    roxmltree::Document::parse(text).map_err(|e| invalid!("{}: malformed XML: {e}", path.display()))
 }
 
 fn find_by_id<'a, 'i>(
@@ -121,7 +121,7 @@ fn find_by_id<'a, 'i>(
             .find(|n| n.attribute("id") == Some(id))
             .copied()
             .ok_or_else(|| {
-                anyhow!(
+                invalid!(
                     "{}: no <{tag}> with id '{id}' (found: {})",
                     path.display(),
                     all.iter()
@@ -133,7 +133,7 @@ fn find_by_id<'a, 'i>(
         None => all
             .first()
             .copied()
-            .ok_or_else(|| anyhow!("{}: no <{tag}> element", path.display())),
+            .ok_or_else(|| invalid!("{}: no <{tag}> element", path.display())),
     }
 }
 
@@ -141,7 +141,7 @@ fn num(n: &roxmltree::Node, key: &str, path: &Path) -> Result<Option<f64>> {
     match n.attribute(key) {
         None => Ok(None),
         Some(v) => v.trim().parse::<f64>().map(Some).map_err(|_| {
-            anyhow!(
+            invalid!(
                 "{}:{}: attribute {key}=\"{v}\" is not a number",
                 path.display(),
                 n.document().text_pos_at(n.range().start).row
@@ -197,17 +197,17 @@ fn scene(r: &str, survey: &Path, assets: &[PathBuf], warn: &mut Vec<String>) -> 
                         continue;
                     };
                     file = Some(resolve(p, survey, assets).ok_or_else(|| {
-                        anyhow!("{}: scene part '{p}' not found", path.display())
+                        invalid!("{}: scene part '{p}' not found", path.display())
                     })?);
                     if let Some(u) = param("up").and_then(|p| p.attribute("value")) {
-                        up = u.parse().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                        up = u.parse().map_err(|e| invalid!("{}: {e}", path.display()))?;
                     }
                 }
                 "scale" => {
                     let s = param("scale")
                         .and_then(|p| p.attribute("value"))
                         .and_then(|v| v.trim().parse::<f64>().ok())
-                        .ok_or_else(|| anyhow!("{}: scale filter needs a numeric 'scale' param", path.display()))?;
+                        .ok_or_else(|| invalid!("{}: scale filter needs a numeric 'scale' param", path.display()))?;
                     t = DMat4::from_scale(DVec3::splat(s)) * t;
                 }
                 "translate" => {
@@ -216,7 +216,7 @@ fn scene(r: &str, survey: &Path, assets: &[PathBuf], warn: &mut Vec<String>) -> 
                             .split(';')
                             .map(|x| x.trim().parse::<f64>())
                             .collect::<Result<_, _>>()
-                            .map_err(|_| anyhow!("{}: translate offset '{v}' must be x;y;z", path.display()))?;
+                            .map_err(|_| invalid!("{}: translate offset '{v}' must be x;y;z", path.display()))?;
                         if c.len() != 3 {
                             bail!("{}: translate offset '{v}' must be x;y;z", path.display());
                         }
@@ -342,7 +342,7 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
     let mut warn = vec![];
     let attr = |k: &str| {
         sv.attribute(k)
-            .ok_or_else(|| anyhow!("{}: <survey> needs a '{k}' attribute", path.display()))
+            .ok_or_else(|| invalid!("{}: <survey> needs a '{k}' attribute", path.display()))
     };
     let parts = scene(attr("scene")?, path, assets, &mut warn)?;
     // Platform (mount height).
@@ -385,7 +385,7 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
             .children()
             .find(|c| c.has_tag_name("platformSettings"))
             .ok_or_else(|| {
-                anyhow!(
+                invalid!(
                     "{}: leg {} has no <platformSettings>",
                     path.display(),
                     li + 1
@@ -395,7 +395,7 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
             .children()
             .find(|c| c.has_tag_name("scannerSettings"))
             .ok_or_else(|| {
-                anyhow!(
+                invalid!(
                     "{}: leg {} has no <scannerSettings>",
                     path.display(),
                     li + 1
@@ -408,7 +408,7 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
                     .find(|n| n.attribute("id") == Some(t))
                     .copied()
                     .ok_or_else(|| {
-                        anyhow!(
+                        invalid!(
                             "{}: leg {}: unknown scannerSettings template '{t}'",
                             path.display(),
                             li + 1
@@ -737,4 +737,66 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
         written.push(p);
     }
     Ok(written)
+}
+
+/// Builds the plan of a HELIOS++ survey: its scene parts, and one scan per active leg with
+/// the leg's scanner settings. Overrides apply as for TOML surveys; the output folder
+/// defaults to `output/<survey name>` as in HELIOS++.
+pub fn plan(path: &Path, o: &crate::Overrides) -> Result<crate::Plan> {
+    let hs = read(path, &o.assets)?;
+    for w in &hs.warnings {
+        eprintln!("helios: {w}");
+    }
+    let first = &hs.legs[0];
+    // Everything the XML does not say (format, realism, taxonomy …) comes from the overrides;
+    // the scene parts and legs from the XML.
+    let mut file = crate::SurveyFile::default();
+    file.model = hs
+        .parts
+        .iter()
+        .map(|part| crate::file::ModelSection {
+            path: part.path.display().to_string(),
+            up: Some(part.up),
+            scale: None,
+            curve_quality: None,
+            chord_tolerance: None,
+        })
+        .collect();
+    let mut o = o.clone();
+    o.models.clear();
+    o.positions.clear();
+    o.up = None;
+    o.out = o.out.or_else(|| Some(PathBuf::from("output").join(&hs.name)));
+    let subrays = o.subrays;
+    let max_returns = o.max_returns;
+    let stations = hs
+        .legs
+        .iter()
+        .enumerate()
+        .map(|(i, l)| crate::StationPlan {
+            station: sim::Station {
+                index: i as u32,
+                name: format!("leg{i:03}"),
+                position: l.position + DVec3::Z * if l.on_ground { 0.0 } else { l.mount_z },
+                heading_deg: l.heading_deg,
+            },
+            leg: Some(crate::LegSettings {
+                spec: l.spec.clone(),
+                timing: l.timing.clone(),
+                hfov_deg: Some(l.hfov_deg),
+            }),
+            ground_snap: l.on_ground.then_some(l.mount_z),
+        })
+        .collect();
+    let mut p = crate::Plan::merge_settings(&file, &o, stations)?;
+    for (m, part) in p.models.iter_mut().zip(&hs.parts) {
+        m.transform = Some(part.transform);
+    }
+    p.spec = first.spec.clone();
+    p.timing = first.timing.clone();
+    p.hfov_deg = Some(first.hfov_deg);
+    p.pulse_rate_hz = None;
+    p.subrays = subrays.unwrap_or(p.spec.subrays);
+    p.max_returns = max_returns.unwrap_or(p.spec.max_returns);
+    Ok(p)
 }

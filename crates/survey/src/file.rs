@@ -1,9 +1,24 @@
-//! The survey file (TOML) and its resolution into a runnable plan.
+//! The survey file (TOML) as written by users: every value optional, relative paths
+//! resolved against the file's folder. [`crate::plan`] merges it with command-line overrides.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, invalid, Context, Result, SurveyError};
+use crate::plan::{RegistrationParams, Realism};
 use geom::DVec3;
-use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use serde::{Deserialize, Deserializer};
+use std::path::Path;
+use std::str::FromStr;
+
+/// Deserializes an optional option value through its `FromStr` (case-insensitive, with the
+/// same message as on the command line).
+fn parsed<'de, D, T>(d: D) -> std::result::Result<Option<T>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: FromStr,
+    T::Err: std::fmt::Display,
+{
+    let s: Option<String> = Option::deserialize(d)?;
+    s.map(|s| s.parse().map_err(serde::de::Error::custom)).transpose()
+}
 
 /// `[scanner]` table of a survey file.
 #[derive(Debug, Default, Deserialize, Clone)]
@@ -36,14 +51,14 @@ pub struct ModelSection {
     /// Model file (relative to the survey file).
     pub path: String,
     /// Up axis: "z" (default) or "y".
-    #[serde(default)]
-    pub up: Option<String>,
+    #[serde(default, deserialize_with = "parsed")]
+    pub up: Option<import::UpAxis>,
     /// Unit scale to metres.
     #[serde(default)]
     pub scale: Option<f64>,
     /// Curved-surface tessellation: lowest, low, medium, high, highest.
-    #[serde(default)]
-    pub curve_quality: Option<String>,
+    #[serde(default, deserialize_with = "parsed")]
+    pub curve_quality: Option<import::CurveQuality>,
     /// Largest chord error (m) on circular extrusions (see `--chord-tolerance`).
     #[serde(default)]
     pub chord_tolerance: Option<f64>,
@@ -68,8 +83,9 @@ pub struct PositionSection {
 pub struct SurveyFile {
     /// Seed of all random effects.
     pub seed: Option<u64>,
-    /// Output format: las, ply, xyz.
-    pub format: Option<String>,
+    /// Output format: las, laz, ply, xyz, e57.
+    #[serde(default, deserialize_with = "parsed")]
+    pub format: Option<io::Format>,
     /// Output directory (relative to the survey file).
     pub out: Option<String>,
     /// Also write one merged cloud of all scans.
@@ -79,7 +95,8 @@ pub struct SurveyFile {
     /// Minimum point distance (m) subsampling the merged cloud.
     pub subsample_min_distance: Option<f64>,
     /// Realism: none, scanner (default) or full.
-    pub realism: Option<String>,
+    #[serde(default, deserialize_with = "parsed")]
+    pub realism: Option<Realism>,
     /// Switch measurement errors off.
     pub ideal: Option<bool>,
     /// Taxonomy file (relative to the survey file); default: the built-in one.
@@ -117,7 +134,10 @@ impl SurveyFile {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read survey file {}", path.display()))?;
         let mut s: SurveyFile =
-            toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+            toml::from_str(&text).map_err(|e| SurveyError::File {
+                path: path.to_owned(),
+                message: e.to_string(),
+            })?;
         let base = path.parent().unwrap_or(Path::new(""));
         let rel = |p: &str| -> String {
             let pp = Path::new(p);
@@ -146,109 +166,14 @@ impl SurveyFile {
     }
 }
 
-/// Registration (pose) error per scan: σ of the translation per axis and of the rotations.
-#[derive(Debug, Clone, Copy, Deserialize, serde::Serialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct RegistrationParams {
-    /// σ of the translation per axis (m); 1–3 mm target-based, 2–5 mm cloud-to-cloud.
-    pub translation_sigma_m: f64,
-    /// σ of the tilts about X and Y (degrees).
-    pub tilt_sigma_deg: f64,
-    /// σ of the heading (rotation about Z, degrees).
-    pub heading_sigma_deg: f64,
-}
-
-impl Default for RegistrationParams {
-    fn default() -> Self {
-        RegistrationParams {
-            translation_sigma_m: 0.003,
-            tilt_sigma_deg: 0.005,
-            heading_sigma_deg: 0.01,
-        }
-    }
-}
-
-/// A model input of a plan.
-#[derive(Debug, Clone)]
-pub struct ModelInput {
-    /// File.
-    pub path: PathBuf,
-    /// Import options.
-    pub opts: import::ImportOptions,
-    /// Extra file → world transform applied after import (HELIOS++ scene part filters).
-    pub transform: Option<geom::DMat4>,
-}
-
-/// A fully resolved survey.
-#[derive(Debug, Clone)]
-pub struct Plan {
-    /// Model files.
-    pub models: Vec<ModelInput>,
-    /// Scanner.
-    pub spec: scanner::ScannerSpec,
-    /// Timing.
-    pub timing: scanner::Timing,
-    /// Pulse rate for resolution timing.
-    pub pulse_rate_hz: Option<f64>,
-    /// Horizontal FOV override.
-    pub hfov_deg: Option<f64>,
-    /// Sub-rays.
-    pub subrays: u32,
-    /// Ideal mode.
-    pub ideal: bool,
-    /// Seed.
-    pub seed: u64,
-    /// Output format.
-    pub format: io::Format,
-    /// Output directory.
-    pub out: PathBuf,
-    /// Write merged cloud.
-    pub merged: bool,
-    /// Voxel subsampling of the merged cloud.
-    pub subsample_voxel: Option<f64>,
-    /// Minimum-distance subsampling of the merged cloud.
-    pub subsample_min_distance: Option<f64>,
-    /// Realism level.
-    pub realism: Realism,
-    /// Stations.
-    pub stations: Vec<sim::Station>,
-    /// Taxonomy.
-    pub taxonomy: taxonomy::Taxonomy,
-    /// Level written to LAS classification.
-    pub label_level: u8,
-    /// Per-class split outputs at this level.
-    pub split_level: Option<u8>,
-    /// Surface materials.
-    pub materials: sim::MaterialTable,
-    /// Returns per pulse.
-    pub max_returns: u32,
-    /// Intersect smooth surfaces of curved elements.
-    pub round_surfaces: bool,
-    /// Trace every sub-ray (no footprint shortcut).
-    pub trace_all_subrays: bool,
-    /// Trace central rays through the BVH (no angular rasterisation).
-    pub trace_rays: bool,
-    /// Write a HELIOS++ export here instead of scanning.
-    pub export_helios: Option<PathBuf>,
-    /// Per-station scanner settings (HELIOS++ legs); empty: every station uses `spec`,
-    /// `timing`, `pulse_rate_hz` and `hfov_deg`.
-    pub station_settings: Vec<(scanner::ScannerSpec, scanner::Timing, Option<f64>)>,
-    /// Per station: `Some(h)` places the scanner `h` metres above the ground below it.
-    pub ground_snap: Vec<Option<f64>>,
-    /// As-built deviation (realism full).
-    pub as_built: taxonomy::asbuilt::AsBuiltParams,
-    /// Registration error (realism full).
-    pub registration: RegistrationParams,
-}
-
 /// Parses `X,Y,Z[,HEADING]`.
 pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
     let v: Vec<f64> = s
         .split(',')
         .map(|t| t.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .with_context(|| {
-            format!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG in metres/degrees")
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| {
+            invalid!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG in metres/degrees: {e}")
         })?;
     if !(v.len() == 3 || v.len() == 4) || v.iter().any(|x| !x.is_finite()) {
         bail!("position '{s}' must be X,Y,Z or X,Y,Z,HEADING_DEG (finite numbers)");
@@ -257,31 +182,6 @@ pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
         DVec3::new(v[0], v[1], v[2]),
         v.get(3).copied().unwrap_or(0.0),
     ))
-}
-
-/// How realistic the simulation is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Realism {
-    /// No measurement errors (as `--ideal`).
-    None,
-    /// The scanner's measurement errors (default).
-    Scanner,
-    /// Scanner errors plus as-built deviation of the model (moved/removed elements, clutter) and
-    /// per-scan registration error.
-    Full,
-}
-
-impl std::str::FromStr for Realism {
-    type Err = anyhow::Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Ok(match s.to_ascii_lowercase().as_str() {
-            "none" => Realism::None,
-            "scanner" => Realism::Scanner,
-            "full" => Realism::Full,
-            _ => bail!("realism must be none, scanner or full, got '{s}'"),
-        })
-    }
 }
 
 #[cfg(test)]

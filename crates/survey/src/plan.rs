@@ -1,0 +1,441 @@
+//! The typed plan a survey resolves to, and the one place where command-line overrides,
+//! survey-file values and defaults are merged ([`Plan::resolve`]).
+
+use crate::error::{bail, Result};
+use crate::file::{parse_position, ModelSection, SurveyFile};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// How realistic the simulation is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Realism {
+    /// No measurement errors (as `--ideal`).
+    None,
+    /// The scanner's measurement errors (default).
+    #[default]
+    Scanner,
+    /// Scanner errors plus as-built deviation of the model (moved/removed elements, clutter) and
+    /// per-scan registration error.
+    Full,
+}
+
+impl std::str::FromStr for Realism {
+    type Err = crate::SurveyError;
+    fn from_str(s: &str) -> Result<Self> {
+        <Realism as clap::ValueEnum>::from_str(s, true)
+            .map_err(|_| crate::error::invalid!("realism must be none, scanner or full, got '{s}'"))
+    }
+}
+
+/// Registration (pose) error per scan: σ of the translation per axis and of the rotations.
+#[derive(Debug, Clone, Copy, Deserialize, serde::Serialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegistrationParams {
+    /// σ of the translation per axis (m); 1–3 mm target-based, 2–5 mm cloud-to-cloud.
+    pub translation_sigma_m: f64,
+    /// σ of the tilts about X and Y (degrees).
+    pub tilt_sigma_deg: f64,
+    /// σ of the heading (rotation about Z, degrees).
+    pub heading_sigma_deg: f64,
+}
+
+impl Default for RegistrationParams {
+    fn default() -> Self {
+        RegistrationParams {
+            translation_sigma_m: 0.003,
+            tilt_sigma_deg: 0.005,
+            heading_sigma_deg: 0.01,
+        }
+    }
+}
+
+/// A model input of a plan.
+#[derive(Debug, Clone)]
+pub struct ModelInput {
+    /// File.
+    pub path: PathBuf,
+    /// Import options.
+    pub opts: import::ImportOptions,
+    /// Extra file → world transform applied after import (HELIOS++ scene part filters).
+    pub transform: Option<geom::DMat4>,
+}
+
+/// Scanner settings of one station when they differ from the plan's (HELIOS++ legs).
+#[derive(Debug, Clone)]
+pub struct LegSettings {
+    /// Scanner of the leg.
+    pub spec: scanner::ScannerSpec,
+    /// Timing of the leg.
+    pub timing: scanner::Timing,
+    /// Horizontal field of view (degrees).
+    pub hfov_deg: Option<f64>,
+}
+
+/// One scan of a plan: the pose, its own scanner settings if any, and ground snapping.
+#[derive(Debug, Clone)]
+pub struct StationPlan {
+    /// Index, name and pose.
+    pub station: sim::Station,
+    /// Scanner settings of this station (`None`: the plan's).
+    pub leg: Option<LegSettings>,
+    /// `Some(h)`: the scanner stands `h` metres above the ground below its position
+    /// (HELIOS++ `onGround`).
+    pub ground_snap: Option<f64>,
+}
+
+/// A fully resolved survey.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Model files.
+    pub models: Vec<ModelInput>,
+    /// Scanner.
+    pub spec: scanner::ScannerSpec,
+    /// Timing.
+    pub timing: scanner::Timing,
+    /// Pulse rate for resolution timing.
+    pub pulse_rate_hz: Option<f64>,
+    /// Horizontal FOV override.
+    pub hfov_deg: Option<f64>,
+    /// Sub-rays.
+    pub subrays: u32,
+    /// Ideal mode.
+    pub ideal: bool,
+    /// Seed.
+    pub seed: u64,
+    /// Output format.
+    pub format: io::Format,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Write merged cloud.
+    pub merged: bool,
+    /// Voxel subsampling of the merged cloud.
+    pub subsample_voxel: Option<f64>,
+    /// Minimum-distance subsampling of the merged cloud.
+    pub subsample_min_distance: Option<f64>,
+    /// Realism level.
+    pub realism: Realism,
+    /// Stations.
+    pub stations: Vec<StationPlan>,
+    /// Taxonomy.
+    pub taxonomy: taxonomy::Taxonomy,
+    /// Level written to LAS classification.
+    pub label_level: u8,
+    /// Per-class split outputs at this level.
+    pub split_level: Option<u8>,
+    /// Surface materials.
+    pub materials: sim::MaterialTable,
+    /// Returns per pulse.
+    pub max_returns: u32,
+    /// Intersect smooth surfaces of curved elements.
+    pub round_surfaces: bool,
+    /// Trace every sub-ray (no footprint shortcut).
+    pub trace_all_subrays: bool,
+    /// Trace central rays through the BVH (no angular rasterisation).
+    pub trace_rays: bool,
+    /// Write a HELIOS++ export here instead of scanning.
+    pub export_helios: Option<PathBuf>,
+    /// As-built deviation (realism full).
+    pub as_built: taxonomy::asbuilt::AsBuiltParams,
+    /// Registration error (realism full).
+    pub registration: RegistrationParams,
+}
+
+/// Values given on the command line (or by a caller such as the Python package); each
+/// overrides the survey file's, which override the defaults.
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct Overrides {
+    /// Model file (repeat for several files forming one scene).
+    #[arg(long = "model", short = 'm')]
+    pub models: Vec<PathBuf>,
+    /// Up axis of the model files.
+    #[arg(long, value_enum, ignore_case = true)]
+    pub up: Option<import::UpAxis>,
+    /// Scale from model units to metres.
+    #[arg(long)]
+    pub scale: Option<f64>,
+    /// Tessellation density of curved surfaces (default: high).
+    #[arg(long, value_enum, ignore_case = true)]
+    pub curve_quality: Option<import::CurveQuality>,
+    /// Largest chord error (m) on circular extrusions (pipes, vessels), which bim2scan
+    /// tessellates itself; default: the curve quality's density, refined to 5 mm.
+    #[arg(long, value_name = "M")]
+    pub chord_tolerance: Option<f64>,
+    /// Scanner preset or scanner TOML file.
+    #[arg(long)]
+    pub scanner: Option<String>,
+    /// Resolution setting as on the device (e.g. 1/5 for FARO).
+    #[arg(long)]
+    pub resolution: Option<String>,
+    /// Pulse (measurement) rate in Hz for the resolution setting.
+    #[arg(long)]
+    pub pulse_rate: Option<f64>,
+    /// HELIOS++-style pulse frequency (Hz); needs --scan-freq and --head-rotation.
+    #[arg(long)]
+    pub pulse_freq: Option<f64>,
+    /// HELIOS++-style mirror scan frequency (Hz).
+    #[arg(long)]
+    pub scan_freq: Option<f64>,
+    /// HELIOS++-style head rotation speed (deg/s).
+    #[arg(long)]
+    pub head_rotation: Option<f64>,
+    /// Horizontal field of view (degrees) if narrower than the scanner's.
+    #[arg(long)]
+    pub hfov: Option<f64>,
+    /// Scanner position X,Y,Z[,HEADING_DEG] (repeat for several scans).
+    #[arg(long = "position", short = 'p', allow_hyphen_values = true)]
+    pub positions: Vec<String>,
+    /// Random seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output format.
+    #[arg(long, value_enum, ignore_case = true)]
+    pub format: Option<io::Format>,
+    /// Switch off every measurement error (exact first hit of the central ray).
+    #[arg(long)]
+    pub ideal: bool,
+    /// Sub-rays per pulse sampling the beam footprint (1 = central ray only).
+    #[arg(long)]
+    pub subrays: Option<u32>,
+    /// Also write merged.<ext> with all scans (point_source_id = scan index).
+    #[arg(long)]
+    pub merged: bool,
+    /// Realism: none (no measurement errors), scanner (default: the scanner's errors) or full
+    /// (plus as-built deviation of the model and per-scan registration error).
+    #[arg(long, value_enum, ignore_case = true)]
+    pub realism: Option<Realism>,
+    /// Voxel size (m) for uniform subsampling of the merged cloud (first point per voxel, in scan order).
+    #[arg(long)]
+    pub subsample_voxel: Option<f64>,
+    /// Minimum distance (m) between points of the merged cloud (Poisson-disk-like subsampling:
+    /// a point is kept when no kept point lies closer; in scan order).
+    #[arg(long)]
+    pub subsample_min_distance: Option<f64>,
+    /// Output directory.
+    #[arg(long, short = 'o')]
+    pub out: Option<PathBuf>,
+    /// Taxonomy file (TOML) replacing the built-in one.
+    #[arg(long)]
+    pub taxonomy: Option<PathBuf>,
+    /// Taxonomy level written to LAS `classification` (1, 2 or 3).
+    #[arg(long)]
+    pub label_level: Option<u8>,
+    /// Also write one cloud per class of this level (1, 2 or 3) into DIR/classes_l<N>/.
+    #[arg(long)]
+    pub split_level: Option<u8>,
+    /// Surface material table (TOML; see `bim2scan materials --print-default`).
+    #[arg(long)]
+    pub materials: Option<PathBuf>,
+    /// Returns recorded per pulse (pulsed scanners; default: the scanner file's max_returns).
+    #[arg(long)]
+    pub max_returns: Option<u32>,
+    /// Scan the flat facets of curved elements instead of their smooth (round) surfaces.
+    #[arg(long)]
+    pub flat_surfaces: bool,
+    /// Trace every sub-ray (no footprint shortcut; slower, differs only where an object smaller
+    /// than the footprint sits inside it).
+    #[arg(long)]
+    pub trace_all_subrays: bool,
+    /// Trace every central ray through the BVH instead of rasterising the scan grid
+    /// (identical points; slower; for checking).
+    #[arg(long)]
+    pub trace_rays: bool,
+    /// HELIOS++ asset search directory for XML surveys (repeatable; searched after the working
+    /// directory).
+    #[arg(long = "assets")]
+    pub assets: Vec<PathBuf>,
+    /// Write the scene and survey in HELIOS++ format into DIR (survey.xml, scene.xml,
+    /// scanners.xml, platforms.xml, sceneparts/*.obj) instead of scanning.
+    #[arg(long)]
+    pub export_helios: Option<PathBuf>,
+}
+
+/// A value that must be a positive, finite number of metres when given.
+fn positive_m(v: Option<f64>, what: &str) -> Result<Option<f64>> {
+    match v {
+        Some(v) if !(v > 0.0 && v.is_finite()) => {
+            bail!("{what} must be a positive distance in metres, got {v}")
+        }
+        v => Ok(v),
+    }
+}
+
+impl Plan {
+    /// Resolves a survey: the file at `survey` (TOML, or HELIOS++ XML by its extension; none:
+    /// the overrides alone), overridden by `o`.
+    pub fn resolve(survey: Option<&Path>, o: &Overrides) -> Result<Plan> {
+        let file = match survey {
+            Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) => {
+                return crate::helios::plan(p, o);
+            }
+            Some(p) => SurveyFile::load(p)?,
+            None => SurveyFile::default(),
+        };
+        Plan::merge(&file, o)
+    }
+
+    /// Merges a parsed survey file with the overrides.
+    pub fn merge(sf: &SurveyFile, o: &Overrides) -> Result<Plan> {
+        let stations = stations(sf, o);
+        let mut plan = Plan::merge_settings(sf, o, vec![])?;
+        plan.stations = stations?;
+        Ok(plan)
+    }
+
+    /// Merges everything but the positions, which the caller gives (HELIOS++ legs).
+    pub fn merge_settings(sf: &SurveyFile, o: &Overrides, stations: Vec<StationPlan>) -> Result<Plan> {
+        let models = models(sf, o)?;
+        if models.is_empty() {
+            bail!("no model given: use --model FILE or a survey file with [[model]] entries");
+        }
+        let sc = &sf.scanner;
+        let scanner_name = o
+            .scanner
+            .clone()
+            .or_else(|| sc.file.clone())
+            .or_else(|| sc.preset.clone())
+            .unwrap_or_else(|| "faro-focus-s150".into());
+        let spec = scanner::load(&scanner_name)?;
+        let timing = timing(sf, o, &spec)?;
+        let subrays = o.subrays.or(sc.subrays).unwrap_or(spec.subrays);
+        if subrays == 0 {
+            bail!("--subrays must be at least 1");
+        }
+        let tax_path = o.taxonomy.clone().or(sf.taxonomy.clone().map(PathBuf::from));
+        let taxonomy = taxonomy::Taxonomy::load_or_builtin(tax_path.as_deref())?;
+        let mat_path = o.materials.clone().or(sf.materials.clone().map(PathBuf::from));
+        let materials = sim::MaterialTable::load_or_builtin(mat_path.as_deref())?;
+        let max_returns = o.max_returns.or(sf.max_returns).unwrap_or(spec.max_returns);
+        if !(1..=15).contains(&max_returns) {
+            bail!("--max-returns must be 1 to 15, got {max_returns}");
+        }
+        let label_level = o.label_level.or(sf.label_level).unwrap_or(2);
+        let split_level = o.split_level.or(sf.split_level);
+        for (n, v) in [("label level", Some(label_level)), ("split level", split_level)] {
+            if let Some(v) = v.filter(|v| !(1..=3).contains(v)) {
+                bail!("{n} must be 1, 2 or 3, got {v}");
+            }
+        }
+        let realism = o.realism.or(sf.realism).unwrap_or(Realism::Scanner);
+        let subsample_voxel = positive_m(o.subsample_voxel.or(sf.subsample_voxel), "--subsample-voxel")?;
+        let subsample_min_distance = positive_m(
+            o.subsample_min_distance.or(sf.subsample_min_distance),
+            "--subsample-min-distance",
+        )?;
+        Ok(Plan {
+            trace_all_subrays: o.trace_all_subrays,
+            trace_rays: o.trace_rays,
+            export_helios: o.export_helios.clone(),
+            as_built: sf.as_built.clone().unwrap_or_default(),
+            registration: sf.registration.unwrap_or_default(),
+            materials,
+            max_returns,
+            round_surfaces: !(o.flat_surfaces || sf.flat_surfaces.unwrap_or(false)),
+            taxonomy,
+            label_level,
+            split_level,
+            models,
+            pulse_rate_hz: o.pulse_rate.or(sc.pulse_rate_hz),
+            hfov_deg: o.hfov.or(sc.hfov_deg),
+            spec,
+            timing,
+            subrays,
+            ideal: o.ideal || sf.ideal.unwrap_or(false) || realism == Realism::None,
+            realism,
+            seed: o.seed.or(sf.seed).unwrap_or(0),
+            format: o.format.or(sf.format).unwrap_or(io::Format::Las),
+            out: o.out.clone().or(sf.out.clone().map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("scans")),
+            merged: o.merged
+                || sf.merged.unwrap_or(false)
+                || subsample_voxel.is_some()
+                || subsample_min_distance.is_some(),
+            subsample_min_distance,
+            subsample_voxel,
+            stations,
+        })
+    }
+
+    /// The grid of the plan's own scanner settings.
+    pub fn grid(&self) -> Result<scanner::ScanGrid> {
+        Ok(scanner::ScanGrid::resolve_fov(&self.spec, &self.timing, self.pulse_rate_hz, self.hfov_deg)?)
+    }
+}
+
+/// The models: the command line's files (with its options), else the survey file's entries
+/// (each with its own options, overridden by the command line's).
+fn models(sf: &SurveyFile, o: &Overrides) -> Result<Vec<ModelInput>> {
+    let input = |path: PathBuf, m: Option<&ModelSection>| -> Result<ModelInput> {
+        Ok(ModelInput {
+            path,
+            opts: import::ImportOptions {
+                up: o.up.or(m.and_then(|m| m.up)).unwrap_or_default(),
+                scale: o.scale.or(m.and_then(|m| m.scale)).unwrap_or(1.0),
+                curve_quality: o.curve_quality.or(m.and_then(|m| m.curve_quality)).unwrap_or_default(),
+                chord_tolerance: import::check_chord_tolerance(
+                    o.chord_tolerance.or(m.and_then(|m| m.chord_tolerance)),
+                )?,
+            },
+            transform: None,
+        })
+    };
+    if o.models.is_empty() {
+        sf.model.iter().map(|m| input(m.path.clone().into(), Some(m))).collect()
+    } else {
+        o.models.iter().map(|p| input(p.clone(), None)).collect()
+    }
+}
+
+/// Vendor-style (resolution) or HELIOS++-style (rates) timing; the command line's resolution
+/// wins over the file's unless rates are given on the command line.
+fn timing(sf: &SurveyFile, o: &Overrides, spec: &scanner::ScannerSpec) -> Result<scanner::Timing> {
+    let sc = &sf.scanner;
+    let pf = o.pulse_freq.or(sc.pulse_freq_hz);
+    let sfq = o.scan_freq.or(sc.scan_freq_hz);
+    let hr = o.head_rotation.or(sc.head_rotate_deg_s);
+    let resolution = o
+        .resolution
+        .clone()
+        .or_else(|| if o.pulse_freq.is_some() { None } else { sc.resolution.clone() });
+    Ok(match (resolution, pf, sfq, hr) {
+        (Some(r), None, None, None) => scanner::Timing::Resolution(r),
+        (None, Some(p), Some(s), Some(h)) => scanner::Timing::Rates { pulse_freq_hz: p, scan_freq_hz: s, head_rotate_deg_s: h },
+        (None, None, None, None) => scanner::Timing::Resolution(spec.default_resolution.clone()),
+        (Some(_), _, _, _) => bail!("give either --resolution or the rates --pulse-freq/--scan-freq/--head-rotation, not both"),
+        _ => bail!("HELIOS-style timing needs all three of --pulse-freq, --scan-freq and --head-rotation"),
+    })
+}
+
+/// The stations: the command line's positions, else the survey file's.
+fn stations(sf: &SurveyFile, o: &Overrides) -> Result<Vec<StationPlan>> {
+    let plain = |index: usize, name: String, position, heading_deg| StationPlan {
+        station: sim::Station { index: index as u32, name, position, heading_deg },
+        leg: None,
+        ground_snap: None,
+    };
+    let stations: Vec<StationPlan> = if o.positions.is_empty() {
+        sf.position
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let name = p.name.clone().unwrap_or_else(|| format!("scan_{i:03}"));
+                plain(i, name, geom::DVec3::from_array(p.xyz), p.heading_deg)
+            })
+            .collect()
+    } else {
+        o.positions
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let (pos, h) = parse_position(s)?;
+                Ok(plain(i, format!("scan_{i:03}"), pos, h))
+            })
+            .collect::<Result<_>>()?
+    };
+    if stations.is_empty() {
+        bail!("no scan position given: use --position X,Y,Z or [[position]] entries in the survey file");
+    }
+    if stations.len() > u16::MAX as usize {
+        bail!("at most {} positions per survey", u16::MAX);
+    }
+    Ok(stations)
+}

@@ -1,0 +1,672 @@
+//! Running a plan, in named stages: load the model, classify it, apply the as-built deviation,
+//! build the scene, snap stations to the ground, assign materials, scan every station into its
+//! sink chain, then write the labels, the manifest and the class split chart.
+
+use crate::error::{Context, Result};
+use crate::manifest::{self, Manifest};
+use crate::{Plan, Realism, StationPlan};
+use io::filters::{MinDistance, RigidTransform, SplitBy, Tee, Transform, VoxelSubsample};
+use io::PointSink;
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// What a running survey reports. Called from the survey's thread, except
+/// [`Progress::pulses_done`], which worker threads call.
+pub trait Progress: Sync {
+    /// A line of information (what was loaded, the scene's size …).
+    fn info(&self, _text: &str) {}
+    /// A warning (a position outside the model, unclassified elements …).
+    fn warning(&self, _text: &str) {}
+    /// A scan starts: its station name and pulse count.
+    fn scan_started(&self, _name: &str, _pulses: u64) {}
+    /// `n` more pulses of the current scan are done.
+    fn pulses_done(&self, _n: u64) {}
+    /// The current scan is done.
+    fn scan_finished(&self) {}
+    /// Set to stop the run: unfinished files are removed and the run returns
+    /// [`sim::SimError::Interrupted`].
+    fn cancel_flag(&self) -> &AtomicBool;
+}
+
+/// A [`Progress`] that reports nothing and is never cancelled.
+#[derive(Default)]
+pub struct Quiet(AtomicBool);
+
+impl Progress for Quiet {
+    fn cancel_flag(&self) -> &AtomicBool {
+        &self.0
+    }
+}
+
+/// One scan file written.
+#[derive(Clone, Debug)]
+pub struct ScanSummary {
+    /// Station name.
+    pub name: String,
+    /// File written.
+    pub file: PathBuf,
+    /// Points written.
+    pub points: u64,
+    /// Pulses fired.
+    pub pulses: u64,
+    /// Wall-clock seconds of the simulation.
+    pub seconds: f64,
+}
+
+/// What a survey produced.
+#[derive(Clone, Debug, Default)]
+pub struct Summary {
+    /// Output directory.
+    pub out: PathBuf,
+    /// The scans, in station order.
+    pub scans: Vec<ScanSummary>,
+    /// Points per L1 class name.
+    pub class_points: BTreeMap<String, u64>,
+    /// Total points.
+    pub points: u64,
+}
+
+/// Loads and runs a plan.
+pub fn run(plan: &Plan, progress: &mut dyn Progress) -> Result<Summary> {
+    let model = load_model(plan, &*progress)?;
+    run_on_model(plan, &model, progress)
+}
+
+/// Stage 1: every model file of the plan, with its transform, as one model.
+pub fn load_model(plan: &Plan, progress: &dyn Progress) -> Result<import::Model> {
+    let t0 = Instant::now();
+    let mut model = import::Model::default();
+    for m in &plan.models {
+        let mut part = import::load(&m.path, &m.opts)?;
+        if let Some(t) = m.transform {
+            for e in &mut part.elements {
+                e.mesh.transform(|q| t.transform_point3(q));
+            }
+        }
+        model.extend(part);
+    }
+    for w in model.warnings.iter().take(20) {
+        progress.warning(w);
+    }
+    if model.warnings.len() > 20 {
+        progress.warning(&format!("… {} more warnings", model.warnings.len() - 20));
+    }
+    progress.info(&format!(
+        "loaded {} elements, {} triangles in {:.2} s",
+        model.elements.len(),
+        model.triangle_count(),
+        t0.elapsed().as_secs_f64()
+    ));
+    Ok(model)
+}
+
+/// A station's scanner and grid, resolved before any work starts.
+struct StationSetup<'p> {
+    plan: &'p StationPlan,
+    spec: &'p scanner::ScannerSpec,
+    grid: scanner::ScanGrid,
+}
+
+/// Runs a plan on a loaded model: scans every station and writes the outputs (or, with
+/// `export_helios`, writes the HELIOS++ survey instead).
+pub fn run_on_model(plan: &Plan, model: &import::Model, progress: &mut dyn Progress) -> Result<Summary> {
+    let progress: &dyn Progress = progress;
+    let grid = plan.grid()?;
+    let setups = station_setups(plan, &grid)?;
+    warn_outside_bounds(plan, model, progress);
+    // The manifest's bounds are the as-planned model's (elements and triangles are the
+    // scanned, possibly as-built, model's).
+    let planned_bounds = model.bounds();
+    let labelled = classify(plan, model, progress);
+    let model = labelled.model.as_ref();
+    let tb = Instant::now();
+    let scene = scene::Scene::build(model);
+    describe_scene(&scene, tb, progress);
+    progress.info(&grid.describe(&plan.spec));
+    let stations = snap_to_ground(plan, &scene, progress);
+    std::fs::create_dir_all(&plan.out)
+        .with_context(|| format!("cannot create output directory {}", plan.out.display()))?;
+    if plan.realism == Realism::Full {
+        io::write_atomic(&plan.out.join("as_built.ply"), &crate::mesh::ply(model, &labelled.labelling))?;
+    }
+    let cfg = scan_config(plan, &grid, model, &labelled.labelling);
+    if let Some(dir) = &plan.export_helios {
+        return export_helios(plan, dir, &labelled, &cfg, &stations, &setups, progress);
+    }
+    let scans = scan_stations(plan, &scene, &labelled, &cfg, &stations, &setups, progress)?;
+    io::write_json(&plan.out.join("labels.json"), &labelled.labelling)?;
+    let manifest = manifest(plan, model, planned_bounds, &grid, &labelled, &cfg, &scene, &stations, &setups, &scans)?;
+    manifest.write(&plan.out.join("manifest.json"))?;
+    class_split_chart(plan, &scans.class_counts, progress);
+    Ok(Summary {
+        out: plan.out.clone(),
+        class_points: scans
+            .class_counts
+            .iter()
+            .map(|(&id, &n)| (labelled.labelling.class_name(1, id).unwrap_or("unlabelled").to_string(), n))
+            .collect(),
+        points: scans.entries.iter().map(|e| e.points).sum(),
+        scans: scans.summaries,
+    })
+}
+
+/// Every station's scanner and grid (a HELIOS++ leg's own, else the plan's).
+fn station_setups<'p>(plan: &'p Plan, grid: &scanner::ScanGrid) -> Result<Vec<StationSetup<'p>>> {
+    plan.stations
+        .iter()
+        .map(|s| {
+            Ok(match &s.leg {
+                Some(l) => StationSetup {
+                    plan: s,
+                    spec: &l.spec,
+                    grid: scanner::ScanGrid::resolve_fov(&l.spec, &l.timing, None, l.hfov_deg)?,
+                },
+                None => StationSetup { plan: s, spec: &plan.spec, grid: grid.clone() },
+            })
+        })
+        .collect()
+}
+
+fn warn_outside_bounds(plan: &Plan, model: &import::Model, progress: &dyn Progress) {
+    let b = model.bounds();
+    for s in plan.stations.iter().map(|s| &s.station) {
+        if !b.contains(s.position) {
+            progress.warning(&format!(
+                "position {} ({:.3}, {:.3}, {:.3}) lies outside the model's bounding box [{:.2}, {:.2}, {:.2}]-[{:.2}, {:.2}, {:.2}]",
+                s.name, s.position.x, s.position.y, s.position.z, b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+            ));
+        }
+    }
+}
+
+/// The model that is scanned (the as-built one with realism full) and its labels.
+pub struct Labelled<'m> {
+    /// The scanned model.
+    pub model: Cow<'m, import::Model>,
+    /// Its classification.
+    pub labelling: taxonomy::Labelling,
+    /// Per element: label, instance, classes.
+    pub labels: sim::ElementLabels,
+    /// What the as-built deviation did (realism full).
+    pub as_built: Option<manifest::AsBuiltSection>,
+}
+
+/// Stages 2–3: classify, apply the as-built deviation (realism full) and classify that.
+fn classify<'m>(plan: &Plan, model: &'m import::Model, progress: &dyn Progress) -> Labelled<'m> {
+    let mut labelling = plan.taxonomy.classify_level(model, plan.label_level);
+    let mut as_built = None;
+    let model = if plan.realism == Realism::Full {
+        let clear: Vec<geom::DVec3> = plan.stations.iter().map(|s| s.station.position).collect();
+        let (m2, kept, rep) =
+            taxonomy::asbuilt::as_built(model, &labelling, &plan.taxonomy, &plan.as_built, plan.seed, &clear);
+        progress.info(&format!(
+            "as-built deviation: {} elements moved (RMS {:.1} mm), {} removed, {} clutter objects added",
+            rep.moved,
+            rep.rms_translation_m * 1e3,
+            rep.removed,
+            rep.clutter
+        ));
+        as_built = Some(manifest::AsBuiltSection {
+            report: rep,
+            params: plan.as_built.clone(),
+            kept_elements: kept.len(),
+            model: "as_built.ply".into(),
+        });
+        labelling = plan.taxonomy.classify_level(&m2, plan.label_level);
+        Cow::Owned(m2)
+    } else {
+        Cow::Borrowed(model)
+    };
+    if !labelling.decisions.is_empty() {
+        progress.warning(&format!(
+            "{} elements matched no rule and were classified by their shape (see `bim2scan classify`):",
+            labelling.decisions.len()
+        ));
+        for d in labelling.decisions.iter().take(10) {
+            progress.warning(&format!("  {} -> {} ({:?})", d.name, d.class, d.guess));
+        }
+    }
+    let n = model.elements.len();
+    let labels = sim::ElementLabels {
+        label: (0..n).map(|i| labelling.element_label(i)).collect(),
+        instance: (0..n).map(|i| labelling.element_instance(i)).collect(),
+        classes: (0..n).map(|i| labelling.element_classes(i)).collect(),
+    };
+    Labelled { model, labelling, labels, as_built }
+}
+
+fn describe_scene(scene: &scene::Scene, built: Instant, progress: &dyn Progress) {
+    let st = scene.stats();
+    progress.info(&format!(
+        "scene: {} triangles, {} references, {} nodes, {:.1} bytes/triangle, built in {:.2} s",
+        st.triangles,
+        st.references,
+        st.nodes,
+        scene.memory_bytes() as f64 / st.triangles.max(1) as f64,
+        built.elapsed().as_secs_f64()
+    ));
+}
+
+/// Stage 4: stations placed on the ground (HELIOS++ `onGround`) stand on the first surface
+/// below them, failing that on the lowest surface; the others as planned.
+fn snap_to_ground(plan: &Plan, scene: &scene::Scene, progress: &dyn Progress) -> Vec<sim::Station> {
+    plan.stations
+        .iter()
+        .map(|sp| {
+            let mut s = sp.station.clone();
+            if let Some(h) = sp.ground_snap {
+                match ground_below(scene, s.position) {
+                    Some(g) => s.position.z = g + h,
+                    None => progress.warning(&format!(
+                        "{}: no ground below ({:.2}, {:.2}); kept z = {:.2}",
+                        s.name, s.position.x, s.position.y, s.position.z
+                    )),
+                }
+            }
+            s
+        })
+        .collect()
+}
+
+/// Height of the surface below `p` (downwards from just above it), else of the lowest surface
+/// at its x, y.
+fn ground_below(scene: &scene::Scene, p: geom::DVec3) -> Option<f64> {
+    let b = scene.bounds();
+    let o = geom::DVec3::new(p.x, p.y, p.z + 0.5);
+    let down = scene
+        .cast_ref(scene.to_local(o), geom::Vec3::NEG_Z, (o.z - b.min.z + 1.0).max(0.0) as f32)
+        .map(|(h0, _)| o.z - h0.t as f64);
+    down.or_else(|| {
+        let u = geom::DVec3::new(p.x, p.y, b.min.z - 1.0);
+        scene
+            .cast_ref(scene.to_local(u), geom::Vec3::Z, (b.max.z - u.z + 1.0) as f32)
+            .map(|(h0, _)| u.z + h0.t as f64)
+    })
+}
+
+/// Stage 5: the simulation settings, with every element's surface material.
+fn scan_config(
+    plan: &Plan,
+    grid: &scanner::ScanGrid,
+    model: &import::Model,
+    labelling: &taxonomy::Labelling,
+) -> sim::ScanConfig {
+    let mut cfg = sim::ScanConfig::new(plan.spec.clone(), grid.clone(), plan.seed);
+    cfg.ideal = plan.ideal;
+    cfg.subrays = plan.subrays;
+    cfg.max_returns = plan.max_returns;
+    cfg.round_surfaces = plan.round_surfaces;
+    cfg.adaptive_footprint = !plan.trace_all_subrays;
+    cfg.raster = if plan.trace_rays { sim::RasterUse::Never } else { sim::RasterUse::Auto };
+    cfg.materials = plan.materials.materials.clone();
+    cfg.element_material = crate::materials::assign(model, labelling, &plan.taxonomy, &plan.materials);
+    cfg
+}
+
+fn export_helios(
+    plan: &Plan,
+    dir: &Path,
+    labelled: &Labelled,
+    cfg: &sim::ScanConfig,
+    stations: &[sim::Station],
+    setups: &[StationSetup],
+    progress: &dyn Progress,
+) -> Result<Summary> {
+    let legs = stations.iter().zip(setups).map(|(s, x)| (s, x.spec, &x.grid)).collect();
+    let files = crate::helios::export(
+        dir,
+        &crate::helios::ExportInput {
+            model: &labelled.model,
+            labelling: &labelled.labelling,
+            taxonomy: &plan.taxonomy,
+            materials: &cfg.materials,
+            element_material: &cfg.element_material,
+            stations: legs,
+            subrays: if plan.ideal { 1 } else { plan.subrays },
+        },
+    )?;
+    progress.info(&format!(
+        "HELIOS++ export: {} files in {} (run there: helios++ survey.xml; or bim2scan scan {}/survey.xml)",
+        files.len(),
+        dir.display(),
+        dir.display()
+    ));
+    Ok(Summary { out: dir.to_owned(), ..Summary::default() })
+}
+
+/// What scanning the stations produced.
+struct Scans {
+    entries: Vec<manifest::ScanEntry>,
+    summaries: Vec<ScanSummary>,
+    registration: Vec<manifest::RegistrationError>,
+    merged: Option<manifest::MergedOutput>,
+    split: Vec<manifest::SplitFile>,
+    class_counts: BTreeMap<u16, u64>,
+}
+
+/// Sink header bounds shared by every file of the survey.
+#[derive(Clone, Copy)]
+struct Limits {
+    class: [u32; 3],
+    index: u32,
+}
+
+impl Limits {
+    fn of(labels: &sim::ElementLabels, setups: &[StationSetup]) -> Limits {
+        // Bound of the class ids points carry (LAS stores them as u8 when it allows).
+        let class = [0, 1, 2].map(|k| labels.classes.iter().map(|c| c[k] as u32 + 1).max().unwrap_or(1));
+        // Bound of the line/sample indices of every scan (u16 in LAS when it allows).
+        let index = setups.iter().map(|s| s.grid.lines.max(s.grid.samples)).max().unwrap_or(u32::MAX);
+        Limits { class, index }
+    }
+    /// Header of a multi-scan file (merged, per class) in world coordinates near `origin`.
+    fn shared_header(self, origin: geom::DVec3) -> io::SinkHeader {
+        io::SinkHeader {
+            offset: origin.round(),
+            scale: 1e-5,
+            source_id: 0,
+            pose: None,
+            index_limit: self.index,
+            class_limit: self.class,
+        }
+    }
+}
+
+/// Counts points per L1 class id (a flat table: a map look-up per point shows in profiles).
+struct ClassCount<'a, S> {
+    table: &'a mut [u64],
+    inner: S,
+}
+
+impl<S: PointSink> PointSink for ClassCount<'_, S> {
+    fn write(&mut self, points: &[io::ScanPoint]) -> Result<(), io::IoError> {
+        for q in points {
+            self.table[q.classes[0] as usize] += 1;
+        }
+        self.inner.write(points)
+    }
+    fn finish(self: Box<Self>) -> Result<io::SinkSummary, io::IoError> {
+        Box::new(self.inner).finish()
+    }
+}
+
+/// The sinks that live for the whole survey: the merged cloud (subsampled as asked) and the
+/// per-class split, in that order.
+fn survey_sinks<'a>(plan: &'a Plan, limits: Limits, origin: geom::DVec3) -> Result<Vec<Box<dyn PointSink + 'a>>> {
+    let ext = plan.format.extension();
+    let mut sinks: Vec<Box<dyn PointSink + 'a>> = Vec::new();
+    if plan.merged {
+        let m = io::create_sink(plan.format, &plan.out.join(format!("merged.{ext}")), &limits.shared_header(origin))?;
+        sinks.push(match (plan.subsample_min_distance, plan.subsample_voxel) {
+            (Some(d), _) => Box::new(MinDistance::new(m, d)),
+            (None, Some(v)) => Box::new(VoxelSubsample::new(m, v)),
+            (None, None) => m,
+        });
+    }
+    if let Some(level) = plan.split_level {
+        let dir = plan.out.join(format!("classes_l{level}"));
+        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let header = limits.shared_header(origin);
+        let open = move |c: u16| -> Result<Box<dyn PointSink + 'a>, io::IoError> {
+            let name = plan.taxonomy.class_name(level, c).unwrap_or("unlabelled");
+            io::create_sink(plan.format, &dir.join(format!("{name}.{ext}")), &header)
+        };
+        sinks.push(Box::new(SplitBy::new(level, Box::new(open))));
+    }
+    Ok(sinks)
+}
+
+/// The registration error of a scan (realism full): a seeded pose perturbation.
+fn registration_error(plan: &Plan, s: &sim::Station) -> (RigidTransform, manifest::RegistrationError) {
+    let mut r = geom::Rng::new(geom::mix64(plan.seed ^ 0x4E6_1571 ^ s.index as u64));
+    let rp = &plan.registration;
+    let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * rp.translation_sigma_m;
+    let ax = (r.normal() * rp.tilt_sigma_deg).to_radians();
+    let ay = (r.normal() * rp.tilt_sigma_deg).to_radians();
+    let az = (r.normal() * rp.heading_sigma_deg).to_radians();
+    let motion = RigidTransform {
+        centre: s.position,
+        rotation: geom::DMat3::from_rotation_z(az) * geom::DMat3::from_rotation_y(ay) * geom::DMat3::from_rotation_x(ax),
+        translation: t,
+    };
+    let record = manifest::RegistrationError {
+        scan: s.index,
+        translation_m: t.to_array(),
+        rotation_deg: [ax.to_degrees(), ay.to_degrees(), az.to_degrees()],
+    };
+    (motion, record)
+}
+
+/// Stage 6: every station scanned into its chain — registration error (realism full) →
+/// class count → tee of the scan file and the survey-long sinks (merged, split).
+fn scan_stations(
+    plan: &Plan,
+    scene: &scene::Scene,
+    labelled: &Labelled,
+    cfg: &sim::ScanConfig,
+    stations: &[sim::Station],
+    setups: &[StationSetup],
+    progress: &dyn Progress,
+) -> Result<Scans> {
+    let limits = Limits::of(&labelled.labels, setups);
+    let ext = plan.format.extension();
+    let mut shared = survey_sinks(plan, limits, stations[0].position)?;
+    let mut class_table = vec![0u64; 1 << 16];
+    // A scan file is completed (the last LAZ chunks compressed, renamed into place) on its own
+    // thread while the next scan runs; the scope waits for it even on an error or an interrupt
+    // in the next scan, so no file is left half-written.
+    std::thread::scope(|scope| {
+    let mut finishing: Option<std::thread::ScopedJoinHandle<Result<io::SinkSummary, io::IoError>>> = None;
+    let mut out = Scans {
+        entries: vec![],
+        summaries: vec![],
+        registration: vec![],
+        merged: None,
+        split: vec![],
+        class_counts: BTreeMap::new(),
+    };
+    let mut time_offset = 0.0;
+    for (s, setup) in stations.iter().zip(setups) {
+        let cfg = match &setup.plan.leg {
+            Some(_) => {
+                let mut c = cfg.clone();
+                c.spec = setup.spec.clone();
+                c.grid = setup.grid.clone();
+                Cow::Owned(c)
+            }
+            None => Cow::Borrowed(cfg),
+        };
+        let grid = &setup.grid;
+        let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
+        let sink = io::create_sink(
+            plan.format,
+            &file,
+            &io::SinkHeader {
+                offset: s.position.round(),
+                scale: 1e-5,
+                source_id: s.index as u16,
+                pose: Some((s.position, s.heading_deg)),
+                index_limit: grid.lines.max(grid.samples),
+                class_limit: limits.class,
+            },
+        )?;
+        let mut sinks = vec![sink];
+        sinks.append(&mut shared);
+        let mut chain = ClassCount { table: &mut class_table, inner: Tee::new(sinks) };
+        progress.scan_started(&s.name, grid.pulses());
+        let cancel = progress.cancel_flag();
+        let on_pulses = |n| progress.pulses_done(n);
+        let stats = if plan.realism == Realism::Full {
+            let (motion, record) = registration_error(plan, s);
+            out.registration.push(record);
+            let mut moved = Transform::new(chain, motion);
+            let stats = sim::scan_station(scene, &labelled.labels, &cfg, s, time_offset, &mut moved, &on_pulses, cancel);
+            chain = moved.into_inner();
+            stats
+        } else {
+            sim::scan_station(scene, &labelled.labels, &cfg, s, time_offset, &mut chain, &on_pulses, cancel)
+        };
+        progress.scan_finished();
+        let stats = stats?;
+        let mut sinks = chain.inner.into_sinks();
+        shared = sinks.split_off(1);
+        let sink = sinks.pop().expect("the scan file is the tee's first sink");
+        if let Some(h) = finishing.take() {
+            h.join().expect("finishing a scan file does not panic")?;
+        }
+        finishing = Some(scope.spawn(move || sink.finish()));
+        time_offset += grid.duration_s();
+        out.entries.push(manifest::ScanEntry {
+            index: s.index,
+            name: s.name.clone(),
+            file: file.file_name().map(|f| f.to_string_lossy().to_string()),
+            position: s.position.to_array(),
+            heading_deg: s.heading_deg,
+            pulses: stats.pulses,
+            points: stats.points,
+            rays: stats.rays,
+        });
+        out.summaries.push(ScanSummary {
+            name: s.name.clone(),
+            file,
+            points: stats.points,
+            pulses: stats.pulses,
+            seconds: stats.seconds,
+        });
+    }
+    if let Some(h) = finishing.take() {
+        h.join().expect("finishing a scan file does not panic")?;
+    }
+    finish_survey_sinks(plan, shared, &mut out)?;
+    out.class_counts = (0..=u16::MAX).zip(class_table).filter(|&(_, n)| n > 0).collect();
+    Ok(out)
+    })
+}
+
+/// Completes the merged cloud and the per-class clouds and records them.
+fn finish_survey_sinks<'a>(plan: &Plan, shared: Vec<Box<dyn PointSink + 'a>>, out: &mut Scans) -> Result<()> {
+    let mut shared = shared.into_iter();
+    if plan.merged {
+        let s = shared.next().expect("the merged sink comes first").finish()?;
+        out.merged = Some(manifest::MergedOutput {
+            file: s.path.file_name().map(|f| f.to_string_lossy().to_string()),
+            points: s.points,
+            subsample_voxel_m: plan.subsample_voxel,
+            subsample_min_distance_m: plan.subsample_min_distance,
+        });
+    }
+    if let Some(level) = plan.split_level {
+        let split = shared.next().expect("the split sink comes last").finish()?;
+        for part in split.parts {
+            let class = part.class.expect("split parts name their class");
+            out.split.push(manifest::SplitFile {
+                class,
+                name: plan.taxonomy.class_name(level, class).map(str::to_string),
+                file: part.path.strip_prefix(&plan.out).unwrap_or(&part.path).display().to_string(),
+                points: part.points,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Stage 7: the manifest.
+#[allow(clippy::too_many_arguments)]
+fn manifest(
+    plan: &Plan,
+    model: &import::Model,
+    bounds: geom::Aabb,
+    grid: &scanner::ScanGrid,
+    labelled: &Labelled,
+    cfg: &sim::ScanConfig,
+    scene: &scene::Scene,
+    stations: &[sim::Station],
+    setups: &[StationSetup],
+    scans: &Scans,
+) -> Result<Manifest> {
+    let inputs = model
+        .sources
+        .iter()
+        .map(|src| {
+            let path = Path::new(&src.path);
+            let sha256 = if path.exists() { Some(io::sha256_file(path)?) } else { None };
+            Ok(manifest::InputFile { path: src.path.clone(), bytes: src.bytes, sha256 })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut elements_per_material = BTreeMap::new();
+    for &m in &cfg.element_material {
+        *elements_per_material.entry(cfg.materials[m as usize].name.clone()).or_default() += 1;
+    }
+    Ok(Manifest {
+        tool: "bim2scan".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        inputs,
+        model: manifest::ModelSummary {
+            elements: model.elements.len(),
+            triangles: model.triangle_count(),
+            bounds_min: bounds.min.to_array(),
+            bounds_max: bounds.max.to_array(),
+        },
+        scanner: manifest::ScannerSection {
+            spec: plan.spec.clone(),
+            timing: plan.timing.clone(),
+            grid: grid.clone(),
+            derived: manifest::GridDerived::of(grid),
+            subrays: if plan.ideal { 1 } else { plan.subrays },
+        },
+        seed: plan.seed,
+        ideal: plan.ideal,
+        format: plan.format,
+        positions: stations.to_vec(),
+        legs: setups
+            .iter()
+            .filter(|s| s.plan.leg.is_some())
+            .map(|s| manifest::Leg { spec: s.spec.clone(), grid: s.grid.clone() })
+            .collect(),
+        scans: scans.entries.clone(),
+        merged: scans.merged.clone(),
+        taxonomy: plan.taxonomy.source.clone(),
+        realism: manifest::RealismSection {
+            mode: plan.realism,
+            registration_params: (plan.realism == Realism::Full).then_some(plan.registration),
+            as_built: labelled.as_built.clone(),
+            materials: manifest::MaterialsSection { table: cfg.materials.clone(), elements_per_material },
+            round_surfaces: manifest::RoundSurfaces {
+                enabled: plan.round_surfaces,
+                curved_triangles: scene.curved_triangle_count(),
+            },
+            max_returns: plan.max_returns,
+        },
+        registration: scans.registration.clone(),
+        label_level: plan.label_level,
+        split: manifest::SplitSection { level: plan.split_level, files: scans.split.clone() },
+        points: scans.entries.iter().map(|e| e.points).sum(),
+    })
+}
+
+/// Stage 8: the L1 class split as a bar chart (taxonomy colours); a failure is a warning.
+fn class_split_chart(plan: &Plan, counts: &BTreeMap<u16, u64>, progress: &dyn Progress) {
+    let total = counts.values().sum::<u64>().max(1) as f64;
+    let bars: Vec<(String, f64, String)> = counts
+        .iter()
+        .map(|(&id, &n)| {
+            let c = plan.taxonomy.class(1, id);
+            (
+                c.map(|c| c.name.clone()).unwrap_or_else(|| "unlabelled".into()),
+                100.0 * n as f64 / total,
+                c.map(|c| c.color.clone()).unwrap_or_else(|| "#808080".into()),
+            )
+        })
+        .collect();
+    if let Err(e) = eval::plot::bars(
+        &plan.out.join("class_split_l1.png"),
+        "Class split of the scans (L1 craft)",
+        "% of points",
+        &bars,
+    ) {
+        progress.warning(&format!("could not draw class_split_l1.png: {e}"));
+    }
+}
