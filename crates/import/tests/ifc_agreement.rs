@@ -339,11 +339,9 @@ fn check_note(guid: &str) -> &'static str {
 const TARGET: f64 = 0.99;
 
 #[test]
+#[ignore = "needs ../shared/data (run by .ci/run with --include-ignored)"]
 fn ifc_agrees_with_ifcopenshell() {
-    let Some(data) = shared() else {
-        eprintln!("skipping: ../shared/data not found");
-        return;
-    };
+    let data = shared().expect("../shared/data not found");
     let refdir = data.join("reference");
     let files = files_with_extension(&refdir, "json");
     let tmp = std::env::temp_dir().join(format!("bim2scan-ifc-{}", std::process::id()));
@@ -426,11 +424,9 @@ fn ifc_agrees_with_ifcopenshell() {
 /// triangles, a positive area and finite bounds, the whole model within 100 km and its
 /// elements inside it.
 #[test]
+#[ignore = "needs ../shared/data (run by .ci/run with --include-ignored)"]
 fn unreferenced_files_load_with_plausible_geometry() {
-    let Some(data) = shared() else {
-        eprintln!("skipping: ../shared/data not found");
-        return;
-    };
+    let data = shared().expect("../shared/data not found");
     let files = files_with_extension(&data, "ifc");
     let mut checked = 0;
     for f in files {

@@ -34,14 +34,10 @@ fn read(bytes: &[u8]) -> Result<import::Model, String> {
 }
 
 #[test]
+#[ignore = "needs ../shared/data (run by .ci/run with --include-ignored)"]
 fn truncated_and_mutated_files_never_panic() {
     let files = shared_ifcs(400_000);
-    assert!(
-        !files.is_empty()
-            || !Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../../shared/data")
-                .exists()
-    );
+    assert!(!files.is_empty(), "no IFC files below ../shared/data");
     let mut rng = geom::Rng::new(9);
     for f in &files {
         let bytes = std::fs::read(f).unwrap();

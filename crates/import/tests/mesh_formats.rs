@@ -27,11 +27,10 @@ fn trimesh_area(p: &Path) -> Option<(f64, usize)> {
 }
 
 #[test]
+#[ignore = "needs ../shared/data (run by .ci/run with --include-ignored)"]
 fn mesh_files_load_and_agree_with_trimesh() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    if !root.exists() {
-        return;
-    }
+    assert!(root.exists(), "../shared/data not found");
     let have = Command::new("python3")
         .args(["-c", "import trimesh"])
         .output()

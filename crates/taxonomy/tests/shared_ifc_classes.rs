@@ -114,12 +114,10 @@ const EXPECT: &[(&str, &str, &str, &str)] = &[
 ];
 
 #[test]
+#[ignore = "needs ../shared/data (run by .ci/run with --include-ignored)"]
 fn shared_ifc_elements_get_expected_classes() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    if !root.exists() {
-        eprintln!("skipping: shared data not found");
-        return;
-    }
+    assert!(root.exists(), "../shared/data not found");
     let tax = taxonomy::Taxonomy::default_taxonomy();
     let mut checked = 0;
     let mut files: Vec<&str> = EXPECT.iter().map(|e| e.0).collect();
