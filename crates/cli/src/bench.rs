@@ -291,6 +291,9 @@ fn scan_once(
     Ok((stats, points))
 }
 
+/// An engine as "nearest (t, triangle) of ray (line, sample)", with a hint slot.
+type NearestHit<'a> = dyn Fn(u32, u32, &mut Option<u32>) -> Option<(f32, u32)> + Sync + 'a;
+
 /// Ray casting alone: the nearest hit of every pulse's central ray, by angular rasterisation,
 /// and optionally the same rays through `backend`, with a comparison on every 7th ray.
 fn ray_pass(
@@ -334,10 +337,7 @@ fn ray_pass(
         geom::direction_from_angles(heads[l as usize], mirrors[s as usize]).as_vec3()
     };
     // Each engine as "nearest (t, triangle) of ray (line, sample)"; lines in parallel.
-    let (name, cast): (
-        &str,
-        Box<dyn Fn(u32, u32, &mut Option<u32>) -> Option<(f32, u32)> + Sync>,
-    ) = match b {
+    let (name, cast): (&str, Box<NearestHit<'_>>) = match b {
         "bvh" => (
             "bvh",
             Box::new(|l, s, hint: &mut Option<u32>| {

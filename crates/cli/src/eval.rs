@@ -32,7 +32,7 @@ pub struct EvalArgs {
 
 /// Runs `eval`.
 pub fn run(a: EvalArgs) -> Result<()> {
-    if !(a.radius > 0.0 && a.radius.is_finite()) || !(a.coverage_distance > 0.0) {
+    if !(a.radius > 0.0 && a.radius.is_finite() && a.coverage_distance > 0.0) {
         anyhow::bail!("--radius and --coverage-distance must be positive");
     }
     for c in &a.clouds {

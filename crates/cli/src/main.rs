@@ -1,5 +1,8 @@
 //! `bim2scan`: the command-line front end. Thin: parses arguments and calls the library crates.
 
+// Doc comments of argument structs are the terminal help text (`<stem>`, `[,HEADING]`).
+#![allow(rustdoc::invalid_html_tags, rustdoc::broken_intra_doc_links)]
+
 mod bench;
 mod classify;
 mod convert;
@@ -25,6 +28,8 @@ struct Cli {
     cmd: Cmd,
 }
 
+// Parsed once per run: the size of the largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Cmd {
     /// Simulate a survey: scan a model from one or more positions.

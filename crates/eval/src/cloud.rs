@@ -17,7 +17,7 @@ pub struct Cloud {
     pub classes: Vec<[u16; 3]>,
     /// Instance ids; zeros when the file has none.
     pub instance: Vec<u32>,
-    /// True when the file carried bim2scan's class_l1..3 extra bytes (else classes[1] = LAS classification).
+    /// True when the file carried bim2scan's class_l1..3 extra bytes (else `classes[1]` = LAS classification).
     pub has_taxonomy: bool,
 }
 

@@ -2,6 +2,9 @@
 
 use rustc_hash::FxHashMap;
 
+/// A neighbouring cell's bounds (min, max), start and count.
+type Neighbour = ((f32, f32, f32), (f32, f32, f32), u32, u32);
+
 /// Points bucketed by cell (cell size = query radius).
 pub struct Grid<'a> {
     pts: &'a [[f32; 3]],
@@ -134,7 +137,7 @@ pub fn count_all_within(pts: &[[f32; 3]], r: f32) -> Vec<u32> {
         .par_iter()
         .map(|&k| {
             let (s, n) = cells[&k];
-            let mut nb: Vec<((f32, f32, f32), (f32, f32, f32), u32, u32)> = Vec::with_capacity(125);
+            let mut nb: Vec<Neighbour> = Vec::with_capacity(125);
             for dx in -2..=2 {
                 for dy in -2..=2 {
                     for dz in -2..=2 {

@@ -557,7 +557,7 @@ fn pipe_sections(
             )
         })
         .collect();
-    counts.sort_by(|a, b| b.1.cmp(&a.1));
+    counts.sort_by_key(|c| std::cmp::Reverse(c.1));
     let mut res = vec![];
     for &(ei, npts) in counts.iter().take(n) {
         if npts < 20 {

@@ -136,6 +136,7 @@ struct Gen {
 }
 
 impl Gen {
+    #[allow(clippy::too_many_arguments)]
     fn product(
         &mut self,
         entity: &str,
@@ -281,6 +282,7 @@ impl Gen {
             .push((id, vec![("NominalDiameter".into(), r(dn as f64 / 1000.0))]));
         id
     }
+    #[allow(clippy::too_many_arguments)]
     fn i_member(
         &mut self,
         entity: &str,

@@ -514,9 +514,8 @@ impl ScanGrid {
                 head_rotate_deg_s,
             } => {
                 let (pf, sf, hr) = (*pulse_freq_hz, *scan_freq_hz, *head_rotate_deg_s);
-                if !(pf.is_finite() && pf > 0.0)
-                    || !(sf.is_finite() && sf > 0.0)
-                    || !(hr.is_finite() && hr > 0.0)
+                let positive = |v: f64| v.is_finite() && v > 0.0;
+                if !(positive(pf) && positive(sf) && positive(hr))
                 {
                     return Err(bad(format!("pulse frequency ({pf}), scan frequency ({sf}) and head rotation ({hr} °/s) must all be positive")));
                 }
@@ -720,7 +719,7 @@ mod tests {
         let step = 360.0 * 16.0 / 122_000.0;
         assert!((g.mirror_step_rad.to_degrees() - step).abs() < 1e-12);
         assert_eq!(g.samples, (300.0 / step) as u32);
-        assert_eq!(g.lines, (180.0 / (1.29 / 16.0) as f64).round() as u32);
+        assert_eq!(g.lines, (180.0_f64 / (1.29 / 16.0)).round() as u32);
         assert!((g.duration_s() - g.lines as f64 / 16.0).abs() < 1e-9);
         assert!(ScanGrid::resolve(
             &s,

@@ -459,9 +459,7 @@ pub(crate) fn traverse(
     }
     let mut stack: [(u32, f32); STACK] = [(0, 0.0); STACK];
     let mut sp = 0usize;
-    if slab(&nodes[0], r, t_max).is_none() {
-        return None;
-    }
+    slab(&nodes[0], r, t_max)?;
     let mut cur = 0u32;
     loop {
         let n = &nodes[cur as usize];

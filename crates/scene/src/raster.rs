@@ -48,6 +48,9 @@ const GROUP: u32 = 8;
 pub const EMPTY: u64 = u64::MAX;
 
 /// A triangle prepared for one station.
+/// A triangle's setup with its line intervals (up to 4) and how many are used.
+type PrimLines = (Prep, [(u32, u32); 4], u8);
+
 #[derive(Clone, Copy)]
 struct Prep {
     prim: u32,
@@ -265,7 +268,7 @@ impl<'s> ScanRaster<'s> {
         let head_step = mean_step(heads);
         // Per triangle: bounds and line intervals (up to 4; a plane is met twice when the
         // head turns a full circle).
-        let per_prim: Vec<(Prep, [(u32, u32); 4], u8)> = (0..scene.triangle_count() as u32)
+        let per_prim: Vec<PrimLines> = (0..scene.triangle_count() as u32)
             .into_par_iter()
             .filter_map(|prim| {
                 let tri = scene.prim_triangle(prim);

@@ -1,5 +1,5 @@
 //! The survey file (TOML) as written by users: every value optional, relative paths
-//! resolved against the file's folder. [`crate::plan`] merges it with command-line overrides.
+//! resolved against the file's folder. [`crate::Plan::merge`] merges it with command-line overrides.
 
 use crate::error::{bail, invalid, Context, Result, SurveyError};
 use crate::plan::{RegistrationParams, Realism};

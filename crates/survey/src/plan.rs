@@ -143,6 +143,8 @@ pub struct Plan {
 
 /// Values given on the command line (or by a caller such as the Python package); each
 /// overrides the survey file's, which override the defaults.
+// The field docs are `bim2scan scan --help`, written for a terminal, not for rustdoc.
+#[allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 #[derive(clap::Args, Debug, Default, Clone)]
 pub struct Overrides {
     /// Model file (repeat for several files forming one scene).

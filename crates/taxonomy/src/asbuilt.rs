@@ -142,7 +142,7 @@ pub fn as_built(
     };
     for (i, e) in model.elements.iter().enumerate() {
         let mut rng = Rng::new(geom::mix64(
-            seed ^ 0xA5B1_17 ^ (i as u64).wrapping_mul(0x9E37_79B9),
+            seed ^ 0x00A5_B117 ^ (i as u64).wrapping_mul(0x9E37_79B9),
         ));
         let l2 = l2name(i);
         let l3 = l3name(i);

@@ -200,12 +200,12 @@ impl crate::Rule {
 
     fn matches(&self, f: &Facts) -> bool {
         if let Some(v) = &self.entity {
-            if !v.iter().any(|x| *x == f.entity) {
+            if !v.contains(&f.entity) {
                 return false;
             }
         }
         if let Some(v) = &self.type_entity {
-            if !v.iter().any(|x| *x == f.type_entity) {
+            if !v.contains(&f.type_entity) {
                 return false;
             }
         }
@@ -433,8 +433,8 @@ mod tests {
     #[test]
     fn default_taxonomy_maps_ifc_semantics() {
         let t = Taxonomy::default_taxonomy();
-        let mut m = import::Model::default();
-        m.elements = vec![
+        let m = import::Model {
+            elements: vec![
             el("IfcPipeFitting", &[("predefined_type", "BEND")], "Elbow 90"),
             el(
                 "IfcFlowSegment",
@@ -484,7 +484,9 @@ mod tests {
                 ],
                 "f",
             ),
-        ];
+            ],
+            ..Default::default()
+        };
         let l = t.classify(&m);
         let got: Vec<_> = l.instances.iter().map(|i| names(&t, i)).collect();
         let want = [

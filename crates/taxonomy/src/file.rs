@@ -246,7 +246,7 @@ impl Taxonomy {
         // Every class of levels 1 and 2 needs a child.
         for lv in 0..2 {
             for (k, c) in levels[lv].iter().enumerate() {
-                if !parent_idx[lv + 1].iter().any(|p| *p == Some(k)) {
+                if !parent_idx[lv + 1].contains(&Some(k)) {
                     return Err(bad(
                         0,
                         format!(

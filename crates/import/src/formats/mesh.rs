@@ -52,12 +52,14 @@ impl SceneReader for StlReader {
                 ),
             )
         })?;
-        let mut mesh = Mesh::default();
-        mesh.positions = m
-            .vertices
-            .iter()
-            .map(|v| opts.to_world(DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)))
-            .collect();
+        let mut mesh = Mesh {
+            positions: m
+                .vertices
+                .iter()
+                .map(|v| opts.to_world(DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)))
+                .collect(),
+            ..Mesh::default()
+        };
         if mesh.positions.iter().any(|p| !p.is_finite()) {
             return Err(syntax(path, "non-finite vertex coordinates".into()));
         }

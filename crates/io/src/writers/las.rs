@@ -2,7 +2,7 @@
 //!
 //! Per point: `classification` = class id (saturated at 255), `point_source_id` = scan index,
 //! GPS time = pulse time, intensity, return number/count, scan angle = mirror elevation, and the
-//! extra bytes listed in [`EXTRA_BYTES`].
+//! extra bytes described by its Extra Bytes VLR (`extra_bytes_vlr`, sized by the record `Layout`).
 
 use crate::{AtomicFile, IoError, PointSink, ScanPoint, SinkHeader, SinkSummary};
 use geom::DVec3;
