@@ -87,6 +87,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         trace_all_subrays: false,
         trace_rays: false,
         registration: Default::default(),
+        warnings: vec![],
     };
     let s = survey::run_on_model(&plan, &model, &mut Terminal::new())?;
     print_summary(&s);

@@ -20,6 +20,9 @@ pub struct ScanArgs {
 /// Runs `scan`.
 pub fn run(a: ScanArgs) -> Result<()> {
     let plan = survey::Plan::resolve(a.survey.as_deref(), &a.overrides)?;
+    for w in &plan.warnings {
+        eprintln!("{w}");
+    }
     let summary = survey::run(&plan, &mut Terminal::new())?;
     if plan.export_helios.is_none() {
         print_summary(&summary);

@@ -744,9 +744,6 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
 /// defaults to `output/<survey name>` as in HELIOS++.
 pub fn plan(path: &Path, o: &crate::Overrides) -> Result<crate::Plan> {
     let hs = read(path, &o.assets)?;
-    for w in &hs.warnings {
-        eprintln!("helios: {w}");
-    }
     let first = &hs.legs[0];
     // Everything the XML does not say (format, realism, taxonomy …) comes from the overrides;
     // the scene parts and legs from the XML.
@@ -796,6 +793,7 @@ pub fn plan(path: &Path, o: &crate::Overrides) -> Result<crate::Plan> {
     p.timing = first.timing.clone();
     p.hfov_deg = Some(first.hfov_deg);
     p.pulse_rate_hz = None;
+    p.warnings = hs.warnings.iter().map(|w| format!("helios: {w}")).collect();
     p.subrays = subrays.unwrap_or(p.spec.subrays);
     p.max_returns = max_returns.unwrap_or(p.spec.max_returns);
     Ok(p)

@@ -139,6 +139,8 @@ pub struct Plan {
     pub as_built: taxonomy::asbuilt::AsBuiltParams,
     /// Registration error (realism full).
     pub registration: RegistrationParams,
+    /// What resolving the survey could not reproduce (HELIOS++ features), for the caller to show.
+    pub warnings: Vec<String>,
 }
 
 /// Values given on the command line (or by a caller such as the Python package); each
@@ -354,6 +356,7 @@ impl Plan {
             subsample_min_distance,
             subsample_voxel,
             stations,
+            warnings: vec![],
         })
     }
 
