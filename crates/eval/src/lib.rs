@@ -84,7 +84,7 @@ pub fn distance_to_model(c: &Cloud, scene: &scene::Scene, max_d: f64) -> Vec<(f6
 
 /// Coverage of each element: (sampled area, covered area) from uniform surface samples.
 pub fn coverage(
-    model: &import::Model,
+    model: &geom::Model,
     clouds: &[&Cloud],
     d: f64,
     max_samples: usize,
@@ -153,7 +153,7 @@ pub struct EvalRequest {
     /// Cloud files.
     pub clouds: Vec<PathBuf>,
     /// The model (for distance, coverage and pipe sections).
-    pub model: Option<import::Model>,
+    pub model: Option<geom::Model>,
     /// A real scan to compare with.
     pub reference: Option<PathBuf>,
     /// Density radius (m).
@@ -522,14 +522,14 @@ fn cloud_metrics(
 }
 
 fn pipe_sections(
-    model: &import::Model,
+    model: &geom::Model,
     clouds: &[Cloud],
     scene: &scene::Scene,
     out: &Path,
     images: &mut Vec<(String, String)>,
     n: usize,
 ) -> Vec<Value> {
-    let is_pipe = |e: &import::Element| {
+    let is_pipe = |e: &geom::Element| {
         e.attributes
             .get("ifc_class")
             .is_some_and(|c| c == "IfcPipeSegment" || c == "IfcFlowSegment")

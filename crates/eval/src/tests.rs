@@ -62,15 +62,8 @@ fn density_matches_brute_force_on_random_cloud() {
     }
 }
 
-fn model_of(m: Mesh) -> import::Model {
-    import::Model {
-        elements: vec![import::Element {
-            mesh: m,
-            name: "e".into(),
-            ..Default::default()
-        }],
-        ..Default::default()
-    }
+fn model_of(m: Mesh) -> geom::Model {
+    geom::Model::from_meshes([m], "e")
 }
 
 #[test]
@@ -115,19 +108,7 @@ fn coverage_of_box_scanned_from_inside() {
     room.push_box(DVec3::ZERO, DVec3::new(2.0, 2.0, 2.0));
     let mut hidden = Mesh::default();
     hidden.push_box(DVec3::new(5.0, 5.0, 5.0), DVec3::new(6.0, 6.0, 6.0));
-    let model = import::Model {
-        elements: vec![
-            import::Element {
-                mesh: room,
-                ..Default::default()
-            },
-            import::Element {
-                mesh: hidden,
-                ..Default::default()
-            },
-        ],
-        ..Default::default()
-    };
+    let model = geom::Model::from_meshes([room, hidden], "box");
     let mut pts = vec![];
     let n = 200;
     for i in 0..=n {

@@ -18,11 +18,13 @@ pub use glam::{DMat3, DMat4, DQuat, DVec3, Vec3};
 mod aabb;
 pub mod curved;
 mod mesh;
+pub mod model;
 mod ray;
 mod rng;
 
 pub use aabb::Aabb;
 pub use mesh::{triangle_area, Mesh};
+pub use model::{Element, Model};
 pub use ray::{intersect_triangle_watertight, PreparedRay, TriHit};
 pub use rng::{mix64, Rng};
 

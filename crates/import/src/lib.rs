@@ -10,8 +10,7 @@
 //! ```
 #![deny(missing_docs)]
 
-use geom::{Aabb, DVec3, Mesh};
-use std::collections::BTreeMap;
+use geom::DVec3;
 use std::path::{Path, PathBuf};
 
 pub mod formats;
@@ -172,83 +171,7 @@ impl ImportOptions {
     }
 }
 
-/// One scannable object of a model: geometry plus the semantics used for labelling.
-#[derive(Clone, Debug, Default)]
-pub struct Element {
-    /// Display name (OBJ object/group name, IFC Name …).
-    pub name: String,
-    /// The string labels are derived from when no richer semantics exist
-    /// (OBJ: material name, falling back to the group/object name).
-    pub label_source: String,
-    /// Source file the element came from.
-    pub source: String,
-    /// Identifier of the element in its source (IFC GlobalId, OBJ group name and index …).
-    pub source_id: String,
-    /// Material names.
-    pub materials: Vec<String>,
-    /// Further semantics as key/value pairs (entity class, predefined type, properties …).
-    pub attributes: BTreeMap<String, String>,
-    /// Geometry in world metres.
-    pub mesh: Mesh,
-    /// The mesh tessellates curved surfaces (IFC swept circles: circle profiles, swept disks,
-    /// revolved areas, cylindrical/spherical/toroidal surfaces). The scene then intersects the
-    /// smooth surface through crease-angle corner normals instead of the flat facets, so pipes
-    /// come out round.
-    pub curved: bool,
-}
-
-/// A file that contributed to a model.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct SourceFile {
-    /// Path as given.
-    pub path: String,
-    /// Size in bytes.
-    pub bytes: u64,
-}
-
-/// An element of a source file that produced no scannable geometry.
-#[derive(Clone, Debug)]
-pub struct ElementFailure {
-    /// Id in the source (IFC GlobalId).
-    pub guid: String,
-    /// Entity class.
-    pub ifc_class: String,
-    /// Why (e.g. "no geometry", a kernel error).
-    pub reason: String,
-}
-
-/// The result of importing one or more files.
-#[derive(Clone, Debug, Default)]
-pub struct Model {
-    /// Elements that were skipped, and why.
-    pub failures: Vec<ElementFailure>,
-    /// Elements in file order.
-    pub elements: Vec<Element>,
-    /// Files read.
-    pub sources: Vec<SourceFile>,
-    /// Non-fatal problems (skipped faces, missing material libraries …).
-    pub warnings: Vec<String>,
-}
-
-impl Model {
-    /// Total triangle count.
-    pub fn triangle_count(&self) -> usize {
-        self.elements.iter().map(|e| e.mesh.triangle_count()).sum()
-    }
-    /// Bounding box of all elements.
-    pub fn bounds(&self) -> Aabb {
-        self.elements
-            .iter()
-            .fold(Aabb::empty(), |b, e| b.union(&e.mesh.bounds()))
-    }
-    /// Appends another model.
-    pub fn extend(&mut self, other: Model) {
-        self.elements.extend(other.elements);
-        self.sources.extend(other.sources);
-        self.warnings.extend(other.warnings);
-        self.failures.extend(other.failures);
-    }
-}
+pub use geom::model::{Element, ElementFailure, Model, SourceFile};
 
 /// A model file reader.
 pub trait SceneReader: Sync {

@@ -1,6 +1,6 @@
 //! Ray queries against a scene of triangles, each triangle knowing its element.
 //!
-//! [`Scene::build`] turns an [`import::Model`] into a binned-SAH BVH (built in parallel with
+//! [`Scene::build`] turns an [`geom::Model`] into a binned-SAH BVH (built in parallel with
 //! rayon) over triangle references. Long thin triangles are pre-split into several references
 //! with tight clipped bounds ("early split clipping"): the geometry itself is never changed, so
 //! the watertight ray/triangle test stays watertight. [`BruteForce`] is the test oracle.
@@ -13,8 +13,8 @@
 //! use scene::{RayCaster, Scene};
 //! let mut mesh = Mesh::default();
 //! mesh.push_box(DVec3::splat(-1.0), DVec3::splat(1.0));
-//! let mut model = import::Model::default();
-//! model.elements.push(import::Element { mesh, ..Default::default() });
+//! let mut model = geom::Model::default();
+//! model.elements.push(geom::Element { mesh, ..Default::default() });
 //! let s = Scene::build(&model);
 //! let hit = s.cast(s.to_local(DVec3::ZERO), geom::Vec3::X, f32::INFINITY).unwrap();
 //! assert!((hit.t - 1.0).abs() < 1e-6);
@@ -87,7 +87,7 @@ pub struct Triangles {
 
 impl Triangles {
     /// Collects the triangles of every element; the local origin is the rounded centre of the model.
-    pub fn from_model(model: &import::Model) -> Self {
+    pub fn from_model(model: &geom::Model) -> Self {
         let b = model.bounds();
         let origin = if b.is_empty() {
             DVec3::ZERO
@@ -157,7 +157,7 @@ pub struct Scene {
 
 impl Scene {
     /// Builds the scene of a model.
-    pub fn build(model: &import::Model) -> Scene {
+    pub fn build(model: &geom::Model) -> Scene {
         Scene::from_triangles(Triangles::from_model(model))
     }
 

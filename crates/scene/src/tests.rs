@@ -1,19 +1,12 @@
 use super::*;
 use geom::{Mesh, Rng};
 
-fn model_of(meshes: Vec<Mesh>) -> import::Model {
-    let mut m = import::Model::default();
-    for mesh in meshes {
-        m.elements.push(import::Element {
-            mesh,
-            ..Default::default()
-        });
-    }
-    m
+fn model_of(meshes: Vec<Mesh>) -> geom::Model {
+    geom::Model::from_meshes(meshes, "mesh")
 }
 
 /// Random triangles, many of them long slivers in random directions, plus pipes.
-fn random_scene(seed: u64, n: usize) -> import::Model {
+fn random_scene(seed: u64, n: usize) -> geom::Model {
     let mut rng = Rng::new(seed);
     let mut u = || rng.uniform();
     let mut meshes = Vec::new();
@@ -117,7 +110,7 @@ fn occluder_blocks_wall() {
 
 #[test]
 fn empty_scene_has_no_hits() {
-    let s = Scene::build(&import::Model::default());
+    let s = Scene::build(&geom::Model::default());
     assert!(s.cast(Vec3::ZERO, Vec3::X, f32::INFINITY).is_none());
 }
 
@@ -221,7 +214,7 @@ fn nearest_matches_brute_force() {
 
 /// Every cell of a scan grid: the rasteriser's hit against the BVH's and brute force's.
 fn raster_matches(
-    model: &import::Model,
+    model: &geom::Model,
     origin: DVec3,
     heads: &[f64],
     mirrors: &[f64],

@@ -6,13 +6,10 @@ use geom::Mesh;
 use scanner::Timing;
 
 fn scene_of(meshes: Vec<(Mesh, bool)>) -> Scene {
-    let mut m = import::Model::default();
-    for (mesh, curved) in meshes {
-        m.elements.push(import::Element {
-            mesh,
-            curved,
-            ..Default::default()
-        });
+    let curved: Vec<bool> = meshes.iter().map(|m| m.1).collect();
+    let mut m = geom::Model::from_meshes(meshes.into_iter().map(|m| m.0), "mesh");
+    for (e, c) in m.elements.iter_mut().zip(curved) {
+        e.curved = c;
     }
     Scene::build(&m)
 }

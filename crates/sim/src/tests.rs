@@ -2,15 +2,8 @@ use super::*;
 use geom::Mesh;
 use scanner::Timing;
 
-fn model(meshes: Vec<Mesh>) -> import::Model {
-    let mut m = import::Model::default();
-    for mesh in meshes {
-        m.elements.push(import::Element {
-            mesh,
-            ..Default::default()
-        });
-    }
-    m
+fn model(meshes: Vec<Mesh>) -> geom::Model {
+    geom::Model::from_meshes(meshes, "mesh")
 }
 
 fn labels(n: usize) -> ElementLabels {

@@ -115,14 +115,14 @@ fn rotate_about(m: &mut Mesh, c: DVec3, axis: DVec3, angle: f64) {
 /// original elements (in order; clutter follows them), and a report. `keep_clear` are points
 /// (scan positions) clutter must stay 1.5 m away from.
 pub fn as_built(
-    model: &import::Model,
+    model: &geom::Model,
     labels: &Labelling,
     tax: &crate::Taxonomy,
     p: &AsBuiltParams,
     seed: u64,
     keep_clear: &[DVec3],
-) -> (import::Model, Vec<usize>, AsBuiltReport) {
-    let mut out = import::Model {
+) -> (geom::Model, Vec<usize>, AsBuiltReport) {
+    let mut out = geom::Model {
         sources: model.sources.clone(),
         warnings: model.warnings.clone(),
         ..Default::default()
@@ -317,7 +317,7 @@ pub fn as_built(
                 _ => mesh.push_box(mn, mx),
             }
             let name = ["person", "box", "scaffold tube"][kind as usize];
-            out.elements.push(import::Element {
+            out.elements.push(geom::Element {
                 name: format!("clutter {name} {}", rep.clutter + 1),
                 label_source: class.to_string(),
                 source: "<as-built clutter>".into(),

@@ -136,7 +136,7 @@ fn parse_len(s: &str) -> Option<f64> {
     Some(if v > 5.0 { v / 1000.0 } else { v })
 }
 
-fn facts(e: &import::Element) -> Facts {
+fn facts(e: &geom::Element) -> Facts {
     let a = &e.attributes;
     let g = |k: &str| a.get(k).cloned().unwrap_or_default();
     let mut predefined = vec![];
@@ -248,12 +248,12 @@ impl crate::Rule {
 
 impl Taxonomy {
     /// Classifies every element of a model; LAS classification gets level 2.
-    pub fn classify(&self, model: &import::Model) -> Labelling {
+    pub fn classify(&self, model: &geom::Model) -> Labelling {
         self.classify_level(model, 2)
     }
 
     /// Explains which rule decides element `i` (for `classify --explain`).
-    pub fn explain(&self, e: &import::Element) -> Vec<String> {
+    pub fn explain(&self, e: &geom::Element) -> Vec<String> {
         let f = facts(e);
         let mut out = vec![format!(
             "facts: entity={} type={} predefined={:?} names={:?} systems={:?} materials={:?} profile='{}' diameter={:?}",
@@ -274,7 +274,7 @@ impl Taxonomy {
     }
 
     /// Classifies every element; `level` (1–3) is written to LAS classification.
-    pub fn classify_level(&self, model: &import::Model, level: u8) -> Labelling {
+    pub fn classify_level(&self, model: &geom::Model, level: u8) -> Labelling {
         let level = level.clamp(1, 3);
         let mut instances = Vec::with_capacity(model.elements.len());
         let mut decisions = vec![];
@@ -405,7 +405,7 @@ impl Taxonomy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use import::Element;
+    use geom::Element;
 
     fn el(class: &str, attrs: &[(&str, &str)], name: &str) -> Element {
         let mut e = Element {
@@ -433,7 +433,7 @@ mod tests {
     #[test]
     fn default_taxonomy_maps_ifc_semantics() {
         let t = Taxonomy::default_taxonomy();
-        let m = import::Model {
+        let m = geom::Model {
             elements: vec![
             el("IfcPipeFitting", &[("predefined_type", "BEND")], "Elbow 90"),
             el(
@@ -520,7 +520,7 @@ mod tests {
         };
         e.mesh
             .push_cylinder(geom::DVec3::ZERO, geom::DVec3::new(5.0, 0.0, 0.0), 0.05, 24);
-        let m = import::Model {
+        let m = geom::Model {
             elements: vec![e],
             ..Default::default()
         };
@@ -537,7 +537,7 @@ mod tests {
     fn custom_taxonomy_and_errors() {
         let text = "[[class]]\nlevel = 1\nid = 1\nname = \"a\"\n[[class]]\nlevel = 2\nid = 1\nname = \"b\"\nparent = \"a\"\n[[class]]\nlevel = 3\nid = 7\nname = \"c\"\nparent = \"b\"\n[[rule]]\nname = \"(?i)x\"\nclass = \"b\"\n";
         let t = Taxonomy::from_toml(text, "t.toml").unwrap();
-        let m = import::Model {
+        let m = geom::Model {
             elements: vec![el("", &[], "x1")],
             ..Default::default()
         };

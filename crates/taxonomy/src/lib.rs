@@ -8,8 +8,8 @@
 //!
 //! ```
 //! let tax = taxonomy::Taxonomy::default_taxonomy();
-//! let mut m = import::Model::default();
-//! let mut e = import::Element { name: "Pipe 1".into(), ..Default::default() };
+//! let mut m = geom::Model::default();
+//! let mut e = geom::Element { name: "Pipe 1".into(), ..Default::default() };
 //! e.attributes.insert("ifc_class".into(), "IfcPipeSegment".into());
 //! e.attributes.insert("nominal_diameter".into(), "0.1".into());
 //! m.elements.push(e);
