@@ -190,31 +190,13 @@ impl ClassInfo {
     fn load(p: Option<&Path>) -> ClassInfo {
         let mut names = BTreeMap::new();
         let mut instance_classes = BTreeMap::new();
-        if let Some(v) = p
-            .and_then(|p| std::fs::read(p).ok())
-            .and_then(|b| serde_json::from_slice::<Value>(&b).ok())
-        {
-            for c in v["classes"].as_array().into_iter().flatten() {
-                if let (Some(l), Some(id), Some(n)) =
-                    (c["level"].as_u64(), c["id"].as_u64(), c["name"].as_str())
-                {
-                    names.insert(
-                        (l as u8, id as u16),
-                        (
-                            n.to_string(),
-                            c["color"].as_str().unwrap_or("#808080").to_string(),
-                        ),
-                    );
-                }
+        // An unreadable labels.json leaves the classes unnamed (the report says "class N").
+        if let Some(l) = p.and_then(|p| taxonomy::Labelling::read(p).ok()) {
+            for c in l.classes {
+                names.insert((c.level, c.id), (c.name, c.color));
             }
-            for i in v["instances"].as_array().into_iter().flatten() {
-                if let (Some(id), Some(a), Some(b)) = (
-                    i["id"].as_u64(),
-                    i["class_l1"].as_u64(),
-                    i["class_l2"].as_u64(),
-                ) {
-                    instance_classes.insert(id as u32, [a as u16, b as u16]);
-                }
+            for i in l.instances {
+                instance_classes.insert(i.id, [i.class_l1, i.class_l2]);
             }
         }
         ClassInfo {

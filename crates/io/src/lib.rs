@@ -21,8 +21,13 @@ use geom::DVec3;
 use std::path::{Path, PathBuf};
 
 mod atomic;
+pub mod e57;
 pub mod filters;
-pub mod writers;
+pub mod las;
+pub mod ply;
+pub mod read;
+pub mod xyz;
+pub use read::{read_cloud, Cloud, CloudError};
 pub use atomic::{write_atomic, AtomicFile};
 
 /// Errors of the output side.
@@ -196,11 +201,11 @@ pub fn create_sink(
     header: &SinkHeader,
 ) -> Result<Box<dyn PointSink>, IoError> {
     Ok(match format {
-        Format::Las => Box::new(writers::las::LasWriter::create(path, header)?),
-        Format::Laz => Box::new(writers::las::LasWriter::create_laz(path, header)?),
-        Format::Ply => Box::new(writers::ply::PlyWriter::create(path)?),
-        Format::Xyz => Box::new(writers::xyz::XyzWriter::create(path)?),
-        Format::E57 => Box::new(writers::e57::E57Writer::create(path, header.pose)?),
+        Format::Las => Box::new(las::writer::LasWriter::create(path, header)?),
+        Format::Laz => Box::new(las::writer::LasWriter::create_laz(path, header)?),
+        Format::Ply => Box::new(ply::writer::PlyWriter::create(path)?),
+        Format::Xyz => Box::new(xyz::writer::XyzWriter::create(path)?),
+        Format::E57 => Box::new(e57::writer::E57Writer::create(path, header.pose)?),
     })
 }
 

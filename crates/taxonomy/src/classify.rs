@@ -1,10 +1,10 @@
 //! Rule matching and the per-element result.
 
 use crate::{shape_guess, Label, ShapeGuess, Taxonomy};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One labelled object of the scene (an entry of `labels.json`'s `instances`).
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Instance {
     /// Instance id (1-based; written per point).
     pub id: u32,
@@ -38,7 +38,7 @@ pub struct Instance {
 }
 
 /// A geometry-fallback decision (listed, never silent).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Decision {
     /// Element index.
     pub element: usize,
@@ -51,7 +51,7 @@ pub struct Decision {
 }
 
 /// A class as listed in `labels.json`'s `classes`.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ClassOut {
     /// Level.
     pub level: u8,
@@ -66,7 +66,7 @@ pub struct ClassOut {
 }
 
 /// Classes and instances of a model.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct Labelling {
     /// The level written to LAS `classification` (1–3).
     pub level: u8,
@@ -81,6 +81,19 @@ pub struct Labelling {
 }
 
 impl Labelling {
+    /// Reads a `labels.json` written by a survey (the same type is its writer's).
+    pub fn read(path: &std::path::Path) -> Result<Labelling, crate::TaxonomyError> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::TaxonomyError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        serde_json::from_str(&text).map_err(|e| crate::TaxonomyError::Invalid {
+            path: path.display().to_string(),
+            line: e.line(),
+            message: format!("not a bim2scan labels.json: {e}"),
+        })
+    }
+
     /// Class id (at the chosen level) of element `i`.
     pub fn element_label(&self, i: usize) -> u16 {
         self.instances[i].label
@@ -428,6 +441,28 @@ mod tests {
             t.class_name(2, i.class_l2).unwrap().into(),
             t.class_name(3, i.class_l3).unwrap().into(),
         )
+    }
+
+    #[test]
+    fn labels_json_reads_back_as_written() {
+        let t = Taxonomy::default_taxonomy();
+        let m = geom::Model {
+            elements: vec![
+                el("IfcPipeSegment", &[("guid", "2O2Fr$t4X7Zf8NOew3FLOH")], "Pipe 100"),
+                el("IfcWall", &[], "Wall"),
+            ],
+            ..Default::default()
+        };
+        let l = t.classify_level(&m, 3);
+        let dir = std::env::temp_dir().join(format!("labels-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("labels.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&l).unwrap()).unwrap();
+        assert_eq!(Labelling::read(&path).unwrap(), l);
+        std::fs::write(&path, "{\"level\": 2}").unwrap();
+        let e = Labelling::read(&path).unwrap_err().to_string();
+        assert!(e.contains("labels.json") && e.contains("missing field"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

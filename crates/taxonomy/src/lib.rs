@@ -35,7 +35,7 @@ pub fn file_default_toml() -> &'static str {
 pub use shape::{shape_guess, ShapeGuess};
 
 /// A class as written to `labels.json`'s `labels` (the level chosen for LAS classification).
-#[derive(Clone, Debug, serde::Serialize, PartialEq)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct Label {
     /// Class id.
     pub id: u16,

@@ -3,7 +3,7 @@
 use geom::{DVec3, Mesh};
 
 /// The classifier's guess.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum ShapeGuess {
     /// A cylinder (pipe-like) of this radius; `vertical` when its axis is within 30° of Z.
     Cylinder {

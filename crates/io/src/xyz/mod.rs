@@ -1,0 +1,4 @@
+//! ASCII XYZ: the writer and the reader side by side.
+
+pub mod reader;
+pub mod writer;
