@@ -346,10 +346,63 @@ fn bb(a: DVec3, b: DVec3, r: f64) -> (DVec3, DVec3) {
     (a.min(b) - DVec3::splat(r), a.max(b) + DVec3::splat(r))
 }
 
-/// Generates a plant.
-pub fn generate(p: &PlantParams) -> Plant {
-    let mut w = Writer::new(p.seed);
-    // Project, units, site, building, storey.
+/// Bay length of the racks (m).
+const BAY: f64 = 6.0;
+/// Distance between the centre lines of neighbouring racks (m).
+const RACK_PITCH: f64 = 34.0;
+/// An I profile: name, height, width, web and flange thickness (m).
+type IProfile = (&'static str, f64, f64, f64, f64);
+/// Rack columns.
+const COLUMN: IProfile = ("HEB300", 0.3, 0.3, 0.011, 0.019);
+/// Tier beams.
+const BEAM: IProfile = ("IPE300", 0.3, 0.15, 0.0071, 0.0107);
+/// Stringers.
+const SMALL: IProfile = ("IPE160", 0.16, 0.082, 0.005, 0.0074);
+/// Distribution systems (name, IFC predefined type) the pipe runs cycle through.
+const SYSTEM_KINDS: [(&str, &str); 6] = [
+    ("Cooling water", "CHILLEDWATER"),
+    ("Process", "CHEMICAL"),
+    ("Steam", "HEATING"),
+    ("Fuel gas", "GAS"),
+    ("Instrument air", "COMPRESSEDAIR"),
+    ("Hydrocarbon", "OIL"),
+];
+
+/// Height of the beams of tier `t` (m).
+fn tier_z(t: u32) -> f64 {
+    4.5 + t as f64 * 2.2
+}
+
+/// One pipe rack: its index, centre line (y), top tier height and length.
+#[derive(Clone, Copy)]
+struct Rack {
+    rk: u32,
+    yc: f64,
+    top: f64,
+    rack_len: f64,
+}
+
+/// An equipment item beside a rack: position, side, tag and the size of its connection.
+struct Item {
+    x: f64,
+    ye: f64,
+    side: f64,
+    tag: String,
+    dn: u32,
+    od: f64,
+}
+
+/// The spatial structure's entity ids.
+struct Spatial {
+    project: u32,
+    site: u32,
+    building: u32,
+    storey: u32,
+    storey_placement: u32,
+}
+
+/// IFC project, units, site, building and storey.
+fn spatial_structure(w: &mut Writer) -> Spatial {
     let len_u = w.add("IFCSIUNIT(*,.LENGTHUNIT.,$,.METRE.)".into());
     let ang_u = w.add("IFCSIUNIT(*,.PLANEANGLEUNIT.,$,.RADIAN.)".into());
     let area_u = w.add("IFCSIUNIT(*,.AREAUNIT.,$,.SQUARE_METRE.)".into());
@@ -377,21 +430,18 @@ pub fn generate(p: &PlantParams) -> Plant {
     let storey = w.add(format!(
         "IFCBUILDINGSTOREY({g},$,'Grade',$,$,#{spl},$,$,.ELEMENT.,0.)"
     ));
-    let mut gen = Gen {
-        w,
-        rng: Rng::new(p.seed),
-        site_pl: spl,
-        products: vec![],
-        counts: Default::default(),
-        psets: vec![],
-        systems: vec![],
-        obstacles: vec![],
-    };
-    let bay = 6.0;
-    let rack_len = p.bays as f64 * bay;
-    let rack_pitch = 34.0;
-    let tier_z = |t: u32| 4.5 + t as f64 * 2.2;
-    // Ground slab.
+    Spatial {
+        project,
+        site,
+        building,
+        storey,
+        storey_placement: spl,
+    }
+}
+
+/// The ground slab under the racks (not an obstacle for scan positions).
+fn ground_slab(gen: &mut Gen, p: &PlantParams, rack_len: f64) {
+    let rack_pitch = RACK_PITCH;
     gen.boxel(
         "IfcSlab",
         DVec3::new(-12.0, -20.0, -0.3),
@@ -405,616 +455,688 @@ pub fn generate(p: &PlantParams) -> Plant {
         "BASESLAB",
     );
     gen.obstacles.pop();
-    let col = ("HEB300", 0.3, 0.3, 0.011, 0.019);
-    let beam = ("IPE300", 0.3, 0.15, 0.0071, 0.0107);
-    let small = ("IPE160", 0.16, 0.082, 0.005, 0.0074);
-    let system_kinds = [
-        ("Cooling water", "CHILLEDWATER"),
-        ("Process", "CHEMICAL"),
-        ("Steam", "HEATING"),
-        ("Fuel gas", "GAS"),
-        ("Instrument air", "COMPRESSEDAIR"),
-        ("Hydrocarbon", "OIL"),
-    ];
-    for rk in 0..p.racks {
-        let yc = rk as f64 * rack_pitch;
-        let top = tier_z(p.tiers - 1);
-        // Rack steel.
-        for i in 0..=p.bays {
-            let x = i as f64 * bay;
-            for sy in [-3.0, 3.0] {
-                gen.i_member(
-                    "IfcColumn",
-                    DVec3::new(x, yc + sy, 0.0),
-                    DVec3::new(x, yc + sy, top + 0.15),
-                    col,
-                    &format!("Rack {rk} column {i}{}", if sy < 0.0 { "A" } else { "B" }),
-                    "COLUMN",
-                    DVec3::X,
-                );
-            }
-            for t in 0..p.tiers {
-                let z = tier_z(t);
-                gen.i_member(
-                    "IfcBeam",
-                    DVec3::new(x, yc - 3.0 + 0.15, z),
-                    DVec3::new(x, yc + 3.0 - 0.15, z),
-                    beam,
-                    &format!("Rack {rk} tier {t} beam {i}"),
-                    "BEAM",
-                    DVec3::Z,
-                );
-            }
-        }
-        for i in 0..p.bays {
-            let x = i as f64 * bay;
-            for sy in [-3.0, 3.0] {
-                let z = tier_z(p.tiers - 1);
-                gen.i_member(
-                    "IfcBeam",
-                    DVec3::new(x + 0.15, yc + sy, z),
-                    DVec3::new(x + bay - 0.15, yc + sy, z),
-                    small,
-                    &format!("Rack {rk} stringer {i}"),
-                    "BEAM",
-                    DVec3::Z,
-                );
-                if i % 3 == 0 {
-                    let prof = gen.w.rect_hollow(0.1, 0.1, 0.006, 0.0, "SHS100x6");
-                    let a = DVec3::new(x + 0.2, yc + sy, 0.3);
-                    let b = DVec3::new(x + bay - 0.2, yc + sy, tier_z(0) - 0.3);
-                    let it = gen.w.extrude(prof, a, b, DVec3::Y);
-                    gen.product(
-                        "IfcMember",
-                        &format!("Rack {rk} bracing {i}"),
-                        "",
-                        &[it],
-                        "SweptSolid",
-                        ",.BRACE.",
-                        Some(bb(a, b, 0.05)),
-                    );
-                }
-            }
-        }
-        // Pipes on the tiers.
-        for t in 0..p.tiers {
-            let z0 = tier_z(t) + 0.15;
-            let mut y = yc - 2.7;
-            for k in 0..p.pipes_per_tier {
-                let (dn, od) = DN[(gen.rng.uniform() * DN.len() as f64) as usize % DN.len()];
-                let (dn, od) = if y + od > yc + 2.6 {
-                    DN[(k as usize) % 5]
-                } else {
-                    (dn, od)
-                };
-                let y_p = y + od / 2.0;
-                if y_p + od / 2.0 > yc + 2.8 {
-                    break;
-                }
-                y = y_p + od / 2.0 + 0.12 + 0.05 * gen.rng.uniform();
-                let z = z0 + 0.05 + od / 2.0;
-                let sys = (rk * 7 + t * 3 + k) as usize % system_kinds.len();
-                let tag = format!(
-                    "{}-{}{}{:02}",
-                    ["CW", "P", "ST", "FG", "IA", "HC"][sys],
-                    rk + 1,
-                    t + 1,
-                    k + 1
-                );
-                let mut ids = vec![];
-                // Segments of one bay-pair with flanges at the joints.
-                let seg = 2.0 * bay;
-                let x_start = -1.0;
-                let x_end = rack_len + 1.0;
-                let mut x = x_start;
-                while x < x_end - 1e-6 {
-                    let xe = (x + seg).min(x_end);
-                    ids.push(gen.pipe(
-                        DVec3::new(x, y_p, z),
-                        DVec3::new(xe, y_p, z),
-                        od,
-                        dn,
-                        &format!("Pipe {tag} DN{dn}"),
-                    ));
-                    if xe < x_end - 1e-6 {
-                        ids.push(gen.flange(
-                            DVec3::new(xe, y_p, z),
-                            DVec3::X,
-                            od,
-                            dn,
-                            &format!("Flange {tag}"),
-                        ));
-                    }
-                    x = xe;
-                }
-                // Turn down at the far end.
-                let c = DVec3::new(x_end + 0.3 + od, y_p, z);
-                let pre = gen.pipe(
-                    DVec3::new(x_end, y_p, z),
-                    DVec3::new(c.x - 1.5 * od.max(0.05), y_p, z),
-                    od,
-                    dn,
-                    &format!("Pipe {tag} DN{dn}"),
-                );
-                ids.push(pre);
-                let (_, e, el) = gen.elbow(c, DVec3::X, -DVec3::Z, od, dn, &format!("Elbow {tag}"));
-                ids.push(el);
-                ids.push(gen.pipe(
-                    e,
-                    DVec3::new(c.x, y_p, 0.4),
-                    od,
-                    dn,
-                    &format!("Pipe {tag} DN{dn}"),
-                ));
-                // Shoes on every tier beam.
-                for i in 0..=p.bays {
-                    let xs = i as f64 * bay;
-                    let sh = gen.boxel(
-                        "IfcDiscreteAccessory",
-                        DVec3::new(xs - 0.1, y_p - od * 0.3 - 0.02, z0),
-                        DVec3::new(xs + 0.1, y_p + od * 0.3 + 0.02, z0 + 0.05),
-                        &format!("Pipe shoe {tag}"),
-                        "SHOE",
-                        "SHOE",
-                    );
-                    ids.push(sh);
-                }
-                gen.systems.push((
-                    format!("{} {tag}", system_kinds[sys].0),
-                    system_kinds[sys].1.to_string(),
-                    ids,
-                ));
-            }
-        }
-        // Duct along the top and a cable tray.
-        let zd = top + 1.2;
-        let mut duct_ids = vec![];
-        for i in 0..p.bays {
-            let x = i as f64 * bay;
-            let prof = gen.w.rect_hollow(0.8, 0.5, 0.002, 0.0, "Duct 800x500");
-            let a = DVec3::new(x, yc - 1.0, zd);
-            let b = DVec3::new(x + bay, yc - 1.0, zd);
-            let it = gen.w.extrude(prof, a, b, DVec3::Z);
-            duct_ids.push(gen.product(
-                "IfcDuctSegment",
-                &format!("Duct D{} {i}", rk + 1),
-                "",
-                &[it],
-                "SweptSolid",
-                ",.RIGIDSEGMENT.",
-                Some(bb(a, b, 0.4)),
-            ));
-        }
-        {
-            let rb = 0.8;
-            let c = DVec3::new(rack_len + rb + 0.3, yc - 1.0, zd);
-            let o = DVec3::new(rack_len, yc - 1.0, zd) + DVec3::NEG_Z * rb;
-            let prof = gen.w.rect_hollow(0.8, 0.5, 0.002, rb, "Duct 800x500");
-            let it = gen
-                .w
-                .revolve(prof, o, -DVec3::X, DVec3::Z, std::f64::consts::FRAC_PI_2);
-            let _ = c;
-            duct_ids.push(gen.product(
-                "IfcDuctFitting",
-                &format!("Duct bend D{}", rk + 1),
-                "",
-                &[it],
-                "SweptSolid",
-                ",.BEND.",
-                None,
-            ));
-        }
-        gen.systems.push((
-            format!("Ventilation D{}", rk + 1),
-            "VENTILATION".into(),
-            duct_ids,
-        ));
-        let mut tray_ids = vec![];
-        for i in 0..p.bays {
-            let x = i as f64 * bay;
-            let prof = gen.w.poly_profile(
-                &[
-                    (-0.3, 0.0),
-                    (0.3, 0.0),
-                    (0.3, 0.1),
-                    (0.29, 0.1),
-                    (0.29, 0.005),
-                    (-0.29, 0.005),
-                    (-0.29, 0.1),
-                    (-0.3, 0.1),
-                ],
-                "Tray 600x100",
-            );
-            let a = DVec3::new(x, yc + 2.4, top + 0.15);
-            let b = DVec3::new(x + bay, yc + 2.4, top + 0.15);
-            let it = gen.w.extrude(prof, a, b, DVec3::Y);
-            tray_ids.push(gen.product(
-                "IfcCableCarrierSegment",
-                &format!("Cable tray T{} {i}", rk + 1),
-                "",
-                &[it],
-                "SweptSolid",
-                ",.CABLETRAYSEGMENT.",
-                Some(bb(a, b, 0.3)),
-            ));
-        }
-        gen.systems.push((
-            format!("Power distribution T{}", rk + 1),
-            "ELECTRICAL".into(),
-            tray_ids,
-        ));
-        // Equipment on both sides, connected to the lowest tier.
-        for side in [-1.0f64, 1.0]
-            .into_iter()
-            .take(p.sides.clamp(1, 2) as usize)
-        {
-            for e in 0..p.equipment_per_side {
-                let x = 3.0
-                    + e as f64 * (rack_len - 6.0).max(1.0)
-                        / (p.equipment_per_side.max(2) - 1).max(1) as f64;
-                let x = (x / bay).floor() * bay + bay / 2.0;
-                let ye = yc + side * 10.0;
-                let kind = (e + rk + if side > 0.0 { 1 } else { 0 }) % 3;
-                let tag = format!(
-                    "{}{}{:02}",
-                    ["V", "P", "E"][kind as usize],
-                    rk + 1,
-                    e + if side > 0.0 { 50 } else { 0 }
-                );
-                let (dn, od) = DN[3 + (e as usize % 4)];
-                let (nozzle, ndir) = match kind {
-                    0 => {
-                        // Vertical vessel: revolved outline with dished heads, on a skirt.
-                        let rad = 1.0 + 0.6 * gen.rng.uniform();
-                        let h = 5.0 + 4.0 * gen.rng.uniform();
-                        let mut pts = vec![(0.0, 0.0), (rad, 0.0), (rad, h - rad * 0.5)];
-                        for k in 1..8 {
-                            let a = k as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
-                            pts.push((rad * a.cos(), h - rad * 0.5 + rad * 0.5 * a.sin()));
-                        }
-                        pts.push((0.0, h));
-                        let prof = gen.w.poly_profile(&pts, "vessel outline");
-                        let it = gen.w.revolve(
-                            prof,
-                            DVec3::new(x, ye, 0.0),
-                            DVec3::X,
-                            DVec3::Y,
-                            std::f64::consts::TAU,
-                        );
-                        let id = gen.product(
-                            "IfcTank",
-                            &format!("Vessel {tag}"),
-                            "",
-                            &[it],
-                            "SweptSolid",
-                            ",.PRESSUREVESSEL.",
-                            Some((
-                                DVec3::new(x - rad, ye - rad, 0.0),
-                                DVec3::new(x + rad, ye + rad, h),
-                            )),
-                        );
-                        let _ = id;
-                        // Ladder up the side facing away from the rack.
-                        let lx = x + rad + 0.25;
-                        let mut items = vec![];
-                        for dy in [-0.22, 0.22] {
-                            let pr = gen.w.circle(0.025);
-                            items.push(gen.w.extrude(
-                                pr,
-                                DVec3::new(lx, ye + dy, 0.0),
-                                DVec3::new(lx, ye + dy, h),
-                                DVec3::X,
-                            ));
-                        }
-                        let mut z = 0.3;
-                        while z < h {
-                            let pr = gen.w.circle(0.012);
-                            items.push(gen.w.extrude(
-                                pr,
-                                DVec3::new(lx, ye - 0.22, z),
-                                DVec3::new(lx, ye + 0.22, z),
-                                DVec3::X,
-                            ));
-                            z += 0.3;
-                        }
-                        gen.product(
-                            "IfcMember",
-                            &format!("Ladder {tag}"),
-                            "LADDER",
-                            &items,
-                            "SweptSolid",
-                            ",.USERDEFINED.",
-                            Some((
-                                DVec3::new(lx - 0.05, ye - 0.3, 0.0),
-                                DVec3::new(lx + 0.05, ye + 0.3, h),
-                            )),
-                        );
-                        // Top platform (grating) with a handrail.
-                        let ph = h + 0.05;
-                        gen.boxel(
-                            "IfcPlate",
-                            DVec3::new(x - rad - 0.6, ye - 1.0, ph - 0.05),
-                            DVec3::new(x + rad + 0.6, ye + 1.0, ph),
-                            &format!("Grating platform {tag}"),
-                            "GRATING",
-                            "USERDEFINED",
-                        );
-                        let mut rails = vec![];
-                        for (a, b) in [
-                            (
-                                DVec3::new(x - rad - 0.6, ye - 1.0, ph + 1.0),
-                                DVec3::new(x + rad + 0.6, ye - 1.0, ph + 1.0),
-                            ),
-                            (
-                                DVec3::new(x - rad - 0.6, ye + 1.0, ph + 1.0),
-                                DVec3::new(x + rad + 0.6, ye + 1.0, ph + 1.0),
-                            ),
-                        ] {
-                            let pr = gen.w.circle(0.024);
-                            rails.push(gen.w.extrude(pr, a, b, DVec3::Z));
-                            for k in 0..=4 {
-                                let px = a.lerp(b, k as f64 / 4.0);
-                                let pr = gen.w.circle(0.02);
-                                rails.push(gen.w.extrude(
-                                    pr,
-                                    DVec3::new(px.x, px.y, ph),
-                                    px,
-                                    DVec3::X,
-                                ));
-                            }
-                        }
-                        gen.product(
-                            "IfcRailing",
-                            &format!("Handrail {tag}"),
-                            "",
-                            &rails,
-                            "SweptSolid",
-                            ",.HANDRAIL.",
-                            None,
-                        );
-                        (
-                            DVec3::new(x, ye - side * rad, 1.2),
-                            DVec3::new(0.0, -side, 0.0),
-                        )
-                    }
-                    1 => {
-                        // Pump with baseplate and motor.
-                        gen.boxel(
-                            "IfcSlab",
-                            DVec3::new(x - 0.6, ye - 1.4, 0.0),
-                            DVec3::new(x + 0.6, ye + 1.4, 0.25),
-                            &format!("Pump foundation {tag}"),
-                            "",
-                            "BASESLAB",
-                        );
-                        let cas = gen.w.circle(0.35);
-                        let c1 = gen.w.extrude(
-                            cas,
-                            DVec3::new(x, ye - side * 0.9, 0.7),
-                            DVec3::new(x, ye - side * 0.3, 0.7),
-                            DVec3::Z,
-                        );
-                        let bp = gen.w.rect(1.0, 2.4);
-                        let base = gen.w.extrude(
-                            bp,
-                            DVec3::new(x, ye, 0.25),
-                            DVec3::new(x, ye, 0.35),
-                            DVec3::X,
-                        );
-                        gen.product(
-                            "IfcPump",
-                            &format!("Pump {tag}"),
-                            "",
-                            &[c1, base],
-                            "SweptSolid",
-                            ",.ENDSUCTION.",
-                            Some((
-                                DVec3::new(x - 0.6, ye - 1.4, 0.0),
-                                DVec3::new(x + 0.6, ye + 1.4, 1.1),
-                            )),
-                        );
-                        let mp = gen.w.circle(0.3);
-                        let m = gen.w.extrude(
-                            mp,
-                            DVec3::new(x, ye - side * 0.2, 0.7),
-                            DVec3::new(x, ye + side * 1.1, 0.7),
-                            DVec3::Z,
-                        );
-                        gen.product(
-                            "IfcElectricMotor",
-                            &format!("Motor {tag}"),
-                            "",
-                            &[m],
-                            "SweptSolid",
-                            ",.INDUCTION.",
-                            None,
-                        );
-                        (DVec3::new(x, ye - side * 0.6, 1.05), DVec3::Z)
-                    }
-                    _ => {
-                        // Shell-and-tube heat exchanger on two saddles.
-                        let rad = 0.5 + 0.3 * gen.rng.uniform();
-                        let l = 5.0;
-                        let sp = gen.w.circle(rad);
-                        let zc = rad + 0.6;
-                        let sh = gen.w.extrude(
-                            sp,
-                            DVec3::new(x - l / 2.0, ye, zc),
-                            DVec3::new(x + l / 2.0, ye, zc),
-                            DVec3::Z,
-                        );
-                        let hp = gen.w.circle(rad + 0.08);
-                        let h1 = gen.w.extrude(
-                            hp,
-                            DVec3::new(x - l / 2.0 - 0.1, ye, zc),
-                            DVec3::new(x - l / 2.0 + 0.1, ye, zc),
-                            DVec3::Z,
-                        );
-                        gen.product(
-                            "IfcHeatExchanger",
-                            &format!("Heat exchanger {tag}"),
-                            "",
-                            &[sh, h1],
-                            "SweptSolid",
-                            ",.SHELLANDTUBE.",
-                            Some((
-                                DVec3::new(x - l / 2.0 - 0.1, ye - rad, 0.0),
-                                DVec3::new(x + l / 2.0, ye + rad, zc + rad),
-                            )),
-                        );
-                        for sx in [-1.6, 1.6] {
-                            gen.boxel(
-                                "IfcMember",
-                                DVec3::new(x + sx - 0.15, ye - rad * 0.9, 0.0),
-                                DVec3::new(x + sx + 0.15, ye + rad * 0.9, zc - rad * 0.6),
-                                &format!("Saddle {tag}"),
-                                "",
-                                "POST",
-                            );
-                        }
-                        (DVec3::new(x + 1.0, ye, zc + rad), DVec3::Z)
-                    }
-                };
-                // Connection: nozzle flange, riser with valve and gauge, elbow, run to the rack, elbow up.
-                let mut ids = vec![];
-                let z_run = tier_z(0) - 1.0 - od;
-                let start = nozzle + ndir * 0.15;
-                ids.push(gen.flange(start, ndir, od, dn, &format!("Nozzle flange {tag}")));
-                let riser_base = if ndir.z.abs() > 0.5 {
-                    start
-                } else {
-                    // Horizontal nozzle: short stub, elbow up.
-                    let c = start + ndir * (0.5 + 1.5 * od);
-                    ids.push(gen.pipe(
-                        start,
-                        c - ndir * 1.5 * od.max(0.05),
-                        od,
-                        dn,
-                        &format!("Pipe {tag}-N DN{dn}"),
-                    ));
-                    let (_, e, el) =
-                        gen.elbow(c, ndir, DVec3::Z, od, dn, &format!("Elbow {tag}-N"));
-                    ids.push(el);
-                    e
-                };
-                let top_c = DVec3::new(riser_base.x, riser_base.y, z_run);
-                let rb = 1.5 * od.max(0.05);
-                let vz = riser_base.z + 0.6 + od;
-                ids.push(gen.pipe(
-                    riser_base,
-                    DVec3::new(top_c.x, top_c.y, vz - (od * 2.2).max(0.15) / 2.0),
-                    od,
-                    dn,
-                    &format!("Pipe {tag}-R DN{dn}"),
-                ));
-                ids.push(gen.valve(
-                    DVec3::new(top_c.x, top_c.y, vz),
-                    DVec3::Z,
-                    od,
-                    dn,
-                    &format!("Valve {tag}"),
-                    if e % 2 == 0 { "ISOLATING" } else { "CHECK" },
-                ));
-                ids.push(gen.pipe(
-                    DVec3::new(top_c.x, top_c.y, vz + (od * 2.2).max(0.15) / 2.0),
-                    top_c - DVec3::Z * rb,
-                    od,
-                    dn,
-                    &format!("Pipe {tag}-R DN{dn}"),
-                ));
-                let toward = DVec3::new(0.0, -side, 0.0);
-                let (_, e1, el) =
-                    gen.elbow(top_c, DVec3::Z, toward, od, dn, &format!("Elbow {tag}-T"));
-                ids.push(el);
-                let c2 = DVec3::new(top_c.x, yc + side * 1.0, z_run);
-                ids.push(gen.pipe(
-                    e1,
-                    c2 - toward * rb,
-                    od,
-                    dn,
-                    &format!("Pipe {tag}-H DN{dn}"),
-                ));
-                let gp = gen.w.circle(0.05);
-                let gpos = e1 + toward * 1.0;
-                let g1 = gen.w.extrude(
-                    gp,
-                    gpos + DVec3::Z * od / 2.0,
-                    gpos + DVec3::Z * (od / 2.0 + 0.12),
-                    DVec3::X,
-                );
-                let gd = gen.w.circle(0.08);
-                let g2 = gen.w.extrude(
-                    gd,
-                    gpos + DVec3::new(0.0, -0.02, od / 2.0 + 0.2),
-                    gpos + DVec3::new(0.0, 0.03, od / 2.0 + 0.2),
-                    DVec3::Z,
-                );
-                ids.push(gen.product(
-                    "IfcFlowInstrument",
-                    &format!("Pressure gauge PI-{tag}"),
-                    "",
-                    &[g1, g2],
-                    "SweptSolid",
-                    ",.PRESSUREGAUGE.",
-                    None,
-                ));
-                let (_, e2, el) =
-                    gen.elbow(c2, toward, DVec3::Z, od, dn, &format!("Elbow {tag}-U"));
-                ids.push(el);
-                ids.push(gen.pipe(
-                    e2,
-                    DVec3::new(c2.x, c2.y, tier_z(0) - 0.2),
-                    od,
-                    dn,
-                    &format!("Pipe {tag}-U DN{dn}"),
-                ));
-                let sys = (e as usize + rk as usize) % system_kinds.len();
-                gen.systems.push((
-                    format!("{} {tag}", system_kinds[sys].0),
-                    system_kinds[sys].1.to_string(),
-                    ids,
-                ));
-            }
-        }
-        // Stair and landing at the rack start.
-        let lz = tier_z(0) - 0.6;
-        gen.boxel(
-            "IfcPlate",
-            DVec3::new(-4.0, yc - 3.0, lz - 0.05),
-            DVec3::new(-1.0, yc - 1.0, lz),
-            &format!("Grating landing R{}", rk + 1),
-            "GRATING",
-            "USERDEFINED",
-        );
-        let n = (lz / 0.19).round().max(2.0) as usize;
-        let (rise, run) = (lz / n as f64, 0.25);
-        let mut steps = vec![];
-        for k in 0..n {
-            let p0 = gen.w.rect(run, 1.0);
-            let xk = -4.0 - (n - k) as f64 * run + run / 2.0;
-            steps.push(gen.w.extrude(
-                p0,
-                DVec3::new(xk, yc - 2.0, k as f64 * rise),
-                DVec3::new(xk, yc - 2.0, k as f64 * rise + 0.04),
+}
+
+/// Columns, tier beams, stringers and bracing of a rack.
+fn rack_steel(gen: &mut Gen, p: &PlantParams, rack: Rack) {
+    let Rack { rk, yc, top, .. } = rack;
+    let bay = BAY;
+    let (col, beam, small) = (COLUMN, BEAM, SMALL);
+    for i in 0..=p.bays {
+        let x = i as f64 * bay;
+        for sy in [-3.0, 3.0] {
+            gen.i_member(
+                "IfcColumn",
+                DVec3::new(x, yc + sy, 0.0),
+                DVec3::new(x, yc + sy, top + 0.15),
+                col,
+                &format!("Rack {rk} column {i}{}", if sy < 0.0 { "A" } else { "B" }),
+                "COLUMN",
                 DVec3::X,
+            );
+        }
+        for t in 0..p.tiers {
+            let z = tier_z(t);
+            gen.i_member(
+                "IfcBeam",
+                DVec3::new(x, yc - 3.0 + 0.15, z),
+                DVec3::new(x, yc + 3.0 - 0.15, z),
+                beam,
+                &format!("Rack {rk} tier {t} beam {i}"),
+                "BEAM",
+                DVec3::Z,
+            );
+        }
+    }
+    for i in 0..p.bays {
+        let x = i as f64 * bay;
+        for sy in [-3.0, 3.0] {
+            let z = tier_z(p.tiers - 1);
+            gen.i_member(
+                "IfcBeam",
+                DVec3::new(x + 0.15, yc + sy, z),
+                DVec3::new(x + bay - 0.15, yc + sy, z),
+                small,
+                &format!("Rack {rk} stringer {i}"),
+                "BEAM",
+                DVec3::Z,
+            );
+            if i % 3 == 0 {
+                let prof = gen.w.rect_hollow(0.1, 0.1, 0.006, 0.0, "SHS100x6");
+                let a = DVec3::new(x + 0.2, yc + sy, 0.3);
+                let b = DVec3::new(x + bay - 0.2, yc + sy, tier_z(0) - 0.3);
+                let it = gen.w.extrude(prof, a, b, DVec3::Y);
+                gen.product(
+                    "IfcMember",
+                    &format!("Rack {rk} bracing {i}"),
+                    "",
+                    &[it],
+                    "SweptSolid",
+                    ",.BRACE.",
+                    Some(bb(a, b, 0.05)),
+                );
+            }
+        }
+    }
+}
+
+/// Pipe runs on every tier: segments with flanges, a turn down at the far end, shoes.
+fn rack_pipes(gen: &mut Gen, p: &PlantParams, rack: Rack) {
+    let Rack {
+        rk, yc, rack_len, ..
+    } = rack;
+    let bay = BAY;
+    let system_kinds = SYSTEM_KINDS;
+    for t in 0..p.tiers {
+        let z0 = tier_z(t) + 0.15;
+        let mut y = yc - 2.7;
+        for k in 0..p.pipes_per_tier {
+            let (dn, od) = DN[(gen.rng.uniform() * DN.len() as f64) as usize % DN.len()];
+            let (dn, od) = if y + od > yc + 2.6 {
+                DN[(k as usize) % 5]
+            } else {
+                (dn, od)
+            };
+            let y_p = y + od / 2.0;
+            if y_p + od / 2.0 > yc + 2.8 {
+                break;
+            }
+            y = y_p + od / 2.0 + 0.12 + 0.05 * gen.rng.uniform();
+            let z = z0 + 0.05 + od / 2.0;
+            let sys = (rk * 7 + t * 3 + k) as usize % system_kinds.len();
+            let tag = format!(
+                "{}-{}{}{:02}",
+                ["CW", "P", "ST", "FG", "IA", "HC"][sys],
+                rk + 1,
+                t + 1,
+                k + 1
+            );
+            let mut ids = vec![];
+            // Segments of one bay-pair with flanges at the joints.
+            let seg = 2.0 * bay;
+            let x_start = -1.0;
+            let x_end = rack_len + 1.0;
+            let mut x = x_start;
+            while x < x_end - 1e-6 {
+                let xe = (x + seg).min(x_end);
+                ids.push(gen.pipe(
+                    DVec3::new(x, y_p, z),
+                    DVec3::new(xe, y_p, z),
+                    od,
+                    dn,
+                    &format!("Pipe {tag} DN{dn}"),
+                ));
+                if xe < x_end - 1e-6 {
+                    ids.push(gen.flange(
+                        DVec3::new(xe, y_p, z),
+                        DVec3::X,
+                        od,
+                        dn,
+                        &format!("Flange {tag}"),
+                    ));
+                }
+                x = xe;
+            }
+            // Turn down at the far end.
+            let c = DVec3::new(x_end + 0.3 + od, y_p, z);
+            let pre = gen.pipe(
+                DVec3::new(x_end, y_p, z),
+                DVec3::new(c.x - 1.5 * od.max(0.05), y_p, z),
+                od,
+                dn,
+                &format!("Pipe {tag} DN{dn}"),
+            );
+            ids.push(pre);
+            let (_, e, el) = gen.elbow(c, DVec3::X, -DVec3::Z, od, dn, &format!("Elbow {tag}"));
+            ids.push(el);
+            ids.push(gen.pipe(
+                e,
+                DVec3::new(c.x, y_p, 0.4),
+                od,
+                dn,
+                &format!("Pipe {tag} DN{dn}"),
+            ));
+            // Shoes on every tier beam.
+            for i in 0..=p.bays {
+                let xs = i as f64 * bay;
+                let sh = gen.boxel(
+                    "IfcDiscreteAccessory",
+                    DVec3::new(xs - 0.1, y_p - od * 0.3 - 0.02, z0),
+                    DVec3::new(xs + 0.1, y_p + od * 0.3 + 0.02, z0 + 0.05),
+                    &format!("Pipe shoe {tag}"),
+                    "SHOE",
+                    "SHOE",
+                );
+                ids.push(sh);
+            }
+            gen.systems.push((
+                format!("{} {tag}", system_kinds[sys].0),
+                system_kinds[sys].1.to_string(),
+                ids,
             ));
         }
-        let fl = gen.product(
-            "IfcStairFlight",
-            &format!("Stair flight R{}", rk + 1),
-            "",
-            &steps,
-            "SweptSolid",
-            &format!(",{n},{n},{},{},.STRAIGHT.", r(rise), r(run)),
-            Some((
-                DVec3::new(-4.0 - n as f64 * run, yc - 2.5, 0.0),
-                DVec3::new(-4.0, yc - 1.5, lz),
-            )),
-        );
-        let _ = fl;
     }
-    let mut w = gen.w;
-    // Containment, systems, properties.
+}
+
+/// The ventilation duct along the rack top and the cable tray.
+fn rack_services(gen: &mut Gen, p: &PlantParams, rack: Rack) {
+    let Rack {
+        rk,
+        yc,
+        top,
+        rack_len,
+    } = rack;
+    let bay = BAY;
+    let zd = top + 1.2;
+    let mut duct_ids = vec![];
+    for i in 0..p.bays {
+        let x = i as f64 * bay;
+        let prof = gen.w.rect_hollow(0.8, 0.5, 0.002, 0.0, "Duct 800x500");
+        let a = DVec3::new(x, yc - 1.0, zd);
+        let b = DVec3::new(x + bay, yc - 1.0, zd);
+        let it = gen.w.extrude(prof, a, b, DVec3::Z);
+        duct_ids.push(gen.product(
+            "IfcDuctSegment",
+            &format!("Duct D{} {i}", rk + 1),
+            "",
+            &[it],
+            "SweptSolid",
+            ",.RIGIDSEGMENT.",
+            Some(bb(a, b, 0.4)),
+        ));
+    }
+    {
+        let rb = 0.8;
+        let c = DVec3::new(rack_len + rb + 0.3, yc - 1.0, zd);
+        let o = DVec3::new(rack_len, yc - 1.0, zd) + DVec3::NEG_Z * rb;
+        let prof = gen.w.rect_hollow(0.8, 0.5, 0.002, rb, "Duct 800x500");
+        let it = gen
+            .w
+            .revolve(prof, o, -DVec3::X, DVec3::Z, std::f64::consts::FRAC_PI_2);
+        let _ = c;
+        duct_ids.push(gen.product(
+            "IfcDuctFitting",
+            &format!("Duct bend D{}", rk + 1),
+            "",
+            &[it],
+            "SweptSolid",
+            ",.BEND.",
+            None,
+        ));
+    }
+    gen.systems.push((
+        format!("Ventilation D{}", rk + 1),
+        "VENTILATION".into(),
+        duct_ids,
+    ));
+    let mut tray_ids = vec![];
+    for i in 0..p.bays {
+        let x = i as f64 * bay;
+        let prof = gen.w.poly_profile(
+            &[
+                (-0.3, 0.0),
+                (0.3, 0.0),
+                (0.3, 0.1),
+                (0.29, 0.1),
+                (0.29, 0.005),
+                (-0.29, 0.005),
+                (-0.29, 0.1),
+                (-0.3, 0.1),
+            ],
+            "Tray 600x100",
+        );
+        let a = DVec3::new(x, yc + 2.4, top + 0.15);
+        let b = DVec3::new(x + bay, yc + 2.4, top + 0.15);
+        let it = gen.w.extrude(prof, a, b, DVec3::Y);
+        tray_ids.push(gen.product(
+            "IfcCableCarrierSegment",
+            &format!("Cable tray T{} {i}", rk + 1),
+            "",
+            &[it],
+            "SweptSolid",
+            ",.CABLETRAYSEGMENT.",
+            Some(bb(a, b, 0.3)),
+        ));
+    }
+    gen.systems.push((
+        format!("Power distribution T{}", rk + 1),
+        "ELECTRICAL".into(),
+        tray_ids,
+    ));
+}
+
+/// Equipment on one or both sides of a rack, each connected to the lowest tier.
+fn rack_equipment(gen: &mut Gen, p: &PlantParams, rack: Rack) {
+    for side in [-1.0f64, 1.0]
+        .into_iter()
+        .take(p.sides.clamp(1, 2) as usize)
+    {
+        for e in 0..p.equipment_per_side {
+            equipment(gen, p, rack, side, e);
+        }
+    }
+}
+
+/// One equipment item (vessel, pump or heat exchanger by position) and its connection.
+fn equipment(gen: &mut Gen, p: &PlantParams, rack: Rack, side: f64, e: u32) {
+    let Rack {
+        rk, yc, rack_len, ..
+    } = rack;
+    let bay = BAY;
+    let x = 3.0
+        + e as f64 * (rack_len - 6.0).max(1.0) / (p.equipment_per_side.max(2) - 1).max(1) as f64;
+    let x = (x / bay).floor() * bay + bay / 2.0;
+    let ye = yc + side * 10.0;
+    let kind = (e + rk + if side > 0.0 { 1 } else { 0 }) % 3;
+    let tag = format!(
+        "{}{}{:02}",
+        ["V", "P", "E"][kind as usize],
+        rk + 1,
+        e + if side > 0.0 { 50 } else { 0 }
+    );
+    let (dn, od) = DN[3 + (e as usize % 4)];
+    let item = Item {
+        x,
+        ye,
+        side,
+        tag,
+        dn,
+        od,
+    };
+    let (nozzle, ndir) = match kind {
+        0 => vessel(gen, &item),
+        1 => pump(gen, &item),
+        _ => heat_exchanger(gen, &item),
+    };
+    connect(gen, rack, e, &item, nozzle, ndir);
+}
+
+/// A vertical vessel; returns its nozzle and the nozzle's direction.
+fn vessel(gen: &mut Gen, it: &Item) -> (DVec3, DVec3) {
+    let Item {
+        x,
+        ye,
+        side,
+        ref tag,
+        ..
+    } = *it;
+    // Vertical vessel: revolved outline with dished heads, on a skirt.
+    let rad = 1.0 + 0.6 * gen.rng.uniform();
+    let h = 5.0 + 4.0 * gen.rng.uniform();
+    let mut pts = vec![(0.0, 0.0), (rad, 0.0), (rad, h - rad * 0.5)];
+    for k in 1..8 {
+        let a = k as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
+        pts.push((rad * a.cos(), h - rad * 0.5 + rad * 0.5 * a.sin()));
+    }
+    pts.push((0.0, h));
+    let prof = gen.w.poly_profile(&pts, "vessel outline");
+    let it = gen.w.revolve(
+        prof,
+        DVec3::new(x, ye, 0.0),
+        DVec3::X,
+        DVec3::Y,
+        std::f64::consts::TAU,
+    );
+    let id = gen.product(
+        "IfcTank",
+        &format!("Vessel {tag}"),
+        "",
+        &[it],
+        "SweptSolid",
+        ",.PRESSUREVESSEL.",
+        Some((
+            DVec3::new(x - rad, ye - rad, 0.0),
+            DVec3::new(x + rad, ye + rad, h),
+        )),
+    );
+    let _ = id;
+    // Ladder up the side facing away from the rack.
+    let lx = x + rad + 0.25;
+    let mut items = vec![];
+    for dy in [-0.22, 0.22] {
+        let pr = gen.w.circle(0.025);
+        items.push(gen.w.extrude(
+            pr,
+            DVec3::new(lx, ye + dy, 0.0),
+            DVec3::new(lx, ye + dy, h),
+            DVec3::X,
+        ));
+    }
+    let mut z = 0.3;
+    while z < h {
+        let pr = gen.w.circle(0.012);
+        items.push(gen.w.extrude(
+            pr,
+            DVec3::new(lx, ye - 0.22, z),
+            DVec3::new(lx, ye + 0.22, z),
+            DVec3::X,
+        ));
+        z += 0.3;
+    }
+    gen.product(
+        "IfcMember",
+        &format!("Ladder {tag}"),
+        "LADDER",
+        &items,
+        "SweptSolid",
+        ",.USERDEFINED.",
+        Some((
+            DVec3::new(lx - 0.05, ye - 0.3, 0.0),
+            DVec3::new(lx + 0.05, ye + 0.3, h),
+        )),
+    );
+    // Top platform (grating) with a handrail.
+    let ph = h + 0.05;
+    gen.boxel(
+        "IfcPlate",
+        DVec3::new(x - rad - 0.6, ye - 1.0, ph - 0.05),
+        DVec3::new(x + rad + 0.6, ye + 1.0, ph),
+        &format!("Grating platform {tag}"),
+        "GRATING",
+        "USERDEFINED",
+    );
+    let mut rails = vec![];
+    for (a, b) in [
+        (
+            DVec3::new(x - rad - 0.6, ye - 1.0, ph + 1.0),
+            DVec3::new(x + rad + 0.6, ye - 1.0, ph + 1.0),
+        ),
+        (
+            DVec3::new(x - rad - 0.6, ye + 1.0, ph + 1.0),
+            DVec3::new(x + rad + 0.6, ye + 1.0, ph + 1.0),
+        ),
+    ] {
+        let pr = gen.w.circle(0.024);
+        rails.push(gen.w.extrude(pr, a, b, DVec3::Z));
+        for k in 0..=4 {
+            let px = a.lerp(b, k as f64 / 4.0);
+            let pr = gen.w.circle(0.02);
+            rails.push(gen.w.extrude(pr, DVec3::new(px.x, px.y, ph), px, DVec3::X));
+        }
+    }
+    gen.product(
+        "IfcRailing",
+        &format!("Handrail {tag}"),
+        "",
+        &rails,
+        "SweptSolid",
+        ",.HANDRAIL.",
+        None,
+    );
+    (
+        DVec3::new(x, ye - side * rad, 1.2),
+        DVec3::new(0.0, -side, 0.0),
+    )
+}
+
+/// A pump on its baseplate with its motor; returns its nozzle and direction.
+fn pump(gen: &mut Gen, it: &Item) -> (DVec3, DVec3) {
+    let Item {
+        x,
+        ye,
+        side,
+        ref tag,
+        ..
+    } = *it;
+    // Pump with baseplate and motor.
+    gen.boxel(
+        "IfcSlab",
+        DVec3::new(x - 0.6, ye - 1.4, 0.0),
+        DVec3::new(x + 0.6, ye + 1.4, 0.25),
+        &format!("Pump foundation {tag}"),
+        "",
+        "BASESLAB",
+    );
+    let cas = gen.w.circle(0.35);
+    let c1 = gen.w.extrude(
+        cas,
+        DVec3::new(x, ye - side * 0.9, 0.7),
+        DVec3::new(x, ye - side * 0.3, 0.7),
+        DVec3::Z,
+    );
+    let bp = gen.w.rect(1.0, 2.4);
+    let base = gen.w.extrude(
+        bp,
+        DVec3::new(x, ye, 0.25),
+        DVec3::new(x, ye, 0.35),
+        DVec3::X,
+    );
+    gen.product(
+        "IfcPump",
+        &format!("Pump {tag}"),
+        "",
+        &[c1, base],
+        "SweptSolid",
+        ",.ENDSUCTION.",
+        Some((
+            DVec3::new(x - 0.6, ye - 1.4, 0.0),
+            DVec3::new(x + 0.6, ye + 1.4, 1.1),
+        )),
+    );
+    let mp = gen.w.circle(0.3);
+    let m = gen.w.extrude(
+        mp,
+        DVec3::new(x, ye - side * 0.2, 0.7),
+        DVec3::new(x, ye + side * 1.1, 0.7),
+        DVec3::Z,
+    );
+    gen.product(
+        "IfcElectricMotor",
+        &format!("Motor {tag}"),
+        "",
+        &[m],
+        "SweptSolid",
+        ",.INDUCTION.",
+        None,
+    );
+    (DVec3::new(x, ye - side * 0.6, 1.05), DVec3::Z)
+}
+
+/// A shell-and-tube heat exchanger on two saddles; returns its nozzle and direction.
+fn heat_exchanger(gen: &mut Gen, it: &Item) -> (DVec3, DVec3) {
+    let Item { x, ye, ref tag, .. } = *it;
+    // Shell-and-tube heat exchanger on two saddles.
+    let rad = 0.5 + 0.3 * gen.rng.uniform();
+    let l = 5.0;
+    let sp = gen.w.circle(rad);
+    let zc = rad + 0.6;
+    let sh = gen.w.extrude(
+        sp,
+        DVec3::new(x - l / 2.0, ye, zc),
+        DVec3::new(x + l / 2.0, ye, zc),
+        DVec3::Z,
+    );
+    let hp = gen.w.circle(rad + 0.08);
+    let h1 = gen.w.extrude(
+        hp,
+        DVec3::new(x - l / 2.0 - 0.1, ye, zc),
+        DVec3::new(x - l / 2.0 + 0.1, ye, zc),
+        DVec3::Z,
+    );
+    gen.product(
+        "IfcHeatExchanger",
+        &format!("Heat exchanger {tag}"),
+        "",
+        &[sh, h1],
+        "SweptSolid",
+        ",.SHELLANDTUBE.",
+        Some((
+            DVec3::new(x - l / 2.0 - 0.1, ye - rad, 0.0),
+            DVec3::new(x + l / 2.0, ye + rad, zc + rad),
+        )),
+    );
+    for sx in [-1.6, 1.6] {
+        gen.boxel(
+            "IfcMember",
+            DVec3::new(x + sx - 0.15, ye - rad * 0.9, 0.0),
+            DVec3::new(x + sx + 0.15, ye + rad * 0.9, zc - rad * 0.6),
+            &format!("Saddle {tag}"),
+            "",
+            "POST",
+        );
+    }
+    (DVec3::new(x + 1.0, ye, zc + rad), DVec3::Z)
+}
+
+/// The connection of an item to the rack: nozzle flange, riser with valve and gauge, elbow,
+/// run to the rack, elbow up; one distribution system.
+fn connect(gen: &mut Gen, rack: Rack, e: u32, it: &Item, nozzle: DVec3, ndir: DVec3) {
+    let Rack { rk, yc, .. } = rack;
+    let Item {
+        side,
+        ref tag,
+        dn,
+        od,
+        ..
+    } = *it;
+    let system_kinds = SYSTEM_KINDS;
+    let mut ids = vec![];
+    let z_run = tier_z(0) - 1.0 - od;
+    let start = nozzle + ndir * 0.15;
+    ids.push(gen.flange(start, ndir, od, dn, &format!("Nozzle flange {tag}")));
+    let riser_base = if ndir.z.abs() > 0.5 {
+        start
+    } else {
+        // Horizontal nozzle: short stub, elbow up.
+        let c = start + ndir * (0.5 + 1.5 * od);
+        ids.push(gen.pipe(
+            start,
+            c - ndir * 1.5 * od.max(0.05),
+            od,
+            dn,
+            &format!("Pipe {tag}-N DN{dn}"),
+        ));
+        let (_, e, el) = gen.elbow(c, ndir, DVec3::Z, od, dn, &format!("Elbow {tag}-N"));
+        ids.push(el);
+        e
+    };
+    let top_c = DVec3::new(riser_base.x, riser_base.y, z_run);
+    let rb = 1.5 * od.max(0.05);
+    let vz = riser_base.z + 0.6 + od;
+    ids.push(gen.pipe(
+        riser_base,
+        DVec3::new(top_c.x, top_c.y, vz - (od * 2.2).max(0.15) / 2.0),
+        od,
+        dn,
+        &format!("Pipe {tag}-R DN{dn}"),
+    ));
+    ids.push(gen.valve(
+        DVec3::new(top_c.x, top_c.y, vz),
+        DVec3::Z,
+        od,
+        dn,
+        &format!("Valve {tag}"),
+        if e % 2 == 0 { "ISOLATING" } else { "CHECK" },
+    ));
+    ids.push(gen.pipe(
+        DVec3::new(top_c.x, top_c.y, vz + (od * 2.2).max(0.15) / 2.0),
+        top_c - DVec3::Z * rb,
+        od,
+        dn,
+        &format!("Pipe {tag}-R DN{dn}"),
+    ));
+    let toward = DVec3::new(0.0, -side, 0.0);
+    let (_, e1, el) = gen.elbow(top_c, DVec3::Z, toward, od, dn, &format!("Elbow {tag}-T"));
+    ids.push(el);
+    let c2 = DVec3::new(top_c.x, yc + side * 1.0, z_run);
+    ids.push(gen.pipe(
+        e1,
+        c2 - toward * rb,
+        od,
+        dn,
+        &format!("Pipe {tag}-H DN{dn}"),
+    ));
+    let gp = gen.w.circle(0.05);
+    let gpos = e1 + toward * 1.0;
+    let g1 = gen.w.extrude(
+        gp,
+        gpos + DVec3::Z * od / 2.0,
+        gpos + DVec3::Z * (od / 2.0 + 0.12),
+        DVec3::X,
+    );
+    let gd = gen.w.circle(0.08);
+    let g2 = gen.w.extrude(
+        gd,
+        gpos + DVec3::new(0.0, -0.02, od / 2.0 + 0.2),
+        gpos + DVec3::new(0.0, 0.03, od / 2.0 + 0.2),
+        DVec3::Z,
+    );
+    ids.push(gen.product(
+        "IfcFlowInstrument",
+        &format!("Pressure gauge PI-{tag}"),
+        "",
+        &[g1, g2],
+        "SweptSolid",
+        ",.PRESSUREGAUGE.",
+        None,
+    ));
+    let (_, e2, el) = gen.elbow(c2, toward, DVec3::Z, od, dn, &format!("Elbow {tag}-U"));
+    ids.push(el);
+    ids.push(gen.pipe(
+        e2,
+        DVec3::new(c2.x, c2.y, tier_z(0) - 0.2),
+        od,
+        dn,
+        &format!("Pipe {tag}-U DN{dn}"),
+    ));
+    let sys = (e as usize + rk as usize) % system_kinds.len();
+    gen.systems.push((
+        format!("{} {tag}", system_kinds[sys].0),
+        system_kinds[sys].1.to_string(),
+        ids,
+    ));
+}
+
+/// The stair and landing at the start of a rack.
+fn rack_stair(gen: &mut Gen, rack: Rack) {
+    let Rack { rk, yc, .. } = rack;
+    let lz = tier_z(0) - 0.6;
+    gen.boxel(
+        "IfcPlate",
+        DVec3::new(-4.0, yc - 3.0, lz - 0.05),
+        DVec3::new(-1.0, yc - 1.0, lz),
+        &format!("Grating landing R{}", rk + 1),
+        "GRATING",
+        "USERDEFINED",
+    );
+    let n = (lz / 0.19).round().max(2.0) as usize;
+    let (rise, run) = (lz / n as f64, 0.25);
+    let mut steps = vec![];
+    for k in 0..n {
+        let p0 = gen.w.rect(run, 1.0);
+        let xk = -4.0 - (n - k) as f64 * run + run / 2.0;
+        steps.push(gen.w.extrude(
+            p0,
+            DVec3::new(xk, yc - 2.0, k as f64 * rise),
+            DVec3::new(xk, yc - 2.0, k as f64 * rise + 0.04),
+            DVec3::X,
+        ));
+    }
+    let fl = gen.product(
+        "IfcStairFlight",
+        &format!("Stair flight R{}", rk + 1),
+        "",
+        &steps,
+        "SweptSolid",
+        &format!(",{n},{n},{},{},.STRAIGHT.", r(rise), r(run)),
+        Some((
+            DVec3::new(-4.0 - n as f64 * run, yc - 2.5, 0.0),
+            DVec3::new(-4.0, yc - 1.5, lz),
+        )),
+    );
+    let _ = fl;
+}
+
+/// Aggregation, containment, distribution systems and property sets.
+fn relations(gen: &mut Gen, sp: &Spatial) {
+    let Spatial {
+        project,
+        site,
+        building,
+        storey,
+        ..
+    } = *sp;
+    let w = &mut gen.w;
     let g = w.guid();
     w.add(format!("IFCRELAGGREGATES({g},$,$,$,#{project},(#{site}))"));
     let g = w.guid();
@@ -1058,7 +1180,11 @@ pub fn generate(p: &PlantParams) -> Plant {
             "IFCRELDEFINESBYPROPERTIES({g},$,$,$,(#{id}),#{ps})"
         ));
     }
-    // Scan positions: aisles between rack and equipment, mid-way, clear of obstacles.
+}
+
+/// Scan positions: aisles between rack and equipment, mid-way, clear of obstacles.
+fn scan_positions(p: &PlantParams, gen: &Gen, rack_len: f64) -> Vec<Position> {
+    let (bay, rack_pitch) = (BAY, RACK_PITCH);
     let mut positions = vec![];
     let per_rack = (p.positions as usize).div_ceil(p.racks.max(1) as usize);
     'outer: for rk in 0..p.racks {
@@ -1093,8 +1219,42 @@ pub fn generate(p: &PlantParams) -> Plant {
             });
         }
     }
+    positions
+}
+
+/// Generates a plant.
+pub fn generate(p: &PlantParams) -> Plant {
+    let mut w = Writer::new(p.seed);
+    let sp = spatial_structure(&mut w);
+    let mut gen = Gen {
+        w,
+        rng: Rng::new(p.seed),
+        site_pl: sp.storey_placement,
+        products: vec![],
+        counts: Default::default(),
+        psets: vec![],
+        systems: vec![],
+        obstacles: vec![],
+    };
+    let rack_len = p.bays as f64 * BAY;
+    ground_slab(&mut gen, p, rack_len);
+    for rk in 0..p.racks {
+        let rack = Rack {
+            rk,
+            yc: rk as f64 * RACK_PITCH,
+            top: tier_z(p.tiers - 1),
+            rack_len,
+        };
+        rack_steel(&mut gen, p, rack);
+        rack_pipes(&mut gen, p, rack);
+        rack_services(&mut gen, p, rack);
+        rack_equipment(&mut gen, p, rack);
+        rack_stair(&mut gen, rack);
+    }
+    relations(&mut gen, &sp);
+    let positions = scan_positions(p, &gen, rack_len);
     Plant {
-        ifc: w.finish("plant.ifc"),
+        ifc: gen.w.finish("plant.ifc"),
         positions,
         counts: gen.counts,
     }
