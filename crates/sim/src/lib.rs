@@ -465,6 +465,8 @@ impl Pulser<'_> {
         }
     }
 
+    /// Simulates one pulse: its echoes (central ray, or the footprint's sub-rays from the
+    /// rasteriser's cover or traced), then their measurement with the error model.
     #[allow(clippy::too_many_arguments)]
     fn pulse(
         &self,
@@ -480,236 +482,257 @@ impl Pulser<'_> {
         out: &mut Vec<ScanPoint>,
     ) {
         let cfg = self.cfg;
-        let spec = &cfg.spec;
         let g = &cfg.grid;
         // The tables hold exactly what `ScanGrid::direction_from_angles` computes.
         let (sh, ch) = self.head_sc[line as usize];
         let (sm, cm, elevation) = self.mirror_sc[sample as usize];
-        let dir = DVec3::new(cm * ch, cm * sh, sm);
-        let pos = self.station.position;
-        let t_max = trace_limit(spec);
-        let pulse_id = line as u64 * g.samples as u64 + sample as u64;
+        let beam = PulseBeam {
+            line,
+            sample,
+            id: line as u64 * g.samples as u64 + sample as u64,
+            dir: DVec3::new(cm * ch, cm * sh, sm),
+            angles: Angles { sh, ch, sm, cm },
+            elevation,
+        };
         echoes.clear();
         if cfg.ideal || cfg.subrays <= 1 {
             *rays += 1;
-            let Some(h) = self.cast(
-                pos,
-                self.origin_local,
-                dir,
-                t_max,
-                &mut hints[0],
-                pulse_id,
-                0,
-                pre,
-            ) else {
-                return;
-            };
-            if cfg.ideal || h.power >= self.p_min {
-                echoes.push(Echo {
-                    range: h.t,
-                    power: h.power,
-                    element: h.element,
-                    cos_inc: h.cos_inc,
-                    incidence_deg: 0.0,
-                });
+            if let Some(e) = self.central_echo(&beam, &mut hints[0], pre) {
+                echoes.push(e);
             }
         } else {
-            let (u, v) = orthonormal_basis(dir);
-            let half_div = spec.beam_divergence_rad / 2.0;
-            let exit_r = spec.beam_exit_diameter_m / 2.0;
-            hits.clear();
-            let n = self.beam.rays.len();
-            let ray_of = |k: usize| {
-                let s = &self.beam.rays[k];
-                let off = u * s.x + v * s.y;
-                ((pos + off * exit_r), (dir + off * half_div).normalize())
-            };
-            // A sub-ray's hit in beam terms: its energy share, and its range along the central axis.
-            let weigh = |k: usize, d: DVec3, h: Option<SubHit>| {
-                h.map(|mut h| {
-                    let w = self.beam.rays[k].weight;
-                    h.weight = w;
-                    h.power *= w;
-                    h.t *= d.dot(dir);
-                    h
-                })
-            };
+            let fp = Footprint::new(self.station.position, beam.dir, &cfg.spec);
             slots.clear();
-            slots.resize(n, None);
-            // Hull rays first. When they all hit opaque, coplanar triangles (at most four), an
-            // inner ray hits one of them unless something sits inside the footprint untouched
-            // by the hull rays: test it against those triangles only, with the traversal's
-            // arithmetic and tie rule; trace it only if it hits none.
-            // Rasterised footprint: the cell names the triangles its footprint can reach, with
-            // lower bounds of where. When every sub-ray's nearest hit among all but the last
-            // named triangle is opaque and nearer than the last one's bound, tracing would find
-            // exactly these hits.
-            let mut exact_done = false;
-            if let Some(cov) = cover {
-                use scene::raster::{COVER, EMPTY};
-                // Nothing the footprint can reach (the central ray's own triangle would be
-                // named): no echo.
-                if cov[0] == EMPTY {
-                    return;
-                }
-                let full = cov[COVER - 1] != EMPTY;
-                let bound = if full {
-                    f32::from_bits((cov[COVER - 1] >> 32) as u32)
-                } else {
-                    f32::INFINITY
-                };
-                let mut cands: [(u32, u32, u32); COVER] = [(0, 0, 0); COVER];
-                let mut nc = 0;
-                for &k in &cov[..if full { COVER - 1 } else { COVER }] {
-                    if k != EMPTY {
-                        let prim = k as u32;
-                        cands[nc] = (
-                            prim,
-                            self.scene.prim_ref(prim),
-                            self.scene.prim_element(prim),
-                        );
-                        nc += 1;
-                    }
-                }
-                // Per sub-ray: the index of its candidate, or MISS. With fewer than COVER
-                // triangles named, they are every triangle the footprint can reach, so a
-                // sub-ray that hits none of them hits nothing.
-                const MISS: usize = usize::MAX;
-                let mut hit_of = [MISS; 64];
-                exact_done = nc > 0 && n <= 64;
-                for k in 0..n {
-                    if !exact_done {
-                        break;
-                    }
-                    let (o, d) = ray_of(k);
-                    let best = self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max);
-                    match best {
-                        Some((t, ci))
-                            if t < bound && cfg.material(cands[ci].2).transmission <= 0.0 =>
-                        {
-                            hit_of[k] = ci;
-                        }
-                        None if !full => hit_of[k] = MISS,
-                        _ => exact_done = false,
-                    }
-                }
-                if exact_done {
-                    let one_surface = hit_of[0] != MISS && {
-                        let first = cands[hit_of[0]];
-                        (0..n).all(|k| hit_of[k] != MISS && cands[hit_of[k]].2 == first.2)
-                            && self.flat_or_smooth(&cands[..nc], first, dir)
-                    };
-                    if cfg.adaptive_footprint && one_surface {
-                        // The whole footprint lies on one smooth surface (a plane or a gently
-                        // curved element): its echo is the central sub-ray's (the pattern is
-                        // symmetric, so the footprint's power-weighted mean range differs from
-                        // it only to second order) carrying the whole beam energy.
-                        let first = cands[hit_of[0]];
-                        let (o, d) = ray_of(0);
-                        let mut h = self.on_triangle(o, d, first.0, first.1, first.2);
-                        h.t *= d.dot(dir);
-                        h.weight = self.beam_weight;
-                        h.power *= self.beam_weight;
-                        slots[0] = Some(h);
-                    } else {
-                        for k in 0..n {
-                            if hit_of[k] == MISS {
-                                continue; // slots[k] stays None
-                            }
-                            let (o, d) = ray_of(k);
-                            let c = cands[hit_of[k]];
-                            slots[k] = weigh(k, d, Some(self.on_triangle(o, d, c.0, c.1, c.2)));
-                        }
-                    }
-                }
+            slots.resize(self.beam.rays.len(), None);
+            let exact = match cover {
+                Some(cov) => match self.footprint_from_cover(&fp, &cov, slots) {
+                    CoverOutcome::NoEcho => return,
+                    CoverOutcome::Exact => true,
+                    CoverOutcome::Trace => false,
+                },
+                None => false,
+            };
+            if !exact && !self.footprint_traced(&fp, beam.id, rays, hints, slots) {
+                return;
             }
-            if !exact_done {
-                let mut cands: [(u32, u32, u32); 4] = [(0, 0, 0); 4];
-                let mut nc = 0usize;
-                let mut misses = 0usize;
-                let tried = cfg.adaptive_footprint && self.beam.hull.len() < n;
-                let mut shortcut = tried;
-                if tried {
-                    for &k in &self.beam.hull {
-                        let (o, d) = ray_of(k);
-                        *rays += 1;
-                        let h = self.cast(
-                            o,
-                            self.scene.to_local(o),
-                            d,
-                            t_max,
-                            &mut hints[k],
-                            pulse_id,
-                            k,
-                            None,
-                        );
-                        match &h {
-                            None => misses += 1,
-                            Some(h) if h.opaque => {
-                                if !cands[..nc].iter().any(|c| c.0 == h.prim) {
-                                    if nc < 4 {
-                                        cands[nc] = (h.prim, h.r, h.element);
-                                        nc += 1;
-                                    } else {
-                                        shortcut = false;
-                                    }
-                                }
-                            }
-                            _ => shortcut = false,
-                        }
-                        slots[k] = weigh(k, d, h);
-                    }
-                    if misses == self.beam.hull.len() {
-                        // Nothing around the footprint (sky): nothing inside it either.
-                        return;
-                    }
-                    if shortcut && nc > 1 {
-                        shortcut = self.coplanar(&cands[..nc]);
-                    }
-                }
-                for k in 0..n {
-                    if tried && self.on_hull[k] {
-                        continue;
-                    }
-                    let (o, d) = ray_of(k);
-                    let direct = if shortcut {
-                        self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max)
-                            .map(|(_, i)| cands[i])
-                    } else {
-                        None
-                    };
-                    let h = match direct {
-                        Some((p, r, e)) => Some(self.on_triangle(o, d, p, r, e)),
-                        None => {
-                            *rays += 1;
-                            self.cast(
-                                o,
-                                self.scene.to_local(o),
-                                d,
-                                t_max,
-                                &mut hints[k],
-                                pulse_id,
-                                k,
-                                None,
-                            )
-                        }
-                    };
-                    slots[k] = weigh(k, d, h);
-                }
-            }
+            hits.clear();
             hits.extend(slots.iter().flatten().copied());
             if hits.is_empty() {
                 return;
             }
             self.echoes(hits, echoes);
         }
-        if echoes.is_empty() {
-            return;
+        if !echoes.is_empty() {
+            self.measure(&beam, echoes, out);
         }
+    }
+
+    /// The echo of the central ray alone (ideal scans, one sub-ray), if it is detected.
+    fn central_echo(
+        &self,
+        beam: &PulseBeam,
+        hint: &mut Option<u32>,
+        pre: Option<Option<(scene::Hit, u32)>>,
+    ) -> Option<Echo> {
+        let t_max = trace_limit(&self.cfg.spec);
+        let pos = self.station.position;
+        let h = self.cast(
+            pos,
+            self.origin_local,
+            beam.dir,
+            t_max,
+            hint,
+            beam.id,
+            0,
+            pre,
+        )?;
+        (self.cfg.ideal || h.power >= self.p_min).then_some(Echo {
+            range: h.t,
+            power: h.power,
+            element: h.element,
+            cos_inc: h.cos_inc,
+            incidence_deg: 0.0,
+        })
+    }
+
+    /// A sub-ray's hit in beam terms: its energy share, and its range along the central axis.
+    fn weigh(&self, k: usize, fp: &Footprint, d: DVec3, h: Option<SubHit>) -> Option<SubHit> {
+        h.map(|mut h| {
+            let w = self.beam.rays[k].weight;
+            h.weight = w;
+            h.power *= w;
+            h.t *= d.dot(fp.dir);
+            h
+        })
+    }
+
+    /// Rasterised footprint: the cell names the triangles its footprint can reach, with lower
+    /// bounds of where. When every sub-ray's nearest hit among all but the last named triangle
+    /// is opaque and nearer than the last one's bound, tracing would find exactly these hits,
+    /// which fill `slots`; otherwise the pulse is traced.
+    fn footprint_from_cover(
+        &self,
+        fp: &Footprint,
+        cov: &[u64; scene::raster::COVER],
+        slots: &mut [Option<SubHit>],
+    ) -> CoverOutcome {
+        use scene::raster::{COVER, EMPTY};
+        let cfg = self.cfg;
+        let t_max = trace_limit(&cfg.spec);
+        let n = self.beam.rays.len();
+        // Nothing the footprint can reach (the central ray's own triangle would be named).
+        if cov[0] == EMPTY {
+            return CoverOutcome::NoEcho;
+        }
+        let full = cov[COVER - 1] != EMPTY;
+        let bound = if full {
+            f32::from_bits((cov[COVER - 1] >> 32) as u32)
+        } else {
+            f32::INFINITY
+        };
+        let mut cands: [Candidate; COVER] = [(0, 0, 0); COVER];
+        let mut nc = 0;
+        for &k in &cov[..if full { COVER - 1 } else { COVER }] {
+            if k != EMPTY {
+                let prim = k as u32;
+                cands[nc] = (
+                    prim,
+                    self.scene.prim_ref(prim),
+                    self.scene.prim_element(prim),
+                );
+                nc += 1;
+            }
+        }
+        if nc == 0 || n > 64 {
+            return CoverOutcome::Trace;
+        }
+        // Per sub-ray: the index of its candidate, or MISS. With fewer than COVER triangles
+        // named, they are every triangle the footprint can reach, so a sub-ray that hits none
+        // of them hits nothing.
+        const MISS: usize = usize::MAX;
+        let mut hit_of = [MISS; 64];
+        for k in 0..n {
+            let (o, d) = fp.ray(&self.beam, k);
+            match self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max) {
+                Some((t, ci)) if t < bound && cfg.material(cands[ci].2).transmission <= 0.0 => {
+                    hit_of[k] = ci;
+                }
+                None if !full => hit_of[k] = MISS,
+                _ => return CoverOutcome::Trace,
+            }
+        }
+        let one_surface = hit_of[0] != MISS && {
+            let first = cands[hit_of[0]];
+            (0..n).all(|k| hit_of[k] != MISS && cands[hit_of[k]].2 == first.2)
+                && self.flat_or_smooth(&cands[..nc], first, fp.dir)
+        };
+        if cfg.adaptive_footprint && one_surface {
+            // The whole footprint lies on one smooth surface (a plane or a gently curved
+            // element): its echo is the central sub-ray's (the pattern is symmetric, so the
+            // footprint's power-weighted mean range differs from it only to second order)
+            // carrying the whole beam energy.
+            let first = cands[hit_of[0]];
+            let (o, d) = fp.ray(&self.beam, 0);
+            let mut h = self.on_triangle(o, d, first.0, first.1, first.2);
+            h.t *= d.dot(fp.dir);
+            h.weight = self.beam_weight;
+            h.power *= self.beam_weight;
+            slots[0] = Some(h);
+        } else {
+            for k in (0..n).filter(|&k| hit_of[k] != MISS) {
+                let (o, d) = fp.ray(&self.beam, k);
+                let c = cands[hit_of[k]];
+                slots[k] = self.weigh(k, fp, d, Some(self.on_triangle(o, d, c.0, c.1, c.2)));
+            }
+        }
+        CoverOutcome::Exact
+    }
+
+    /// Traces the footprint's sub-rays into `slots`. Hull rays first: when they all hit opaque,
+    /// coplanar triangles (at most four), an inner ray hits one of them unless something sits
+    /// inside the footprint untouched by the hull rays, so it is tested against those
+    /// triangles only (the traversal's arithmetic and tie rule) and traced only if it hits
+    /// none. False when the hull rays all miss (sky): no echo.
+    fn footprint_traced(
+        &self,
+        fp: &Footprint,
+        pulse_id: u64,
+        rays: &mut u64,
+        hints: &mut [Option<u32>],
+        slots: &mut [Option<SubHit>],
+    ) -> bool {
+        let cfg = self.cfg;
+        let t_max = trace_limit(&cfg.spec);
+        let n = self.beam.rays.len();
+        let cast = |k: usize, hint: &mut Option<u32>, rays: &mut u64| {
+            let (o, d) = fp.ray(&self.beam, k);
+            *rays += 1;
+            (
+                d,
+                self.cast(o, self.scene.to_local(o), d, t_max, hint, pulse_id, k, None),
+            )
+        };
+        let mut cands: [Candidate; 4] = [(0, 0, 0); 4];
+        let mut nc = 0usize;
+        let tried = cfg.adaptive_footprint && self.beam.hull.len() < n;
+        let mut shortcut = tried;
+        if tried {
+            let mut misses = 0usize;
+            for &k in &self.beam.hull {
+                let (d, h) = cast(k, &mut hints[k], rays);
+                match &h {
+                    None => misses += 1,
+                    Some(h) if h.opaque => {
+                        if !cands[..nc].iter().any(|c| c.0 == h.prim) {
+                            if nc < 4 {
+                                cands[nc] = (h.prim, h.r, h.element);
+                                nc += 1;
+                            } else {
+                                shortcut = false;
+                            }
+                        }
+                    }
+                    _ => shortcut = false,
+                }
+                slots[k] = self.weigh(k, fp, d, h);
+            }
+            if misses == self.beam.hull.len() {
+                return false;
+            }
+            if shortcut && nc > 1 {
+                shortcut = self.coplanar(&cands[..nc]);
+            }
+        }
+        for k in 0..n {
+            if tried && self.on_hull[k] {
+                continue;
+            }
+            let (o, d) = fp.ray(&self.beam, k);
+            let direct = if shortcut {
+                self.first_of(&cands[..nc], self.scene.to_local(o), d, t_max)
+                    .map(|(_, i)| cands[i])
+            } else {
+                None
+            };
+            let h = match direct {
+                Some((p, r, e)) => Some(self.on_triangle(o, d, p, r, e)),
+                None => cast(k, &mut hints[k], rays).1,
+            };
+            slots[k] = self.weigh(k, fp, d, h);
+        }
+        true
+    }
+
+    /// Measures the detected echoes of a pulse: incidence, grazing dropouts, range limits,
+    /// range and angular noise, intensity; one point per surviving echo.
+    fn measure(&self, beam: &PulseBeam, echoes: &mut Vec<Echo>, out: &mut Vec<ScanPoint>) {
+        let cfg = self.cfg;
+        let spec = &cfg.spec;
+        let g = &cfg.grid;
         for e in echoes.iter_mut() {
             e.incidence_deg = geom::acos_unit(e.cos_inc).to_degrees();
         }
-        let mut rng = Rng::for_pulse(cfg.seed, self.station.index, pulse_id);
+        let mut rng = Rng::for_pulse(cfg.seed, self.station.index, beam.id);
         if !cfg.ideal {
             // Grazing-incidence dropouts.
             echoes.retain(|e| {
@@ -720,52 +743,189 @@ impl Pulser<'_> {
         echoes.retain(|e| e.range >= spec.min_range_m && e.range <= spec.max_range_m);
         let n = echoes.len() as u8;
         for (k, e) in echoes.iter().enumerate() {
-            let range = e.range;
             let (measured, mdir) = if cfg.ideal {
-                (range, dir)
+                (e.range, beam.dir)
             } else {
                 let sr = spec.range_sigma_power(e.power, g.pulse_rate_hz);
-                let sg = spec.footprint_sigma(range, e.cos_inc);
-                let sigma = (sr * sr + sg * sg).sqrt();
-                let r = range + self.bias + sigma * rng.normal();
-                // Angular noise: the beam direction at (head + δh, mirror + δm), by the angle
-                // addition formulas on the tabulated sines (δ ≲ 10⁻³ rad: sin δ and cos δ to
-                // fourth order are exact in f64).
+                let sg = spec.footprint_sigma(e.range, e.cos_inc);
+                let r = noisy_range(e.range, self.bias, sr, sg, rng.normal());
                 let sa = spec.angular_accuracy_rad;
                 let (dh, dm) = (sa * rng.normal(), sa * rng.normal());
-                let small = |d: f64| {
-                    if d.abs() < 1e-3 {
-                        let d2 = d * d;
-                        (d * (1.0 - d2 / 6.0), 1.0 - d2 / 2.0 + d2 * d2 / 24.0)
-                    } else {
-                        d.sin_cos()
-                    }
-                };
-                let ((sdh, cdh), (sdm, cdm)) = (small(dh), small(dm));
-                let (sh2, ch2) = (sh * cdh + ch * sdh, ch * cdh - sh * sdh);
-                let (sm2, cm2) = (sm * cdm + cm * sdm, cm * cdm - sm * sdm);
-                (r, DVec3::new(cm2 * ch2, cm2 * sh2, sm2))
+                (r, beam.angles.perturbed(dh, dm))
             };
-            let p = e.power.max(1e-15);
-            let intensity = ((p / self.p_min).ln() * self.intensity_scale).clamp(0.0, 65535.0);
             let ei = e.element as usize;
             out.push(ScanPoint {
-                position: pos + mdir * measured,
-                intensity: intensity.round() as u16,
-                gps_time: self.time_offset + g.pulse_time(line, sample),
+                position: self.station.position + mdir * measured,
+                intensity: intensity(e.power, self.p_min, self.intensity_scale),
+                gps_time: self.time_offset + g.pulse_time(beam.line, beam.sample),
                 label: self.labels.label.get(ei).copied().unwrap_or(0),
                 instance: self.labels.instance.get(ei).copied().unwrap_or(0),
                 classes: self.labels.classes.get(ei).copied().unwrap_or([0; 3]),
                 range: measured as f32,
                 incidence_deg: e.incidence_deg as f32,
-                elevation_deg: elevation as f32,
+                elevation_deg: beam.elevation as f32,
                 scan: self.station.index.min(u16::MAX as u32) as u16,
-                line,
-                sample,
+                line: beam.line,
+                sample: beam.sample,
                 return_number: k as u8 + 1,
                 returns: n,
             });
         }
+    }
+}
+
+/// A footprint candidate: triangle, BVH reference, element.
+type Candidate = (u32, u32, u32);
+
+/// What the rasteriser's cover of a footprint decides.
+enum CoverOutcome {
+    /// The footprint reaches nothing.
+    NoEcho,
+    /// The named triangles give every sub-ray's exact hit (in the slots).
+    Exact,
+    /// The pulse must be traced.
+    Trace,
+}
+
+/// Sines and cosines of a pulse's head (h) and mirror (m) angles.
+#[derive(Clone, Copy, Debug)]
+struct Angles {
+    sh: f64,
+    ch: f64,
+    sm: f64,
+    cm: f64,
+}
+
+impl Angles {
+    /// The beam direction at (head + δh, mirror + δm), by the angle addition formulas on the
+    /// tabulated sines ([`small_sin_cos`] for the small angles).
+    fn perturbed(self, dh: f64, dm: f64) -> DVec3 {
+        let ((sdh, cdh), (sdm, cdm)) = (small_sin_cos(dh), small_sin_cos(dm));
+        let (sh2, ch2) = (self.sh * cdh + self.ch * sdh, self.ch * cdh - self.sh * sdh);
+        let (sm2, cm2) = (self.sm * cdm + self.cm * sdm, self.cm * cdm - self.sm * sdm);
+        DVec3::new(cm2 * ch2, cm2 * sh2, sm2)
+    }
+}
+
+/// `(sin d, cos d)`, by their series to fourth order for |d| < 10⁻³ (error below d⁵/120,
+/// i.e. < 10⁻¹⁷ rad: far below the angular noise itself).
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    if d.abs() < 1e-3 {
+        let d2 = d * d;
+        (d * (1.0 - d2 / 6.0), 1.0 - d2 / 2.0 + d2 * d2 / 24.0)
+    } else {
+        d.sin_cos()
+    }
+}
+
+/// A measured range: the true range plus the scan's bias plus a normal deviate `z` scaled by
+/// the power-dependent ranging σ and the footprint spread σ combined.
+fn noisy_range(range: f64, bias: f64, sigma_ranging: f64, sigma_footprint: f64, z: f64) -> f64 {
+    let sigma = (sigma_ranging * sigma_ranging + sigma_footprint * sigma_footprint).sqrt();
+    range + bias + sigma * z
+}
+
+/// Intensity 0–65535: logarithmic in the received power between `p_min` and its maximum
+/// (`scale` = 65535 / ln(p_max / p_min)).
+fn intensity(power: f64, p_min: f64, scale: f64) -> u16 {
+    let p = power.max(1e-15);
+    ((p / p_min).ln() * scale).clamp(0.0, 65535.0).round() as u16
+}
+
+/// One pulse: its grid cell, id, central direction and angles.
+struct PulseBeam {
+    line: u32,
+    sample: u32,
+    id: u64,
+    dir: DVec3,
+    angles: Angles,
+    elevation: f64,
+}
+
+/// The geometry of a pulse's footprint: the central ray and the basis its sub-rays are
+/// spread over (exit radius at the origin, half the divergence in angle).
+struct Footprint {
+    pos: DVec3,
+    dir: DVec3,
+    u: DVec3,
+    v: DVec3,
+    half_div: f64,
+    exit_r: f64,
+}
+
+impl Footprint {
+    fn new(pos: DVec3, dir: DVec3, spec: &ScannerSpec) -> Self {
+        let (u, v) = orthonormal_basis(dir);
+        Footprint {
+            pos,
+            dir,
+            u,
+            v,
+            half_div: spec.beam_divergence_rad / 2.0,
+            exit_r: spec.beam_exit_diameter_m / 2.0,
+        }
+    }
+    /// Origin and direction of sub-ray `k` of the beam pattern.
+    fn ray(&self, beam: &BeamPattern, k: usize) -> (DVec3, DVec3) {
+        let s = &beam.rays[k];
+        let off = self.u * s.x + self.v * s.y;
+        (
+            self.pos + off * self.exit_r,
+            (self.dir + off * self.half_div).normalize(),
+        )
+    }
+}
+
+#[cfg(test)]
+mod error_model_tests {
+    use super::*;
+
+    #[test]
+    fn small_angle_sines_match_the_library() {
+        for d in [0.0, 1e-9, -3e-6, 2e-4, -9.9e-4, 1e-3, -0.02, 0.5] {
+            let (s, c) = small_sin_cos(d);
+            // The series' first omitted term bounds its error: d⁵/120 (< 10⁻¹⁷ below 10⁻³).
+            let tail = if d.abs() < 1e-3 {
+                d.abs().powi(5) / 120.0
+            } else {
+                0.0
+            };
+            assert!((s - d.sin()).abs() <= tail + 2e-16 * d.abs(), "{d}");
+            assert!((c - d.cos()).abs() <= 2e-16, "{d}");
+        }
+    }
+
+    #[test]
+    fn perturbed_direction_is_the_direction_at_the_shifted_angles() {
+        let (h, m, dh, dm) = (0.7f64, -0.3f64, 4e-4, -2e-4);
+        let a = Angles {
+            sh: h.sin(),
+            ch: h.cos(),
+            sm: m.sin(),
+            cm: m.cos(),
+        };
+        let d = a.perturbed(dh, dm);
+        let want = geom::direction_from_angles(h + dh, m + dm);
+        assert!((d - want).length() < 1e-15, "{d} vs {want}");
+        assert!((d.length() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn range_noise_adds_bias_and_combined_sigma() {
+        assert_eq!(noisy_range(10.0, 0.001, 0.0, 0.0, 3.0), 10.001);
+        // σ = hypot(0.003, 0.004) = 0.005.
+        assert!((noisy_range(10.0, 0.0, 0.003, 0.004, -2.0) - 9.99).abs() < 1e-15);
+    }
+
+    #[test]
+    fn intensity_is_logarithmic_between_the_limits() {
+        let (p_min, p_max) = (1e-6, 1.0);
+        let scale = 65535.0 / (p_max / p_min as f64).ln();
+        assert_eq!(intensity(p_min, p_min, scale), 0);
+        assert_eq!(intensity(p_max, p_min, scale), 65535);
+        assert_eq!(intensity(1e-3, p_min, scale), 32768, "half way in log");
+        assert_eq!(intensity(10.0, p_min, scale), 65535, "clamped");
+        assert_eq!(intensity(0.0, p_min, scale), 0, "clamped");
     }
 }
 
