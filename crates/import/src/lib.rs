@@ -58,7 +58,17 @@ pub enum ImportError {
 }
 
 /// Which axis of the file points up.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     /// Z up (bim2scan's own convention, IFC's).
@@ -83,7 +93,17 @@ impl std::str::FromStr for UpAxis {
 
 /// Tessellation density of curved surfaces (IFC arcs, circles, B-splines). Each step doubles
 /// the segment count; `high` keeps chord errors below 1 cm on plant-sized pipes and vessels.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum CurveQuality {
     /// Quarter density.

@@ -77,61 +77,115 @@ fn first_enum_from(e: &DecodedEntity, from: usize) -> Option<String> {
         .find_map(|a| a.as_enum().map(str::to_string))
 }
 
+/// Relationship entities of pass 1: (related objects, relating entity).
+#[derive(Default)]
+struct Relations {
+    voids: FxHashMap<u32, Vec<u32>>,
+    types: Vec<(Vec<u32>, u32)>,
+    groups: Vec<(Vec<u32>, u32)>,
+    contained: Vec<(Vec<u32>, u32)>,
+    materials: Vec<(Vec<u32>, u32)>,
+    properties: Vec<(Vec<u32>, u32)>,
+    aggregates: Vec<(u32, Vec<u32>)>,
+}
+
+/// What pass 1 collects: the products with geometry, their relationships and the entities
+/// bim2scan evaluates itself.
+#[derive(Default)]
+struct Pass1 {
+    /// (id, entity class) of every product with geometry, in file order.
+    products: Vec<(u32, String)>,
+    rels: Relations,
+    max_id: u32,
+    own_sweeps: Vec<u32>,
+    linear_placements: Vec<u32>,
+    /// (extrusion, its profile).
+    extrusions: Vec<(u32, u32)>,
+    circle_profiles: rustc_hash::FxHashSet<u32>,
+    undecodable: usize,
+}
+
+/// Semantics per product id: attributes and material names.
+#[derive(Default)]
+struct Semantics {
+    attributes: FxHashMap<u32, BTreeMap<String, String>>,
+    materials: FxHashMap<u32, Vec<String>>,
+}
+
 /// Reads IFC text. `path` is used for messages and provenance.
 pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-    let head = &bytes[..bytes.len().min(4096)];
-    let head_s = String::from_utf8_lossy(head);
-    if !head_s
-        .trim_start_matches('\u{feff}')
-        .trim_start()
-        .starts_with("ISO-10303-21")
-    {
-        return Err(ImportError::Syntax {
-            path: path.to_owned(),
-            line: 1,
-            message: "not an IFC (STEP) file: it does not start with 'ISO-10303-21;'".into(),
-        });
-    }
+    check_header(bytes, path)?;
     let mut warnings = Vec::new();
     // Exporter compatibility patches, applied to a copy used by both passes.
     let content = super::ifc_compat::apply(bytes, path, &mut warnings);
     let content: &[u8] = &content;
-    // Pass 1: relationships and the product list.
-    let mut products: Vec<(u32, String)> = Vec::new();
-    let mut voids: FxHashMap<u32, Vec<u32>> = FxHashMap::default();
-    let mut rel_type: Vec<(Vec<u32>, u32)> = Vec::new();
-    let mut rel_group: Vec<(Vec<u32>, u32)> = Vec::new();
-    let mut rel_contained: Vec<(Vec<u32>, u32)> = Vec::new();
-    let mut rel_material: Vec<(Vec<u32>, u32)> = Vec::new();
-    let mut rel_props: Vec<(Vec<u32>, u32)> = Vec::new();
-    let mut rel_aggregates: Vec<(u32, Vec<u32>)> = Vec::new();
-    let mut scanner = EntityScanner::new(content);
     let mut decoder = EntityDecoder::new(content);
-    let mut undecodable = 0usize;
-    let mut max_id = 0u32;
-    let mut own_sweeps: Vec<u32> = Vec::new();
-    let mut linear_placements: Vec<u32> = Vec::new();
-    let mut extrusions: Vec<(u32, u32)> = Vec::new();
-    let mut circle_profiles: rustc_hash::FxHashSet<u32> = Default::default();
+    let p1 = pass1(content, &mut decoder);
+    if p1.undecodable > 0 {
+        warnings.push(format!(
+            "{}: {} relationship entities could not be decoded and were ignored",
+            path.display(),
+            p1.undecodable
+        ));
+    }
+    let mut sem = semantics(&mut decoder, &p1.rels);
+    let (rewrites, curved) =
+        rewrite_entities(&mut decoder, content, &p1, opts, path, &mut warnings);
+    drop(decoder);
+    let rewritten;
+    let content: &[u8] = if !rewrites.is_empty() {
+        rewritten = rewrites.apply(content);
+        &rewritten
+    } else {
+        content
+    };
+    let results = pass2(content, &p1, &curved, path, opts);
+    Ok(assemble(results, &mut sem, path, warnings))
+}
+
+/// A STEP file starts with `ISO-10303-21;` (after a byte-order mark or blanks).
+fn check_header(bytes: &[u8], path: &Path) -> Result<(), ImportError> {
+    let head = &bytes[..bytes.len().min(4096)];
+    let head_s = String::from_utf8_lossy(head);
+    if head_s
+        .trim_start_matches('\u{feff}')
+        .trim_start()
+        .starts_with("ISO-10303-21")
+    {
+        return Ok(());
+    }
+    Err(ImportError::Syntax {
+        path: path.to_owned(),
+        line: 1,
+        message: "not an IFC (STEP) file: it does not start with 'ISO-10303-21;'".into(),
+    })
+}
+
+/// Pass 1: one scan over the entities for relationships, products and the entities we
+/// evaluate ourselves (only relationships are decoded).
+fn pass1(content: &[u8], decoder: &mut EntityDecoder) -> Pass1 {
+    let mut scanner = EntityScanner::new(content);
+    let mut p = Pass1::default();
+    let r = &mut p.rels;
     while let Some((id, ty, start, end)) = scanner.next_entity() {
-        max_id = max_id.max(id);
+        p.max_id = p.max_id.max(id);
         let rel = match ty {
             "IFCSURFACECURVESWEPTAREASOLID" => {
-                own_sweeps.push(id);
+                p.own_sweeps.push(id);
                 false
             }
             "IFCLINEARPLACEMENT" => {
-                linear_placements.push(id);
+                p.linear_placements.push(id);
                 false
             }
             "IFCEXTRUDEDAREASOLID" => {
-                if let Some(p) = first_ref(&content[start..end]) {
-                    extrusions.push((id, p));
+                if let Some(pr) = first_ref(&content[start..end]) {
+                    p.extrusions.push((id, pr));
                 }
                 false
             }
             "IFCCIRCLEPROFILEDEF" | "IFCCIRCLEHOLLOWPROFILEDEF" => {
-                circle_profiles.insert(id);
+                p.circle_profiles.insert(id);
                 false
             }
             "IFCRELVOIDSELEMENT"
@@ -144,7 +198,7 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             "IFCOPENINGELEMENT" | "IFCOPENINGSTANDARDCASE" | "IFCSPACE" => false,
             t => {
                 if ifc_lite_core::has_geometry_by_name(t) {
-                    products.push((id, t.to_string()));
+                    p.products.push((id, t.to_string()));
                 }
                 false
             }
@@ -155,133 +209,149 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
         let e = match decoder.decode_at_with_id(id, start, end) {
             Ok(e) => e,
             Err(_) => {
-                undecodable += 1;
+                p.undecodable += 1;
                 continue;
             }
         };
         match ty {
             "IFCRELVOIDSELEMENT" => {
                 if let (Some(h), Some(o)) = (e.get_ref(4), e.get_ref(5)) {
-                    voids.entry(h).or_default().push(o);
+                    r.voids.entry(h).or_default().push(o);
                 }
             }
-            "IFCRELDEFINESBYTYPE" => {
-                rel_type.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
-            }
-            "IFCRELASSIGNSTOGROUP" => {
-                rel_group.push((e.get_refs(4).unwrap_or_default(), e.get_ref(6).unwrap_or(0)))
-            }
-            "IFCRELCONTAINEDINSPATIALSTRUCTURE" => {
-                rel_contained.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
-            }
-            "IFCRELASSOCIATESMATERIAL" => {
-                rel_material.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
-            }
-            "IFCRELDEFINESBYPROPERTIES" => {
-                rel_props.push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0)))
-            }
-            "IFCRELAGGREGATES" => {
-                rel_aggregates.push((e.get_ref(4).unwrap_or(0), e.get_refs(5).unwrap_or_default()))
-            }
+            "IFCRELDEFINESBYTYPE" => r
+                .types
+                .push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELASSIGNSTOGROUP" => r
+                .groups
+                .push((e.get_refs(4).unwrap_or_default(), e.get_ref(6).unwrap_or(0))),
+            "IFCRELCONTAINEDINSPATIALSTRUCTURE" => r
+                .contained
+                .push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELASSOCIATESMATERIAL" => r
+                .materials
+                .push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELDEFINESBYPROPERTIES" => r
+                .properties
+                .push((e.get_refs(4).unwrap_or_default(), e.get_ref(5).unwrap_or(0))),
+            "IFCRELAGGREGATES" => r
+                .aggregates
+                .push((e.get_ref(4).unwrap_or(0), e.get_refs(5).unwrap_or_default())),
             _ => {}
         }
     }
-    if undecodable > 0 {
-        warnings.push(format!(
-            "{}: {undecodable} relationship entities could not be decoded and were ignored",
-            path.display()
-        ));
-    }
-    // Semantics per product id.
-    let mut sem: FxHashMap<u32, BTreeMap<String, String>> = FxHashMap::default();
-    let mut mats: FxHashMap<u32, Vec<String>> = FxHashMap::default();
-    let add = |sem: &mut FxHashMap<u32, BTreeMap<String, String>>, id: u32, k: &str, v: String| {
-        let m = sem.entry(id).or_default();
-        match m.get_mut(k) {
-            Some(old) if k == "systems" => {
-                if !old.split(';').any(|s| s == v) {
-                    old.push(';');
-                    old.push_str(&v);
-                }
-            }
-            Some(_) => {}
-            None => {
-                m.insert(k.to_string(), v);
+    p
+}
+
+/// Adds attribute `k` = `v` to product `id`: the first value wins, except `systems`, which
+/// collects every distinct system (`;`-separated).
+fn add(sem: &mut FxHashMap<u32, BTreeMap<String, String>>, id: u32, k: &str, v: String) {
+    let m = sem.entry(id).or_default();
+    match m.get_mut(k) {
+        Some(old) if k == "systems" => {
+            if !old.split(';').any(|s| s == v) {
+                old.push(';');
+                old.push_str(&v);
             }
         }
-    };
-    for (objs, t) in &rel_type {
+        Some(_) => {}
+        None => {
+            m.insert(k.to_string(), v);
+        }
+    }
+}
+
+/// Semantics per product: type objects (class, name, PredefinedType, type property sets),
+/// systems, storeys (inherited by aggregated parts), materials and property sets.
+fn semantics(decoder: &mut EntityDecoder, rels: &Relations) -> Semantics {
+    let mut out = Semantics::default();
+    let (sem, mats) = (&mut out.attributes, &mut out.materials);
+    for (objs, t) in &rels.types {
         if let Ok(te) = decoder.decode_by_id(*t) {
             let class = te.ifc_type.name().to_string();
             let name = attr_str(&te, 2);
             let pdt = first_enum_from(&te, 9);
             let tpsets = te.get_refs(5).unwrap_or_default();
             for o in objs {
-                add(&mut sem, *o, "type_class", class.clone());
+                add(sem, *o, "type_class", class.clone());
                 if let Some(n) = &name {
-                    add(&mut sem, *o, "type_name", n.clone());
+                    add(sem, *o, "type_name", n.clone());
                 }
                 if let Some(p) = &pdt {
-                    add(&mut sem, *o, "type_predefined_type", p.clone());
+                    add(sem, *o, "type_predefined_type", p.clone());
                 }
             }
             for ps in tpsets {
-                for (k, v) in property_set(&mut decoder, ps) {
+                for (k, v) in property_set(decoder, ps) {
                     for o in objs {
-                        add(&mut sem, *o, &k, v.clone());
+                        add(sem, *o, &k, v.clone());
                     }
                 }
             }
         }
     }
-    for (objs, g) in &rel_group {
+    for (objs, g) in &rels.groups {
         if let Ok(ge) = decoder.decode_by_id(*g) {
             if ge.ifc_type.name().to_ascii_uppercase().contains("SYSTEM") {
                 let n = attr_str(&ge, 2).unwrap_or_else(|| format!("#{g}"));
                 for o in objs {
-                    add(&mut sem, *o, "systems", n.clone());
+                    add(sem, *o, "systems", n.clone());
                 }
             }
         }
     }
     // Storeys: containment, inherited by aggregated parts.
-    for (objs, s) in &rel_contained {
+    for (objs, s) in &rels.contained {
         if let Ok(se) = decoder.decode_by_id(*s) {
             let n = attr_str(&se, 2).unwrap_or_else(|| se.ifc_type.name().to_string());
             for o in objs {
-                add(&mut sem, *o, "storey", n.clone());
+                add(sem, *o, "storey", n.clone());
             }
         }
     }
     for _ in 0..3 {
-        for (whole, parts) in &rel_aggregates {
+        for (whole, parts) in &rels.aggregates {
             if let Some(st) = sem.get(whole).and_then(|m| m.get("storey")).cloned() {
                 for p in parts {
-                    add(&mut sem, *p, "storey", st.clone());
+                    add(sem, *p, "storey", st.clone());
                 }
             }
         }
     }
-    for (objs, m) in &rel_material {
-        let names = material_names(&mut decoder, *m, 0);
+    for (objs, m) in &rels.materials {
+        let names = material_names(decoder, *m, 0);
         for o in objs {
             mats.entry(*o).or_default().extend(names.iter().cloned());
         }
     }
-    for (objs, p) in &rel_props {
-        let props = property_set(&mut decoder, *p);
+    for (objs, p) in &rels.properties {
+        let props = property_set(decoder, *p);
         for o in objs {
             for (k, v) in &props {
-                add(&mut sem, *o, k, v.clone());
+                add(sem, *o, k, v.clone());
             }
         }
     }
-    // Entities we evaluate ourselves, substituted into the text the kernel reads.
-    let mut rewrites = super::ifc_rewrite::Rewrites::new(max_id);
+    out
+}
+
+/// Entities we evaluate ourselves, substituted into the text the kernel reads: mitred
+/// surface-curve sweeps, circular extrusions to the chord tolerance, linear placements.
+/// Returns the rewrites and the extrusions that became curved face sets.
+fn rewrite_entities(
+    decoder: &mut EntityDecoder,
+    content: &[u8],
+    p1: &Pass1,
+    opts: &ImportOptions,
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> (super::ifc_rewrite::Rewrites, rustc_hash::FxHashSet<u32>) {
+    let mut rewrites = super::ifc_rewrite::Rewrites::new(p1.max_id);
     let whole_range = super::ifc_compat::params_zero_one_mean_whole(content);
-    let swept = own_sweeps
+    let swept = p1
+        .own_sweeps
         .iter()
-        .filter(|&&id| super::ifc_sweep::rewrite(&mut decoder, id, whole_range, &mut rewrites))
+        .filter(|&&id| super::ifc_sweep::rewrite(decoder, id, whole_range, &mut rewrites))
         .count();
     if swept > 0 {
         warnings.push(format!(
@@ -305,10 +375,10 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     };
     let mut curved_rewrites: rustc_hash::FxHashSet<u32> = Default::default();
     if unit > 0.0 && unit.is_finite() {
-        for &(id, profile) in &extrusions {
-            if circle_profiles.contains(&profile)
+        for &(id, profile) in &p1.extrusions {
+            if p1.circle_profiles.contains(&profile)
                 && super::ifc_sweep::rewrite_circular_extrusion(
-                    &mut decoder,
+                    decoder,
                     id,
                     tolerance / unit,
                     refine_only,
@@ -328,26 +398,29 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
         ));
     }
     let mut lp = super::ifc_alignment::LinearPlacements::default();
-    let placed = linear_placements
+    let placed = p1
+        .linear_placements
         .iter()
-        .filter(|&&id| lp.rewrite(&mut decoder, id, &mut rewrites))
+        .filter(|&&id| lp.rewrite(decoder, id, &mut rewrites))
         .count();
     if placed > 0 {
         warnings.push(format!(
             "{}: {placed} of {} IfcLinearPlacement evaluated on their alignment curves by bim2scan",
             path.display(),
-            linear_placements.len()
+            p1.linear_placements.len()
         ));
     }
-    drop(decoder);
-    let rewritten;
-    let content: &[u8] = if !rewrites.is_empty() {
-        rewritten = rewrites.apply(content);
-        &rewritten
-    } else {
-        content
-    };
-    // Pass 2: geometry, in parallel chunks with one decoder and router per chunk.
+    (rewrites, curved_rewrites)
+}
+
+/// Pass 2: geometry of every product, in parallel, results in product order.
+fn pass2(
+    content: &[u8],
+    p1: &Pass1,
+    curved_rewrites: &rustc_hash::FxHashSet<u32>,
+    path: &Path,
+    opts: &ImportOptions,
+) -> Vec<Result<Element, Failure>> {
     let index = Arc::new(ifc_lite_core::build_entity_index(content));
     // Georeferenced models (coordinates of hundreds of km): the kernel narrows positions to
     // f32, so have it subtract an anchor first (its own detector) and add it back in f64.
@@ -363,13 +436,14 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     // Elements are handed out one at a time from a shared counter (a single wall's exact CSG
     // can take seconds), each worker keeping its decoder and router (and their caches);
     // results are put back in product order whatever the thread count.
-    let results: Vec<Result<Element, Failure>> = {
+    {
         let rtc3 = DVec3::new(rtc.0, rtc.1, rtc.2);
         let next = std::sync::atomic::AtomicUsize::new(0);
-        let workers = rayon::current_num_threads().clamp(1, products.len().max(1));
+        let workers = rayon::current_num_threads().clamp(1, p1.products.len().max(1));
         // Plain scoped threads: the caller may itself be a rayon worker, and the workers
         // must not wait on each other inside the pool.
-        let (index, voids, curved, products) = (&index, &voids, &curved_rewrites, &products);
+        let (index, voids, curved, products) =
+            (&index, &p1.rels.voids, curved_rewrites, &p1.products);
         let src = &src;
         let next = &next;
         let work = move || {
@@ -412,19 +486,28 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
         let mut all: Vec<(usize, Result<Element, Failure>)> = parts.into_iter().flatten().collect();
         all.sort_unstable_by_key(|(i, _)| *i);
         all.into_iter().map(|(_, r)| r).collect()
-    };
+    }
+}
+
+/// The elements with their semantics, the failures and the warnings about them.
+fn assemble(
+    results: Vec<Result<Element, Failure>>,
+    sem: &mut Semantics,
+    path: &Path,
+    mut warnings: Vec<String>,
+) -> Model {
     let mut elements = Vec::new();
     let mut failures = Vec::new();
     for r in results {
         match r {
             Ok(mut e) => {
                 let id: u32 = e.source_id.parse().unwrap_or(0);
-                if let Some(s) = sem.remove(&id) {
+                if let Some(s) = sem.attributes.remove(&id) {
                     for (k, v) in s {
                         e.attributes.entry(k).or_insert(v);
                     }
                 }
-                if let Some(m) = mats.remove(&id) {
+                if let Some(m) = sem.materials.remove(&id) {
                     let mut seen = std::collections::BTreeSet::new();
                     e.materials = m.into_iter().filter(|x| seen.insert(x.clone())).collect();
                 }
@@ -454,12 +537,12 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
             failed - 50
         ));
     }
-    Ok(Model {
+    Model {
         elements,
         sources: vec![],
         warnings,
         failures,
-    })
+    }
 }
 
 /// Reason recorded for products without a body representation.
