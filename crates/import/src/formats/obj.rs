@@ -40,48 +40,101 @@ struct Group {
     mat_faces: Vec<(String, usize)>,
 }
 
+/// Parser state: the vertices so far, the groups and the current group and material.
+struct Parser<'p> {
+    path: &'p Path,
+    opts: &'p ImportOptions,
+    positions: Vec<DVec3>,
+    groups: Vec<Group>,
+    by_name: HashMap<String, usize>,
+    current: Option<usize>,
+    material: String,
+    warnings: Vec<String>,
+    poly: Vec<u32>,
+    default_name: String,
+    degenerate: usize,
+}
+
 /// Parses OBJ text from `r`; `path` is used for messages and provenance only.
 pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-    let err = |line: usize, message: String| ImportError::Syntax {
-        path: path.to_owned(),
-        line,
-        message,
+    let mut p = Parser {
+        path,
+        opts,
+        positions: Vec::new(),
+        groups: Vec::new(),
+        by_name: HashMap::new(),
+        current: None,
+        material: String::new(),
+        warnings: Vec::new(),
+        poly: Vec::with_capacity(8),
+        default_name: path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("default")
+            .to_string(),
+        degenerate: 0,
     };
-    let mut positions: Vec<DVec3> = Vec::new();
-    let mut groups: Vec<Group> = Vec::new();
-    let mut by_name: HashMap<String, usize> = HashMap::new();
-    let mut current: Option<usize> = None;
-    let mut material = String::new();
-    let mut warnings = Vec::new();
     let mut buf = String::new();
     let mut line_no = 0usize;
-    let mut poly: Vec<u32> = Vec::with_capacity(8);
-    let default_name = path
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("default")
-        .to_string();
-    let mut degenerate = 0usize;
     loop {
-        buf.clear();
         let start_line = line_no + 1;
-        // Read one logical line (joining '\' continuations).
+        if !p.read_logical_line(&mut r, &mut buf, &mut line_no)? {
+            break;
+        }
+        let line = buf.split('#').next().unwrap_or("").trim();
+        if !line.is_empty() {
+            p.statement(line, start_line)?;
+        }
+    }
+    if p.degenerate > 0 {
+        p.warnings.push(format!(
+            "{}: {} degenerate (zero-area) triangles skipped",
+            path.display(),
+            p.degenerate
+        ));
+    }
+    Ok(Model {
+        elements: build_elements(p.groups, &p.positions, path),
+        sources: vec![],
+        warnings: p.warnings,
+        failures: vec![],
+    })
+}
+
+impl Parser<'_> {
+    fn err(&self, line: usize, message: String) -> ImportError {
+        ImportError::Syntax {
+            path: self.path.to_owned(),
+            line,
+            message,
+        }
+    }
+
+    /// Reads one logical line into `buf` (joining '\' continuations); false at the end.
+    fn read_logical_line(
+        &self,
+        r: &mut impl BufRead,
+        buf: &mut String,
+        line_no: &mut usize,
+    ) -> Result<bool, ImportError> {
+        buf.clear();
+        let start_line = *line_no + 1;
         loop {
             let mut part = String::new();
             let n = r.read_line(&mut part).map_err(|e| match e.kind() {
-                std::io::ErrorKind::InvalidData => err(
-                    line_no + 1,
+                std::io::ErrorKind::InvalidData => self.err(
+                    *line_no + 1,
                     "the file is not valid UTF-8 text; is it really an OBJ file?".into(),
                 ),
                 _ => ImportError::Io {
-                    path: path.to_owned(),
+                    path: self.path.to_owned(),
                     source: e,
                 },
             })?;
             if n == 0 {
                 break;
             }
-            line_no += 1;
+            *line_no += 1;
             let t = part.trim_end_matches(['\n', '\r']);
             if let Some(stripped) = t.strip_suffix('\\') {
                 buf.push_str(stripped);
@@ -91,132 +144,154 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             buf.push_str(t);
             break;
         }
-        if buf.is_empty() && start_line > line_no {
-            break;
-        }
-        let line = buf.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
-        }
+        Ok(!(buf.is_empty() && start_line > *line_no))
+    }
+
+    /// One statement (comment and blanks stripped).
+    fn statement(&mut self, line: &str, start_line: usize) -> Result<(), ImportError> {
         let mut it = line.split_ascii_whitespace();
         let kw = it.next().unwrap_or("");
         match kw {
-            "v" => {
-                let mut c = [0f64; 3];
-                for (i, ci) in c.iter_mut().enumerate() {
-                    let s = it.next().ok_or_else(|| {
-                        err(start_line, format!("vertex needs 3 coordinates, found {i}"))
-                    })?;
-                    *ci = s
-                        .parse::<f64>()
-                        .ok()
-                        .filter(|x| x.is_finite())
-                        .ok_or_else(|| {
-                            err(
-                                start_line,
-                                format!("vertex coordinate '{s}' is not a finite number"),
-                            )
-                        })?;
-                }
-                positions.push(opts.to_world(DVec3::from_array(c)));
-            }
-            "f" => {
-                poly.clear();
-                for tok in it {
-                    let vs = tok.split('/').next().unwrap_or("");
-                    let idx: i64 = vs.parse().map_err(|_| err(start_line, format!("face vertex '{tok}' is not an index (expected v, v/vt, v/vt/vn or v//vn)")))?;
-                    let n = positions.len() as i64;
-                    let abs = if idx > 0 {
-                        idx - 1
-                    } else if idx < 0 {
-                        n + idx
-                    } else {
-                        -1
-                    };
-                    if abs < 0 || abs >= n {
-                        return Err(err(
-                            start_line,
-                            format!(
-                                "face refers to vertex {idx}, but {n} vertices are defined so far"
-                            ),
-                        ));
-                    }
-                    poly.push(abs as u32);
-                }
-                if poly.len() < 3 {
-                    return Err(err(
-                        start_line,
-                        format!("face has {} vertices; at least 3 are needed", poly.len()),
-                    ));
-                }
-                let gi = match current {
-                    Some(g) => g,
-                    None => {
-                        let g = open_group(&mut groups, &mut by_name, &default_name);
-                        current = Some(g);
-                        g
-                    }
-                };
-                let g = &mut groups[gi];
-                let before = g.faces.len();
-                for k in 1..poly.len() - 1 {
-                    let t = [poly[0], poly[k], poly[k + 1]];
-                    let (a, b, c) = (
-                        positions[t[0] as usize],
-                        positions[t[1] as usize],
-                        positions[t[2] as usize],
-                    );
-                    if (b - a).cross(c - a).length_squared() > 0.0 {
-                        g.faces.push(t);
-                    } else {
-                        degenerate += 1;
-                    }
-                }
-                let added = g.faces.len() - before;
-                match g.mat_faces.iter_mut().find(|(m, _)| *m == material) {
-                    Some(e) => e.1 += added,
-                    None => g.mat_faces.push((material.clone(), added)),
-                }
-            }
+            "v" => self.vertex(it, start_line)?,
+            "f" => self.face(it, start_line)?,
             "o" | "g" => {
                 let name = it.collect::<Vec<_>>().join(" ");
                 let name = if name.is_empty() {
-                    default_name.clone()
+                    self.default_name.clone()
                 } else {
                     name
                 };
-                current = Some(open_group(&mut groups, &mut by_name, &name));
+                self.current = Some(open_group(&mut self.groups, &mut self.by_name, &name));
             }
-            "usemtl" => material = it.collect::<Vec<_>>().join(" "),
+            "usemtl" => self.material = it.collect::<Vec<_>>().join(" "),
             "vt" | "vn" | "vp" | "s" | "mtllib" | "l" | "p" | "cstype" | "deg" | "curv"
             | "surf" | "parm" | "end" | "mg" | "lod" | "usemap" | "maplib" | "shadow_obj"
             | "trace_obj" | "bevel" | "c_interp" | "d_interp" => {}
             other => {
                 if other.bytes().any(|b| b.is_ascii_control() || b >= 0x80) {
-                    return Err(err(
+                    return Err(self.err(
                         start_line,
                         "unexpected binary data; is this really an OBJ file?".into(),
                     ));
                 }
-                if warnings.len() < 20 {
-                    warnings.push(format!(
+                if self.warnings.len() < 20 {
+                    self.warnings.push(format!(
                         "{}:{}: unknown statement '{}' ignored",
-                        path.display(),
+                        self.path.display(),
                         start_line,
                         other
                     ));
                 }
             }
         }
+        Ok(())
     }
-    if degenerate > 0 {
-        warnings.push(format!(
-            "{}: {} degenerate (zero-area) triangles skipped",
-            path.display(),
-            degenerate
-        ));
+
+    /// `v x y z`.
+    fn vertex<'a>(
+        &mut self,
+        mut it: impl Iterator<Item = &'a str>,
+        start_line: usize,
+    ) -> Result<(), ImportError> {
+        let mut c = [0f64; 3];
+        for (i, ci) in c.iter_mut().enumerate() {
+            let s = it.next().ok_or_else(|| {
+                self.err(start_line, format!("vertex needs 3 coordinates, found {i}"))
+            })?;
+            *ci = s
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    self.err(
+                        start_line,
+                        format!("vertex coordinate '{s}' is not a finite number"),
+                    )
+                })?;
+        }
+        self.positions
+            .push(self.opts.to_world(DVec3::from_array(c)));
+        Ok(())
     }
-    // Build one mesh per group with compact vertex arrays.
+
+    /// `f v1 v2 v3 …` (1-based or negative indices, `v/vt/vn` forms): fan-triangulated into
+    /// the current group, zero-area triangles counted and skipped.
+    fn face<'a>(
+        &mut self,
+        it: impl Iterator<Item = &'a str>,
+        start_line: usize,
+    ) -> Result<(), ImportError> {
+        let mut poly = std::mem::take(&mut self.poly);
+        poly.clear();
+        for tok in it {
+            let vs = tok.split('/').next().unwrap_or("");
+            let idx: i64 = vs.parse().map_err(|_| {
+                self.err(
+                    start_line,
+                    format!(
+                        "face vertex '{tok}' is not an index (expected v, v/vt, v/vt/vn or v//vn)"
+                    ),
+                )
+            })?;
+            let n = self.positions.len() as i64;
+            let abs = if idx > 0 {
+                idx - 1
+            } else if idx < 0 {
+                n + idx
+            } else {
+                -1
+            };
+            if abs < 0 || abs >= n {
+                return Err(self.err(
+                    start_line,
+                    format!("face refers to vertex {idx}, but {n} vertices are defined so far"),
+                ));
+            }
+            poly.push(abs as u32);
+        }
+        if poly.len() < 3 {
+            return Err(self.err(
+                start_line,
+                format!("face has {} vertices; at least 3 are needed", poly.len()),
+            ));
+        }
+        let gi = match self.current {
+            Some(g) => g,
+            None => {
+                let g = open_group(&mut self.groups, &mut self.by_name, &self.default_name);
+                self.current = Some(g);
+                g
+            }
+        };
+        let positions = &self.positions;
+        let g = &mut self.groups[gi];
+        let before = g.faces.len();
+        for k in 1..poly.len() - 1 {
+            let t = [poly[0], poly[k], poly[k + 1]];
+            let (a, b, c) = (
+                positions[t[0] as usize],
+                positions[t[1] as usize],
+                positions[t[2] as usize],
+            );
+            if (b - a).cross(c - a).length_squared() > 0.0 {
+                g.faces.push(t);
+            } else {
+                self.degenerate += 1;
+            }
+        }
+        let added = g.faces.len() - before;
+        match g.mat_faces.iter_mut().find(|(m, _)| *m == self.material) {
+            Some(e) => e.1 += added,
+            None => g.mat_faces.push((self.material.clone(), added)),
+        }
+        self.poly = poly;
+        Ok(())
+    }
+}
+
+/// One element per non-empty group, with a compact vertex array; the label source is the
+/// material covering most faces, else the group name.
+fn build_elements(groups: Vec<Group>, positions: &[DVec3], path: &Path) -> Vec<Element> {
     let mut remap = vec![u32::MAX; positions.len()];
     let mut stamp = vec![u32::MAX; positions.len()];
     let mut elements = Vec::new();
@@ -262,12 +337,7 @@ pub fn parse(mut r: impl BufRead, path: &Path, opts: &ImportOptions) -> Result<M
             mesh,
         });
     }
-    Ok(Model {
-        elements,
-        sources: vec![],
-        warnings,
-        failures: vec![],
-    })
+    elements
 }
 
 fn open_group(groups: &mut Vec<Group>, by_name: &mut HashMap<String, usize>, name: &str) -> usize {
