@@ -144,8 +144,7 @@ pub fn as_built(
         let mut rng = Rng::new(geom::mix64(
             seed ^ 0x00A5_B117 ^ (i as u64).wrapping_mul(0x9E37_79B9),
         ));
-        let l2 = l2name(i);
-        let l3 = l3name(i);
+        let (l2, l3) = (l2name(i), l3name(i));
         let secondary = matches!(
             l2.as_str(),
             "pipe_support" | "inline_instrument" | "instrument"
@@ -158,87 +157,28 @@ pub fn as_built(
             l2.as_str(),
             "valve" | "pipe_fitting" | "inline_instrument" | "instrument"
         ) || l3 == "pipe_small_bore";
-        let sigma = if small {
-            p.small_items_sigma_m
-        } else {
-            p.other_sigma_m
-        };
         let mut e2 = e.clone();
         if l2 == "slab" && (p.slab_sigma_m > 0.0 || p.slab_tilt_deg > 0.0) {
-            // Level offset, tilt, and flatness: a smooth random height field (six plane waves
-            // of 2–12 m wavelength, σ = slab_sigma_m) on a mesh refined to ≈1 m.
-            let c = e.mesh.bounds().center();
-            let dz = rng.normal() * p.slab_sigma_m * 0.5;
-            let (tx, ty) = (
-                (rng.normal() * p.slab_tilt_deg).to_radians(),
-                (rng.normal() * p.slab_tilt_deg).to_radians(),
-            );
-            let waves: Vec<(f64, f64, f64)> = (0..6)
-                .map(|_| {
-                    let ang = rng.uniform() * std::f64::consts::TAU;
-                    let k = std::f64::consts::TAU / (2.0 + 10.0 * rng.uniform());
-                    (
-                        k * ang.cos(),
-                        k * ang.sin(),
-                        rng.uniform() * std::f64::consts::TAU,
-                    )
-                })
-                .collect();
-            let amp = p.slab_sigma_m * (2.0f64 / waves.len() as f64).sqrt();
-            let max_len = (e.mesh.area() / 200_000.0).sqrt().max(1.0);
-            e2.mesh = geom::curved::slice(&e2.mesh, None, DVec3::X, max_len);
-            e2.mesh = geom::curved::slice(&e2.mesh, None, DVec3::Y, max_len);
-            e2.mesh.transform(|q| {
-                let d = q - c;
-                let h: f64 = waves
-                    .iter()
-                    .map(|(kx, ky, ph)| (kx * q.x + ky * q.y + ph).cos())
-                    .sum::<f64>()
-                    * amp;
-                q + DVec3::Z * (dz + d.x * tx.tan() + d.y * ty.tan() + h)
-            });
+            e2.mesh = deform_slab(e, p, &mut rng);
             rep.slabs_tilted += 1;
-            out.elements.push(e2);
-            kept.push(i);
-            continue;
-        }
-        if l2 == "pipe" && p.pipe_sag_ratio > 0.0 && p.pipe_support_span_m > 0.0 {
-            let (start, axis, len) = principal_axis(&e.mesh);
-            let span = p.pipe_support_span_m;
-            if axis.z.abs() < 0.2 && len > 0.5 * span {
-                let sag = span * p.pipe_sag_ratio * (0.5 + rng.uniform());
-                let phase = rng.uniform() * span;
-                let normals = e
-                    .curved
-                    .then(|| geom::curved::corner_normals(&e.mesh, 45.0));
-                e2.mesh = geom::curved::slice(&e.mesh, normals.as_deref(), axis, span / 8.0);
-                e2.mesh.transform(|q| {
-                    let s = (q - start).dot(axis) + phase;
-                    let w = (1.0 - (std::f64::consts::TAU * s / span).cos()) * 0.5;
-                    q - DVec3::Z * (sag * w)
-                });
-                rep.pipes_sagged += 1;
-                rep.max_sag_m = rep.max_sag_m.max(sag);
-            }
-        }
-        if sigma > 0.0 {
-            let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * sigma;
-            let b = e.mesh.bounds();
-            let c = b.center();
-            if small && p.small_items_rotation_deg > 0.0 {
-                let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal());
-                if axis.length() > 1e-9 {
-                    rotate_about(
-                        &mut e2.mesh,
-                        c,
-                        axis,
-                        (rng.normal() * p.small_items_rotation_deg).to_radians(),
-                    );
+        } else {
+            if l2 == "pipe" && p.pipe_sag_ratio > 0.0 && p.pipe_support_span_m > 0.0 {
+                if let Some((mesh, sag)) = sag_pipe(e, p, &mut rng) {
+                    e2.mesh = mesh;
+                    rep.pipes_sagged += 1;
+                    rep.max_sag_m = rep.max_sag_m.max(sag);
                 }
             }
-            e2.mesh.transform(|q| q + t);
-            sum2 += t.length_squared();
-            rep.moved += 1;
+            let sigma = if small {
+                p.small_items_sigma_m
+            } else {
+                p.other_sigma_m
+            };
+            if sigma > 0.0 {
+                let t = displace(e, &mut e2.mesh, p, sigma, small, &mut rng);
+                sum2 += t.length_squared();
+                rep.moved += 1;
+            }
         }
         out.elements.push(e2);
         kept.push(i);
@@ -248,15 +188,119 @@ pub fn as_built(
     } else {
         0.0
     };
-    // Clutter on the lowest floor.
+    let slabs: Vec<&geom::Element> = (0..model.elements.len())
+        .filter(|&i| l2name(i) == "slab")
+        .map(|i| &model.elements[i])
+        .collect();
+    add_clutter(model, &slabs, &mut out, tax, p, seed, keep_clear, &mut rep);
+    (out, kept, rep)
+}
+
+/// A slab's level offset, tilt, and flatness: a smooth random height field (six plane waves
+/// of 2–12 m wavelength, σ = slab_sigma_m) on its mesh refined to ≈1 m.
+fn deform_slab(e: &geom::Element, p: &AsBuiltParams, rng: &mut Rng) -> Mesh {
+    let mut mesh;
+    let c = e.mesh.bounds().center();
+    let dz = rng.normal() * p.slab_sigma_m * 0.5;
+    let (tx, ty) = (
+        (rng.normal() * p.slab_tilt_deg).to_radians(),
+        (rng.normal() * p.slab_tilt_deg).to_radians(),
+    );
+    let waves: Vec<(f64, f64, f64)> = (0..6)
+        .map(|_| {
+            let ang = rng.uniform() * std::f64::consts::TAU;
+            let k = std::f64::consts::TAU / (2.0 + 10.0 * rng.uniform());
+            (
+                k * ang.cos(),
+                k * ang.sin(),
+                rng.uniform() * std::f64::consts::TAU,
+            )
+        })
+        .collect();
+    let amp = p.slab_sigma_m * (2.0f64 / waves.len() as f64).sqrt();
+    let max_len = (e.mesh.area() / 200_000.0).sqrt().max(1.0);
+    mesh = geom::curved::slice(&e.mesh, None, DVec3::X, max_len);
+    mesh = geom::curved::slice(&mesh, None, DVec3::Y, max_len);
+    mesh.transform(|q| {
+        let d = q - c;
+        let h: f64 = waves
+            .iter()
+            .map(|(kx, ky, ph)| (kx * q.x + ky * q.y + ph).cos())
+            .sum::<f64>()
+            * amp;
+        q + DVec3::Z * (dz + d.x * tx.tan() + d.y * ty.tan() + h)
+    });
+    mesh
+}
+
+/// A horizontal pipe sagging between supports every span: its mesh, refined along its axis,
+/// and the sag; `None` for vertical or short pipes.
+fn sag_pipe(e: &geom::Element, p: &AsBuiltParams, rng: &mut Rng) -> Option<(Mesh, f64)> {
+    let (start, axis, len) = principal_axis(&e.mesh);
+    let span = p.pipe_support_span_m;
+    if !(axis.z.abs() < 0.2 && len > 0.5 * span) {
+        return None;
+    }
+    let sag = span * p.pipe_sag_ratio * (0.5 + rng.uniform());
+    let phase = rng.uniform() * span;
+    let normals = e
+        .curved
+        .then(|| geom::curved::corner_normals(&e.mesh, 45.0));
+    let mut mesh = geom::curved::slice(&e.mesh, normals.as_deref(), axis, span / 8.0);
+    mesh.transform(|q| {
+        let s = (q - start).dot(axis) + phase;
+        let w = (1.0 - (std::f64::consts::TAU * s / span).cos()) * 0.5;
+        q - DVec3::Z * (sag * w)
+    });
+    Some((mesh, sag))
+}
+
+/// Moves an element by a random translation (σ per axis, half vertically) and, for small
+/// items, a random rotation about its centre; returns the translation.
+fn displace(
+    e: &geom::Element,
+    mesh: &mut Mesh,
+    p: &AsBuiltParams,
+    sigma: f64,
+    small: bool,
+    rng: &mut Rng,
+) -> DVec3 {
+    let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * sigma;
+    let b = e.mesh.bounds();
+    let c = b.center();
+    if small && p.small_items_rotation_deg > 0.0 {
+        let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal());
+        if axis.length() > 1e-9 {
+            rotate_about(
+                mesh,
+                c,
+                axis,
+                (rng.normal() * p.small_items_rotation_deg).to_radians(),
+            );
+        }
+    }
+    mesh.transform(|q| q + t);
+    t
+}
+
+/// Clutter on the lowest floor (people, boxes, scaffold tubes), away from the scan positions
+/// and from other objects.
+#[allow(clippy::too_many_arguments)]
+fn add_clutter(
+    model: &geom::Model,
+    slabs: &[&geom::Element],
+    out: &mut geom::Model,
+    tax: &crate::Taxonomy,
+    p: &AsBuiltParams,
+    seed: u64,
+    keep_clear: &[DVec3],
+    rep: &mut AsBuiltReport,
+) {
     let b = model.bounds();
     if !b.is_empty() && p.clutter_per_100m2 > 0.0 {
-        let floor_z = model
-            .elements
+        let floor_z = slabs
             .iter()
-            .enumerate()
-            .filter(|(i, _)| l2name(*i) == "slab")
-            .map(|(_, e)| e.mesh.bounds().max.z)
+            .map(|e| e.mesh.bounds().max.z)
             .fold(f64::INFINITY, f64::min);
         let floor_z = if floor_z.is_finite() {
             floor_z
@@ -328,7 +372,6 @@ pub fn as_built(
             rep.clutter += 1;
         }
     }
-    (out, kept, rep)
 }
 
 #[cfg(test)]

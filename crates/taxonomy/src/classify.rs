@@ -448,7 +448,11 @@ mod tests {
         let t = Taxonomy::default_taxonomy();
         let m = geom::Model {
             elements: vec![
-                el("IfcPipeSegment", &[("guid", "2O2Fr$t4X7Zf8NOew3FLOH")], "Pipe 100"),
+                el(
+                    "IfcPipeSegment",
+                    &[("guid", "2O2Fr$t4X7Zf8NOew3FLOH")],
+                    "Pipe 100",
+                ),
                 el("IfcWall", &[], "Wall"),
             ],
             ..Default::default()
@@ -461,7 +465,10 @@ mod tests {
         assert_eq!(Labelling::read(&path).unwrap(), l);
         std::fs::write(&path, "{\"level\": 2}").unwrap();
         let e = Labelling::read(&path).unwrap_err().to_string();
-        assert!(e.contains("labels.json") && e.contains("missing field"), "{e}");
+        assert!(
+            e.contains("labels.json") && e.contains("missing field"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -470,55 +477,55 @@ mod tests {
         let t = Taxonomy::default_taxonomy();
         let m = geom::Model {
             elements: vec![
-            el("IfcPipeFitting", &[("predefined_type", "BEND")], "Elbow 90"),
-            el(
-                "IfcFlowSegment",
-                &[
-                    ("type_class", "IfcPipeSegmentType"),
-                    ("nominal_diameter", "150"),
-                ],
-                "seg",
-            ),
-            el(
-                "IfcFlowFitting",
-                &[
-                    ("type_class", "IfcDuctFittingType"),
-                    ("type_predefined_type", "BEND"),
-                ],
-                "x",
-            ),
-            el(
-                "IfcBeam",
-                &[
-                    ("profile_type", "IfcIShapeProfileDef"),
-                    ("profile_name", "HEA200"),
-                ],
-                "B1",
-            ),
-            el("IfcBuildingElementProxy", &[], "Absperrventil DN50"),
-            el(
-                "IfcFlowController",
-                &[
-                    ("type_class", "IfcValveType"),
-                    ("type_predefined_type", "CHECK"),
-                ],
-                "v",
-            ),
-            el(
-                "IfcCableCarrierSegment",
-                &[("predefined_type", "CABLELADDERSEGMENT")],
-                "l",
-            ),
-            el("IfcFlowSegment", &[("systems", "Supply Air 1")], "s"),
-            el("", &[], "Rohrleitung 1"),
-            el(
-                "IfcPipeFitting",
-                &[
-                    ("predefined_type", "USERDEFINED"),
-                    ("object_type", "Flange"),
-                ],
-                "f",
-            ),
+                el("IfcPipeFitting", &[("predefined_type", "BEND")], "Elbow 90"),
+                el(
+                    "IfcFlowSegment",
+                    &[
+                        ("type_class", "IfcPipeSegmentType"),
+                        ("nominal_diameter", "150"),
+                    ],
+                    "seg",
+                ),
+                el(
+                    "IfcFlowFitting",
+                    &[
+                        ("type_class", "IfcDuctFittingType"),
+                        ("type_predefined_type", "BEND"),
+                    ],
+                    "x",
+                ),
+                el(
+                    "IfcBeam",
+                    &[
+                        ("profile_type", "IfcIShapeProfileDef"),
+                        ("profile_name", "HEA200"),
+                    ],
+                    "B1",
+                ),
+                el("IfcBuildingElementProxy", &[], "Absperrventil DN50"),
+                el(
+                    "IfcFlowController",
+                    &[
+                        ("type_class", "IfcValveType"),
+                        ("type_predefined_type", "CHECK"),
+                    ],
+                    "v",
+                ),
+                el(
+                    "IfcCableCarrierSegment",
+                    &[("predefined_type", "CABLELADDERSEGMENT")],
+                    "l",
+                ),
+                el("IfcFlowSegment", &[("systems", "Supply Air 1")], "s"),
+                el("", &[], "Rohrleitung 1"),
+                el(
+                    "IfcPipeFitting",
+                    &[
+                        ("predefined_type", "USERDEFINED"),
+                        ("object_type", "Flange"),
+                    ],
+                    "f",
+                ),
             ],
             ..Default::default()
         };
