@@ -48,6 +48,177 @@ const GROUP: u32 = 8;
 pub const EMPTY: u64 = u64::MAX;
 
 /// A triangle prepared for one station.
+/// What preparing a triangle for a scan needs: the scanner origin, the head angles, the
+/// range limit and the footprint's angular radius and origin offset.
+struct TriangleSetup<'a> {
+    o64: DVec3,
+    heads: &'a [f64],
+    head_step: f64,
+    lines: u32,
+    t_max: f64,
+    fp_angle: f64,
+    fp_offset: f64,
+}
+
+impl TriangleSetup<'_> {
+    /// A triangle's bounds and the line intervals its cells can reach (up to 4; a plane is
+    /// met twice when the head turns a full circle), or `None` beyond the range limit.
+    fn prepare(&self, scene: &Scene, prim: u32) -> Option<PrimLines> {
+        let TriangleSetup {
+            o64,
+            heads,
+            head_step,
+            lines,
+            fp_angle,
+            fp_offset,
+            ..
+        } = *self;
+        let t_max64 = self.t_max;
+        let tri = scene.prim_triangle(prim);
+        let v = tri.map(|p| p.as_dvec3() - o64);
+        let r_max = v.iter().map(|p| p.length()).fold(0.0, f64::max);
+        let q = crate::closest_on_triangle(DVec3::ZERO, v[0], v[1], v[2]);
+        let r_min = q.length();
+        if (r_min - fp_offset) * (1.0 - 1e-6) >= t_max64 || r_max == 0.0 {
+            return None;
+        }
+        // Conditioning: the angle each edge subtends (tiny for edges seen end-on).
+        let mut s_min = f64::INFINITY;
+        for i in 0..3 {
+            let (a, b) = (v[i], v[(i + 1) % 3]);
+            let den = a.length() * b.length();
+            s_min = s_min.min(if den > 0.0 {
+                a.cross(b).length() / den
+            } else {
+                0.0
+            });
+        }
+        // A ray leaving within `fp_offset` of the scanner reaches a point at distance
+        // ≥ r_min within asin(fp_offset / r_min) of the direction from the scanner.
+        let fp = if fp_offset > 0.0 {
+            fp_angle + (1.01 * fp_offset / r_min.max(1e-9)).min(1.0).asin()
+        } else {
+            fp_angle
+        };
+        let eps = (EPS + 1e-12 / s_min.max(1e-300) + fp).min(4.0);
+        let r_min = (r_min - fp_offset).max(0.0);
+        let w = eps * r_max * (1.0 + 1e-9) + 1e-12;
+        let touching = r_min <= 2.0 * w || eps >= 1.0;
+        let t_lo = (r_min * (1.0 - 1e-6)) as f32;
+        let prep = Prep {
+            prim,
+            t_lo_bits: if touching { 0 } else { t_lo.to_bits() },
+            eps,
+            w,
+            touching,
+            beta: 0.0,
+        };
+        let all = ([(0, lines.saturating_sub(1)), (0, 0), (0, 0), (0, 0)], 1u8);
+        let p2 = v.map(|p| (p.x, p.y));
+        let rho = origin_distance_2d(&p2);
+        if touching || rho <= w * (1.0 + 1e-9) + 1e-12 {
+            return Some((prep, all.0, all.1));
+        }
+        let a0 = atan2_fast(p2[0].1, p2[0].0);
+        let d1 = wrap(atan2_fast(p2[1].1, p2[1].0) - a0);
+        let d2 = wrap(atan2_fast(p2[2].1, p2[2].0) - a0);
+        let beta = (w / rho).min(1.0).asin() + eps + 2.0 * ATAN2_ERR;
+        let prep = Prep {
+            beta: if beta < 1e-3 { beta } else { 0.0 },
+            ..prep
+        };
+        let lo = a0 + d1.min(d2).min(0.0) - beta;
+        let hi = a0 + d1.max(d2).max(0.0) + beta;
+        if hi - lo >= PI {
+            return Some((prep, all.0, all.1));
+        }
+        let (h0, h1) = (heads[0], heads[heads.len() - 1]);
+        let k0 = ((h0 - hi) / PI).floor() as i64;
+        let k1 = ((h1 - lo) / PI).ceil() as i64;
+        let mut out = [(0u32, 0u32); 4];
+        let mut n = 0u8;
+        for k in k0..=k1 {
+            let off = k as f64 * PI;
+            if let Some(r) = index_range(heads, head_step, lo + off, hi + off) {
+                if n == 4 {
+                    return Some((prep, all.0, all.1));
+                }
+                out[n as usize] = r;
+                n += 1;
+            }
+        }
+        (n > 0).then_some((prep, out, n))
+    }
+}
+
+/// Sector lists, nearest first, built in parallel over groups of sectors (each group scans the
+/// sorted triangles and keeps those reaching its lines).
+fn sector_lists(
+    scene: &Scene,
+    per_prim: &[PrimLines],
+    order: &[(u32, u32)],
+    sectors: usize,
+    sector_lines: u32,
+) -> Vec<Vec<Entry>> {
+    let up = |x: f64| {
+        let f = x as f32;
+        if (f as f64) < x {
+            f.next_up()
+        } else {
+            f
+        }
+    };
+    let groups = (rayon::current_num_threads() * 4).clamp(1, sectors.max(1));
+    let per_group = sectors.div_ceil(groups).max(1);
+    let lists: Vec<Vec<Vec<Entry>>> = (0..groups)
+        .into_par_iter()
+        .map(|g| {
+            let s0 = g * per_group;
+            let s1 = ((g + 1) * per_group).min(sectors);
+            let mut v: Vec<Vec<Entry>> = vec![Vec::new(); s1.saturating_sub(s0)];
+            if s0 >= s1 {
+                return v;
+            }
+            let (la, lb) = (s0 as u32 * sector_lines, s1 as u32 * sector_lines - 1);
+            for &(_, i) in order {
+                let (prep, iv, n) = &per_prim[i as usize];
+                let mut entry: Option<Entry> = None;
+                for &(a, b) in &iv[..*n as usize] {
+                    if b < la || a > lb {
+                        continue;
+                    }
+                    let e = *entry.get_or_insert_with(|| Entry {
+                        tri: scene.prim_triangle(prep.prim),
+                        prim: prep.prim,
+                        t_lo_bits: prep.t_lo_bits,
+                        eps: up(prep.eps),
+                        w: if prep.touching {
+                            f32::INFINITY
+                        } else {
+                            up(prep.w)
+                        },
+                        beta: up(prep.beta),
+                        l0: 0,
+                        l1: 0,
+                    });
+                    let first = ((a / sector_lines) as usize).max(s0);
+                    let last = ((b / sector_lines) as usize).min(s1 - 1);
+                    for sc in first..=last {
+                        let sc32 = sc as u32;
+                        v[sc - s0].push(Entry {
+                            l0: a.max(sc32 * sector_lines),
+                            l1: b.min((sc32 + 1) * sector_lines - 1),
+                            ..e
+                        });
+                    }
+                }
+            }
+            v
+        })
+        .collect();
+    lists.into_iter().flatten().collect()
+}
+
 /// A triangle's setup with its line intervals (up to 4) and how many are used.
 type PrimLines = (Prep, [(u32, u32); 4], u8);
 
@@ -266,86 +437,18 @@ impl<'s> ScanRaster<'s> {
         let sectors = lines.div_ceil(sector_lines) as usize;
         let t_max64 = t_max as f64;
         let head_step = mean_step(heads);
-        // Per triangle: bounds and line intervals (up to 4; a plane is met twice when the
-        // head turns a full circle).
+        let setup = TriangleSetup {
+            o64,
+            heads,
+            head_step,
+            lines,
+            t_max: t_max64,
+            fp_angle,
+            fp_offset,
+        };
         let per_prim: Vec<PrimLines> = (0..scene.triangle_count() as u32)
             .into_par_iter()
-            .filter_map(|prim| {
-                let tri = scene.prim_triangle(prim);
-                let v = tri.map(|p| p.as_dvec3() - o64);
-                let r_max = v.iter().map(|p| p.length()).fold(0.0, f64::max);
-                let q = crate::closest_on_triangle(DVec3::ZERO, v[0], v[1], v[2]);
-                let r_min = q.length();
-                if (r_min - fp_offset) * (1.0 - 1e-6) >= t_max64 || r_max == 0.0 {
-                    return None;
-                }
-                // Conditioning: the angle each edge subtends (tiny for edges seen end-on).
-                let mut s_min = f64::INFINITY;
-                for i in 0..3 {
-                    let (a, b) = (v[i], v[(i + 1) % 3]);
-                    let den = a.length() * b.length();
-                    s_min = s_min.min(if den > 0.0 {
-                        a.cross(b).length() / den
-                    } else {
-                        0.0
-                    });
-                }
-                // A ray leaving within `fp_offset` of the scanner reaches a point at distance
-                // ≥ r_min within asin(fp_offset / r_min) of the direction from the scanner.
-                let fp = if fp_offset > 0.0 {
-                    fp_angle + (1.01 * fp_offset / r_min.max(1e-9)).min(1.0).asin()
-                } else {
-                    fp_angle
-                };
-                let eps = (EPS + 1e-12 / s_min.max(1e-300) + fp).min(4.0);
-                let r_min = (r_min - fp_offset).max(0.0);
-                let w = eps * r_max * (1.0 + 1e-9) + 1e-12;
-                let touching = r_min <= 2.0 * w || eps >= 1.0;
-                let t_lo = (r_min * (1.0 - 1e-6)) as f32;
-                let prep = Prep {
-                    prim,
-                    t_lo_bits: if touching { 0 } else { t_lo.to_bits() },
-                    eps,
-                    w,
-                    touching,
-                    beta: 0.0,
-                };
-                let all = ([(0, lines.saturating_sub(1)), (0, 0), (0, 0), (0, 0)], 1u8);
-                let p2 = v.map(|p| (p.x, p.y));
-                let rho = origin_distance_2d(&p2);
-                if touching || rho <= w * (1.0 + 1e-9) + 1e-12 {
-                    return Some((prep, all.0, all.1));
-                }
-                let a0 = atan2_fast(p2[0].1, p2[0].0);
-                let d1 = wrap(atan2_fast(p2[1].1, p2[1].0) - a0);
-                let d2 = wrap(atan2_fast(p2[2].1, p2[2].0) - a0);
-                let beta = (w / rho).min(1.0).asin() + eps + 2.0 * ATAN2_ERR;
-                let prep = Prep {
-                    beta: if beta < 1e-3 { beta } else { 0.0 },
-                    ..prep
-                };
-                let lo = a0 + d1.min(d2).min(0.0) - beta;
-                let hi = a0 + d1.max(d2).max(0.0) + beta;
-                if hi - lo >= PI {
-                    return Some((prep, all.0, all.1));
-                }
-                let (h0, h1) = (heads[0], heads[heads.len() - 1]);
-                let k0 = ((h0 - hi) / PI).floor() as i64;
-                let k1 = ((h1 - lo) / PI).ceil() as i64;
-                let mut out = [(0u32, 0u32); 4];
-                let mut n = 0u8;
-                for k in k0..=k1 {
-                    let off = k as f64 * PI;
-                    if let Some(r) = index_range(heads, head_step, lo + off, hi + off) {
-                        if n == 4 {
-                            return Some((prep, all.0, all.1));
-                        }
-                        out[n as usize] = r;
-                        n += 1;
-                    }
-                }
-                (n > 0).then_some((prep, out, n))
-            })
+            .filter_map(|prim| setup.prepare(scene, prim))
             .collect();
         let mut order: Vec<(u32, u32)> = per_prim
             .iter()
@@ -353,65 +456,7 @@ impl<'s> ScanRaster<'s> {
             .map(|(i, p)| (p.0.t_lo_bits, i as u32))
             .collect();
         order.par_sort_unstable();
-        let up = |x: f64| {
-            let f = x as f32;
-            if (f as f64) < x {
-                f.next_up()
-            } else {
-                f
-            }
-        };
-        // Sector lists, nearest first, built in parallel over groups of sectors (each group
-        // scans the sorted triangles and keeps those reaching its lines).
-        let groups = (rayon::current_num_threads() * 4).clamp(1, sectors.max(1));
-        let per_group = sectors.div_ceil(groups).max(1);
-        let lists: Vec<Vec<Vec<Entry>>> = (0..groups)
-            .into_par_iter()
-            .map(|g| {
-                let s0 = g * per_group;
-                let s1 = ((g + 1) * per_group).min(sectors);
-                let mut v: Vec<Vec<Entry>> = vec![Vec::new(); s1.saturating_sub(s0)];
-                if s0 >= s1 {
-                    return v;
-                }
-                let (la, lb) = (s0 as u32 * sector_lines, s1 as u32 * sector_lines - 1);
-                for &(_, i) in &order {
-                    let (prep, iv, n) = &per_prim[i as usize];
-                    let mut entry: Option<Entry> = None;
-                    for &(a, b) in &iv[..*n as usize] {
-                        if b < la || a > lb {
-                            continue;
-                        }
-                        let e = *entry.get_or_insert_with(|| Entry {
-                            tri: scene.prim_triangle(prep.prim),
-                            prim: prep.prim,
-                            t_lo_bits: prep.t_lo_bits,
-                            eps: up(prep.eps),
-                            w: if prep.touching {
-                                f32::INFINITY
-                            } else {
-                                up(prep.w)
-                            },
-                            beta: up(prep.beta),
-                            l0: 0,
-                            l1: 0,
-                        });
-                        let first = ((a / sector_lines) as usize).max(s0);
-                        let last = ((b / sector_lines) as usize).min(s1 - 1);
-                        for sc in first..=last {
-                            let sc32 = sc as u32;
-                            v[sc - s0].push(Entry {
-                                l0: a.max(sc32 * sector_lines),
-                                l1: b.min((sc32 + 1) * sector_lines - 1),
-                                ..e
-                            });
-                        }
-                    }
-                }
-                v
-            })
-            .collect();
-        let sector_entries: Vec<Vec<Entry>> = lists.into_iter().flatten().collect();
+        let sector_entries = sector_lists(scene, &per_prim, &order, sectors, sector_lines);
         let (m0, m1) = (mirrors[0], mirrors[mirrors.len() - 1]);
         let mirror_turns = (
             ((m0 - 3.0 * PI - 1.0) / TAU).floor() as i64,

@@ -213,13 +213,7 @@ fn nearest_matches_brute_force() {
 }
 
 /// Every cell of a scan grid: the rasteriser's hit against the BVH's and brute force's.
-fn raster_matches(
-    model: &geom::Model,
-    origin: DVec3,
-    heads: &[f64],
-    mirrors: &[f64],
-    brute: bool,
-) {
+fn raster_matches(model: &geom::Model, origin: DVec3, heads: &[f64], mirrors: &[f64], brute: bool) {
     let tris = Triangles::from_model(model);
     let bf = BruteForce { tris: tris.clone() };
     let s = Scene::from_triangles(tris);
