@@ -110,77 +110,8 @@ impl SceneReader for FbxReader {
     }
 
     fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-        let io_err = |e: std::io::Error| ImportError::Io {
-            path: path.to_owned(),
-            source: e,
-        };
-        use std::io::{Read, Seek};
-        let mut f = std::fs::File::open(path).map_err(io_err)?;
-        let bytes = f.metadata().map_err(io_err)?.len();
-        // The magic decides binary vs ASCII; then the same handle reads from the start.
-        let mut head = Vec::with_capacity(20);
-        (&mut f).take(20).read_to_end(&mut head).map_err(io_err)?;
-        f.rewind().map_err(io_err)?;
-        let doc = if head.starts_with(b"Kaydara FBX Binary") {
-            match AnyDocument::from_seekable_reader(std::io::BufReader::new(f))
-                .map_err(|e| syntax(path, format!("cannot parse FBX: {e}")))?
-            {
-                AnyDocument::V7400(_, doc) => doc,
-                _ => {
-                    return Err(syntax(
-                        path,
-                        "unsupported FBX version (7.x binary is read)".into(),
-                    ))
-                }
-            }
-        } else {
-            let mut text = String::new();
-            f.read_to_string(&mut text).map_err(|_| {
-                syntax(path, "neither binary FBX nor UTF-8 text (ASCII FBX)".into())
-            })?;
-            if !text.trim_start().starts_with(';') && !text.contains("FBXHeaderExtension") {
-                return Err(syntax(
-                    path,
-                    "not an FBX file (no binary magic, no ASCII FBX header)".into(),
-                ));
-            }
-            let tree = ascii::parse(&text).map_err(|m| syntax(path, format!("ASCII FBX: {m}")))?;
-            Box::new(
-                fbxcel_dom::v7400::Loader::new()
-                    .load_from_tree(tree)
-                    .map_err(|e| syntax(path, format!("ASCII FBX: {e}")))?,
-            )
-        };
-        // Units (UnitScaleFactor: centimetres per file unit) and up axis.
-        let (mut unit, mut up, mut up_sign) = (1.0, 1i32, 1.0);
-        if let Some(gs) = doc.global_settings() {
-            let rp = gs.raw_properties();
-            let get = |n: &str| {
-                rp.get_property(n)
-                    .and_then(|p| p.value_part().iter().find_map(num))
-            };
-            unit = get("UnitScaleFactor").unwrap_or(1.0);
-            up = get("UpAxis").map_or(1, |v| v as i32);
-            up_sign = get("UpAxisSign").unwrap_or(1.0).signum();
-        }
-        let to_m = unit / 100.0;
-        let axis = match up {
-            2 => DMat4::IDENTITY,
-            0 => DMat4::from_cols_array(&[
-                0., 0., 1., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 0., 1.,
-            ]),
-            // Y up → Z up: (x, y, z) → (x, −z, y).
-            _ => DMat4::from_cols_array(&[
-                1., 0., 0., 0., 0., 0., 1., 0., 0., -1., 0., 0., 0., 0., 0., 1.,
-            ]),
-        };
-        let axis = if up_sign < 0.0 {
-            DMat4::from_scale(DVec3::new(1.0, 1.0, -1.0))
-                * axis
-                * DMat4::from_scale(DVec3::new(1.0, -1.0, 1.0))
-        } else {
-            axis
-        };
+        let (doc, bytes) = open_document(path)?;
+        let base = units_and_axes(&doc);
         let mut model = Model {
             sources: vec![SourceFile {
                 path: path.display().to_string(),
@@ -195,109 +126,207 @@ impl SceneReader for FbxReader {
             let TypedObjectHandle::Model(TypedModelHandle::Mesh(m)) = obj.get_typed() else {
                 continue;
             };
-            let name = obj.name().unwrap_or("").to_string();
-            let geo = match m.geometry() {
-                Ok(g) => g,
-                Err(e) => {
-                    model.warnings.push(format!(
-                        "{}: mesh '{name}' has no geometry ({e}); skipped",
-                        path.display()
-                    ));
-                    continue;
-                }
-            };
-            let pv = match geo.polygon_vertices() {
-                Ok(p) => p,
-                Err(e) => {
-                    model
-                        .warnings
-                        .push(format!("{}: mesh '{name}': {e}; skipped", path.display()));
-                    continue;
-                }
-            };
-            let cps: Vec<DVec3> = match pv.raw_control_points() {
-                Ok(it) => it.map(|p| DVec3::new(p.x, p.y, p.z)).collect(),
-                Err(e) => {
-                    model
-                        .warnings
-                        .push(format!("{}: mesh '{name}': {e}; skipped", path.display()));
-                    continue;
-                }
-            };
-            // World transform: the model's ancestors, then the geometric transform.
-            let mut world = local(&obj);
-            let mut parent = m.parent_model();
-            let mut depth = 0;
-            while let Some(p) = parent {
-                world = local(&p) * world;
-                parent = p.parent_model();
-                depth += 1;
-                if depth > 256 {
-                    return Err(syntax(
-                        path,
-                        format!("model '{name}': parent chain does not end (cycle?)"),
-                    ));
-                }
+            if let Some(e) = mesh_element(&obj, &m, base, opts, path, &mut model.warnings)? {
+                model.elements.push(e);
             }
-            let full = DMat4::from_scale(DVec3::splat(to_m)) * axis * world * geometric(&obj);
-            let positions: Vec<DVec3> = cps
-                .iter()
-                .map(|p| opts.to_world(full.transform_point3(*p)))
-                .collect();
-            let n = positions.len() as u32;
-            let mut indices = Vec::new();
-            let mut poly: Vec<u32> = Vec::new();
-            let mut bad = 0usize;
-            for &raw in pv.raw_polygon_vertices() {
-                let (i, end) = if raw < 0 { (!raw, true) } else { (raw, false) };
-                poly.push(i as u32);
-                if end {
-                    if poly.iter().all(|&k| k < n) {
-                        for k in 1..poly.len().saturating_sub(1) {
-                            indices.push([poly[0], poly[k], poly[k + 1]]);
-                        }
-                    } else {
-                        bad += 1;
-                    }
-                    poly.clear();
-                }
-            }
-            if bad > 0 {
-                model.warnings.push(format!(
-                    "{}: mesh '{name}': {bad} polygons with out-of-range vertex indices skipped",
-                    path.display()
-                ));
-            }
-            let mut mesh = Mesh { positions, indices };
-            // A mirroring transform (negative determinant) flips the winding back.
-            if full.determinant() < 0.0 {
-                for t in &mut mesh.indices {
-                    t.swap(1, 2);
-                }
-            }
-            mesh.remove_degenerate();
-            if mesh.indices.is_empty() {
-                continue;
-            }
-            let materials: Vec<String> = m
-                .materials()
-                .filter_map(|x| x.name().map(str::to_string))
-                .collect();
-            let mut attributes = BTreeMap::new();
-            attributes.insert("fbx_id".into(), format!("{:?}", obj.object_id().raw()));
-            model.elements.push(Element {
-                label_source: materials.first().cloned().unwrap_or_else(|| name.clone()),
-                source_id: format!("{}#{}", name, obj.object_id().raw()),
-                name,
-                source: path.display().to_string(),
-                materials,
-                attributes,
-                mesh,
-                curved: false,
-            });
         }
         Ok(model)
     }
+}
+
+/// Opens a binary (7.x) or ASCII FBX file as one DOM; also returns the file size.
+fn open_document(path: &Path) -> Result<(Box<fbxcel_dom::v7400::Document>, u64), ImportError> {
+    let io_err = |e: std::io::Error| ImportError::Io {
+        path: path.to_owned(),
+        source: e,
+    };
+    use std::io::{Read, Seek};
+    let mut f = std::fs::File::open(path).map_err(io_err)?;
+    let bytes = f.metadata().map_err(io_err)?.len();
+    // The magic decides binary vs ASCII; then the same handle reads from the start.
+    let mut head = Vec::with_capacity(20);
+    (&mut f).take(20).read_to_end(&mut head).map_err(io_err)?;
+    f.rewind().map_err(io_err)?;
+    let doc = if head.starts_with(b"Kaydara FBX Binary") {
+        match AnyDocument::from_seekable_reader(std::io::BufReader::new(f))
+            .map_err(|e| syntax(path, format!("cannot parse FBX: {e}")))?
+        {
+            AnyDocument::V7400(_, doc) => doc,
+            _ => {
+                return Err(syntax(
+                    path,
+                    "unsupported FBX version (7.x binary is read)".into(),
+                ))
+            }
+        }
+    } else {
+        let mut text = String::new();
+        f.read_to_string(&mut text)
+            .map_err(|_| syntax(path, "neither binary FBX nor UTF-8 text (ASCII FBX)".into()))?;
+        if !text.trim_start().starts_with(';') && !text.contains("FBXHeaderExtension") {
+            return Err(syntax(
+                path,
+                "not an FBX file (no binary magic, no ASCII FBX header)".into(),
+            ));
+        }
+        let tree = ascii::parse(&text).map_err(|m| syntax(path, format!("ASCII FBX: {m}")))?;
+        Box::new(
+            fbxcel_dom::v7400::Loader::new()
+                .load_from_tree(tree)
+                .map_err(|e| syntax(path, format!("ASCII FBX: {e}")))?,
+        )
+    };
+    Ok((doc, bytes))
+}
+
+/// The file → world transform of the global settings: unit scale (UnitScaleFactor:
+/// centimetres per file unit) to metres, and the up axis (with its sign) to Z.
+fn units_and_axes(doc: &fbxcel_dom::v7400::Document) -> DMat4 {
+    let (mut unit, mut up, mut up_sign) = (1.0, 1i32, 1.0);
+    if let Some(gs) = doc.global_settings() {
+        let rp = gs.raw_properties();
+        let get = |n: &str| {
+            rp.get_property(n)
+                .and_then(|p| p.value_part().iter().find_map(num))
+        };
+        unit = get("UnitScaleFactor").unwrap_or(1.0);
+        up = get("UpAxis").map_or(1, |v| v as i32);
+        up_sign = get("UpAxisSign").unwrap_or(1.0).signum();
+    }
+    let to_m = unit / 100.0;
+    let axis = match up {
+        2 => DMat4::IDENTITY,
+        0 => DMat4::from_cols_array(&[
+            0., 0., 1., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 0., 1.,
+        ]),
+        // Y up → Z up: (x, y, z) → (x, −z, y).
+        _ => DMat4::from_cols_array(&[
+            1., 0., 0., 0., 0., 0., 1., 0., 0., -1., 0., 0., 0., 0., 0., 1.,
+        ]),
+    };
+    let axis = if up_sign < 0.0 {
+        DMat4::from_scale(DVec3::new(1.0, 1.0, -1.0))
+            * axis
+            * DMat4::from_scale(DVec3::new(1.0, -1.0, 1.0))
+    } else {
+        axis
+    };
+    DMat4::from_scale(DVec3::splat(to_m)) * axis
+}
+
+/// Fan-triangulates FBX polygon vertices (a negative index, bitwise-negated, ends a polygon);
+/// returns the triangles and the count of polygons with an index beyond `n` (skipped).
+fn triangulate(raw_polygon_vertices: &[i32], n: u32) -> (Vec<[u32; 3]>, usize) {
+    let mut indices = Vec::new();
+    let mut poly: Vec<u32> = Vec::new();
+    let mut bad = 0usize;
+    for &raw in raw_polygon_vertices {
+        let (i, end) = if raw < 0 { (!raw, true) } else { (raw, false) };
+        poly.push(i as u32);
+        if end {
+            if poly.iter().all(|&k| k < n) {
+                for k in 1..poly.len().saturating_sub(1) {
+                    indices.push([poly[0], poly[k], poly[k + 1]]);
+                }
+            } else {
+                bad += 1;
+            }
+            poly.clear();
+        }
+    }
+    (indices, bad)
+}
+
+/// The element of one mesh model: its control points through the ancestors' transforms,
+/// triangulated; `None` (with a warning where something is wrong) when it has no triangles.
+fn mesh_element(
+    obj: &ObjectHandle,
+    m: &fbxcel_dom::v7400::object::model::MeshHandle,
+    base: DMat4,
+    opts: &ImportOptions,
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Option<Element>, ImportError> {
+    let name = obj.name().unwrap_or("").to_string();
+    let geo = match m.geometry() {
+        Ok(g) => g,
+        Err(e) => {
+            warnings.push(format!(
+                "{}: mesh '{name}' has no geometry ({e}); skipped",
+                path.display()
+            ));
+            return Ok(None);
+        }
+    };
+    let pv = match geo.polygon_vertices() {
+        Ok(p) => p,
+        Err(e) => {
+            warnings.push(format!("{}: mesh '{name}': {e}; skipped", path.display()));
+            return Ok(None);
+        }
+    };
+    let cps: Vec<DVec3> = match pv.raw_control_points() {
+        Ok(it) => it.map(|p| DVec3::new(p.x, p.y, p.z)).collect(),
+        Err(e) => {
+            warnings.push(format!("{}: mesh '{name}': {e}; skipped", path.display()));
+            return Ok(None);
+        }
+    };
+    // World transform: the model's ancestors, then the geometric transform.
+    let mut world = local(obj);
+    let mut parent = m.parent_model();
+    let mut depth = 0;
+    while let Some(p) = parent {
+        world = local(&p) * world;
+        parent = p.parent_model();
+        depth += 1;
+        if depth > 256 {
+            return Err(syntax(
+                path,
+                format!("model '{name}': parent chain does not end (cycle?)"),
+            ));
+        }
+    }
+    let full = base * world * geometric(obj);
+    let positions: Vec<DVec3> = cps
+        .iter()
+        .map(|p| opts.to_world(full.transform_point3(*p)))
+        .collect();
+    let n = positions.len() as u32;
+    let (indices, bad) = triangulate(pv.raw_polygon_vertices(), n);
+    if bad > 0 {
+        warnings.push(format!(
+            "{}: mesh '{name}': {bad} polygons with out-of-range vertex indices skipped",
+            path.display()
+        ));
+    }
+    let mut mesh = Mesh { positions, indices };
+    // A mirroring transform (negative determinant) flips the winding back.
+    if full.determinant() < 0.0 {
+        for t in &mut mesh.indices {
+            t.swap(1, 2);
+        }
+    }
+    mesh.remove_degenerate();
+    if mesh.indices.is_empty() {
+        return Ok(None);
+    }
+    let materials: Vec<String> = m
+        .materials()
+        .filter_map(|x| x.name().map(str::to_string))
+        .collect();
+    let mut attributes = BTreeMap::new();
+    attributes.insert("fbx_id".into(), format!("{:?}", obj.object_id().raw()));
+    Ok(Some(Element {
+        label_source: materials.first().cloned().unwrap_or_else(|| name.clone()),
+        source_id: format!("{}#{}", name, obj.object_id().raw()),
+        name,
+        source: path.display().to_string(),
+        materials,
+        attributes,
+        mesh,
+        curved: false,
+    }))
 }
 
 /// Parses an ASCII FBX 7.x file into the node tree a binary file would give (arrays as typed
