@@ -2,7 +2,7 @@
 //! resolved against the file's folder. [`crate::Plan::merge`] merges it with command-line overrides.
 
 use crate::error::{bail, invalid, Context, Result, SurveyError};
-use crate::plan::{RegistrationParams, Realism};
+use crate::plan::{Realism, RegistrationParams};
 use geom::DVec3;
 use serde::{Deserialize, Deserializer};
 use std::path::Path;
@@ -17,7 +17,8 @@ where
     T::Err: std::fmt::Display,
 {
     let s: Option<String> = Option::deserialize(d)?;
-    s.map(|s| s.parse().map_err(serde::de::Error::custom)).transpose()
+    s.map(|s| s.parse().map_err(serde::de::Error::custom))
+        .transpose()
 }
 
 /// `[scanner]` table of a survey file.
@@ -133,11 +134,10 @@ impl SurveyFile {
     pub fn load(path: &Path) -> Result<SurveyFile> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read survey file {}", path.display()))?;
-        let mut s: SurveyFile =
-            toml::from_str(&text).map_err(|e| SurveyError::File {
-                path: path.to_owned(),
-                message: e.to_string(),
-            })?;
+        let mut s: SurveyFile = toml::from_str(&text).map_err(|e| SurveyError::File {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
         let base = path.parent().unwrap_or(Path::new(""));
         let rel = |p: &str| -> String {
             let pp = Path::new(p);

@@ -345,8 +345,51 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
             .ok_or_else(|| invalid!("{}: <survey> needs a '{k}' attribute", path.display()))
     };
     let parts = scene(attr("scene")?, path, assets, &mut warn)?;
-    // Platform (mount height).
-    let (pf_path, pid, pf_text) = open_asset(attr("platform")?, "platform", path, assets)?;
+    let mount_z = platform_mount_z(attr("platform")?, path, assets, &mut warn)?;
+    // Scanner.
+    let (sc_path, sid, sc_text) = open_asset(attr("scanner")?, "scanner", path, assets)?;
+    let sid = sid.as_deref();
+    let sc_doc = parse_doc(&sc_text, &sc_path)?;
+    let sc = find_by_id(&sc_doc, "scanner", sid, &sc_path)?;
+    let (base, scan_angle_max, beam_z) = scanner_spec(sc, &sc_path, &mut warn)?;
+    let templates: Vec<roxmltree::Node> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("scannerSettings") && n.attribute("id").is_some())
+        .collect();
+    let ctx = LegContext {
+        path,
+        templates: &templates,
+        base: &base,
+        scan_angle_max,
+        mount_z: mount_z + beam_z,
+    };
+    let mut legs = vec![];
+    for (li, leg) in sv.children().filter(|c| c.has_tag_name("leg")).enumerate() {
+        if let Some(l) = read_leg(&ctx, leg, li, &mut warn)? {
+            legs.push(l);
+        }
+    }
+    if legs.is_empty() {
+        bail!("{}: the survey has no active leg", path.display());
+    }
+    warn.push("HELIOS++ full-waveform output, trajectories and spectral reflectances (helios_spectra) are not reproduced; materials come from bim2scan's table".into());
+    Ok(Survey {
+        name: sv.attribute("name").unwrap_or("survey").to_string(),
+        parts,
+        legs,
+        warnings: warn,
+    })
+}
+
+/// Height of the platform's scanner mount (static platforms; others and mount rotations
+/// are reported).
+fn platform_mount_z(
+    r: &str,
+    path: &Path,
+    assets: &[PathBuf],
+    warn: &mut Vec<String>,
+) -> Result<f64> {
+    let (pf_path, pid, pf_text) = open_asset(r, "platform", path, assets)?;
     let pid = pid.as_deref();
     let pf_doc = parse_doc(&pf_text, &pf_path)?;
     let plat = find_by_id(&pf_doc, "platform", pid, &pf_path)?;
@@ -368,160 +411,165 @@ pub fn read(path: &Path, assets: &[PathBuf]) -> Result<Survey> {
             warn.push("scanner mount rotations (e.g. tripod_down) are not supported; the head axis stays vertical".into());
         }
     }
-    // Scanner.
-    let (sc_path, sid, sc_text) = open_asset(attr("scanner")?, "scanner", path, assets)?;
-    let sid = sid.as_deref();
-    let sc_doc = parse_doc(&sc_text, &sc_path)?;
-    let sc = find_by_id(&sc_doc, "scanner", sid, &sc_path)?;
-    let (base, scan_angle_max, beam_z) = scanner_spec(sc, &sc_path, &mut warn)?;
-    // Templates.
-    let templates: Vec<roxmltree::Node> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("scannerSettings") && n.attribute("id").is_some())
-        .collect();
-    let mut legs = vec![];
-    for (li, leg) in sv.children().filter(|c| c.has_tag_name("leg")).enumerate() {
-        let ps = leg
-            .children()
-            .find(|c| c.has_tag_name("platformSettings"))
-            .ok_or_else(|| {
-                invalid!(
-                    "{}: leg {} has no <platformSettings>",
-                    path.display(),
-                    li + 1
-                )
-            })?;
-        let ss = leg
-            .children()
-            .find(|c| c.has_tag_name("scannerSettings"))
-            .ok_or_else(|| {
-                invalid!(
-                    "{}: leg {} has no <scannerSettings>",
-                    path.display(),
-                    li + 1
-                )
-            })?;
-        let tpl = match ss.attribute("template") {
-            Some(t) => Some(
-                templates
-                    .iter()
-                    .find(|n| n.attribute("id") == Some(t))
-                    .copied()
-                    .ok_or_else(|| {
-                        invalid!(
-                            "{}: leg {}: unknown scannerSettings template '{t}'",
-                            path.display(),
-                            li + 1
-                        )
-                    })?,
-            ),
-            None => None,
-        };
-        let get = |k: &str| -> Result<Option<f64>> {
-            match num(&ss, k, path)? {
-                Some(v) => Ok(Some(v)),
-                None => match tpl {
-                    Some(t) => num(&t, k, path),
-                    None => Ok(None),
-                },
-            }
-        };
-        let active = ss
-            .attribute("active")
-            .or_else(|| tpl.and_then(|t| t.attribute("active")))
-            .unwrap_or("true");
-        if active == "false" {
-            continue;
-        }
-        let pos = DVec3::new(
-            num(&ps, "x", path)?.unwrap_or(0.0),
-            num(&ps, "y", path)?.unwrap_or(0.0),
-            num(&ps, "z", path)?.unwrap_or(0.0),
-        );
-        let on_ground = ps.attribute("onGround") == Some("true");
-        let mut spec = base.clone();
-        let pf_hz = get("pulseFreq_hz")?.unwrap_or(spec.default_pulse_rate_hz);
-        let vmin = get("verticalAngleMin_deg")?;
-        let vmax = get("verticalAngleMax_deg")?;
-        match (vmin, vmax) {
-            (Some(a), Some(b)) if b > a => {
-                spec.vertical_fov_deg = (b - a).min(360.0);
-                spec.vertical_center_deg = (a + b) / 2.0;
-            }
-            _ => {
-                let sa = get("scanAngle_deg")?.unwrap_or(scan_angle_max).min(180.0);
-                spec.vertical_fov_deg = (2.0 * sa).min(360.0);
-                spec.vertical_center_deg = 0.0;
-            }
-        }
-        let start = get("headRotateStart_deg")?.unwrap_or(0.0);
-        let stop = get("headRotateStop_deg")?.unwrap_or(start + 360.0);
-        let mut turn = stop - start;
-        if turn <= 0.0 {
-            turn += 360.0;
-        }
-        if turn > 360.0 + 1e-9 {
-            warn.push(format!(
-                "leg {}: head rotation over {turn}° is clipped to 360°",
+    Ok(mount_z)
+}
+
+/// What every leg of a survey shares.
+struct LegContext<'a, 'd, 'i> {
+    path: &'a Path,
+    templates: &'a [roxmltree::Node<'d, 'i>],
+    base: &'a scanner::ScannerSpec,
+    /// HELIOS's scanAngleMax (degrees).
+    scan_angle_max: f64,
+    /// Optical centre above the platform position.
+    mount_z: f64,
+}
+
+/// One leg: its position and scanner settings (its own, else its template's); `None` when
+/// the leg is inactive.
+fn read_leg(
+    ctx: &LegContext,
+    leg: roxmltree::Node,
+    li: usize,
+    warn: &mut Vec<String>,
+) -> Result<Option<Leg>> {
+    let LegContext {
+        path,
+        templates,
+        base,
+        scan_angle_max,
+        mount_z,
+    } = *ctx;
+    let ps = leg
+        .children()
+        .find(|c| c.has_tag_name("platformSettings"))
+        .ok_or_else(|| {
+            invalid!(
+                "{}: leg {} has no <platformSettings>",
+                path.display(),
                 li + 1
-            ));
-        }
-        // Panoramic scanners see both sides per mirror line: a 180° head turn covers 360°.
-        let hfov = if spec.panoramic() {
-            (2.0 * turn).min(360.0)
-        } else {
-            turn.min(360.0)
-        };
-        // HELIOS samples a mirror line over 2·scanAngleMax per revolution; bim2scan over 360°.
-        // Keep HELIOS's angular steps (the point pattern) by scaling the frequencies.
-        let k = 2.0 * scan_angle_max / 360.0;
-        let (scan_freq, head_rate) = match (get("scanFreq_hz")?, get("headRotatePerSec_deg")?) {
-            (Some(f), Some(h)) => (f, h),
-            (f, h) => {
-                let dv = get("verticalResolution_deg")?;
-                let dh = get("horizontalResolution_deg")?;
-                match (dv, dh) {
-                    (Some(dv), Some(dh)) => {
-                        let f = pf_hz * dv / (2.0 * scan_angle_max);
-                        (f, dh * f)
-                    }
-                    _ => bail!(
-                        "{}: leg {}: give scanFreq_hz and headRotatePerSec_deg, or verticalResolution_deg and horizontalResolution_deg (found scanFreq_hz={f:?}, headRotatePerSec_deg={h:?})",
+            )
+        })?;
+    let ss = leg
+        .children()
+        .find(|c| c.has_tag_name("scannerSettings"))
+        .ok_or_else(|| {
+            invalid!(
+                "{}: leg {} has no <scannerSettings>",
+                path.display(),
+                li + 1
+            )
+        })?;
+    let tpl = match ss.attribute("template") {
+        Some(t) => Some(
+            templates
+                .iter()
+                .find(|n| n.attribute("id") == Some(t))
+                .copied()
+                .ok_or_else(|| {
+                    invalid!(
+                        "{}: leg {}: unknown scannerSettings template '{t}'",
                         path.display(),
                         li + 1
-                    ),
+                    )
+                })?,
+        ),
+        None => None,
+    };
+    let get = |k: &str| -> Result<Option<f64>> {
+        match num(&ss, k, path)? {
+            Some(v) => Ok(Some(v)),
+            None => match tpl {
+                Some(t) => num(&t, k, path),
+                None => Ok(None),
+            },
+        }
+    };
+    let active = ss
+        .attribute("active")
+        .or_else(|| tpl.and_then(|t| t.attribute("active")))
+        .unwrap_or("true");
+    if active == "false" {
+        return Ok(None);
+    }
+    let pos = DVec3::new(
+        num(&ps, "x", path)?.unwrap_or(0.0),
+        num(&ps, "y", path)?.unwrap_or(0.0),
+        num(&ps, "z", path)?.unwrap_or(0.0),
+    );
+    let on_ground = ps.attribute("onGround") == Some("true");
+    let mut spec = base.clone();
+    let pf_hz = get("pulseFreq_hz")?.unwrap_or(spec.default_pulse_rate_hz);
+    let vmin = get("verticalAngleMin_deg")?;
+    let vmax = get("verticalAngleMax_deg")?;
+    match (vmin, vmax) {
+        (Some(a), Some(b)) if b > a => {
+            spec.vertical_fov_deg = (b - a).min(360.0);
+            spec.vertical_center_deg = (a + b) / 2.0;
+        }
+        _ => {
+            let sa = get("scanAngle_deg")?.unwrap_or(scan_angle_max).min(180.0);
+            spec.vertical_fov_deg = (2.0 * sa).min(360.0);
+            spec.vertical_center_deg = 0.0;
+        }
+    }
+    let start = get("headRotateStart_deg")?.unwrap_or(0.0);
+    let stop = get("headRotateStop_deg")?.unwrap_or(start + 360.0);
+    let mut turn = stop - start;
+    if turn <= 0.0 {
+        turn += 360.0;
+    }
+    if turn > 360.0 + 1e-9 {
+        warn.push(format!(
+            "leg {}: head rotation over {turn}° is clipped to 360°",
+            li + 1
+        ));
+    }
+    // Panoramic scanners see both sides per mirror line: a 180° head turn covers 360°.
+    let hfov = if spec.panoramic() {
+        (2.0 * turn).min(360.0)
+    } else {
+        turn.min(360.0)
+    };
+    // HELIOS samples a mirror line over 2·scanAngleMax per revolution; bim2scan over 360°.
+    // Keep HELIOS's angular steps (the point pattern) by scaling the frequencies.
+    let k = 2.0 * scan_angle_max / 360.0;
+    let (scan_freq, head_rate) = match (get("scanFreq_hz")?, get("headRotatePerSec_deg")?) {
+        (Some(f), Some(h)) => (f, h),
+        (f, h) => {
+            let dv = get("verticalResolution_deg")?;
+            let dh = get("horizontalResolution_deg")?;
+            match (dv, dh) {
+                (Some(dv), Some(dh)) => {
+                    let f = pf_hz * dv / (2.0 * scan_angle_max);
+                    (f, dh * f)
                 }
+                _ => bail!(
+                    "{}: leg {}: give scanFreq_hz and headRotatePerSec_deg, or verticalResolution_deg and horizontalResolution_deg (found scanFreq_hz={f:?}, headRotatePerSec_deg={h:?})",
+                    path.display(),
+                    li + 1
+                ),
             }
-        };
-        spec.max_head_rotation_deg_s = None;
-        let timing = scanner::Timing::Rates {
-            pulse_freq_hz: pf_hz,
-            scan_freq_hz: scan_freq * k,
-            head_rotate_deg_s: head_rate * k,
-        };
-        // Validate now, naming the leg.
-        scanner::ScanGrid::resolve_fov(&spec, &timing, None, Some(hfov))
-            .with_context(|| format!("{}: leg {}", path.display(), li + 1))?;
-        legs.push(Leg {
-            position: pos,
-            on_ground,
-            mount_z: mount_z + beam_z,
-            heading_deg: start,
-            spec,
-            timing,
-            hfov_deg: hfov,
-        });
-    }
-    if legs.is_empty() {
-        bail!("{}: the survey has no active leg", path.display());
-    }
-    warn.push("HELIOS++ full-waveform output, trajectories and spectral reflectances (helios_spectra) are not reproduced; materials come from bim2scan's table".into());
-    Ok(Survey {
-        name: sv.attribute("name").unwrap_or("survey").to_string(),
-        parts,
-        legs,
-        warnings: warn,
-    })
+        }
+    };
+    spec.max_head_rotation_deg_s = None;
+    let timing = scanner::Timing::Rates {
+        pulse_freq_hz: pf_hz,
+        scan_freq_hz: scan_freq * k,
+        head_rotate_deg_s: head_rate * k,
+    };
+    // Validate now, naming the leg.
+    scanner::ScanGrid::resolve_fov(&spec, &timing, None, Some(hfov))
+        .with_context(|| format!("{}: leg {}", path.display(), li + 1))?;
+    Ok(Some(Leg {
+        position: pos,
+        on_ground,
+        mount_z,
+        heading_deg: start,
+        spec,
+        timing,
+        hfov_deg: hfov,
+    }))
 }
 
 fn xml_escape(s: &str) -> String {
@@ -585,58 +633,9 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
     }
     let mut parts = vec![];
     for (l2, els) in &groups {
-        let cname = safe_name(x.taxonomy.class_name(2, *l2).unwrap_or("unclassified"));
-        let stem = format!("{l2:03}_{cname}");
-        let mut obj = format!("# bim2scan export: L2 class {l2} ({cname})\nmtllib {stem}.mtl\n");
-        let mut mtl = String::from("# bim2scan export\n");
-        let mut used = std::collections::BTreeSet::new();
-        let mut base = 1usize;
-        for &i in els {
-            let e = &x.model.elements[i];
-            let m = x.element_material.get(i).copied().unwrap_or(0) as usize;
-            let mat = &x.materials[m.min(x.materials.len() - 1)];
-            let mname = format!("{cname}__{}", safe_name(&mat.name));
-            if used.insert(mname.clone()) {
-                let _ = writeln!(
-                    mtl,
-                    "newmtl {mname}\nKd {r:.4} {r:.4} {r:.4}\nKs {s:.4} {s:.4} {s:.4}\nNs {n:.1}\nhelios_classification {l2}\nhelios_reflectance {r:.4}\n",
-                    r = mat.reflectance,
-                    s = mat.specular,
-                    n = mat.shininess
-                );
-            }
-            let gid = e
-                .attributes
-                .get("guid")
-                .cloned()
-                .unwrap_or_else(|| e.source_id.clone());
-            let _ = writeln!(
-                obj,
-                "o {}\nusemtl {mname}",
-                safe_name(&format!("{}_{}", i, gid))
-            );
-            for p in &e.mesh.positions {
-                let _ = writeln!(obj, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
-            }
-            for t in &e.mesh.indices {
-                let _ = writeln!(
-                    obj,
-                    "f {} {} {}",
-                    t[0] as usize + base,
-                    t[1] as usize + base,
-                    t[2] as usize + base
-                );
-            }
-            base += e.mesh.positions.len();
-        }
-        let op = dir.join("sceneparts").join(format!("{stem}.obj"));
-        io::write_atomic(&op, obj.as_bytes())?;
-        io::write_atomic(
-            &dir.join("sceneparts").join(format!("{stem}.mtl")),
-            mtl.as_bytes(),
-        )?;
+        let (op, part) = scene_part(dir, x, *l2, els)?;
         written.push(op);
-        parts.push(format!("sceneparts/{stem}.obj"));
+        parts.push(part);
     }
     let mut scene = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<document>\n    <scene id=\"bim2scan_scene\" name=\"bim2scan export\">\n");
     for p in &parts {
@@ -694,6 +693,81 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
     );
     scanners += "</document>\n";
     let platforms = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<document>\n    <!-- Legs give the optical centre's position: no mount offset. -->\n    <platform id=\"tripod\" name=\"bim2scan tripod\" type=\"static\">\n        <scannerMount x=\"0\" y=\"0\" z=\"0\"/>\n    </platform>\n</document>\n";
+    let survey = survey_xml(x, &id);
+    for (name, text) in [
+        ("scene.xml", scene),
+        ("scanners.xml", scanners),
+        ("platforms.xml", platforms.to_string()),
+        ("survey.xml", survey),
+    ] {
+        let p = dir.join(name);
+        io::write_atomic(&p, text.as_bytes())?;
+        written.push(p);
+    }
+    Ok(written)
+}
+
+/// One scene part: the OBJ and MTL of the elements of L2 class `l2` (materials carry the
+/// class and reflectance); returns the OBJ's path and its reference from `scene.xml`.
+fn scene_part(dir: &Path, x: &ExportInput, l2: u16, els: &[usize]) -> Result<(PathBuf, String)> {
+    use std::fmt::Write as _;
+    let cname = safe_name(x.taxonomy.class_name(2, l2).unwrap_or("unclassified"));
+    let stem = format!("{l2:03}_{cname}");
+    let mut obj = format!("# bim2scan export: L2 class {l2} ({cname})\nmtllib {stem}.mtl\n");
+    let mut mtl = String::from("# bim2scan export\n");
+    let mut used = std::collections::BTreeSet::new();
+    let mut base = 1usize;
+    for &i in els {
+        let e = &x.model.elements[i];
+        let m = x.element_material.get(i).copied().unwrap_or(0) as usize;
+        let mat = &x.materials[m.min(x.materials.len() - 1)];
+        let mname = format!("{cname}__{}", safe_name(&mat.name));
+        if used.insert(mname.clone()) {
+            let _ = writeln!(
+                mtl,
+                "newmtl {mname}\nKd {r:.4} {r:.4} {r:.4}\nKs {s:.4} {s:.4} {s:.4}\nNs {n:.1}\nhelios_classification {l2}\nhelios_reflectance {r:.4}\n",
+                r = mat.reflectance,
+                s = mat.specular,
+                n = mat.shininess
+            );
+        }
+        let gid = e
+            .attributes
+            .get("guid")
+            .cloned()
+            .unwrap_or_else(|| e.source_id.clone());
+        let _ = writeln!(
+            obj,
+            "o {}\nusemtl {mname}",
+            safe_name(&format!("{}_{}", i, gid))
+        );
+        for p in &e.mesh.positions {
+            let _ = writeln!(obj, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+        }
+        for t in &e.mesh.indices {
+            let _ = writeln!(
+                obj,
+                "f {} {} {}",
+                t[0] as usize + base,
+                t[1] as usize + base,
+                t[2] as usize + base
+            );
+        }
+        base += e.mesh.positions.len();
+    }
+    let op = dir.join("sceneparts").join(format!("{stem}.obj"));
+    io::write_atomic(&op, obj.as_bytes())?;
+    io::write_atomic(
+        &dir.join("sceneparts").join(format!("{stem}.mtl")),
+        mtl.as_bytes(),
+    )?;
+    Ok((op, format!("sceneparts/{stem}.obj")))
+}
+
+/// `survey.xml`: one leg per station with its grid's rates, head start/stop and vertical window.
+fn survey_xml(x: &ExportInput, scanner_id: &str) -> String {
+    use std::fmt::Write as _;
+    let id = scanner_id;
     let mut survey = format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<document>\n    <!-- Exported by bim2scan {}; run from this directory: helios++ survey.xml -->\n    <survey name=\"bim2scan_survey\" scene=\"scene.xml#bim2scan_scene\" platform=\"platforms.xml#tripod\" scanner=\"scanners.xml#{id}\">\n", env!("CARGO_PKG_VERSION"));
     for (st, spec, g) in &x.stations {
         let (vmin, vmax) = if g.panoramic {
@@ -726,17 +800,7 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
         );
     }
     survey += "    </survey>\n</document>\n";
-    for (name, text) in [
-        ("scene.xml", scene),
-        ("scanners.xml", scanners),
-        ("platforms.xml", platforms.to_string()),
-        ("survey.xml", survey),
-    ] {
-        let p = dir.join(name);
-        io::write_atomic(&p, text.as_bytes())?;
-        written.push(p);
-    }
-    Ok(written)
+    survey
 }
 
 /// Builds the plan of a HELIOS++ survey: its scene parts, and one scan per active leg with
@@ -763,7 +827,9 @@ pub fn plan(path: &Path, o: &crate::Overrides) -> Result<crate::Plan> {
     o.models.clear();
     o.positions.clear();
     o.up = None;
-    o.out = o.out.or_else(|| Some(PathBuf::from("output").join(&hs.name)));
+    o.out = o
+        .out
+        .or_else(|| Some(PathBuf::from("output").join(&hs.name)));
     let subrays = o.subrays;
     let max_returns = o.max_returns;
     let stations = hs

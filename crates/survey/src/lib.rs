@@ -25,5 +25,7 @@ mod run;
 
 pub use error::{Context, Result, SurveyError};
 pub use file::{parse_position, SurveyFile};
-pub use plan::{LegSettings, ModelInput, Overrides, Plan, Realism, RegistrationParams, StationPlan};
+pub use plan::{
+    LegSettings, ModelInput, Overrides, Plan, Realism, RegistrationParams, StationPlan,
+};
 pub use run::{load_model, run, run_on_model, Labelled, Progress, Quiet, ScanSummary, Summary};

@@ -7,7 +7,17 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// How realistic the simulation is.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Realism {
     /// No measurement errors (as `--ideal`).
@@ -287,7 +297,11 @@ impl Plan {
     }
 
     /// Merges everything but the positions, which the caller gives (HELIOS++ legs).
-    pub fn merge_settings(sf: &SurveyFile, o: &Overrides, stations: Vec<StationPlan>) -> Result<Plan> {
+    pub fn merge_settings(
+        sf: &SurveyFile,
+        o: &Overrides,
+        stations: Vec<StationPlan>,
+    ) -> Result<Plan> {
         let models = models(sf, o)?;
         if models.is_empty() {
             bail!("no model given: use --model FILE or a survey file with [[model]] entries");
@@ -305,9 +319,15 @@ impl Plan {
         if subrays == 0 {
             bail!("--subrays must be at least 1");
         }
-        let tax_path = o.taxonomy.clone().or(sf.taxonomy.clone().map(PathBuf::from));
+        let tax_path = o
+            .taxonomy
+            .clone()
+            .or(sf.taxonomy.clone().map(PathBuf::from));
         let taxonomy = taxonomy::Taxonomy::load_or_builtin(tax_path.as_deref())?;
-        let mat_path = o.materials.clone().or(sf.materials.clone().map(PathBuf::from));
+        let mat_path = o
+            .materials
+            .clone()
+            .or(sf.materials.clone().map(PathBuf::from));
         let materials = sim::MaterialTable::load_or_builtin(mat_path.as_deref())?;
         let max_returns = o.max_returns.or(sf.max_returns).unwrap_or(spec.max_returns);
         if !(1..=15).contains(&max_returns) {
@@ -315,13 +335,19 @@ impl Plan {
         }
         let label_level = o.label_level.or(sf.label_level).unwrap_or(2);
         let split_level = o.split_level.or(sf.split_level);
-        for (n, v) in [("label level", Some(label_level)), ("split level", split_level)] {
+        for (n, v) in [
+            ("label level", Some(label_level)),
+            ("split level", split_level),
+        ] {
             if let Some(v) = v.filter(|v| !(1..=3).contains(v)) {
                 bail!("{n} must be 1, 2 or 3, got {v}");
             }
         }
         let realism = o.realism.or(sf.realism).unwrap_or(Realism::Scanner);
-        let subsample_voxel = positive_m(o.subsample_voxel.or(sf.subsample_voxel), "--subsample-voxel")?;
+        let subsample_voxel = positive_m(
+            o.subsample_voxel.or(sf.subsample_voxel),
+            "--subsample-voxel",
+        )?;
         let subsample_min_distance = positive_m(
             o.subsample_min_distance.or(sf.subsample_min_distance),
             "--subsample-min-distance",
@@ -348,7 +374,11 @@ impl Plan {
             realism,
             seed: o.seed.or(sf.seed).unwrap_or(0),
             format: o.format.or(sf.format).unwrap_or(io::Format::Las),
-            out: o.out.clone().or(sf.out.clone().map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("scans")),
+            out: o
+                .out
+                .clone()
+                .or(sf.out.clone().map(PathBuf::from))
+                .unwrap_or_else(|| PathBuf::from("scans")),
             merged: o.merged
                 || sf.merged.unwrap_or(false)
                 || subsample_voxel.is_some()
@@ -362,7 +392,12 @@ impl Plan {
 
     /// The grid of the plan's own scanner settings.
     pub fn grid(&self) -> Result<scanner::ScanGrid> {
-        Ok(scanner::ScanGrid::resolve_fov(&self.spec, &self.timing, self.pulse_rate_hz, self.hfov_deg)?)
+        Ok(scanner::ScanGrid::resolve_fov(
+            &self.spec,
+            &self.timing,
+            self.pulse_rate_hz,
+            self.hfov_deg,
+        )?)
     }
 }
 
@@ -375,7 +410,10 @@ fn models(sf: &SurveyFile, o: &Overrides) -> Result<Vec<ModelInput>> {
             opts: import::ImportOptions {
                 up: o.up.or(m.and_then(|m| m.up)).unwrap_or_default(),
                 scale: o.scale.or(m.and_then(|m| m.scale)).unwrap_or(1.0),
-                curve_quality: o.curve_quality.or(m.and_then(|m| m.curve_quality)).unwrap_or_default(),
+                curve_quality: o
+                    .curve_quality
+                    .or(m.and_then(|m| m.curve_quality))
+                    .unwrap_or_default(),
                 chord_tolerance: import::check_chord_tolerance(
                     o.chord_tolerance.or(m.and_then(|m| m.chord_tolerance)),
                 )?,
@@ -384,7 +422,10 @@ fn models(sf: &SurveyFile, o: &Overrides) -> Result<Vec<ModelInput>> {
         })
     };
     if o.models.is_empty() {
-        sf.model.iter().map(|m| input(m.path.clone().into(), Some(m))).collect()
+        sf.model
+            .iter()
+            .map(|m| input(m.path.clone().into(), Some(m)))
+            .collect()
     } else {
         o.models.iter().map(|p| input(p.clone(), None)).collect()
     }
@@ -397,10 +438,13 @@ fn timing(sf: &SurveyFile, o: &Overrides, spec: &scanner::ScannerSpec) -> Result
     let pf = o.pulse_freq.or(sc.pulse_freq_hz);
     let sfq = o.scan_freq.or(sc.scan_freq_hz);
     let hr = o.head_rotation.or(sc.head_rotate_deg_s);
-    let resolution = o
-        .resolution
-        .clone()
-        .or_else(|| if o.pulse_freq.is_some() { None } else { sc.resolution.clone() });
+    let resolution = o.resolution.clone().or_else(|| {
+        if o.pulse_freq.is_some() {
+            None
+        } else {
+            sc.resolution.clone()
+        }
+    });
     Ok(match (resolution, pf, sfq, hr) {
         (Some(r), None, None, None) => scanner::Timing::Resolution(r),
         (None, Some(p), Some(s), Some(h)) => scanner::Timing::Rates { pulse_freq_hz: p, scan_freq_hz: s, head_rotate_deg_s: h },
@@ -413,7 +457,12 @@ fn timing(sf: &SurveyFile, o: &Overrides, spec: &scanner::ScannerSpec) -> Result
 /// The stations: the command line's positions, else the survey file's.
 fn stations(sf: &SurveyFile, o: &Overrides) -> Result<Vec<StationPlan>> {
     let plain = |index: usize, name: String, position, heading_deg| StationPlan {
-        station: sim::Station { index: index as u32, name, position, heading_deg },
+        station: sim::Station {
+            index: index as u32,
+            name,
+            position,
+            heading_deg,
+        },
         leg: None,
         ground_snap: None,
     };

@@ -112,7 +112,11 @@ struct StationSetup<'p> {
 
 /// Runs a plan on a loaded model: scans every station and writes the outputs (or, with
 /// `export_helios`, writes the HELIOS++ survey instead).
-pub fn run_on_model(plan: &Plan, model: &import::Model, progress: &mut dyn Progress) -> Result<Summary> {
+pub fn run_on_model(
+    plan: &Plan,
+    model: &import::Model,
+    progress: &mut dyn Progress,
+) -> Result<Summary> {
     let progress: &dyn Progress = progress;
     let grid = plan.grid()?;
     let setups = station_setups(plan, &grid)?;
@@ -130,7 +134,10 @@ pub fn run_on_model(plan: &Plan, model: &import::Model, progress: &mut dyn Progr
     std::fs::create_dir_all(&plan.out)
         .with_context(|| format!("cannot create output directory {}", plan.out.display()))?;
     if plan.realism == Realism::Full {
-        io::write_atomic(&plan.out.join("as_built.ply"), &crate::mesh::ply(model, &labelled.labelling))?;
+        io::write_atomic(
+            &plan.out.join("as_built.ply"),
+            &crate::mesh::ply(model, &labelled.labelling),
+        )?;
     }
     let cfg = scan_config(plan, &grid, model, &labelled.labelling);
     if let Some(dir) = &plan.export_helios {
@@ -138,7 +145,18 @@ pub fn run_on_model(plan: &Plan, model: &import::Model, progress: &mut dyn Progr
     }
     let scans = scan_stations(plan, &scene, &labelled, &cfg, &stations, &setups, progress)?;
     io::write_json(&plan.out.join("labels.json"), &labelled.labelling)?;
-    let manifest = manifest(plan, model, planned_bounds, &grid, &labelled, &cfg, &scene, &stations, &setups, &scans)?;
+    let manifest = manifest(
+        plan,
+        model,
+        planned_bounds,
+        &grid,
+        &labelled,
+        &cfg,
+        &scene,
+        &stations,
+        &setups,
+        &scans,
+    )?;
     manifest.write(&plan.out.join("manifest.json"))?;
     class_split_chart(plan, &scans.class_counts, progress);
     Ok(Summary {
@@ -146,7 +164,16 @@ pub fn run_on_model(plan: &Plan, model: &import::Model, progress: &mut dyn Progr
         class_points: scans
             .class_counts
             .iter()
-            .map(|(&id, &n)| (labelled.labelling.class_name(1, id).unwrap_or("unlabelled").to_string(), n))
+            .map(|(&id, &n)| {
+                (
+                    labelled
+                        .labelling
+                        .class_name(1, id)
+                        .unwrap_or("unlabelled")
+                        .to_string(),
+                    n,
+                )
+            })
             .collect(),
         points: scans.entries.iter().map(|e| e.points).sum(),
         scans: scans.summaries,
@@ -164,7 +191,11 @@ fn station_setups<'p>(plan: &'p Plan, grid: &scanner::ScanGrid) -> Result<Vec<St
                     spec: &l.spec,
                     grid: scanner::ScanGrid::resolve_fov(&l.spec, &l.timing, None, l.hfov_deg)?,
                 },
-                None => StationSetup { plan: s, spec: &plan.spec, grid: grid.clone() },
+                None => StationSetup {
+                    plan: s,
+                    spec: &plan.spec,
+                    grid: grid.clone(),
+                },
             })
         })
         .collect()
@@ -200,8 +231,14 @@ fn classify<'m>(plan: &Plan, model: &'m import::Model, progress: &dyn Progress) 
     let mut as_built = None;
     let model = if plan.realism == Realism::Full {
         let clear: Vec<geom::DVec3> = plan.stations.iter().map(|s| s.station.position).collect();
-        let (m2, kept, rep) =
-            taxonomy::asbuilt::as_built(model, &labelling, &plan.taxonomy, &plan.as_built, plan.seed, &clear);
+        let (m2, kept, rep) = taxonomy::asbuilt::as_built(
+            model,
+            &labelling,
+            &plan.taxonomy,
+            &plan.as_built,
+            plan.seed,
+            &clear,
+        );
         progress.info(&format!(
             "as-built deviation: {} elements moved (RMS {:.1} mm), {} removed, {} clutter objects added",
             rep.moved,
@@ -235,7 +272,12 @@ fn classify<'m>(plan: &Plan, model: &'m import::Model, progress: &dyn Progress) 
         instance: (0..n).map(|i| labelling.element_instance(i)).collect(),
         classes: (0..n).map(|i| labelling.element_classes(i)).collect(),
     };
-    Labelled { model, labelling, labels, as_built }
+    Labelled {
+        model,
+        labelling,
+        labels,
+        as_built,
+    }
 }
 
 fn describe_scene(scene: &scene::Scene, built: Instant, progress: &dyn Progress) {
@@ -277,12 +319,20 @@ fn ground_below(scene: &scene::Scene, p: geom::DVec3) -> Option<f64> {
     let b = scene.bounds();
     let o = geom::DVec3::new(p.x, p.y, p.z + 0.5);
     let down = scene
-        .cast_ref(scene.to_local(o), geom::Vec3::NEG_Z, (o.z - b.min.z + 1.0).max(0.0) as f32)
+        .cast_ref(
+            scene.to_local(o),
+            geom::Vec3::NEG_Z,
+            (o.z - b.min.z + 1.0).max(0.0) as f32,
+        )
         .map(|(h0, _)| o.z - h0.t as f64);
     down.or_else(|| {
         let u = geom::DVec3::new(p.x, p.y, b.min.z - 1.0);
         scene
-            .cast_ref(scene.to_local(u), geom::Vec3::Z, (b.max.z - u.z + 1.0) as f32)
+            .cast_ref(
+                scene.to_local(u),
+                geom::Vec3::Z,
+                (b.max.z - u.z + 1.0) as f32,
+            )
             .map(|(h0, _)| u.z + h0.t as f64)
     })
 }
@@ -300,9 +350,14 @@ fn scan_config(
     cfg.max_returns = plan.max_returns;
     cfg.round_surfaces = plan.round_surfaces;
     cfg.adaptive_footprint = !plan.trace_all_subrays;
-    cfg.raster = if plan.trace_rays { sim::RasterUse::Never } else { sim::RasterUse::Auto };
+    cfg.raster = if plan.trace_rays {
+        sim::RasterUse::Never
+    } else {
+        sim::RasterUse::Auto
+    };
     cfg.materials = plan.materials.materials.clone();
-    cfg.element_material = crate::materials::assign(model, labelling, &plan.taxonomy, &plan.materials);
+    cfg.element_material =
+        crate::materials::assign(model, labelling, &plan.taxonomy, &plan.materials);
     cfg
 }
 
@@ -315,7 +370,11 @@ fn export_helios(
     setups: &[StationSetup],
     progress: &dyn Progress,
 ) -> Result<Summary> {
-    let legs = stations.iter().zip(setups).map(|(s, x)| (s, x.spec, &x.grid)).collect();
+    let legs = stations
+        .iter()
+        .zip(setups)
+        .map(|(s, x)| (s, x.spec, &x.grid))
+        .collect();
     let files = crate::helios::export(
         dir,
         &crate::helios::ExportInput {
@@ -334,7 +393,10 @@ fn export_helios(
         dir.display(),
         dir.display()
     ));
-    Ok(Summary { out: dir.to_owned(), ..Summary::default() })
+    Ok(Summary {
+        out: dir.to_owned(),
+        ..Summary::default()
+    })
 }
 
 /// What scanning the stations produced.
@@ -357,9 +419,20 @@ struct Limits {
 impl Limits {
     fn of(labels: &sim::ElementLabels, setups: &[StationSetup]) -> Limits {
         // Bound of the class ids points carry (LAS stores them as u8 when it allows).
-        let class = [0, 1, 2].map(|k| labels.classes.iter().map(|c| c[k] as u32 + 1).max().unwrap_or(1));
+        let class = [0, 1, 2].map(|k| {
+            labels
+                .classes
+                .iter()
+                .map(|c| c[k] as u32 + 1)
+                .max()
+                .unwrap_or(1)
+        });
         // Bound of the line/sample indices of every scan (u16 in LAS when it allows).
-        let index = setups.iter().map(|s| s.grid.lines.max(s.grid.samples)).max().unwrap_or(u32::MAX);
+        let index = setups
+            .iter()
+            .map(|s| s.grid.lines.max(s.grid.samples))
+            .max()
+            .unwrap_or(u32::MAX);
         Limits { class, index }
     }
     /// Header of a multi-scan file (merged, per class) in world coordinates near `origin`.
@@ -395,11 +468,19 @@ impl<S: PointSink> PointSink for ClassCount<'_, S> {
 
 /// The sinks that live for the whole survey: the merged cloud (subsampled as asked) and the
 /// per-class split, in that order.
-fn survey_sinks<'a>(plan: &'a Plan, limits: Limits, origin: geom::DVec3) -> Result<Vec<Box<dyn PointSink + 'a>>> {
+fn survey_sinks<'a>(
+    plan: &'a Plan,
+    limits: Limits,
+    origin: geom::DVec3,
+) -> Result<Vec<Box<dyn PointSink + 'a>>> {
     let ext = plan.format.extension();
     let mut sinks: Vec<Box<dyn PointSink + 'a>> = Vec::new();
     if plan.merged {
-        let m = io::create_sink(plan.format, &plan.out.join(format!("merged.{ext}")), &limits.shared_header(origin))?;
+        let m = io::create_sink(
+            plan.format,
+            &plan.out.join(format!("merged.{ext}")),
+            &limits.shared_header(origin),
+        )?;
         sinks.push(match (plan.subsample_min_distance, plan.subsample_voxel) {
             (Some(d), _) => Box::new(MinDistance::new(m, d)),
             (None, Some(v)) => Box::new(VoxelSubsample::new(m, v)),
@@ -408,7 +489,8 @@ fn survey_sinks<'a>(plan: &'a Plan, limits: Limits, origin: geom::DVec3) -> Resu
     }
     if let Some(level) = plan.split_level {
         let dir = plan.out.join(format!("classes_l{level}"));
-        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         let header = limits.shared_header(origin);
         let open = move |c: u16| -> Result<Box<dyn PointSink + 'a>, io::IoError> {
             let name = plan.taxonomy.class_name(level, c).unwrap_or("unlabelled");
@@ -420,7 +502,10 @@ fn survey_sinks<'a>(plan: &'a Plan, limits: Limits, origin: geom::DVec3) -> Resu
 }
 
 /// The registration error of a scan (realism full): a seeded pose perturbation.
-fn registration_error(plan: &Plan, s: &sim::Station) -> (RigidTransform, manifest::RegistrationError) {
+fn registration_error(
+    plan: &Plan,
+    s: &sim::Station,
+) -> (RigidTransform, manifest::RegistrationError) {
     let mut r = geom::Rng::new(geom::mix64(plan.seed ^ 0x4E6_1571 ^ s.index as u64));
     let rp = &plan.registration;
     let t = geom::DVec3::new(r.normal(), r.normal(), r.normal()) * rp.translation_sigma_m;
@@ -429,7 +514,9 @@ fn registration_error(plan: &Plan, s: &sim::Station) -> (RigidTransform, manifes
     let az = (r.normal() * rp.heading_sigma_deg).to_radians();
     let motion = RigidTransform {
         centre: s.position,
-        rotation: geom::DMat3::from_rotation_z(az) * geom::DMat3::from_rotation_y(ay) * geom::DMat3::from_rotation_x(ax),
+        rotation: geom::DMat3::from_rotation_z(az)
+            * geom::DMat3::from_rotation_y(ay)
+            * geom::DMat3::from_rotation_x(ax),
         translation: t,
     };
     let record = manifest::RegistrationError {
@@ -459,98 +546,131 @@ fn scan_stations(
     // thread while the next scan runs; the scope waits for it even on an error or an interrupt
     // in the next scan, so no file is left half-written.
     std::thread::scope(|scope| {
-    let mut finishing: Option<std::thread::ScopedJoinHandle<Result<io::SinkSummary, io::IoError>>> = None;
-    let mut out = Scans {
-        entries: vec![],
-        summaries: vec![],
-        registration: vec![],
-        merged: None,
-        split: vec![],
-        class_counts: BTreeMap::new(),
-    };
-    let mut time_offset = 0.0;
-    for (s, setup) in stations.iter().zip(setups) {
-        let cfg = match &setup.plan.leg {
-            Some(_) => {
-                let mut c = cfg.clone();
-                c.spec = setup.spec.clone();
-                c.grid = setup.grid.clone();
-                Cow::Owned(c)
+        let mut finishing: Option<
+            std::thread::ScopedJoinHandle<Result<io::SinkSummary, io::IoError>>,
+        > = None;
+        let mut out = Scans {
+            entries: vec![],
+            summaries: vec![],
+            registration: vec![],
+            merged: None,
+            split: vec![],
+            class_counts: BTreeMap::new(),
+        };
+        let mut time_offset = 0.0;
+        for (s, setup) in stations.iter().zip(setups) {
+            let cfg = match &setup.plan.leg {
+                Some(_) => {
+                    let mut c = cfg.clone();
+                    c.spec = setup.spec.clone();
+                    c.grid = setup.grid.clone();
+                    Cow::Owned(c)
+                }
+                None => Cow::Borrowed(cfg),
+            };
+            let grid = &setup.grid;
+            let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
+            let sink = io::create_sink(
+                plan.format,
+                &file,
+                &io::SinkHeader {
+                    offset: s.position.round(),
+                    scale: 1e-5,
+                    source_id: s.index as u16,
+                    pose: Some((s.position, s.heading_deg)),
+                    index_limit: grid.lines.max(grid.samples),
+                    class_limit: limits.class,
+                },
+            )?;
+            let mut sinks = vec![sink];
+            sinks.append(&mut shared);
+            let mut chain = ClassCount {
+                table: &mut class_table,
+                inner: Tee::new(sinks),
+            };
+            progress.scan_started(&s.name, grid.pulses());
+            let cancel = progress.cancel_flag();
+            let on_pulses = |n| progress.pulses_done(n);
+            let stats = if plan.realism == Realism::Full {
+                let (motion, record) = registration_error(plan, s);
+                out.registration.push(record);
+                let mut moved = Transform::new(chain, motion);
+                let stats = sim::scan_station(
+                    scene,
+                    &labelled.labels,
+                    &cfg,
+                    s,
+                    time_offset,
+                    &mut moved,
+                    &on_pulses,
+                    cancel,
+                );
+                chain = moved.into_inner();
+                stats
+            } else {
+                sim::scan_station(
+                    scene,
+                    &labelled.labels,
+                    &cfg,
+                    s,
+                    time_offset,
+                    &mut chain,
+                    &on_pulses,
+                    cancel,
+                )
+            };
+            progress.scan_finished();
+            let stats = stats?;
+            let mut sinks = chain.inner.into_sinks();
+            shared = sinks.split_off(1);
+            let sink = sinks.pop().expect("the scan file is the tee's first sink");
+            if let Some(h) = finishing.take() {
+                h.join().expect("finishing a scan file does not panic")?;
             }
-            None => Cow::Borrowed(cfg),
-        };
-        let grid = &setup.grid;
-        let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
-        let sink = io::create_sink(
-            plan.format,
-            &file,
-            &io::SinkHeader {
-                offset: s.position.round(),
-                scale: 1e-5,
-                source_id: s.index as u16,
-                pose: Some((s.position, s.heading_deg)),
-                index_limit: grid.lines.max(grid.samples),
-                class_limit: limits.class,
-            },
-        )?;
-        let mut sinks = vec![sink];
-        sinks.append(&mut shared);
-        let mut chain = ClassCount { table: &mut class_table, inner: Tee::new(sinks) };
-        progress.scan_started(&s.name, grid.pulses());
-        let cancel = progress.cancel_flag();
-        let on_pulses = |n| progress.pulses_done(n);
-        let stats = if plan.realism == Realism::Full {
-            let (motion, record) = registration_error(plan, s);
-            out.registration.push(record);
-            let mut moved = Transform::new(chain, motion);
-            let stats = sim::scan_station(scene, &labelled.labels, &cfg, s, time_offset, &mut moved, &on_pulses, cancel);
-            chain = moved.into_inner();
-            stats
-        } else {
-            sim::scan_station(scene, &labelled.labels, &cfg, s, time_offset, &mut chain, &on_pulses, cancel)
-        };
-        progress.scan_finished();
-        let stats = stats?;
-        let mut sinks = chain.inner.into_sinks();
-        shared = sinks.split_off(1);
-        let sink = sinks.pop().expect("the scan file is the tee's first sink");
+            finishing = Some(scope.spawn(move || sink.finish()));
+            time_offset += grid.duration_s();
+            out.entries.push(manifest::ScanEntry {
+                index: s.index,
+                name: s.name.clone(),
+                file: file.file_name().map(|f| f.to_string_lossy().to_string()),
+                position: s.position.to_array(),
+                heading_deg: s.heading_deg,
+                pulses: stats.pulses,
+                points: stats.points,
+                rays: stats.rays,
+            });
+            out.summaries.push(ScanSummary {
+                name: s.name.clone(),
+                file,
+                points: stats.points,
+                pulses: stats.pulses,
+                seconds: stats.seconds,
+            });
+        }
         if let Some(h) = finishing.take() {
             h.join().expect("finishing a scan file does not panic")?;
         }
-        finishing = Some(scope.spawn(move || sink.finish()));
-        time_offset += grid.duration_s();
-        out.entries.push(manifest::ScanEntry {
-            index: s.index,
-            name: s.name.clone(),
-            file: file.file_name().map(|f| f.to_string_lossy().to_string()),
-            position: s.position.to_array(),
-            heading_deg: s.heading_deg,
-            pulses: stats.pulses,
-            points: stats.points,
-            rays: stats.rays,
-        });
-        out.summaries.push(ScanSummary {
-            name: s.name.clone(),
-            file,
-            points: stats.points,
-            pulses: stats.pulses,
-            seconds: stats.seconds,
-        });
-    }
-    if let Some(h) = finishing.take() {
-        h.join().expect("finishing a scan file does not panic")?;
-    }
-    finish_survey_sinks(plan, shared, &mut out)?;
-    out.class_counts = (0..=u16::MAX).zip(class_table).filter(|&(_, n)| n > 0).collect();
-    Ok(out)
+        finish_survey_sinks(plan, shared, &mut out)?;
+        out.class_counts = (0..=u16::MAX)
+            .zip(class_table)
+            .filter(|&(_, n)| n > 0)
+            .collect();
+        Ok(out)
     })
 }
 
 /// Completes the merged cloud and the per-class clouds and records them.
-fn finish_survey_sinks<'a>(plan: &Plan, shared: Vec<Box<dyn PointSink + 'a>>, out: &mut Scans) -> Result<()> {
+fn finish_survey_sinks<'a>(
+    plan: &Plan,
+    shared: Vec<Box<dyn PointSink + 'a>>,
+    out: &mut Scans,
+) -> Result<()> {
     let mut shared = shared.into_iter();
     if plan.merged {
-        let s = shared.next().expect("the merged sink comes first").finish()?;
+        let s = shared
+            .next()
+            .expect("the merged sink comes first")
+            .finish()?;
         out.merged = Some(manifest::MergedOutput {
             file: s.path.file_name().map(|f| f.to_string_lossy().to_string()),
             points: s.points,
@@ -565,7 +685,12 @@ fn finish_survey_sinks<'a>(plan: &Plan, shared: Vec<Box<dyn PointSink + 'a>>, ou
             out.split.push(manifest::SplitFile {
                 class,
                 name: plan.taxonomy.class_name(level, class).map(str::to_string),
-                file: part.path.strip_prefix(&plan.out).unwrap_or(&part.path).display().to_string(),
+                file: part
+                    .path
+                    .strip_prefix(&plan.out)
+                    .unwrap_or(&part.path)
+                    .display()
+                    .to_string(),
                 points: part.points,
             });
         }
@@ -592,13 +717,23 @@ fn manifest(
         .iter()
         .map(|src| {
             let path = Path::new(&src.path);
-            let sha256 = if path.exists() { Some(io::sha256_file(path)?) } else { None };
-            Ok(manifest::InputFile { path: src.path.clone(), bytes: src.bytes, sha256 })
+            let sha256 = if path.exists() {
+                Some(io::sha256_file(path)?)
+            } else {
+                None
+            };
+            Ok(manifest::InputFile {
+                path: src.path.clone(),
+                bytes: src.bytes,
+                sha256,
+            })
         })
         .collect::<Result<Vec<_>>>()?;
     let mut elements_per_material = BTreeMap::new();
     for &m in &cfg.element_material {
-        *elements_per_material.entry(cfg.materials[m as usize].name.clone()).or_default() += 1;
+        *elements_per_material
+            .entry(cfg.materials[m as usize].name.clone())
+            .or_default() += 1;
     }
     Ok(Manifest {
         tool: "bim2scan".into(),
@@ -624,7 +759,10 @@ fn manifest(
         legs: setups
             .iter()
             .filter(|s| s.plan.leg.is_some())
-            .map(|s| manifest::Leg { spec: s.spec.clone(), grid: s.grid.clone() })
+            .map(|s| manifest::Leg {
+                spec: s.spec.clone(),
+                grid: s.grid.clone(),
+            })
             .collect(),
         scans: scans.entries.clone(),
         merged: scans.merged.clone(),
@@ -633,7 +771,10 @@ fn manifest(
             mode: plan.realism,
             registration_params: (plan.realism == Realism::Full).then_some(plan.registration),
             as_built: labelled.as_built.clone(),
-            materials: manifest::MaterialsSection { table: cfg.materials.clone(), elements_per_material },
+            materials: manifest::MaterialsSection {
+                table: cfg.materials.clone(),
+                elements_per_material,
+            },
             round_surfaces: manifest::RoundSurfaces {
                 enabled: plan.round_surfaces,
                 curved_triangles: scene.curved_triangle_count(),
@@ -642,7 +783,10 @@ fn manifest(
         },
         registration: scans.registration.clone(),
         label_level: plan.label_level,
-        split: manifest::SplitSection { level: plan.split_level, files: scans.split.clone() },
+        split: manifest::SplitSection {
+            level: plan.split_level,
+            files: scans.split.clone(),
+        },
         points: scans.entries.iter().map(|e| e.points).sum(),
     })
 }
@@ -655,9 +799,11 @@ fn class_split_chart(plan: &Plan, counts: &BTreeMap<u16, u64>, progress: &dyn Pr
         .map(|(&id, &n)| {
             let c = plan.taxonomy.class(1, id);
             (
-                c.map(|c| c.name.clone()).unwrap_or_else(|| "unlabelled".into()),
+                c.map(|c| c.name.clone())
+                    .unwrap_or_else(|| "unlabelled".into()),
                 100.0 * n as f64 / total,
-                c.map(|c| c.color.clone()).unwrap_or_else(|| "#808080".into()),
+                c.map(|c| c.color.clone())
+                    .unwrap_or_else(|| "#808080".into()),
             )
         })
         .collect();
