@@ -170,55 +170,7 @@ impl Taxonomy {
         let mut levels: [Vec<Class>; 3] = [vec![], vec![], vec![]];
         for (n, c) in f.class.into_iter().enumerate() {
             let line = line_of(text, "[[class]]", n);
-            if !(1..=3).contains(&c.level) {
-                return Err(bad(
-                    line,
-                    format!(
-                        "class '{}': level must be 1, 2 or 3, got {}",
-                        c.name, c.level
-                    ),
-                ));
-            }
-            if c.id == 0 {
-                return Err(bad(
-                    line,
-                    format!("class '{}': id 0 is reserved for 'unlabelled'", c.name),
-                ));
-            }
-            let lv = &levels[(c.level - 1) as usize];
-            if lv.iter().any(|o| o.id == c.id) {
-                return Err(bad(
-                    line,
-                    format!(
-                        "duplicate id {} at level {} (class '{}')",
-                        c.id, c.level, c.name
-                    ),
-                ));
-            }
-            if lv.iter().any(|o| o.name == c.name) {
-                return Err(bad(
-                    line,
-                    format!("duplicate class name '{}' at level {}", c.name, c.level),
-                ));
-            }
-            if !(c.color.len() == 7
-                && c.color.starts_with('#')
-                && c.color[1..].chars().all(|ch| ch.is_ascii_hexdigit()))
-            {
-                return Err(bad(
-                    line,
-                    format!(
-                        "class '{}': color must be #rrggbb, got '{}'",
-                        c.name, c.color
-                    ),
-                ));
-            }
-            if c.level > 1 && c.parent.is_none() {
-                return Err(bad(
-                    line,
-                    format!("class '{}' (level {}) needs a parent", c.name, c.level),
-                ));
-            }
+            validate_class(&c, &levels).map_err(|m| bad(line, m))?;
             levels[(c.level - 1) as usize].push(c);
         }
         if levels.iter().any(|l| l.is_empty()) {
@@ -259,51 +211,7 @@ impl Taxonomy {
                 }
             }
         }
-        let by_name: Vec<HashMap<&str, usize>> = levels
-            .iter()
-            .map(|l| {
-                l.iter()
-                    .enumerate()
-                    .map(|(i, c)| (c.name.as_str(), i))
-                    .collect()
-            })
-            .collect();
-        let mut rules = vec![];
-        for (n, r) in f.rule.into_iter().enumerate() {
-            let line = line_of(text, "[[rule]]", n);
-            let id = r.id.clone().unwrap_or_else(|| format!("rule-{}", n + 1));
-            let re = |s: &Option<String>, what: &str| -> Result<Option<Regex>, TaxonomyError> {
-                s.as_ref()
-                    .map(|p| {
-                        Regex::new(p)
-                            .map_err(|e| bad(line, format!("rule '{id}': bad {what} regex: {e}")))
-                    })
-                    .transpose()
-            };
-            let target = (0..3)
-                .find_map(|lv| {
-                    by_name[lv]
-                        .get(r.class.as_str())
-                        .map(|&i| (lv as u8 + 1, i))
-                })
-                .ok_or_else(|| bad(line, format!("rule '{id}': unknown class '{}'", r.class)))?;
-            let up = |v: Option<Vec<String>>| {
-                v.map(|v| v.into_iter().map(|s| s.to_ascii_uppercase()).collect())
-            };
-            rules.push(Rule {
-                entity: up(r.entity),
-                type_entity: up(r.type_entity),
-                predefined: up(r.predefined),
-                name: re(&r.name, "name")?,
-                system: re(&r.system, "system")?,
-                material: re(&r.material, "material")?,
-                profile: re(&r.profile, "profile")?,
-                diameter_min_m: r.diameter_min_m,
-                diameter_max_m: r.diameter_max_m,
-                target,
-                id,
-            });
-        }
+        let rules = rules(f.rule, &levels, text, path)?;
         Ok(Taxonomy {
             levels,
             rules,
@@ -370,4 +278,110 @@ impl Taxonomy {
     pub(crate) fn is_child(&self, lv: usize, child: usize, parent: usize) -> bool {
         self.parent_idx[lv][child] == Some(parent)
     }
+}
+
+/// The checks of one class against the classes before it: level, id, unique id and name per
+/// level, colour, parent present.
+fn validate_class(c: &Class, levels: &[Vec<Class>; 3]) -> Result<(), String> {
+    if !(1..=3).contains(&c.level) {
+        return Err(format!(
+            "class '{}': level must be 1, 2 or 3, got {}",
+            c.name, c.level
+        ));
+    }
+    if c.id == 0 {
+        return Err(format!(
+            "class '{}': id 0 is reserved for 'unlabelled'",
+            c.name
+        ));
+    }
+    let lv = &levels[(c.level - 1) as usize];
+    if lv.iter().any(|o| o.id == c.id) {
+        return Err(format!(
+            "duplicate id {} at level {} (class '{}')",
+            c.id, c.level, c.name
+        ));
+    }
+    if lv.iter().any(|o| o.name == c.name) {
+        return Err(format!(
+            "duplicate class name '{}' at level {}",
+            c.name, c.level
+        ));
+    }
+    if !(c.color.len() == 7
+        && c.color.starts_with('#')
+        && c.color[1..].chars().all(|ch| ch.is_ascii_hexdigit()))
+    {
+        return Err(format!(
+            "class '{}': color must be #rrggbb, got '{}'",
+            c.name, c.color
+        ));
+    }
+    if c.level > 1 && c.parent.is_none() {
+        return Err(format!(
+            "class '{}' (level {}) needs a parent",
+            c.name, c.level
+        ));
+    }
+    Ok(())
+}
+
+/// The rules, compiled: regexes checked, target classes resolved, entity names upper-case.
+fn rules(
+    rule: Vec<RuleToml>,
+    levels: &[Vec<Class>; 3],
+    text: &str,
+    path: &str,
+) -> Result<Vec<Rule>, TaxonomyError> {
+    let bad = |line: usize, message: String| TaxonomyError::Invalid {
+        path: path.to_string(),
+        line,
+        message,
+    };
+    let by_name: Vec<HashMap<&str, usize>> = levels
+        .iter()
+        .map(|l| {
+            l.iter()
+                .enumerate()
+                .map(|(i, c)| (c.name.as_str(), i))
+                .collect()
+        })
+        .collect();
+    let mut rules = vec![];
+    for (n, r) in rule.into_iter().enumerate() {
+        let line = line_of(text, "[[rule]]", n);
+        let id = r.id.clone().unwrap_or_else(|| format!("rule-{}", n + 1));
+        let re = |s: &Option<String>, what: &str| -> Result<Option<Regex>, TaxonomyError> {
+            s.as_ref()
+                .map(|p| {
+                    Regex::new(p)
+                        .map_err(|e| bad(line, format!("rule '{id}': bad {what} regex: {e}")))
+                })
+                .transpose()
+        };
+        let target = (0..3)
+            .find_map(|lv| {
+                by_name[lv]
+                    .get(r.class.as_str())
+                    .map(|&i| (lv as u8 + 1, i))
+            })
+            .ok_or_else(|| bad(line, format!("rule '{id}': unknown class '{}'", r.class)))?;
+        let up = |v: Option<Vec<String>>| {
+            v.map(|v| v.into_iter().map(|s| s.to_ascii_uppercase()).collect())
+        };
+        rules.push(Rule {
+            entity: up(r.entity),
+            type_entity: up(r.type_entity),
+            predefined: up(r.predefined),
+            name: re(&r.name, "name")?,
+            system: re(&r.system, "system")?,
+            material: re(&r.material, "material")?,
+            profile: re(&r.profile, "profile")?,
+            diameter_min_m: r.diameter_min_m,
+            diameter_max_m: r.diameter_max_m,
+            target,
+            id,
+        });
+    }
+    Ok(rules)
 }
