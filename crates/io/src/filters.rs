@@ -343,8 +343,12 @@ mod tests {
 
     #[test]
     fn tee_sends_every_batch_to_every_sink_and_reports_parts() {
-        let mut tee = Tee::new(vec![Box::new(Collect::default()), Box::new(Collect::default())]);
-        tee.write(&[pt(0.0, 0.0, 0.0, 1), pt(1.0, 0.0, 0.0, 2)]).unwrap();
+        let mut tee = Tee::new(vec![
+            Box::new(Collect::default()),
+            Box::new(Collect::default()),
+        ]);
+        tee.write(&[pt(0.0, 0.0, 0.0, 1), pt(1.0, 0.0, 0.0, 2)])
+            .unwrap();
         tee.write(&[pt(2.0, 0.0, 0.0, 1)]).unwrap();
         let s = Box::new(tee).finish().unwrap();
         assert_eq!(s.points, 3);
@@ -363,12 +367,19 @@ mod tests {
                 Ok(Box::new(Collect::default()) as Box<dyn PointSink>)
             }),
         );
-        split.write(&[pt(0.0, 0.0, 0.0, 3), pt(1.0, 0.0, 0.0, 1), pt(2.0, 0.0, 0.0, 3)]).unwrap();
+        split
+            .write(&[
+                pt(0.0, 0.0, 0.0, 3),
+                pt(1.0, 0.0, 0.0, 1),
+                pt(2.0, 0.0, 0.0, 3),
+            ])
+            .unwrap();
         split.write(&[pt(3.0, 0.0, 0.0, 2)]).unwrap();
         // Level 2 ids are class + 10; sinks open in class id order within a batch.
         assert_eq!(*opened.lock().unwrap(), vec![11, 13, 12]);
         let s = Box::new(split).finish().unwrap();
-        let per_class: Vec<(Option<u16>, u64)> = s.parts.iter().map(|p| (p.class, p.points)).collect();
+        let per_class: Vec<(Option<u16>, u64)> =
+            s.parts.iter().map(|p| (p.class, p.points)).collect();
         assert_eq!(per_class, vec![(Some(11), 1), (Some(12), 1), (Some(13), 2)]);
         assert_eq!(s.points, 4);
     }
@@ -376,11 +387,21 @@ mod tests {
     #[test]
     fn voxel_subsample_keeps_the_first_point_of_each_voxel() {
         let mut v = VoxelSubsample::new(Collect::default(), 1.0);
-        v.write(&[pt(0.1, 0.1, 0.1, 1), pt(0.9, 0.9, 0.9, 1), pt(-0.1, 0.5, 0.5, 1)]).unwrap();
-        v.write(&[pt(0.5, 0.5, 0.5, 1), pt(1.5, 0.5, 0.5, 1)]).unwrap();
+        v.write(&[
+            pt(0.1, 0.1, 0.1, 1),
+            pt(0.9, 0.9, 0.9, 1),
+            pt(-0.1, 0.5, 0.5, 1),
+        ])
+        .unwrap();
+        v.write(&[pt(0.5, 0.5, 0.5, 1), pt(1.5, 0.5, 0.5, 1)])
+            .unwrap();
         assert_eq!(
             collected(&v.inner),
-            vec![DVec3::new(0.1, 0.1, 0.1), DVec3::new(-0.1, 0.5, 0.5), DVec3::new(1.5, 0.5, 0.5)]
+            vec![
+                DVec3::new(0.1, 0.1, 0.1),
+                DVec3::new(-0.1, 0.5, 0.5),
+                DVec3::new(1.5, 0.5, 0.5)
+            ]
         );
     }
 
@@ -388,8 +409,16 @@ mod tests {
     fn min_distance_keeps_points_no_closer_than_the_distance_across_cells() {
         let mut m = MinDistance::new(Collect::default(), 0.5);
         // 0.45 m apart across a cell border: the second is dropped; 0.55 m is kept.
-        m.write(&[pt(0.49, 0.0, 0.0, 1), pt(0.94, 0.0, 0.0, 1), pt(1.04, 0.0, 0.0, 1)]).unwrap();
-        assert_eq!(collected(&m.inner), vec![DVec3::new(0.49, 0.0, 0.0), DVec3::new(1.04, 0.0, 0.0)]);
+        m.write(&[
+            pt(0.49, 0.0, 0.0, 1),
+            pt(0.94, 0.0, 0.0, 1),
+            pt(1.04, 0.0, 0.0, 1),
+        ])
+        .unwrap();
+        assert_eq!(
+            collected(&m.inner),
+            vec![DVec3::new(0.49, 0.0, 0.0), DVec3::new(1.04, 0.0, 0.0)]
+        );
         // Brute-force check on a random cloud: every kept pair is ≥ d apart, every dropped
         // point has a kept neighbour closer than d.
         let mut rng = geom::Rng::new(7);
@@ -405,7 +434,9 @@ mod tests {
             }
         }
         for q in &pts {
-            assert!(kept.iter().any(|k| (*k - q.position).length() < 0.2 || *k == q.position));
+            assert!(kept
+                .iter()
+                .any(|k| (*k - q.position).length() < 0.2 || *k == q.position));
         }
     }
 }

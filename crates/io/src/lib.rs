@@ -27,8 +27,8 @@ pub mod las;
 pub mod ply;
 pub mod read;
 pub mod xyz;
-pub use read::{read_cloud, Cloud, CloudError};
 pub use atomic::{write_atomic, AtomicFile};
+pub use read::{read_cloud, Cloud, CloudError};
 
 /// Errors of the output side.
 #[derive(Debug, thiserror::Error)]
@@ -151,7 +151,9 @@ impl<S: PointSink + ?Sized> PointSink for Box<S> {
 }
 
 /// Output point formats.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
     /// LAS 1.4, point format 6, Extra Bytes.

@@ -5,7 +5,13 @@
 use geom::DVec3;
 use io::{create_sink, read_cloud, Format, ScanPoint, SinkHeader};
 
-const FORMATS: [Format; 5] = [Format::Las, Format::Laz, Format::Ply, Format::Xyz, Format::E57];
+const FORMATS: [Format; 5] = [
+    Format::Las,
+    Format::Laz,
+    Format::Ply,
+    Format::Xyz,
+    Format::E57,
+];
 
 fn points(n: usize, wide: bool, seed: u64) -> Vec<ScanPoint> {
     let mut r = geom::Rng::new(seed);
@@ -33,8 +39,16 @@ fn points(n: usize, wide: bool, seed: u64) -> Vec<ScanPoint> {
                 incidence_deg: r.uniform() as f32 * 89.0,
                 elevation_deg: r.uniform() as f32 * 180.0 - 90.0,
                 scan: 3,
-                line: if wide { 70_000 + i as u32 } else { i as u32 % 4096 },
-                sample: if wide { 66_000 + i as u32 } else { i as u32 % 8192 },
+                line: if wide {
+                    70_000 + i as u32
+                } else {
+                    i as u32 % 4096
+                },
+                sample: if wide {
+                    66_000 + i as u32
+                } else {
+                    i as u32 % 8192
+                },
                 return_number: 1,
                 returns: 1,
             }
@@ -70,7 +84,12 @@ fn round_trip(format: Format, wide: bool) {
     };
     for (i, p) in pts.iter().enumerate() {
         let d = (c.world(i) - p.position).abs().max_element();
-        assert!(d <= tol, "{format:?} point {i}: {:?} vs {:?}", c.world(i), p.position);
+        assert!(
+            d <= tol,
+            "{format:?} point {i}: {:?} vs {:?}",
+            c.world(i),
+            p.position
+        );
         assert_eq!(c.classes[i], p.classes, "{format:?} point {i}");
         assert_eq!(c.instance[i], p.instance, "{format:?} point {i}");
     }

@@ -72,4 +72,3 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     }
     Ok(c)
 }
-

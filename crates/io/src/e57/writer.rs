@@ -125,68 +125,7 @@ impl PointSink for E57Writer {
             let mut w = e57::E57Writer::from_file(&tmp, "bim2scan-e57").map_err(|e| self.err(e))?;
             w.register_extension(Extension::new(EXTENSION.0, EXTENSION.1))
                 .map_err(|e| self.err(e))?;
-            let int = |n: &str, max: i64| Record {
-                name: RecordName::Unknown {
-                    namespace: EXTENSION.0.into(),
-                    name: n.into(),
-                },
-                data_type: RecordDataType::Integer { min: 0, max },
-            };
-            let proto = vec![
-                Record {
-                    name: RecordName::CartesianX,
-                    data_type: RecordDataType::Double {
-                        min: None,
-                        max: None,
-                    },
-                },
-                Record {
-                    name: RecordName::CartesianY,
-                    data_type: RecordDataType::Double {
-                        min: None,
-                        max: None,
-                    },
-                },
-                Record {
-                    name: RecordName::CartesianZ,
-                    data_type: RecordDataType::Double {
-                        min: None,
-                        max: None,
-                    },
-                },
-                Record {
-                    name: RecordName::Intensity,
-                    data_type: RecordDataType::Single {
-                        min: Some(0.0),
-                        max: Some(1.0),
-                    },
-                },
-                Record {
-                    name: RecordName::RowIndex,
-                    data_type: RecordDataType::Integer {
-                        min: 0,
-                        max: u32::MAX as i64,
-                    },
-                },
-                Record {
-                    name: RecordName::ColumnIndex,
-                    data_type: RecordDataType::Integer {
-                        min: 0,
-                        max: u32::MAX as i64,
-                    },
-                },
-                Record {
-                    name: RecordName::TimeStamp,
-                    data_type: RecordDataType::Double {
-                        min: None,
-                        max: None,
-                    },
-                },
-                int("class_l1", 65535),
-                int("class_l2", 65535),
-                int("class_l3", 65535),
-                int("instance", u32::MAX as i64),
-            ];
+            let proto = prototype();
             let scans: Vec<u16> = if self.scans.is_empty() {
                 vec![0]
             } else {
@@ -220,28 +159,13 @@ impl PointSink for E57Writer {
                 let mut rec = [0u8; REC];
                 for _ in 0..self.count {
                     rd.read_exact(&mut rec).map_err(|e| self.err(e))?;
-                    let f64at =
-                        |o: usize| f64::from_le_bytes(rec[o..o + 8].try_into().expect("8 bytes"));
-                    let u16at = |o: usize| u16::from_le_bytes([rec[o], rec[o + 1]]);
-                    let u32at =
-                        |o: usize| u32::from_le_bytes(rec[o..o + 4].try_into().expect("4 bytes"));
-                    if u16at(REC - 2) != *scan && self.scans.len() > 1 {
+                    if u16::from_le_bytes([rec[REC - 2], rec[REC - 1]]) != *scan
+                        && self.scans.len() > 1
+                    {
                         continue;
                     }
-                    pc.add_point(vec![
-                        RecordValue::Double(f64at(0)),
-                        RecordValue::Double(f64at(8)),
-                        RecordValue::Double(f64at(16)),
-                        RecordValue::Single(u16at(24) as f32 / 65535.0),
-                        RecordValue::Integer(u32at(26) as i64),
-                        RecordValue::Integer(u32at(30) as i64),
-                        RecordValue::Double(f64at(34)),
-                        RecordValue::Integer(u16at(42) as i64),
-                        RecordValue::Integer(u16at(44) as i64),
-                        RecordValue::Integer(u16at(46) as i64),
-                        RecordValue::Integer(u32at(48) as i64),
-                    ])
-                    .map_err(|e| self.err(e))?;
+                    pc.add_point(spooled_values(&rec))
+                        .map_err(|e| self.err(e))?;
                 }
                 pc.finalize().map_err(|e| self.err(e))?;
             }
@@ -263,6 +187,94 @@ impl PointSink for E57Writer {
             class: None,
         })
     }
+}
+
+/// The Data3D prototype: cartesian x/y/z (f64), intensity, row/column index, time stamp and
+/// the `bim2scan` extension's class and instance fields.
+fn prototype() -> Vec<Record> {
+    let int = |n: &str, max: i64| Record {
+        name: RecordName::Unknown {
+            namespace: EXTENSION.0.into(),
+            name: n.into(),
+        },
+        data_type: RecordDataType::Integer { min: 0, max },
+    };
+    vec![
+        Record {
+            name: RecordName::CartesianX,
+            data_type: RecordDataType::Double {
+                min: None,
+                max: None,
+            },
+        },
+        Record {
+            name: RecordName::CartesianY,
+            data_type: RecordDataType::Double {
+                min: None,
+                max: None,
+            },
+        },
+        Record {
+            name: RecordName::CartesianZ,
+            data_type: RecordDataType::Double {
+                min: None,
+                max: None,
+            },
+        },
+        Record {
+            name: RecordName::Intensity,
+            data_type: RecordDataType::Single {
+                min: Some(0.0),
+                max: Some(1.0),
+            },
+        },
+        Record {
+            name: RecordName::RowIndex,
+            data_type: RecordDataType::Integer {
+                min: 0,
+                max: u32::MAX as i64,
+            },
+        },
+        Record {
+            name: RecordName::ColumnIndex,
+            data_type: RecordDataType::Integer {
+                min: 0,
+                max: u32::MAX as i64,
+            },
+        },
+        Record {
+            name: RecordName::TimeStamp,
+            data_type: RecordDataType::Double {
+                min: None,
+                max: None,
+            },
+        },
+        int("class_l1", 65535),
+        int("class_l2", 65535),
+        int("class_l3", 65535),
+        int("instance", u32::MAX as i64),
+    ]
+}
+
+/// The E57 values of one spooled record (layout of the spool: x, y, z f64; intensity u16; row,
+/// column u32; time f64; classes 3 × u16; instance u32; scan u16).
+fn spooled_values(rec: &[u8; REC]) -> Vec<RecordValue> {
+    let f64at = |o: usize| f64::from_le_bytes(rec[o..o + 8].try_into().expect("8 bytes"));
+    let u16at = |o: usize| u16::from_le_bytes([rec[o], rec[o + 1]]);
+    let u32at = |o: usize| u32::from_le_bytes(rec[o..o + 4].try_into().expect("4 bytes"));
+    vec![
+        RecordValue::Double(f64at(0)),
+        RecordValue::Double(f64at(8)),
+        RecordValue::Double(f64at(16)),
+        RecordValue::Single(u16at(24) as f32 / 65535.0),
+        RecordValue::Integer(u32at(26) as i64),
+        RecordValue::Integer(u32at(30) as i64),
+        RecordValue::Double(f64at(34)),
+        RecordValue::Integer(u16at(42) as i64),
+        RecordValue::Integer(u16at(44) as i64),
+        RecordValue::Integer(u16at(46) as i64),
+        RecordValue::Integer(u32at(48) as i64),
+    ]
 }
 
 #[cfg(test)]

@@ -140,7 +140,13 @@ pub fn record_length(l: Layout) -> usize {
 }
 
 /// The 54-byte header of a VLR whose payload has `len` bytes.
-pub(crate) fn vlr_header(v: &mut Vec<u8>, user_id: &[u8], record_id: u16, len: usize, description: &[u8]) {
+pub(crate) fn vlr_header(
+    v: &mut Vec<u8>,
+    user_id: &[u8],
+    record_id: u16,
+    len: usize,
+    description: &[u8],
+) {
     v.extend_from_slice(&0u16.to_le_bytes()); // reserved
     let mut uid = [0u8; 16];
     uid[..user_id.len()].copy_from_slice(user_id);
@@ -199,7 +205,9 @@ pub fn declared_fields(vlr: &[u8]) -> Vec<DeclaredField> {
                 0 => rec[3] as usize,
                 _ => 0,
             };
-            let name = String::from_utf8_lossy(&rec[4..36]).trim_end_matches('\0').to_string();
+            let name = String::from_utf8_lossy(&rec[4..36])
+                .trim_end_matches('\0')
+                .to_string();
             let scale = (ty != 0 && rec[3] & (1 << 3) != 0)
                 .then(|| f64::from_le_bytes(rec[112..120].try_into().expect("8 bytes")));
             let f = DeclaredField {
@@ -222,7 +230,10 @@ mod tests {
     fn the_vlr_we_write_declares_the_fields_we_write() {
         for wide_indices in [false, true] {
             for small in [[true; 3], [false, true, false]] {
-                let l = Layout { wide_indices, small_classes: small };
+                let l = Layout {
+                    wide_indices,
+                    small_classes: small,
+                };
                 let vlr = extra_bytes_vlr(l);
                 let declared = declared_fields(&vlr[54..]);
                 let fields = extra_fields(l);

@@ -155,4 +155,3 @@ fn push_point(
     }
     c.instance.push(int_at(inst) as u32);
 }
-

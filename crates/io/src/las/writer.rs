@@ -4,7 +4,9 @@
 //! GPS time = pulse time, intensity, return number/count, scan angle = mirror elevation, and the
 //! extra bytes described by its Extra Bytes VLR (`extra_bytes_vlr`, sized by the record `Layout`).
 
-use super::{extra_bytes_vlr, record_length, vlr_header, Layout, BASE_RECORD, INCIDENCE_STEP, RANGE_STEP};
+use super::{
+    extra_bytes_vlr, record_length, vlr_header, Layout, BASE_RECORD, INCIDENCE_STEP, RANGE_STEP,
+};
 use crate::{AtomicFile, IoError, PointSink, ScanPoint, SinkHeader, SinkSummary};
 use geom::DVec3;
 use std::path::Path;

@@ -97,8 +97,12 @@ impl PointSink for PlyWriter {
         let n = self.count;
         let path = self.file.dest().to_owned();
         self.file.commit()?;
-        Ok(SinkSummary { path, points: n, parts: vec![],
-            class: None })
+        Ok(SinkSummary {
+            path,
+            points: n,
+            parts: vec![],
+            class: None,
+        })
     }
 }
 

@@ -65,4 +65,3 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     c.has_taxonomy = header.iter().any(|h| h == "class_l1");
     Ok(c)
 }
-

@@ -55,7 +55,11 @@ impl PointSink for XyzWriter {
         let n = self.count;
         let path = self.file.dest().to_owned();
         self.file.commit()?;
-        Ok(SinkSummary { path, points: n, parts: vec![],
-            class: None })
+        Ok(SinkSummary {
+            path,
+            points: n,
+            parts: vec![],
+            class: None,
+        })
     }
 }
