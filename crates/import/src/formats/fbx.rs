@@ -479,6 +479,104 @@ pub mod ascii {
         f64s().map(AttributeValue::ArrF64)
     }
 
+    /// The typed value of attribute `k` of node `name` (the types a binary file would carry:
+    /// object ids i64, `Class::Name` as `Name\0\x01Class`, property values by their type).
+    fn attribute_value(
+        a: &Tok,
+        al: usize,
+        k: usize,
+        name: &str,
+        in_objects: bool,
+        ptype: Option<&str>,
+    ) -> Result<AttributeValue, String> {
+        Ok(match a {
+            Tok::Str(s) => {
+                if in_objects && k == 1 {
+                    match s.split_once("::") {
+                        Some((class, n)) => AttributeValue::String(format!("{n}\u{0}\u{1}{class}")),
+                        None => AttributeValue::String(s.clone()),
+                    }
+                } else {
+                    AttributeValue::String(s.clone())
+                }
+            }
+            Tok::Word(w) => match w.as_str() {
+                "T" | "Y" => AttributeValue::Bool(true),
+                "F" | "N" => AttributeValue::Bool(false),
+                _ => AttributeValue::String(w.clone()),
+            },
+            Tok::Num(n) => {
+                let want_i64 = (in_objects && k == 0)
+                    || (name == "C" && k > 0)
+                    || matches!(ptype, Some("KTime" | "ULongLong" | "DateTime"));
+                let want_i32 = matches!(
+                    ptype,
+                    Some("int" | "Integer" | "enum" | "bool" | "Bool" | "Visibility Inheritance")
+                );
+                let want_f64 = ptype.is_some() && !want_i32 && !want_i64;
+                if want_i64 {
+                    AttributeValue::I64(
+                        n.parse::<f64>()
+                            .map_err(|_| format!("line {al}: bad number '{n}'"))?
+                            as i64,
+                    )
+                } else if want_i32 {
+                    AttributeValue::I32(
+                        n.parse::<f64>()
+                            .map_err(|_| format!("line {al}: bad number '{n}'"))?
+                            as i32,
+                    )
+                } else if want_f64 || !is_int(n) {
+                    AttributeValue::F64(
+                        n.parse()
+                            .map_err(|_| format!("line {al}: bad number '{n}'"))?,
+                    )
+                } else {
+                    let v: i64 = n
+                        .parse()
+                        .map_err(|_| format!("line {al}: bad number '{n}'"))?;
+                    if let Ok(x) = i32::try_from(v) {
+                        AttributeValue::I32(x)
+                    } else {
+                        AttributeValue::I64(v)
+                    }
+                }
+            }
+            _ => unreachable!("only values are collected"),
+        })
+    }
+
+    /// The numbers of an array node's body `{ a: n, n, … }` starting after its `{` at token
+    /// `i`; also the index after the closing `}`.
+    fn array_numbers(
+        toks: &[(Tok, usize)],
+        mut i: usize,
+        name: &str,
+        line: usize,
+    ) -> Result<(Vec<String>, usize), String> {
+        if !matches!(toks.get(i), Some((Tok::Name(a), _)) if a == "a") {
+            return Err(format!("line {line}: array {name} without 'a:' values"));
+        }
+        i += 1;
+        let mut nums = Vec::new();
+        while i < toks.len() {
+            match &toks[i].0 {
+                Tok::Num(n) => nums.push(n.clone()),
+                Tok::Comma => {}
+                Tok::Close => break,
+                other => {
+                    return Err(format!(
+                        "line {}: unexpected {other:?} in array {name}",
+                        toks[i].1
+                    ))
+                }
+            }
+            i += 1;
+        }
+        i += 1; // `}`
+        Ok((nums, i))
+    }
+
     /// Converts ASCII FBX text to a tree; errors name the line.
     pub fn parse(text: &str) -> Result<Tree, String> {
         let toks = lex(text)?;
@@ -509,27 +607,8 @@ pub mod ascii {
                         if !matches!(toks.get(i), Some((Tok::Open, _))) {
                             return Err(format!("line {line}: array {name} without body"));
                         }
-                        i += 1;
-                        if !matches!(toks.get(i), Some((Tok::Name(a), _)) if a == "a") {
-                            return Err(format!("line {line}: array {name} without 'a:' values"));
-                        }
-                        i += 1;
-                        let mut nums = Vec::new();
-                        while i < toks.len() {
-                            match &toks[i].0 {
-                                Tok::Num(n) => nums.push(n.clone()),
-                                Tok::Comma => {}
-                                Tok::Close => break,
-                                other => {
-                                    return Err(format!(
-                                        "line {}: unexpected {other:?} in array {name}",
-                                        toks[i].1
-                                    ))
-                                }
-                            }
-                            i += 1;
-                        }
-                        i += 1; // `}`
+                        let (nums, next) = array_numbers(&toks, i + 1, name, *line)?;
+                        i = next;
                         tree.append_attribute(id, array_value(name, &nums, *line)?);
                         continue;
                     }
@@ -543,73 +622,7 @@ pub mod ascii {
                         None
                     };
                     for (k, (a, al)) in attrs.iter().enumerate() {
-                        let v = match a {
-                            Tok::Str(s) => {
-                                if in_objects && k == 1 {
-                                    match s.split_once("::") {
-                                        Some((class, n)) => {
-                                            AttributeValue::String(format!("{n}\u{0}\u{1}{class}"))
-                                        }
-                                        None => AttributeValue::String(s.clone()),
-                                    }
-                                } else {
-                                    AttributeValue::String(s.clone())
-                                }
-                            }
-                            Tok::Word(w) => match w.as_str() {
-                                "T" | "Y" => AttributeValue::Bool(true),
-                                "F" | "N" => AttributeValue::Bool(false),
-                                _ => AttributeValue::String(w.clone()),
-                            },
-                            Tok::Num(n) => {
-                                let want_i64 = (in_objects && k == 0)
-                                    || (name == "C" && k > 0)
-                                    || matches!(
-                                        ptype.as_deref(),
-                                        Some("KTime" | "ULongLong" | "DateTime")
-                                    );
-                                let want_i32 = matches!(
-                                    ptype.as_deref(),
-                                    Some(
-                                        "int"
-                                            | "Integer"
-                                            | "enum"
-                                            | "bool"
-                                            | "Bool"
-                                            | "Visibility Inheritance"
-                                    )
-                                );
-                                let want_f64 = ptype.is_some() && !want_i32 && !want_i64;
-                                if want_i64 {
-                                    AttributeValue::I64(
-                                        n.parse::<f64>()
-                                            .map_err(|_| format!("line {al}: bad number '{n}'"))?
-                                            as i64,
-                                    )
-                                } else if want_i32 {
-                                    AttributeValue::I32(
-                                        n.parse::<f64>()
-                                            .map_err(|_| format!("line {al}: bad number '{n}'"))?
-                                            as i32,
-                                    )
-                                } else if want_f64 || !is_int(n) {
-                                    AttributeValue::F64(
-                                        n.parse()
-                                            .map_err(|_| format!("line {al}: bad number '{n}'"))?,
-                                    )
-                                } else {
-                                    let v: i64 = n
-                                        .parse()
-                                        .map_err(|_| format!("line {al}: bad number '{n}'"))?;
-                                    if let Ok(x) = i32::try_from(v) {
-                                        AttributeValue::I32(x)
-                                    } else {
-                                        AttributeValue::I64(v)
-                                    }
-                                }
-                            }
-                            _ => unreachable!("only values are collected"),
-                        };
+                        let v = attribute_value(a, *al, k, name, in_objects, ptype.as_deref())?;
                         tree.append_attribute(id, v);
                     }
                     if matches!(toks.get(i), Some((Tok::Open, _))) {
