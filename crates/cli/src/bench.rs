@@ -1,7 +1,7 @@
 //! `bim2scan bench`: measures scene build and ray casting speed.
 
 use anyhow::Result;
-use geom::{DVec3, Mesh, Rng};
+use geom::{DVec3, Rng};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -170,91 +170,6 @@ fn tempfile_dir() -> Result<std::path::PathBuf> {
     Ok(d)
 }
 
-/// A synthetic plant hall: floor, walls, roof, racks of long pipes (16–32 sides), boxes.
-pub fn synthetic_plant(target_tris: usize, seed: u64) -> import::Model {
-    let mut rng = Rng::new(seed);
-    let mut els = Vec::new();
-    let (lx, ly, lz) = (60.0, 40.0, 15.0);
-    let mut room = Mesh::default();
-    room.push_box(DVec3::new(0.0, 0.0, 0.0), DVec3::new(lx, ly, lz));
-    els.push(import::Element {
-        name: "hall".into(),
-        label_source: "structure".into(),
-        mesh: room,
-        ..Default::default()
-    });
-    let mut tris = 12;
-    let mut i = 0;
-    while tris < target_tris {
-        let mut m = Mesh::default();
-        let kind = i % 10;
-        if kind < 8 {
-            // Pipe along x or y on one of 5 racks with 5 tiers, or a diagonal/vertical run.
-            let r = 0.02 + 0.28 * rng.uniform().powi(2);
-            let seg = 16 + (rng.uniform() * 17.0) as u32;
-            let rack = (rng.uniform() * 5.0) as usize;
-            let tier = (rng.uniform() * 5.0) as usize;
-            let z = 3.0 + tier as f64 * 1.8 + r;
-            let (a, b) = if kind < 6 {
-                let y = 4.0 + rack as f64 * 8.0 + rng.uniform() * 3.0;
-                let x0 = rng.uniform() * 40.0;
-                (
-                    DVec3::new(x0, y, z),
-                    DVec3::new(x0 + 5.0 + rng.uniform() * 15.0, y, z),
-                )
-            } else if kind == 6 {
-                let x = rng.uniform() * lx;
-                let y = rng.uniform() * ly;
-                (
-                    DVec3::new(x, y, 0.5),
-                    DVec3::new(x, y, 0.5 + 2.0 + rng.uniform() * 10.0),
-                )
-            } else {
-                let p = DVec3::new(
-                    rng.uniform() * lx,
-                    rng.uniform() * ly,
-                    1.0 + rng.uniform() * 12.0,
-                );
-                let d = DVec3::new(
-                    rng.uniform() - 0.5,
-                    rng.uniform() - 0.5,
-                    0.3 * (rng.uniform() - 0.5),
-                )
-                .normalize()
-                    * (2.0 + rng.uniform() * 6.0);
-                (p, p + d)
-            };
-            m.push_cylinder(a, b, r, seg);
-            els.push(import::Element {
-                name: format!("pipe {i}"),
-                label_source: "pipe".into(),
-                mesh: m,
-                ..Default::default()
-            });
-        } else {
-            let c = DVec3::new(rng.uniform() * lx, rng.uniform() * ly, rng.uniform() * 12.0);
-            let s = DVec3::new(
-                0.2 + rng.uniform() * 2.0,
-                0.2 + rng.uniform() * 2.0,
-                0.2 + rng.uniform() * 2.0,
-            );
-            m.push_box(c, c + s);
-            els.push(import::Element {
-                name: format!("box {i}"),
-                label_source: "equipment".into(),
-                mesh: m,
-                ..Default::default()
-            });
-        }
-        tris += els.last().map(|e| e.mesh.triangle_count()).unwrap_or(0);
-        i += 1;
-    }
-    import::Model {
-        elements: els,
-        ..Default::default()
-    }
-}
-
 /// One timed scan of `scene` from `pos`; returns the statistics and the number of points.
 fn scan_once(
     scene: &scene::Scene,
@@ -412,7 +327,7 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
     let spec = scanner::load(scanner)?;
     let res: Vec<String> = spec.resolutions.iter().map(|r| r.name.clone()).collect();
     // Time against pulses: the synthetic 400 k-triangle hall, every resolution up to ~30 M pulses.
-    let model = synthetic_plant(400_000, 1);
+    let model = scene::synthetic::plant_hall(400_000, 1);
     let scene = scene::Scene::build(&model);
     let b = model.bounds();
     let pos = DVec3::new(b.center().x + 0.37, b.center().y + 0.21, b.min.z + 1.5);
@@ -453,13 +368,13 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
     let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution(r20.clone()), None)?;
     let mut by_tris = vec![];
     let mut build = vec![];
-    let mut model = synthetic_plant(100_000, 1);
+    let mut model = scene::synthetic::plant_hall(100_000, 1);
     let b = model.bounds();
     let pos = DVec3::new(b.center().x + 0.37, b.center().y + 0.21, b.min.z + 1.5);
     for level in 0..4 {
         if level > 0 {
             for e in &mut model.elements {
-                e.mesh = split4(&e.mesh);
+                e.mesh = e.mesh.split4();
             }
         }
         let t = Instant::now();
@@ -539,21 +454,6 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
     Ok(())
 }
 
-/// Splits every triangle into four at its edge midpoints (same surface, 4× the triangles).
-fn split4(m: &Mesh) -> Mesh {
-    let mut out = Mesh::default();
-    for i in 0..m.triangle_count() {
-        let [a, b, c] = m.triangle(i);
-        let (ab, bc, ca) = ((a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5);
-        for t in [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]] {
-            let k = out.positions.len() as u32;
-            out.positions.extend_from_slice(&t);
-            out.indices.push([k, k + 1, k + 2]);
-        }
-    }
-    out
-}
-
 /// Runs `bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if let Some(n) = a.formats {
@@ -566,7 +466,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let t0 = Instant::now();
     let model = match &a.model {
         Some(p) => import::load(p, &import::ImportOptions::default())?,
-        None => synthetic_plant(a.triangles, 1),
+        None => scene::synthetic::plant_hall(a.triangles, 1),
     };
     let load_s = t0.elapsed().as_secs_f64();
     let tb = Instant::now();

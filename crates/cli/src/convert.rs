@@ -1,8 +1,8 @@
 //! `bim2scan convert`: the triangulated, labelled scene as a mesh file (PLY, OBJ or GLB).
 
 use anyhow::{bail, Result};
-use survey::mesh;
 use std::path::PathBuf;
+use survey::mesh;
 
 /// Arguments of `convert`.
 #[derive(clap::Args)]

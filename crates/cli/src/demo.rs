@@ -1,10 +1,10 @@
 //! `bim2scan demo`: the whole job on a built-in scene, no files needed.
 
 use crate::scan::{print_summary, Terminal};
-use survey::{Plan, StationPlan};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::time::Instant;
+use survey::{Plan, StationPlan};
 
 /// Arguments of `demo`.
 #[derive(clap::Args)]
@@ -60,35 +60,13 @@ pub fn run(a: DemoArgs) -> Result<()> {
         })
         .collect();
     let scans = a.out.join("scans");
-    let plan = Plan {
-        models: vec![],
-        subrays: 1,
+    let mut plan = Plan::new(
         spec,
-        timing: scanner::Timing::Resolution(a.resolution.clone()),
-        pulse_rate_hz: None,
-        hfov_deg: None,
-        ideal: false,
-        seed: a.seed,
-        format: io::Format::Las,
-        out: scans.clone(),
-        merged: false,
-        subsample_voxel: None,
-        subsample_min_distance: None,
-        realism: survey::Realism::Scanner,
+        scanner::Timing::Resolution(a.resolution.clone()),
         stations,
-        taxonomy: taxonomy::Taxonomy::default_taxonomy(),
-        label_level: 2,
-        split_level: None,
-        max_returns: 1,
-        materials: sim::MaterialTable::default_table(),
-        round_surfaces: true,
-        as_built: Default::default(),
-        export_helios: None,
-        trace_all_subrays: false,
-        trace_rays: false,
-        registration: Default::default(),
-        warnings: vec![],
-    };
+        scans.clone(),
+    );
+    (plan.seed, plan.subrays, plan.max_returns) = (a.seed, 1, 1);
     let s = survey::run_on_model(&plan, &model, &mut Terminal::new())?;
     print_summary(&s);
     // 2. Evaluate the clouds against the model.

@@ -90,7 +90,8 @@ fn main() -> ExitCode {
             let interrupted = e
                 .downcast_ref::<sim::SimError>()
                 .is_some_and(|s| matches!(s, sim::SimError::Interrupted))
-                || e.downcast_ref::<survey::SurveyError>().is_some_and(|s| s.is_interrupted());
+                || e.downcast_ref::<survey::SurveyError>()
+                    .is_some_and(|s| s.is_interrupted());
             if interrupted {
                 eprintln!("interrupted: unfinished files were removed");
                 return ExitCode::from(130);

@@ -39,7 +39,10 @@ pub struct Terminal {
 impl Terminal {
     /// A terminal reporter; installs the Ctrl-C handler (a second Ctrl-C exits at once).
     pub fn new() -> Self {
-        Terminal { bar: Mutex::new(None), cancel: install_ctrlc() }
+        Terminal {
+            bar: Mutex::new(None),
+            cancel: install_ctrlc(),
+        }
     }
 }
 
@@ -94,7 +97,12 @@ pub fn print_summary(s: &survey::Summary) {
     let mut v: Vec<_> = s.class_points.iter().collect();
     v.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
     for (name, n) in v {
-        println!("  {:<32} {:>12} {:>6.2} %", name, n, 100.0 * *n as f64 / s.points.max(1) as f64);
+        println!(
+            "  {:<32} {:>12} {:>6.2} %",
+            name,
+            n,
+            100.0 * *n as f64 / s.points.max(1) as f64
+        );
     }
     println!("outputs in {}", s.out.display());
 }

@@ -34,7 +34,11 @@ fn digests(root: &Path, dir: &Path, out: &mut BTreeMap<String, String>) {
         if p.is_dir() {
             digests(root, &p, out);
         } else {
-            let rel = p.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
+            let rel = p
+                .strip_prefix(root)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
             let sha = Sha256::digest(std::fs::read(&p).unwrap());
             let hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
             out.insert(rel, hex);
@@ -46,11 +50,32 @@ fn digests(root: &Path, dir: &Path, out: &mut BTreeMap<String, String>) {
 const RUNS: &[(&str, &[&str])] = &[
     (
         "las_full",
-        &["--realism", "full", "--merged", "--subsample-voxel", "0.05", "--split-level", "1"],
+        &[
+            "--realism",
+            "full",
+            "--merged",
+            "--subsample-voxel",
+            "0.05",
+            "--split-level",
+            "1",
+        ],
     ),
-    ("laz", &["--format", "laz", "--seed", "3", "--subsample-min-distance", "0.04"]),
+    (
+        "laz",
+        &[
+            "--format",
+            "laz",
+            "--seed",
+            "3",
+            "--subsample-min-distance",
+            "0.04",
+        ],
+    ),
     ("e57", &["--format", "e57", "--merged", "--ideal"]),
-    ("ply", &["--format", "ply", "--flat-surfaces", "--label-level", "3"]),
+    (
+        "ply",
+        &["--format", "ply", "--flat-surfaces", "--label-level", "3"],
+    ),
     ("xyz", &["--format", "xyz", "--subrays", "1"]),
     ("helios", &["--export-helios", "helios"]),
 ];
@@ -61,7 +86,18 @@ fn survey_outputs_are_byte_identical_to_the_checked_in_digests() {
     let d = t.path();
     bim2scan(
         d,
-        &["generate", "plant", "--size", "small", "--seed", "5", "--out", "plant.ifc", "--resolution", "1/32"],
+        &[
+            "generate",
+            "plant",
+            "--size",
+            "small",
+            "--seed",
+            "5",
+            "--out",
+            "plant.ifc",
+            "--resolution",
+            "1/32",
+        ],
     );
     for (out, extra) in RUNS {
         let mut args = vec!["scan", "plant.survey.toml", "--out", out];
@@ -76,7 +112,8 @@ fn survey_outputs_are_byte_identical_to_the_checked_in_digests() {
         std::fs::write(&golden, &text).unwrap();
         return;
     }
-    let want = std::fs::read_to_string(&golden).expect("tests/data/golden.sha256 (bless with BIM2SCAN_BLESS=1)");
+    let want = std::fs::read_to_string(&golden)
+        .expect("tests/data/golden.sha256 (bless with BIM2SCAN_BLESS=1)");
     let want: BTreeMap<&str, &str> = want
         .lines()
         .filter_map(|l| l.split_once("  ").map(|(h, p)| (p, h)))
@@ -94,5 +131,9 @@ fn survey_outputs_are_byte_identical_to_the_checked_in_digests() {
             diffs.push(format!("missing: {p}"));
         }
     }
-    assert!(diffs.is_empty(), "outputs differ from the digests:\n{}", diffs.join("\n"));
+    assert!(
+        diffs.is_empty(),
+        "outputs differ from the digests:\n{}",
+        diffs.join("\n")
+    );
 }

@@ -191,7 +191,11 @@ fn helios_errors_name_the_file() {
 #[ignore = "needs ../shared/data (run by .ci/run with --include-ignored)"]
 fn shared_helios_demo_surveys_run() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/helios");
-    assert!(root.exists(), "shared HELIOS data not found at {}", root.display());
+    assert!(
+        root.exists(),
+        "shared HELIOS data not found at {}",
+        root.display()
+    );
     let t = tempfile::tempdir().unwrap();
     let o = bin()
         .current_dir(&root)

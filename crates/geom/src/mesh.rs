@@ -65,6 +65,21 @@ impl Mesh {
             *p = f(*p);
         }
     }
+    /// Splits every triangle into four at its edge midpoints (same surface, 4× the triangles).
+    pub fn split4(&self) -> Mesh {
+        let mut out = Mesh::default();
+        for i in 0..self.triangle_count() {
+            let [a, b, c] = self.triangle(i);
+            let (ab, bc, ca) = ((a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5);
+            for t in [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]] {
+                let k = out.positions.len() as u32;
+                out.positions.extend_from_slice(&t);
+                out.indices.push([k, k + 1, k + 2]);
+            }
+        }
+        out
+    }
+
     /// Removes triangles with zero area or repeated indices; returns how many were removed.
     pub fn remove_degenerate(&mut self) -> usize {
         let before = self.indices.len();

@@ -83,7 +83,6 @@ impl Model {
     }
 }
 
-
 impl Model {
     /// A model of plain meshes, one element per mesh named `name_i` (tests, generated
     /// geometry, callers with their own meshes).

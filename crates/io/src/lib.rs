@@ -21,6 +21,7 @@ use geom::DVec3;
 use std::path::{Path, PathBuf};
 
 mod atomic;
+pub mod csv;
 pub mod e57;
 pub mod filters;
 pub mod las;
@@ -50,7 +51,7 @@ pub enum IoError {
         source: std::io::Error,
     },
     /// Unknown output format.
-    #[error("unknown output format '{0}' (supported: las, laz, ply, xyz, e57)")]
+    #[error("unknown output format '{0}' (supported: {supported})", supported = FORMATS.iter().map(|f| f.extension).collect::<Vec<_>>().join(", "))]
     UnknownFormat(String),
 }
 
@@ -167,34 +168,99 @@ pub enum Format {
     Xyz,
     /// E57 (one Data3D per scan, scanner frame + pose, labels as the `bim2scan` extension).
     E57,
+    /// CSV with a header row naming every field (spreadsheets, pandas).
+    Csv,
 }
 
 impl Format {
     /// File extension.
     pub fn extension(self) -> &'static str {
-        match self {
-            Format::Las => "las",
-            Format::Laz => "laz",
-            Format::Ply => "ply",
-            Format::Xyz => "xyz",
-            Format::E57 => "e57",
-        }
+        self.entry().extension
+    }
+    /// The format's entry in [`FORMATS`].
+    pub fn entry(self) -> &'static FormatEntry {
+        FORMATS
+            .iter()
+            .find(|e| e.format == self)
+            .expect("every format has an entry in FORMATS")
+    }
+    /// The format a file name's extension (or a format name) says.
+    pub fn from_extension(ext: &str) -> Option<Format> {
+        let ext = ext.to_ascii_lowercase();
+        FORMATS
+            .iter()
+            .find(|e| e.extension == ext || e.aliases.contains(&ext.as_str()))
+            .map(|e| e.format)
     }
 }
 
 impl std::str::FromStr for Format {
     type Err = IoError;
     fn from_str(s: &str) -> Result<Self, IoError> {
-        match s.to_ascii_lowercase().as_str() {
-            "las" => Ok(Format::Las),
-            "laz" => Ok(Format::Laz),
-            "ply" => Ok(Format::Ply),
-            "xyz" | "txt" => Ok(Format::Xyz),
-            "e57" => Ok(Format::E57),
-            _ => Err(IoError::UnknownFormat(s.to_string())),
-        }
+        Format::from_extension(s).ok_or_else(|| IoError::UnknownFormat(s.to_string()))
     }
 }
+
+/// How one point format is written and read: the registry every format-dependent call goes
+/// through ([`create_sink`], [`read_cloud`], [`Format::extension`], parsing a format name).
+pub struct FormatEntry {
+    /// The format.
+    pub format: Format,
+    /// File extension (also its name).
+    pub extension: &'static str,
+    /// Other names and extensions it is known by.
+    pub aliases: &'static [&'static str],
+    /// Opens a streaming writer.
+    pub create: fn(&Path, &SinkHeader) -> Result<Box<dyn PointSink>, IoError>,
+    /// Reads a file into memory.
+    pub read: fn(&Path) -> Result<Cloud, CloudError>,
+}
+
+/// Every point format, one line each.
+pub const FORMATS: &[FormatEntry] = &[
+    FormatEntry {
+        format: Format::Las,
+        extension: "las",
+        aliases: &[],
+        create: |p, h| Ok(Box::new(las::writer::LasWriter::create(p, h)?)),
+        read: las::reader::read_cloud,
+    },
+    FormatEntry {
+        format: Format::Laz,
+        extension: "laz",
+        aliases: &[],
+        create: |p, h| Ok(Box::new(las::writer::LasWriter::create_laz(p, h)?)),
+        read: las::reader::read_cloud,
+    },
+    FormatEntry {
+        format: Format::Ply,
+        extension: "ply",
+        aliases: &[],
+        create: |p, _| Ok(Box::new(ply::writer::PlyWriter::create(p)?)),
+        read: ply::reader::read_cloud,
+    },
+    FormatEntry {
+        format: Format::Xyz,
+        extension: "xyz",
+        aliases: &["txt"],
+        create: |p, _| Ok(Box::new(xyz::writer::XyzWriter::create(p)?)),
+        read: xyz::reader::read_cloud,
+    },
+    FormatEntry {
+        format: Format::E57,
+        extension: "e57",
+        aliases: &[],
+        create: |p, h| Ok(Box::new(e57::writer::E57Writer::create(p, h.pose)?)),
+        read: e57::reader::read_cloud,
+    },
+    FormatEntry {
+        format: Format::Csv,
+        extension: "csv",
+        aliases: &[],
+        create: |p, _| Ok(Box::new(csv::CsvWriter::create(p)?)),
+        read: csv::read_cloud,
+    },
+];
 
 /// Opens a sink of `format` writing to `path`.
 pub fn create_sink(
@@ -202,13 +268,7 @@ pub fn create_sink(
     path: &Path,
     header: &SinkHeader,
 ) -> Result<Box<dyn PointSink>, IoError> {
-    Ok(match format {
-        Format::Las => Box::new(las::writer::LasWriter::create(path, header)?),
-        Format::Laz => Box::new(las::writer::LasWriter::create_laz(path, header)?),
-        Format::Ply => Box::new(ply::writer::PlyWriter::create(path)?),
-        Format::Xyz => Box::new(xyz::writer::XyzWriter::create(path)?),
-        Format::E57 => Box::new(e57::writer::E57Writer::create(path, header.pose)?),
-    })
+    (format.entry().create)(path, header)
 }
 
 /// SHA-256 of a file as lower-case hex.

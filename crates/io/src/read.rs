@@ -65,14 +65,14 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    match ext.as_str() {
-        "las" | "laz" => crate::las::reader::read_cloud(path),
-        "ply" => crate::ply::reader::read_cloud(path),
-        "xyz" | "txt" => crate::xyz::reader::read_cloud(path),
-        "e57" => crate::e57::reader::read_cloud(path),
-        _ => Err(bad(
-            path,
-            format!("unsupported cloud format '{ext}' (las, laz, ply, xyz, e57)"),
-        )),
+    match crate::Format::from_extension(&ext) {
+        Some(f) => (f.entry().read)(path),
+        None => {
+            let known: Vec<&str> = crate::FORMATS.iter().map(|f| f.extension).collect();
+            Err(bad(
+                path,
+                format!("unsupported cloud format '{ext}' ({})", known.join(", ")),
+            ))
+        }
     }
 }

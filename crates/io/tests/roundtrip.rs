@@ -5,13 +5,10 @@
 use geom::DVec3;
 use io::{create_sink, read_cloud, Format, ScanPoint, SinkHeader};
 
-const FORMATS: [Format; 5] = [
-    Format::Las,
-    Format::Laz,
-    Format::Ply,
-    Format::Xyz,
-    Format::E57,
-];
+/// Every registered format: a new format is tested as soon as it is registered.
+fn formats() -> Vec<Format> {
+    io::FORMATS.iter().map(|f| f.format).collect()
+}
 
 fn points(n: usize, wide: bool, seed: u64) -> Vec<ScanPoint> {
     let mut r = geom::Rng::new(seed);
@@ -97,14 +94,14 @@ fn round_trip(format: Format, wide: bool) {
 
 #[test]
 fn every_format_reads_back_what_it_wrote() {
-    for format in FORMATS {
+    for format in formats() {
         round_trip(format, false);
     }
 }
 
 #[test]
 fn wide_classes_and_indices_read_back() {
-    for format in FORMATS {
+    for format in formats() {
         round_trip(format, true);
     }
 }

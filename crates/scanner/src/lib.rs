@@ -515,8 +515,7 @@ impl ScanGrid {
             } => {
                 let (pf, sf, hr) = (*pulse_freq_hz, *scan_freq_hz, *head_rotate_deg_s);
                 let positive = |v: f64| v.is_finite() && v > 0.0;
-                if !(positive(pf) && positive(sf) && positive(hr))
-                {
+                if !(positive(pf) && positive(sf) && positive(hr)) {
                     return Err(bad(format!("pulse frequency ({pf}), scan frequency ({sf}) and head rotation ({hr} °/s) must all be positive")));
                 }
                 if let Some(m) = spec.max_scan_freq_hz {

@@ -26,6 +26,7 @@ mod bvh;
 #[cfg(feature = "embree")]
 pub mod embree;
 pub mod raster;
+pub mod synthetic;
 pub use bvh::{closest_on_triangle, BuildStats};
 pub use raster::{RasterStats, ScanRaster};
 

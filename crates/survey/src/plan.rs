@@ -390,6 +390,47 @@ impl Plan {
         })
     }
 
+    /// A plan of the given stations with every other setting at its default (as a survey file
+    /// that names only the scanner and positions): no model files (for
+    /// [`crate::run_on_model`]), the scanner's own sub-rays and returns, seed 0, LAS, scanner
+    /// realism, the built-in taxonomy and materials.
+    pub fn new(
+        spec: scanner::ScannerSpec,
+        timing: scanner::Timing,
+        stations: Vec<StationPlan>,
+        out: PathBuf,
+    ) -> Plan {
+        Plan {
+            models: vec![],
+            subrays: spec.subrays,
+            max_returns: spec.max_returns,
+            spec,
+            timing,
+            pulse_rate_hz: None,
+            hfov_deg: None,
+            ideal: false,
+            seed: 0,
+            format: io::Format::Las,
+            out,
+            merged: false,
+            subsample_voxel: None,
+            subsample_min_distance: None,
+            realism: Realism::Scanner,
+            stations,
+            taxonomy: taxonomy::Taxonomy::default_taxonomy(),
+            label_level: 2,
+            split_level: None,
+            materials: sim::MaterialTable::default_table(),
+            round_surfaces: true,
+            trace_all_subrays: false,
+            trace_rays: false,
+            export_helios: None,
+            as_built: Default::default(),
+            registration: Default::default(),
+            warnings: vec![],
+        }
+    }
+
     /// The grid of the plan's own scanner settings.
     pub fn grid(&self) -> Result<scanner::ScanGrid> {
         Ok(scanner::ScanGrid::resolve_fov(
