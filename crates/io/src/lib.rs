@@ -217,49 +217,14 @@ pub struct FormatEntry {
 }
 
 /// Every point format, one line each.
+#[rustfmt::skip]
 pub const FORMATS: &[FormatEntry] = &[
-    FormatEntry {
-        format: Format::Las,
-        extension: "las",
-        aliases: &[],
-        create: |p, h| Ok(Box::new(las::writer::LasWriter::create(p, h)?)),
-        read: las::reader::read_cloud,
-    },
-    FormatEntry {
-        format: Format::Laz,
-        extension: "laz",
-        aliases: &[],
-        create: |p, h| Ok(Box::new(las::writer::LasWriter::create_laz(p, h)?)),
-        read: las::reader::read_cloud,
-    },
-    FormatEntry {
-        format: Format::Ply,
-        extension: "ply",
-        aliases: &[],
-        create: |p, _| Ok(Box::new(ply::writer::PlyWriter::create(p)?)),
-        read: ply::reader::read_cloud,
-    },
-    FormatEntry {
-        format: Format::Xyz,
-        extension: "xyz",
-        aliases: &["txt"],
-        create: |p, _| Ok(Box::new(xyz::writer::XyzWriter::create(p)?)),
-        read: xyz::reader::read_cloud,
-    },
-    FormatEntry {
-        format: Format::E57,
-        extension: "e57",
-        aliases: &[],
-        create: |p, h| Ok(Box::new(e57::writer::E57Writer::create(p, h.pose)?)),
-        read: e57::reader::read_cloud,
-    },
-    FormatEntry {
-        format: Format::Csv,
-        extension: "csv",
-        aliases: &[],
-        create: |p, _| Ok(Box::new(csv::CsvWriter::create(p)?)),
-        read: csv::read_cloud,
-    },
+    FormatEntry { format: Format::Las, extension: "las", aliases: &[], create: |p, h| Ok(Box::new(las::writer::LasWriter::create(p, h)?)), read: las::reader::read_cloud },
+    FormatEntry { format: Format::Laz, extension: "laz", aliases: &[], create: |p, h| Ok(Box::new(las::writer::LasWriter::create_laz(p, h)?)), read: las::reader::read_cloud },
+    FormatEntry { format: Format::Ply, extension: "ply", aliases: &[], create: |p, _| Ok(Box::new(ply::writer::PlyWriter::create(p)?)), read: ply::reader::read_cloud },
+    FormatEntry { format: Format::Xyz, extension: "xyz", aliases: &["txt"], create: |p, _| Ok(Box::new(xyz::writer::XyzWriter::create(p)?)), read: xyz::reader::read_cloud },
+    FormatEntry { format: Format::E57, extension: "e57", aliases: &[], create: |p, h| Ok(Box::new(e57::writer::E57Writer::create(p, h.pose)?)), read: e57::reader::read_cloud },
+    FormatEntry { format: Format::Csv, extension: "csv", aliases: &[], create: |p, _| Ok(Box::new(csv::CsvWriter::create(p)?)), read: csv::read_cloud },
 ];
 
 /// Opens a sink of `format` writing to `path`.
