@@ -81,13 +81,8 @@ pub enum UpAxis {
 impl std::str::FromStr for UpAxis {
     type Err = ImportError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "z" => Ok(UpAxis::Z),
-            "y" => Ok(UpAxis::Y),
-            _ => Err(ImportError::Option(format!(
-                "up axis must be 'y' or 'z', got '{s}'"
-            ))),
-        }
+        <UpAxis as clap::ValueEnum>::from_str(s, true)
+            .map_err(|_| ImportError::Option(format!("up axis must be 'y' or 'z', got '{s}'")))
     }
 }
 
@@ -122,17 +117,10 @@ pub enum CurveQuality {
 impl std::str::FromStr for CurveQuality {
     type Err = ImportError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Ok(match s.to_ascii_lowercase().as_str() {
-            "lowest" => CurveQuality::Lowest,
-            "low" => CurveQuality::Low,
-            "medium" => CurveQuality::Medium,
-            "high" => CurveQuality::High,
-            "highest" => CurveQuality::Highest,
-            _ => {
-                return Err(ImportError::Option(format!(
-                    "curve quality must be lowest|low|medium|high|highest, got '{s}'"
-                )))
-            }
+        <CurveQuality as clap::ValueEnum>::from_str(s, true).map_err(|_| {
+            ImportError::Option(format!(
+                "curve quality must be lowest|low|medium|high|highest, got '{s}'"
+            ))
         })
     }
 }

@@ -112,12 +112,7 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
         }
         let q = p - c.origin;
         c.xyz.push([q.x as f32, q.y as f32, q.z as f32]);
-        let label = |k: usize| {
-            labels[k]
-                .map(|i| num(i))
-                .transpose()
-                .map(|x| x.unwrap_or(0.0))
-        };
+        let label = |k: usize| labels[k].map(&num).transpose().map(|x| x.unwrap_or(0.0));
         c.classes
             .push([label(0)? as u16, label(1)? as u16, label(2)? as u16]);
         c.instance.push(label(3)? as u32);

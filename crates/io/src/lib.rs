@@ -201,6 +201,9 @@ impl std::str::FromStr for Format {
     }
 }
 
+/// Opens a format's streaming writer at a path.
+pub type OpenSink = fn(&Path, &SinkHeader) -> Result<Box<dyn PointSink>, IoError>;
+
 /// How one point format is written and read: the registry every format-dependent call goes
 /// through ([`create_sink`], [`read_cloud`], [`Format::extension`], parsing a format name).
 pub struct FormatEntry {
@@ -211,7 +214,7 @@ pub struct FormatEntry {
     /// Other names and extensions it is known by.
     pub aliases: &'static [&'static str],
     /// Opens a streaming writer.
-    pub create: fn(&Path, &SinkHeader) -> Result<Box<dyn PointSink>, IoError>,
+    pub create: OpenSink,
     /// Reads a file into memory.
     pub read: fn(&Path) -> Result<Cloud, CloudError>,
 }

@@ -1026,7 +1026,7 @@ fn connect(gen: &mut Gen, rack: Rack, e: u32, it: &Item, nozzle: DVec3, ndir: DV
         od,
         dn,
         &format!("Valve {tag}"),
-        if e % 2 == 0 { "ISOLATING" } else { "CHECK" },
+        if e & 1 == 0 { "ISOLATING" } else { "CHECK" },
     ));
     ids.push(gen.pipe(
         DVec3::new(top_c.x, top_c.y, vz + (od * 2.2).max(0.15) / 2.0),

@@ -919,8 +919,8 @@ mod error_model_tests {
 
     #[test]
     fn intensity_is_logarithmic_between_the_limits() {
-        let (p_min, p_max) = (1e-6, 1.0);
-        let scale = 65535.0 / (p_max / p_min as f64).ln();
+        let (p_min, p_max) = (1e-6f64, 1.0);
+        let scale = 65535.0 / (p_max / p_min).ln();
         assert_eq!(intensity(p_min, p_min, scale), 0);
         assert_eq!(intensity(p_max, p_min, scale), 65535);
         assert_eq!(intensity(1e-3, p_min, scale), 32768, "half way in log");
