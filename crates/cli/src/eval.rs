@@ -60,24 +60,24 @@ pub fn run(a: EvalArgs) -> Result<()> {
         out: a.out.clone(),
         labels,
     })?;
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(a.out.join("metrics.json"))?)?;
-    for c in m["clouds"].as_array().into_iter().flatten() {
+    let m = eval::metrics::Metrics::read(&a.out.join("metrics.json"))?;
+    for c in &m.clouds {
         println!(
             "{}: {} points, density median {:.0} pts/m² (r = {} m), distance to model median {}",
-            c["path"].as_str().unwrap_or(""),
-            c["points"],
-            c["density"]["median"].as_f64().unwrap_or(0.0),
+            c.path,
+            c.points,
+            c.density.median,
             a.radius,
-            c["distance_to_model"]["median"]
-                .as_f64()
-                .map(|x| format!("{x:.2e} m"))
+            c.distance_to_model
+                .as_ref()
+                .map(|d| format!("{:.2e} m", d.median))
                 .unwrap_or_else(|| "-".into())
         );
     }
-    if let Some(s) = m["coverage"]["share"].as_f64() {
+    if let Some(c) = &m.coverage {
         println!(
             "coverage: {:.1} % of the model surface within {} m",
-            100.0 * s,
+            100.0 * c.share,
             a.coverage_distance
         );
     }

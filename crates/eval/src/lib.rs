@@ -10,20 +10,20 @@
 
 pub mod cloud;
 pub mod grid;
+pub mod metrics;
 pub mod plot;
 
 use cloud::Cloud;
 use geom::{DVec3, Rng};
 use rayon::prelude::*;
 use serde::Serialize;
-use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub use cloud::{read_cloud, CloudError};
 
 /// Summary statistics of a distribution.
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize, PartialEq)]
 pub struct Stats {
     /// Count.
     pub n: usize,
@@ -224,7 +224,7 @@ impl ClassInfo {
     }
 }
 
-fn class_split(c: &Cloud, info: &ClassInfo) -> Vec<Value> {
+fn class_split(c: &Cloud, info: &ClassInfo) -> Vec<metrics::ClassShare> {
     let mut out = vec![];
     for level in 1..=3u8 {
         let mut m: BTreeMap<u16, u64> = BTreeMap::new();
@@ -232,7 +232,13 @@ fn class_split(c: &Cloud, info: &ClassInfo) -> Vec<Value> {
             *m.entry(cl[(level - 1) as usize]).or_default() += 1;
         }
         for (id, n) in m {
-            out.push(json!({"level": level, "id": id, "name": info.name(level, id), "points": n, "share": n as f64 / c.len().max(1) as f64}));
+            out.push(metrics::ClassShare {
+                level,
+                id,
+                name: info.name(level, id),
+                points: n,
+                share: n as f64 / c.len().max(1) as f64,
+            });
         }
     }
     out
@@ -272,7 +278,7 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
     let mut images: Vec<(String, String)> = vec![];
     let mut cloud_json = vec![];
     let mut md_rows = vec![];
-    let mut all_pipes: Vec<Value> = vec![];
+    let mut all_pipes: Vec<metrics::PipeSection> = vec![];
     for (ci, c) in clouds.iter().enumerate() {
         let tag = format!("cloud{ci}");
         let m = cloud_metrics(c, scene.as_ref(), req, &info, &tag, &mut images);
@@ -280,7 +286,7 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         cloud_json.push(m);
     }
     // Coverage over all clouds together.
-    let mut coverage_json = Value::Null;
+    let mut coverage_json = None;
     if let (Some(model), false) = (&req.model, clouds.is_empty()) {
         let refs: Vec<&Cloud> = clouds.iter().collect();
         let cov = coverage(model, &refs, req.coverage_distance, 2_000_000, 7);
@@ -292,10 +298,22 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
             .map(|(i, c)| (i, c.1 / c.0, c.0))
             .collect();
         least.sort_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)));
-        let least_json: Vec<Value> = least.iter().take(20).map(|&(i, s, a)| {
-            let e = &model.elements[i];
-            json!({"element": i, "instance": i + 1, "name": e.name, "guid": e.attributes.get("guid"), "ifc_class": e.attributes.get("ifc_class"), "area_m2": a, "share": s})
-        }).collect();
+        let least_json: Vec<metrics::ElementCoverage> = least
+            .iter()
+            .take(20)
+            .map(|&(i, s, a)| {
+                let e = &model.elements[i];
+                metrics::ElementCoverage {
+                    element: i,
+                    instance: i + 1,
+                    name: e.name.clone(),
+                    guid: e.attributes.get("guid").cloned(),
+                    ifc_class: e.attributes.get("ifc_class").cloned(),
+                    area_m2: a,
+                    share: s,
+                }
+            })
+            .collect();
         // Per class (levels 1 and 2), when labels.json maps instances (element index + 1) to classes.
         let mut per_class: BTreeMap<(u8, u16), (f64, f64)> = BTreeMap::new();
         for (i, c) in cov.iter().enumerate() {
@@ -307,10 +325,31 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
                 }
             }
         }
-        let per_class_json: Vec<Value> = per_class.iter().map(|(&(lv, id), &(a, c))| json!({"level": lv, "id": id, "name": info.name(lv, id), "area_m2": a, "share": if a > 0.0 { c / a } else { 0.0 }})).collect();
-        coverage_json = json!({"distance": req.coverage_distance, "share": if sa > 0.0 { ca / sa } else { 0.0 }, "area_m2": sa, "covered_m2": ca, "per_class": per_class_json, "least_covered": least_json});
+        let per_class_json: Vec<metrics::ClassCoverage> = per_class
+            .iter()
+            .map(|(&(lv, id), &(a, c))| metrics::ClassCoverage {
+                level: lv,
+                id,
+                name: info.name(lv, id),
+                area_m2: a,
+                share: if a > 0.0 { c / a } else { 0.0 },
+            })
+            .collect();
+        let share = if sa > 0.0 { ca / sa } else { 0.0 };
+        coverage_json = Some(metrics::Coverage {
+            distance: req.coverage_distance,
+            share,
+            area_m2: sa,
+            covered_m2: ca,
+            per_class: per_class_json,
+            least_covered: least_json,
+        });
         for cj in &mut cloud_json {
-            cj["coverage"] = json!({"distance": req.coverage_distance, "share": if sa > 0.0 { ca / sa } else { 0.0 }, "scope": "all clouds together"});
+            cj.coverage = Some(metrics::CloudCoverage {
+                distance: req.coverage_distance,
+                share,
+                scope: "all clouds together".into(),
+            });
         }
         // Pipe sections: the largest pipe elements.
         all_pipes = pipe_sections(
@@ -323,7 +362,7 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         );
     }
     // Reference comparison.
-    let mut reference_json = Value::Null;
+    let mut reference_json = None;
     if let Some(rp) = &req.reference {
         let rc = read_cloud(rp)?;
         let rm = cloud_metrics(&rc, scene.as_ref(), req, &info, "reference", &mut images);
@@ -332,18 +371,22 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         } else {
             (Stats::default(), Stats::default())
         };
-        reference_json = json!({"metrics": rm, "cloud_to_reference": ab, "reference_to_cloud": ba});
+        reference_json = Some(metrics::Reference {
+            metrics: rm,
+            cloud_to_reference: ab,
+            reference_to_cloud: ba,
+        });
     }
-    let metrics = json!({
-        "tool": "bim2scan eval",
-        "version": env!("CARGO_PKG_VERSION"),
-        "radius": req.radius,
-        "clouds": cloud_json,
-        "coverage": coverage_json,
-        "pipe_sections": all_pipes,
-        "reference": reference_json,
-    });
-    io::write_json(&req.out.join("metrics.json"), &metrics)?;
+    let metrics = metrics::Metrics {
+        tool: "bim2scan eval".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        radius: req.radius,
+        clouds: cloud_json,
+        coverage: coverage_json,
+        pipe_sections: all_pipes,
+        reference: reference_json,
+    };
+    metrics.write(&req.out.join("metrics.json"))?;
     write_reports(&req.out, &metrics, &images)?;
     Ok(req.out.join("report.html"))
 }
@@ -378,7 +421,7 @@ fn cloud_metrics(
     info: &ClassInfo,
     tag: &str,
     images: &mut Vec<(String, String)>,
-) -> Value {
+) -> metrics::CloudMetrics {
     let t0 = std::time::Instant::now();
     let dens = density(c, req.radius);
     eprintln!(
@@ -420,13 +463,31 @@ fn cloud_metrics(
     for (i, d) in dens.iter().enumerate() {
         per_class.entry(c.classes[i][0]).or_default().push(*d);
     }
-    let dens_class: Vec<Value> = per_class.into_iter().map(|(k, mut v)| json!({"level": 1, "id": k, "name": info.name(1, k), "stats": stats(&mut v)})).collect();
-    let mut out = json!({
-        "path": c.path,
-        "points": c.len(),
-        "density": {"radius": req.radius, "median": ds.median, "p25": ds.p25, "p75": ds.p75, "mean": ds.mean, "max": ds.max, "per_class_l1": dens_class},
-        "class_split": class_split(c, info),
-    });
+    let dens_class: Vec<metrics::ClassStats> = per_class
+        .into_iter()
+        .map(|(k, mut v)| metrics::ClassStats {
+            level: 1,
+            id: k,
+            name: info.name(1, k),
+            stats: stats(&mut v),
+        })
+        .collect();
+    let mut out = metrics::CloudMetrics {
+        path: c.path.clone(),
+        points: c.len(),
+        density: metrics::Density {
+            radius: req.radius,
+            median: ds.median,
+            p25: ds.p25,
+            p75: ds.p75,
+            mean: ds.mean,
+            max: ds.max,
+            per_class_l1: dens_class,
+        },
+        class_split: class_split(c, info),
+        distance_to_model: None,
+        coverage: None,
+    };
     // Class split bars (L1).
     let mut l1: BTreeMap<u16, u64> = BTreeMap::new();
     for cl in &c.classes {
@@ -472,8 +533,26 @@ fn cloud_metrics(
                 per_class.entry(c.classes[i][0]).or_default().push(x.0);
             }
         }
-        let pc: Vec<Value> = per_class.into_iter().map(|(k, mut v)| json!({"level": 1, "id": k, "name": info.name(1, k), "stats": stats(&mut v)})).collect();
-        out["distance_to_model"] = json!({"median": st.median, "p25": st.p25, "p75": st.p75, "mean": st.mean, "max": st.max, "n": st.n, "signed": ss, "per_class_l1": pc, "beyond_5m": d.len() - st.n});
+        let pc: Vec<metrics::ClassStats> = per_class
+            .into_iter()
+            .map(|(k, mut v)| metrics::ClassStats {
+                level: 1,
+                id: k,
+                name: info.name(1, k),
+                stats: stats(&mut v),
+            })
+            .collect();
+        out.distance_to_model = Some(metrics::Distance {
+            median: st.median,
+            p25: st.p25,
+            p75: st.p75,
+            mean: st.mean,
+            max: st.max,
+            n: st.n,
+            signed: ss.clone(),
+            per_class_l1: pc,
+            beyond_5m: d.len() - st.n,
+        });
         let logd: Vec<f64> = unv.iter().map(|x| x.max(1e-9).log10()).collect();
         let _ = plot::histogram(
             &req.out.join(format!("{tag}_distance_hist.png")),
@@ -510,7 +589,7 @@ fn pipe_sections(
     out: &Path,
     images: &mut Vec<(String, String)>,
     n: usize,
-) -> Vec<Value> {
+) -> Vec<metrics::PipeSection> {
     let is_pipe = |e: &geom::Element| {
         e.attributes
             .get("ifc_class")
@@ -603,100 +682,108 @@ fn pipe_sections(
         let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
         let mut cs = circ.clone();
         let mut ms = mesh_d.clone();
-        res.push(json!({"element": ei, "instance": ei + 1, "name": e.name, "guid": e.attributes.get("guid"), "radius": radius, "points": pts2.len(),
-            "residual_circle": {"rms": rms(&circ), "stats": stats(&mut cs)}, "residual_mesh": {"rms": rms(&mesh_d), "stats": stats(&mut ms)}}));
+        res.push(metrics::PipeSection {
+            element: ei,
+            instance: ei + 1,
+            name: e.name.clone(),
+            guid: e.attributes.get("guid").cloned(),
+            radius,
+            points: pts2.len(),
+            residual_circle: metrics::Residual {
+                rms: rms(&circ),
+                stats: stats(&mut cs),
+            },
+            residual_mesh: metrics::Residual {
+                rms: rms(&mesh_d),
+                stats: stats(&mut ms),
+            },
+        });
     }
     res
 }
 
-fn write_reports(out: &Path, m: &Value, images: &[(String, String)]) -> Result<(), EvalError> {
+fn write_reports(
+    out: &Path,
+    m: &metrics::Metrics,
+    images: &[(String, String)],
+) -> Result<(), EvalError> {
     use base64::Engine;
     let mut md = String::from("# bim2scan evaluation report\n\n");
-    let f = |v: &Value| {
-        v.as_f64()
-            .map(|x| {
-                if x.abs() >= 100.0 {
-                    format!("{x:.0}")
-                } else if x.abs() >= 0.01 {
-                    format!("{x:.4}")
-                } else {
-                    format!("{x:.3e}")
-                }
-            })
-            .unwrap_or_else(|| "-".into())
+    let f = |v: Option<f64>| {
+        v.map(|x| {
+            if x.abs() >= 100.0 {
+                format!("{x:.0}")
+            } else if x.abs() >= 0.01 {
+                format!("{x:.4}")
+            } else {
+                format!("{x:.3e}")
+            }
+        })
+        .unwrap_or_else(|| "-".into())
     };
     md.push_str("| cloud | points | density median (pts/m²) | p25 | p75 | distance median (m) | p75 | max | coverage |\n|---|---|---|---|---|---|---|---|---|\n");
-    let mut rows: Vec<&Value> = m["clouds"]
-        .as_array()
-        .map(|a| a.iter().collect())
-        .unwrap_or_default();
-    if !m["reference"].is_null() {
-        rows.push(&m["reference"]["metrics"]);
+    let mut rows: Vec<&metrics::CloudMetrics> = m.clouds.iter().collect();
+    if let Some(r) = &m.reference {
+        rows.push(&r.metrics);
     }
     for c in rows {
+        let d = c.distance_to_model.as_ref();
         md.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            c["path"].as_str().unwrap_or(""),
-            c["points"],
-            f(&c["density"]["median"]),
-            f(&c["density"]["p25"]),
-            f(&c["density"]["p75"]),
-            f(&c["distance_to_model"]["median"]),
-            f(&c["distance_to_model"]["p75"]),
-            f(&c["distance_to_model"]["max"]),
-            f(&c["coverage"]["share"])
+            c.path,
+            c.points,
+            f(Some(c.density.median)),
+            f(Some(c.density.p25)),
+            f(Some(c.density.p75)),
+            f(d.map(|d| d.median)),
+            f(d.map(|d| d.p75)),
+            f(d.map(|d| d.max)),
+            f(c.coverage.as_ref().map(|x| x.share))
         ));
     }
-    if !m["reference"].is_null() {
+    if let Some(r) = &m.reference {
         md.push_str(&format!(
             "\nCloud-to-cloud distance: synthetic → real median {} m, real → synthetic median {} m.\n",
-            f(&m["reference"]["cloud_to_reference"]["median"]),
-            f(&m["reference"]["reference_to_cloud"]["median"])
+            f(Some(r.cloud_to_reference.median)),
+            f(Some(r.reference_to_cloud.median))
         ));
     }
-    if let Some(c) = m["coverage"].as_object() {
-        md.push_str(&format!("\n## Coverage\n\n{:.1} % of the model's surface has a point within {} m.\n\nLeast covered elements:\n\n| element | class | area m² | covered |\n|---|---|---|---|\n", 100.0 * c["share"].as_f64().unwrap_or(0.0), c["distance"]));
-        for e in c["least_covered"].as_array().into_iter().flatten().take(10) {
+    if let Some(c) = &m.coverage {
+        md.push_str(&format!("\n## Coverage\n\n{:.1} % of the model's surface has a point within {} m.\n\nLeast covered elements:\n\n| element | class | area m² | covered |\n|---|---|---|---|\n", 100.0 * c.share, c.distance));
+        for e in c.least_covered.iter().take(10) {
             md.push_str(&format!(
                 "| {} | {} | {:.2} | {:.1} % |\n",
-                e["name"].as_str().unwrap_or(""),
-                e["ifc_class"].as_str().unwrap_or(""),
-                e["area_m2"].as_f64().unwrap_or(0.0),
-                100.0 * e["share"].as_f64().unwrap_or(0.0)
+                e.name,
+                e.ifc_class.as_deref().unwrap_or(""),
+                e.area_m2,
+                100.0 * e.share
             ));
         }
     }
-    if let Some(p) = m["pipe_sections"].as_array() {
-        if !p.is_empty() {
-            md.push_str("\n## Pipe cross-sections\n\n| pipe | radius m | points | RMS vs circle (m) | RMS vs mesh (m) |\n|---|---|---|---|---|\n");
-            for x in p {
-                md.push_str(&format!(
-                    "| {} | {} | {} | {} | {} |\n",
-                    x["name"].as_str().unwrap_or(""),
-                    f(&x["radius"]),
-                    x["points"],
-                    f(&x["residual_circle"]["rms"]),
-                    f(&x["residual_mesh"]["rms"])
-                ));
-            }
+    if !m.pipe_sections.is_empty() {
+        md.push_str("\n## Pipe cross-sections\n\n| pipe | radius m | points | RMS vs circle (m) | RMS vs mesh (m) |\n|---|---|---|---|---|\n");
+        for x in &m.pipe_sections {
+            md.push_str(&format!(
+                "| {} | {} | {} | {} | {} |\n",
+                x.name,
+                f(Some(x.radius)),
+                x.points,
+                f(Some(x.residual_circle.rms)),
+                f(Some(x.residual_mesh.rms))
+            ));
         }
     }
     md.push_str(
         "\n## Class split\n\n| cloud | level | class | points | share |\n|---|---|---|---|---|\n",
     );
-    for c in m["clouds"].as_array().into_iter().flatten() {
-        for s in c["class_split"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter(|s| s["level"] == 1)
-        {
+    for c in &m.clouds {
+        for s in c.class_split.iter().filter(|s| s.level == 1) {
             md.push_str(&format!(
                 "| {} | 1 | {} | {} | {:.1} % |\n",
-                c["path"].as_str().unwrap_or(""),
-                s["name"].as_str().unwrap_or(""),
-                s["points"],
-                100.0 * s["share"].as_f64().unwrap_or(0.0)
+                c.path,
+                s.name,
+                s.points,
+                100.0 * s.share
             ));
         }
     }
