@@ -513,73 +513,86 @@ fn cloud_metrics(
         format!("{tag}_class_split.png"),
         format!("{}: class split", c.path),
     ));
-    if let Some(s) = scene {
-        let t0 = std::time::Instant::now();
-        let d = distance_to_model(c, s, 5.0);
-        eprintln!(
-            "{}: distance to model of {} points in {:.2} s",
-            c.path,
-            c.len(),
-            t0.elapsed().as_secs_f64()
-        );
-        let mut un: Vec<f64> = d.iter().map(|x| x.0).filter(|x| x.is_finite()).collect();
-        let mut sg: Vec<f64> = d.iter().map(|x| x.1).filter(|x| x.is_finite()).collect();
-        let unv = un.clone();
-        let st = stats(&mut un);
-        let ss = stats(&mut sg);
-        let mut per_class: BTreeMap<u16, Vec<f64>> = BTreeMap::new();
-        for (i, x) in d.iter().enumerate() {
-            if x.0.is_finite() {
-                per_class.entry(c.classes[i][0]).or_default().push(x.0);
-            }
-        }
-        let pc: Vec<metrics::ClassStats> = per_class
-            .into_iter()
-            .map(|(k, mut v)| metrics::ClassStats {
-                level: 1,
-                id: k,
-                name: info.name(1, k),
-                stats: stats(&mut v),
-            })
-            .collect();
-        out.distance_to_model = Some(metrics::Distance {
-            median: st.median,
-            p25: st.p25,
-            p75: st.p75,
-            mean: st.mean,
-            max: st.max,
-            n: st.n,
-            signed: ss.clone(),
-            per_class_l1: pc,
-            beyond_5m: d.len() - st.n,
-        });
-        let logd: Vec<f64> = unv.iter().map(|x| x.max(1e-9).log10()).collect();
-        let _ = plot::histogram(
-            &req.out.join(format!("{tag}_distance_hist.png")),
-            "Distance to model",
-            "log10(distance / m)",
-            &logd,
-            60,
-        );
-        images.push((
-            format!("{tag}_distance_hist.png"),
-            format!("{}: distance to model histogram", c.path),
-        ));
-        let dd: Vec<f64> = d.iter().map(|x| x.0).collect();
-        let _ = plot::map(
-            &req.out.join(format!("{tag}_distance_map.png")),
-            "distance to model (m, top view)",
-            &xy,
-            &dd,
-            0.0,
-            (st.p75 * 3.0).max(1e-6),
-        );
-        images.push((
-            format!("{tag}_distance_map.png"),
-            format!("{}: distance map", c.path),
-        ));
-    }
+    out.distance_to_model = scene.map(|s| distance_metrics(c, s, req, info, tag, &xy, images));
     out
+}
+
+/// Distances of a cloud's points to the model: statistics (unsigned, signed, per L1 class), a
+/// histogram and a top-down map.
+fn distance_metrics(
+    c: &Cloud,
+    s: &scene::Scene,
+    req: &EvalRequest,
+    info: &ClassInfo,
+    tag: &str,
+    xy: &[(f64, f64)],
+    images: &mut Vec<(String, String)>,
+) -> metrics::Distance {
+    let t0 = std::time::Instant::now();
+    let d = distance_to_model(c, s, 5.0);
+    eprintln!(
+        "{}: distance to model of {} points in {:.2} s",
+        c.path,
+        c.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let mut un: Vec<f64> = d.iter().map(|x| x.0).filter(|x| x.is_finite()).collect();
+    let mut sg: Vec<f64> = d.iter().map(|x| x.1).filter(|x| x.is_finite()).collect();
+    let unv = un.clone();
+    let st = stats(&mut un);
+    let ss = stats(&mut sg);
+    let mut per_class: BTreeMap<u16, Vec<f64>> = BTreeMap::new();
+    for (i, x) in d.iter().enumerate() {
+        if x.0.is_finite() {
+            per_class.entry(c.classes[i][0]).or_default().push(x.0);
+        }
+    }
+    let pc: Vec<metrics::ClassStats> = per_class
+        .into_iter()
+        .map(|(k, mut v)| metrics::ClassStats {
+            level: 1,
+            id: k,
+            name: info.name(1, k),
+            stats: stats(&mut v),
+        })
+        .collect();
+    let m = metrics::Distance {
+        median: st.median,
+        p25: st.p25,
+        p75: st.p75,
+        mean: st.mean,
+        max: st.max,
+        n: st.n,
+        signed: ss.clone(),
+        per_class_l1: pc,
+        beyond_5m: d.len() - st.n,
+    };
+    let logd: Vec<f64> = unv.iter().map(|x| x.max(1e-9).log10()).collect();
+    let _ = plot::histogram(
+        &req.out.join(format!("{tag}_distance_hist.png")),
+        "Distance to model",
+        "log10(distance / m)",
+        &logd,
+        60,
+    );
+    images.push((
+        format!("{tag}_distance_hist.png"),
+        format!("{}: distance to model histogram", c.path),
+    ));
+    let dd: Vec<f64> = d.iter().map(|x| x.0).collect();
+    let _ = plot::map(
+        &req.out.join(format!("{tag}_distance_map.png")),
+        "distance to model (m, top view)",
+        &xy,
+        &dd,
+        0.0,
+        (st.p75 * 3.0).max(1e-6),
+    );
+    images.push((
+        format!("{tag}_distance_map.png"),
+        format!("{}: distance map", c.path),
+    ));
+    m
 }
 
 fn pipe_sections(
