@@ -583,7 +583,7 @@ fn distance_metrics(
     let _ = plot::map(
         &req.out.join(format!("{tag}_distance_map.png")),
         "distance to model (m, top view)",
-        &xy,
+        xy,
         &dd,
         0.0,
         (st.p75 * 3.0).max(1e-6),
