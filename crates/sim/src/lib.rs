@@ -528,6 +528,7 @@ impl Pulser<'_> {
     }
 
     /// The echo of the central ray alone (ideal scans, one sub-ray), if it is detected.
+    #[inline]
     fn central_echo(
         &self,
         beam: &PulseBeam,
@@ -725,6 +726,7 @@ impl Pulser<'_> {
 
     /// Measures the detected echoes of a pulse: incidence, grazing dropouts, range limits,
     /// range and angular noise, intensity; one point per surviving echo.
+    #[inline]
     fn measure(&self, beam: &PulseBeam, echoes: &mut Vec<Echo>, out: &mut Vec<ScanPoint>) {
         let cfg = self.cfg;
         let spec = &cfg.spec;
@@ -799,6 +801,7 @@ struct Angles {
 impl Angles {
     /// The beam direction at (head + δh, mirror + δm), by the angle addition formulas on the
     /// tabulated sines ([`small_sin_cos`] for the small angles).
+    #[inline]
     fn perturbed(self, dh: f64, dm: f64) -> DVec3 {
         let ((sdh, cdh), (sdm, cdm)) = (small_sin_cos(dh), small_sin_cos(dm));
         let (sh2, ch2) = (self.sh * cdh + self.ch * sdh, self.ch * cdh - self.sh * sdh);
@@ -809,6 +812,7 @@ impl Angles {
 
 /// `(sin d, cos d)`, by their series to fourth order for |d| < 10⁻³ (error below d⁵/120,
 /// i.e. < 10⁻¹⁷ rad: far below the angular noise itself).
+#[inline]
 fn small_sin_cos(d: f64) -> (f64, f64) {
     if d.abs() < 1e-3 {
         let d2 = d * d;
@@ -820,6 +824,7 @@ fn small_sin_cos(d: f64) -> (f64, f64) {
 
 /// A measured range: the true range plus the scan's bias plus a normal deviate `z` scaled by
 /// the power-dependent ranging σ and the footprint spread σ combined.
+#[inline]
 fn noisy_range(range: f64, bias: f64, sigma_ranging: f64, sigma_footprint: f64, z: f64) -> f64 {
     let sigma = (sigma_ranging * sigma_ranging + sigma_footprint * sigma_footprint).sqrt();
     range + bias + sigma * z
@@ -827,6 +832,7 @@ fn noisy_range(range: f64, bias: f64, sigma_ranging: f64, sigma_footprint: f64, 
 
 /// Intensity 0–65535: logarithmic in the received power between `p_min` and its maximum
 /// (`scale` = 65535 / ln(p_max / p_min)).
+#[inline]
 fn intensity(power: f64, p_min: f64, scale: f64) -> u16 {
     let p = power.max(1e-15);
     ((p / p_min).ln() * scale).clamp(0.0, 65535.0).round() as u16
