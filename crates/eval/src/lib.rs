@@ -463,15 +463,7 @@ fn cloud_metrics(
     for (i, d) in dens.iter().enumerate() {
         per_class.entry(c.classes[i][0]).or_default().push(*d);
     }
-    let dens_class: Vec<metrics::ClassStats> = per_class
-        .into_iter()
-        .map(|(k, mut v)| metrics::ClassStats {
-            level: 1,
-            id: k,
-            name: info.name(1, k),
-            stats: stats(&mut v),
-        })
-        .collect();
+    let dens_class = per_class_l1_stats(per_class, info);
     let mut out = metrics::CloudMetrics {
         path: c.path.clone(),
         points: c.len(),
@@ -517,6 +509,22 @@ fn cloud_metrics(
     out
 }
 
+/// Statistics of values grouped by L1 class id, in class id order.
+fn per_class_l1_stats(
+    per_class: BTreeMap<u16, Vec<f64>>,
+    info: &ClassInfo,
+) -> Vec<metrics::ClassStats> {
+    per_class
+        .into_iter()
+        .map(|(k, mut v)| metrics::ClassStats {
+            level: 1,
+            id: k,
+            name: info.name(1, k),
+            stats: stats(&mut v),
+        })
+        .collect()
+}
+
 /// Distances of a cloud's points to the model: statistics (unsigned, signed, per L1 class), a
 /// histogram and a top-down map.
 fn distance_metrics(
@@ -547,15 +555,7 @@ fn distance_metrics(
             per_class.entry(c.classes[i][0]).or_default().push(x.0);
         }
     }
-    let pc: Vec<metrics::ClassStats> = per_class
-        .into_iter()
-        .map(|(k, mut v)| metrics::ClassStats {
-            level: 1,
-            id: k,
-            name: info.name(1, k),
-            stats: stats(&mut v),
-        })
-        .collect();
+    let pc = per_class_l1_stats(per_class, info);
     let m = metrics::Distance {
         median: st.median,
         p25: st.p25,
