@@ -78,10 +78,6 @@ impl<'a> Tee<'a> {
     pub fn new(sinks: Vec<Box<dyn PointSink + 'a>>) -> Self {
         Tee { sinks }
     }
-    /// Adds a sink at the end.
-    pub fn push(&mut self, sink: Box<dyn PointSink + 'a>) {
-        self.sinks.push(sink);
-    }
     /// The sinks, to finish one by one or to reuse in the next chain.
     pub fn into_sinks(self) -> Vec<Box<dyn PointSink + 'a>> {
         self.sinks
@@ -293,18 +289,6 @@ pub struct FnSink<F>(pub F);
 impl<F: FnMut(&[ScanPoint]) -> Result<(), IoError> + Send> PointSink for FnSink<F> {
     fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
         (self.0)(points)
-    }
-    fn finish(self: Box<Self>) -> Result<SinkSummary, IoError> {
-        Ok(SinkSummary::default())
-    }
-}
-
-/// Forwards to a borrowed sink; finishing it finishes nothing (the owner finishes the sink).
-pub struct ByRef<'a>(pub &'a mut (dyn PointSink + 'a));
-
-impl PointSink for ByRef<'_> {
-    fn write(&mut self, points: &[ScanPoint]) -> Result<(), IoError> {
-        self.0.write(points)
     }
     fn finish(self: Box<Self>) -> Result<SinkSummary, IoError> {
         Ok(SinkSummary::default())

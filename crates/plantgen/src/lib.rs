@@ -647,13 +647,11 @@ fn rack_services(gen: &mut Gen, p: &PlantParams, rack: Rack) {
     }
     {
         let rb = 0.8;
-        let c = DVec3::new(rack_len + rb + 0.3, yc - 1.0, zd);
         let o = DVec3::new(rack_len, yc - 1.0, zd) + DVec3::NEG_Z * rb;
         let prof = gen.w.rect_hollow(0.8, 0.5, 0.002, rb, "Duct 800x500");
         let it = gen
             .w
             .revolve(prof, o, -DVec3::X, DVec3::Z, std::f64::consts::FRAC_PI_2);
-        let _ = c;
         duct_ids.push(gen.product(
             "IfcDuctFitting",
             &format!("Duct bend D{}", rk + 1),

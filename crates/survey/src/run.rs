@@ -120,10 +120,10 @@ pub fn run_on_model(
     let progress: &dyn Progress = progress;
     let grid = plan.grid()?;
     let setups = station_setups(plan, &grid)?;
-    warn_outside_bounds(plan, model, progress);
     // The manifest's bounds are the as-planned model's (elements and triangles are the
     // scanned, possibly as-built, model's).
     let planned_bounds = model.bounds();
+    warn_outside_bounds(plan, planned_bounds, progress);
     let labelled = classify(plan, model, progress);
     let model = labelled.model.as_ref();
     let tb = Instant::now();
@@ -201,8 +201,7 @@ fn station_setups<'p>(plan: &'p Plan, grid: &scanner::ScanGrid) -> Result<Vec<St
         .collect()
 }
 
-fn warn_outside_bounds(plan: &Plan, model: &import::Model, progress: &dyn Progress) {
-    let b = model.bounds();
+fn warn_outside_bounds(plan: &Plan, b: geom::Aabb, progress: &dyn Progress) {
     for s in plan.stations.iter().map(|s| &s.station) {
         if !b.contains(s.position) {
             progress.warning(&format!(
