@@ -16,6 +16,7 @@
 pub use glam::{DMat3, DMat4, DQuat, DVec3, Vec3};
 
 mod aabb;
+pub mod analytic;
 pub mod curved;
 mod mesh;
 pub mod model;

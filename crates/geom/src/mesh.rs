@@ -48,6 +48,12 @@ impl Mesh {
         }
         b
     }
+    /// Appends one triangle with its own three vertices.
+    pub fn push_triangle(&mut self, t: [DVec3; 3]) {
+        let base = self.positions.len() as u32;
+        self.positions.extend_from_slice(&t);
+        self.indices.push([base, base + 1, base + 2]);
+    }
     /// Appends another mesh.
     pub fn append(&mut self, other: &Mesh) {
         let base = self.positions.len() as u32;

@@ -2,7 +2,7 @@
 //! metres (Z up), the files they came from and what could not be read. Readers (`import`)
 //! produce it; the scene, the taxonomy, the simulator and the evaluation consume it.
 
-use crate::{Aabb, Mesh};
+use crate::{Aabb, DVec3, Mesh};
 use std::collections::BTreeMap;
 
 /// One scannable object of a model: geometry plus the semantics used for labelling.
@@ -28,6 +28,18 @@ pub struct Element {
     /// smooth surface through crease-angle corner normals instead of the flat facets, so pipes
     /// come out round.
     pub curved: bool,
+    /// The exact curved surfaces the mesh tessellates, in world metres (IFC circles: pipe
+    /// walls, elbows, vessel shells and heads); the scene intersects these instead of the
+    /// facets that lie on them. Empty when the source defines none or the importer does not
+    /// know them.
+    pub surfaces: Vec<crate::analytic::Patch>,
+}
+
+/// A unit vector perpendicular to `d` (any one; deterministic).
+pub fn any_perpendicular(d: DVec3) -> DVec3 {
+    let d = d.normalize_or_zero();
+    let a = if d.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+    a.cross(d).normalize_or_zero()
 }
 
 /// A file that contributed to a model.

@@ -169,6 +169,21 @@ impl Default for ImportOptions {
 }
 
 impl ImportOptions {
+    /// [`ImportOptions::to_world`] as a matrix.
+    pub fn world_matrix(&self) -> geom::DMat4 {
+        let s = geom::DMat4::from_scale(DVec3::splat(self.scale));
+        match self.up {
+            UpAxis::Z => s,
+            UpAxis::Y => {
+                geom::DMat4::from_cols(
+                    glam::DVec4::X,
+                    glam::DVec4::Z,
+                    glam::DVec4::NEG_Y,
+                    glam::DVec4::W,
+                ) * s
+            }
+        }
+    }
     /// Maps a file coordinate to world metres, Z up.
     pub fn to_world(&self, p: DVec3) -> DVec3 {
         let p = p * self.scale;

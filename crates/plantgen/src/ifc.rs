@@ -218,6 +218,42 @@ impl Writer {
             s(name)
         ))
     }
+    /// Closed profile of lines and three-point arcs (an `IfcIndexedPolyCurve`): `pts` in
+    /// order, `arcs[k]` true when points k, k+1, k+2 form an arc (then k+1 is its middle point
+    /// and the next segment starts at k+2); the curve closes back to the first point.
+    pub fn poly_curve_profile(&mut self, pts: &[(f64, f64)], arcs: &[usize], name: &str) -> u32 {
+        let coords: Vec<String> = pts
+            .iter()
+            .map(|&(x, y)| format!("({},{})", r(x), r(y)))
+            .collect();
+        let list = self.add(format!("IFCCARTESIANPOINTLIST2D(({}))", coords.join(",")));
+        let mut segs = vec![];
+        let mut k = 0;
+        let n = pts.len();
+        while k < n {
+            let next = |i: usize| if i >= n { 1 } else { i + 1 };
+            if arcs.contains(&k) {
+                segs.push(format!(
+                    "IFCARCINDEX(({},{},{}))",
+                    k + 1,
+                    next(k + 1),
+                    next(k + 2)
+                ));
+                k += 2;
+            } else {
+                segs.push(format!("IFCLINEINDEX(({},{}))", k + 1, next(k + 1)));
+                k += 1;
+            }
+        }
+        let curve = self.add(format!(
+            "IFCINDEXEDPOLYCURVE(#{list},({}),.F.)",
+            segs.join(",")
+        ));
+        self.add(format!(
+            "IFCARBITRARYCLOSEDPROFILEDEF(.AREA.,{},#{curve})",
+            s(name)
+        ))
+    }
     /// Revolution of `profile` (in the XY plane of the frame `o, z, x`) about the frame's Y axis by `angle`.
     pub fn revolve(&mut self, profile: u32, o: DVec3, z: DVec3, x: DVec3, angle: f64) -> u32 {
         let pos = self.a2p(o, z, x);

@@ -749,6 +749,35 @@ fn equipment(gen: &mut Gen, p: &PlantParams, rack: Rack, side: f64, e: u32) {
     connect(gen, rack, e, &item, nozzle, ndir);
 }
 
+/// Meridian outline of a vertical vessel of radius `rad` and overall height `h` with a
+/// torispherical head (DIN 28013 "Korbbogen": crown radius 0.8·D, knuckle radius 0.154·D),
+/// as points and the indices where three-point arcs start (knuckle, crown).
+pub fn torispherical_outline(rad: f64, h: f64) -> (Vec<(f64, f64)>, Vec<usize>) {
+    let d = 2.0 * rad;
+    let (crown, knuckle) = (0.8 * d, 0.154 * d);
+    // Crown centre on the axis, knuckle centre inside the shell; tangent where the line
+    // through both centres meets the arcs. The head's height above the shell:
+    let kc_x = rad - knuckle;
+    let rise = ((crown - knuckle).powi(2) - kc_x * kc_x).sqrt();
+    let head = crown - rise;
+    let top = h - head; // top of the cylindrical shell
+    let kc = (kc_x, top);
+    let cc = (0.0, top - rise);
+    let theta = rise.atan2(kc_x); // direction from the crown centre to the knuckle centre
+    let at = |c: (f64, f64), r: f64, a: f64| (c.0 + r * a.cos(), c.1 + r * a.sin());
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let pts = vec![
+        (0.0, 0.0),
+        (rad, 0.0),
+        (rad, top),
+        at(kc, knuckle, theta / 2.0),
+        at(kc, knuckle, theta),
+        at(cc, crown, (theta + half_pi) / 2.0),
+        (0.0, h),
+    ];
+    (pts, vec![2, 4])
+}
+
 /// A vertical vessel; returns its nozzle and the nozzle's direction.
 fn vessel(gen: &mut Gen, it: &Item) -> (DVec3, DVec3) {
     let Item {
@@ -758,16 +787,11 @@ fn vessel(gen: &mut Gen, it: &Item) -> (DVec3, DVec3) {
         ref tag,
         ..
     } = *it;
-    // Vertical vessel: revolved outline with dished heads, on a skirt.
+    // Vertical vessel: revolved outline with a torispherical head, on a skirt.
     let rad = 1.0 + 0.6 * gen.rng.uniform();
     let h = 5.0 + 4.0 * gen.rng.uniform();
-    let mut pts = vec![(0.0, 0.0), (rad, 0.0), (rad, h - rad * 0.5)];
-    for k in 1..8 {
-        let a = k as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
-        pts.push((rad * a.cos(), h - rad * 0.5 + rad * 0.5 * a.sin()));
-    }
-    pts.push((0.0, h));
-    let prof = gen.w.poly_profile(&pts, "vessel outline");
+    let (pts, arcs) = torispherical_outline(rad, h);
+    let prof = gen.w.poly_curve_profile(&pts, &arcs, "vessel outline");
     let it = gen.w.revolve(
         prof,
         DVec3::new(x, ye, 0.0),

@@ -84,6 +84,136 @@ pub struct Triangles {
     /// Corner normals of the triangles of curved elements (triangle index, normals), sorted by
     /// triangle index; see [`geom::curved`].
     pub curved: Vec<(u32, [Vec3; 3])>,
+    /// The elements' exact curved surfaces and which triangles lie on them.
+    pub surfaces: Surfaces,
+}
+
+/// Exact curved surfaces of a scene ([`geom::analytic`]): the patches of every element and
+/// the patch each triangle lies on.
+#[derive(Clone, Debug, Default)]
+pub struct Surfaces {
+    patches: Vec<geom::analytic::Patch>,
+    /// Patch of each global triangle ([`geom::analytic::NO_PATCH`]: none); empty when no
+    /// element has surfaces.
+    of_triangle: Vec<u32>,
+    /// First and end patch of each element.
+    element_range: Vec<[u32; 2]>,
+}
+
+/// A ray's hit on an exact surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceHit {
+    /// Ray parameter (world).
+    pub t: f64,
+    /// Unit normal.
+    pub normal: DVec3,
+    /// Index of the patch hit (global).
+    pub patch: u32,
+}
+
+impl Surfaces {
+    /// Tags every triangle of `model` with the element's patch it lies on.
+    pub fn from_model(model: &geom::Model) -> Surfaces {
+        use rayon::prelude::*;
+        if model.elements.iter().all(|e| e.surfaces.is_empty()) {
+            return Surfaces::default();
+        }
+        let tags: Vec<Vec<u32>> = model
+            .elements
+            .par_iter()
+            .map(|e| {
+                if e.surfaces.is_empty() {
+                    return vec![geom::analytic::NO_PATCH; e.mesh.triangle_count()];
+                }
+                geom::analytic::tag_triangles(&e.mesh, &e.surfaces, surface_tolerance(e))
+            })
+            .collect();
+        let mut out = Surfaces::default();
+        for (e, tags) in model.elements.iter().zip(tags) {
+            let base = out.patches.len() as u32;
+            out.element_range
+                .push([base, base + e.surfaces.len() as u32]);
+            out.patches.extend_from_slice(&e.surfaces);
+            out.of_triangle.extend(tags.into_iter().map(|t| {
+                if t == geom::analytic::NO_PATCH {
+                    t
+                } else {
+                    base + t
+                }
+            }));
+        }
+        out
+    }
+
+    /// True when no triangle lies on an exact surface.
+    pub fn is_empty(&self) -> bool {
+        self.of_triangle.is_empty()
+    }
+
+    /// Number of triangles that lie on exact surfaces.
+    pub fn triangle_count(&self) -> usize {
+        self.of_triangle
+            .iter()
+            .filter(|&&t| t != geom::analytic::NO_PATCH)
+            .count()
+    }
+
+    /// The patch triangle `prim` lies on.
+    pub fn patch_of(&self, prim: u32) -> Option<u32> {
+        let p = *self.of_triangle.get(prim as usize)?;
+        (p != geom::analytic::NO_PATCH).then_some(p)
+    }
+
+    /// Patch `i`.
+    pub fn patch(&self, i: u32) -> &geom::analytic::Patch {
+        &self.patches[i as usize]
+    }
+
+    /// The exact hit of the ray `o + t·d` (world) whose flat hit at `t_flat` is on
+    /// triangle `prim` of `element`: on the triangle's patch, or, when that root lies outside
+    /// the patch (a ray by a rim), on the element's other patch nearest to `t_flat`. `window`
+    /// bounds the search around `t_flat`.
+    pub fn hit(
+        &self,
+        prim: u32,
+        element: u32,
+        o: DVec3,
+        d: DVec3,
+        t_flat: f64,
+        window: f64,
+    ) -> Option<SurfaceHit> {
+        let own = self.patch_of(prim)?;
+        let at = |i: u32| {
+            self.patches[i as usize]
+                .intersect(o, d, t_flat, window)
+                .map(|h| SurfaceHit {
+                    t: h.t,
+                    normal: h.normal,
+                    patch: i,
+                })
+        };
+        if let Some(h) = at(own) {
+            return Some(h);
+        }
+        let [a, b] = self.element_range[element as usize];
+        (a..b)
+            .filter(|&i| i != own)
+            .filter_map(at)
+            .min_by(|x, y| (x.t - t_flat).abs().total_cmp(&(y.t - t_flat).abs()))
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.patches.len() * std::mem::size_of::<geom::analytic::Patch>()
+            + self.of_triangle.len() * 4
+            + self.element_range.len() * 8
+    }
+}
+
+/// How far a triangle corner may lie off its exact surface and still count as on it: the
+/// importers' coordinate precision (single-precision kernels) at the element's size.
+fn surface_tolerance(e: &geom::Element) -> f64 {
+    let size = e.mesh.bounds().extent().max_element();
+    2e-5 + 1e-6 * size.max(0.0)
 }
 
 impl Triangles {
@@ -129,6 +259,7 @@ impl Triangles {
             tris,
             element,
             curved,
+            surfaces: Surfaces::from_model(model),
         }
     }
 }
@@ -153,6 +284,7 @@ pub struct Scene {
     /// triangle is curved.
     curved_index: Vec<u32>,
     curved_normals: Vec<[Vec3; 3]>,
+    surfaces: Surfaces,
     stats: BuildStats,
 }
 
@@ -188,6 +320,7 @@ impl Scene {
         Scene {
             curved_index,
             curved_normals,
+            surfaces: t.surfaces,
             origin: t.origin,
             bounds,
             nodes,
@@ -228,6 +361,12 @@ impl Scene {
             + self.prim_ref.len() * 4
             + self.curved_index.len() * 4
             + self.curved_normals.len() * std::mem::size_of::<[Vec3; 3]>()
+            + self.surfaces.memory_bytes()
+    }
+
+    /// The exact curved surfaces.
+    pub fn surfaces(&self) -> &Surfaces {
+        &self.surfaces
     }
 
     /// Corner normals of triangle `prim` when it belongs to a curved surface.

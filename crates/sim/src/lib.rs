@@ -155,9 +155,80 @@ impl ScanConfig {
     }
 }
 
+/// How the hits on curved elements were measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SurfaceHits {
+    /// On the element's exact surface ([`geom::analytic`]).
+    pub exact: u64,
+    /// On the smooth (Phong) surface through the facets' corner normals: elements whose
+    /// exact surfaces are unknown.
+    pub smooth: u64,
+    /// Left on the flat facet: the exact or smooth surface had no hit near it.
+    pub facet: u64,
+    /// Rays that hit a facet lying outside the exact solid (a sliver by a rim) and went on.
+    pub passed: u64,
+}
+
+impl std::ops::AddAssign for SurfaceHits {
+    fn add_assign(&mut self, o: SurfaceHits) {
+        self.exact += o.exact;
+        self.smooth += o.smooth;
+        self.facet += o.facet;
+        self.passed += o.passed;
+    }
+}
+
+#[derive(Clone, Copy)]
+enum SurfaceMethod {
+    Exact,
+    Smooth,
+    Facet,
+    Passed,
+}
+
+/// A facet hit refined.
+enum Refined {
+    /// Range and incidence cosine on the surface.
+    Surface(f64, f64),
+    /// The facet's exact surface has no hit near it: the flat range and cosine.
+    Missed { t: f64, cos_inc: f64 },
+}
+
+thread_local! {
+    /// Per-thread tally of [`SurfaceHits`]; a scan job takes it when it ends (a job runs on
+    /// one thread, and sums do not depend on the order).
+    static SURFACE_HITS: std::cell::Cell<SurfaceHits> = const { std::cell::Cell::new(SurfaceHits { exact: 0, smooth: 0, facet: 0, passed: 0 }) };
+}
+
+fn count_surface_hit(m: SurfaceMethod) {
+    SURFACE_HITS.with(|c| {
+        let mut v = c.get();
+        match m {
+            SurfaceMethod::Exact => v.exact += 1,
+            SurfaceMethod::Smooth => v.smooth += 1,
+            SurfaceMethod::Facet => v.facet += 1,
+            SurfaceMethod::Passed => v.passed += 1,
+        }
+        c.set(v);
+    });
+}
+
+fn take_surface_hits() -> SurfaceHits {
+    SURFACE_HITS.with(|c| c.replace(SurfaceHits::default()))
+}
+
+fn longest_edge(p: &[DVec3; 3]) -> f64 {
+    (p[1] - p[0])
+        .length()
+        .max((p[2] - p[1]).length())
+        .max((p[0] - p[2]).length())
+}
+
 /// What a scan did.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct ScanStats {
+    /// Hits on curved elements by how they were measured (sub-rays included).
+    pub surface_hits: SurfaceHits,
     /// Pulses fired.
     pub pulses: u64,
     /// Points returned.
@@ -223,8 +294,8 @@ struct Echo {
 
 impl Pulser<'_> {
     /// Exact (f64) distance along `dir` from `o` (world) to the hit triangle's plane, or to
-    /// its smooth surface for curved elements; and the incidence cosine.
-    fn refine(&self, r: u32, prim: u32, o: DVec3, dir: DVec3, t: f32) -> (f64, f64) {
+    /// its exact or smooth surface for curved elements; and the incidence cosine.
+    fn refine(&self, r: u32, prim: u32, o: DVec3, dir: DVec3, t: f32) -> Refined {
         let tri = self.scene.reference_triangle(r);
         let base = self.scene.origin();
         let p = tri.map(|v| base + v.as_dvec3());
@@ -237,15 +308,30 @@ impl Pulser<'_> {
         } else {
             t as f64
         };
-        if self.cfg.round_surfaces {
-            if let Some(cn) = self.scene.corner_normals(prim) {
-                let cn = cn.map(|v| v.as_dvec3());
-                if let Some((tc, nc)) = geom::curved::intersect_phong(&p, &cn, o, dir, t) {
-                    return (tc, nc.dot(dir).abs());
-                }
-            }
+        if !self.cfg.round_surfaces {
+            return Refined::Surface(t, cos_inc);
         }
-        (t, cos_inc)
+        let surfaces = self.scene.surfaces();
+        if surfaces.patch_of(prim).is_some() {
+            let element = self.scene.prim_element(prim);
+            let window = 2.0 * longest_edge(&p) + 1e-3;
+            return match surfaces.hit(prim, element, o, dir, t, window) {
+                Some(h) => {
+                    count_surface_hit(SurfaceMethod::Exact);
+                    Refined::Surface(h.t, h.normal.dot(dir).abs())
+                }
+                None => Refined::Missed { t, cos_inc },
+            };
+        }
+        if let Some(cn) = self.scene.corner_normals(prim) {
+            let cn = cn.map(|v| v.as_dvec3());
+            if let Some((tc, nc)) = geom::curved::intersect_phong(&p, &cn, o, dir, t) {
+                count_surface_hit(SurfaceMethod::Smooth);
+                return Refined::Surface(tc, nc.dot(dir).abs());
+            }
+            count_surface_hit(SurfaceMethod::Facet);
+        }
+        Refined::Surface(t, cos_inc)
     }
 
     /// True when the footprint's hit triangles `c` (all of one element) form one smooth
@@ -339,7 +425,20 @@ impl Pulser<'_> {
                 self.scene.cast_ref(ol, dir.as_vec3(), lim)
             };
             let (hit, r) = res?;
-            let (t, cos_inc) = self.refine(r, hit.prim, o, dir, hit.t);
+            let (t, cos_inc) = match self.refine(r, hit.prim, o, dir, hit.t) {
+                Refined::Surface(t, c) => (t, c),
+                // The facet lies outside the exact solid here (a sliver by a rim): the ray
+                // goes on.
+                Refined::Missed { t, .. } if layer < 7 => {
+                    count_surface_hit(SurfaceMethod::Passed);
+                    start += t.max(0.0) + 1e-5;
+                    continue;
+                }
+                Refined::Missed { t, cos_inc } => {
+                    count_surface_hit(SurfaceMethod::Facet);
+                    (t, cos_inc)
+                }
+            };
             let m = self.cfg.material(hit.element);
             if !self.cfg.ideal
                 && m.transmission > 0.0
@@ -408,7 +507,13 @@ impl Pulser<'_> {
     /// The hit of a ray known to hit triangle `prim` (reference `r`) first: what
     /// [`Pulser::cast`] returns for it, without traversal.
     fn on_triangle(&self, o: DVec3, dir: DVec3, prim: u32, r: u32, element: u32) -> SubHit {
-        let (t, cos_inc) = self.refine(r, prim, o, dir, 0.0);
+        let (t, cos_inc) = match self.refine(r, prim, o, dir, 0.0) {
+            Refined::Surface(t, c) => (t, c),
+            Refined::Missed { t, cos_inc } => {
+                count_surface_hit(SurfaceMethod::Facet);
+                (t, cos_inc)
+            }
+        };
         let m = self.cfg.material(element);
         SubHit {
             t,
@@ -1059,7 +1164,7 @@ pub fn scan_station(
                 break;
             }
             let j1 = (j0 + batch).min(jobs);
-            let results: Vec<(Vec<ScanPoint>, u64)> = (j0..j1)
+            let results: Vec<(Vec<ScanPoint>, u64, SurfaceHits)> = (j0..j1)
                 .into_par_iter()
                 .map(|job| {
                     let mut out = pool
@@ -1068,6 +1173,7 @@ pub fn scan_station(
                         .and_then(|mut p| p.pop())
                         .unwrap_or_default();
                     let mut rays = 0u64;
+                    take_surface_hits();
                     let mut hits = Vec::with_capacity(64);
                     let mut echoes = Vec::with_capacity(4);
                     let mut slots = Vec::with_capacity(64);
@@ -1103,7 +1209,7 @@ pub fn scan_station(
                         }
                     }
                     progress(((l1 - l0) * g.samples) as u64);
-                    (out, rays)
+                    (out, rays, take_surface_hits())
                 })
                 .collect();
             if cancel.load(Ordering::Relaxed) {
@@ -1111,9 +1217,10 @@ pub fn scan_station(
                 break;
             }
             let mut closed = false;
-            for (pts, rays) in results {
+            for (pts, rays, surface_hits) in results {
                 stats.points += pts.len() as u64;
                 stats.rays += rays;
+                stats.surface_hits += surface_hits;
                 if tx.send(pts).is_err() {
                     closed = true;
                     break;

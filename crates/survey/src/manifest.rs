@@ -147,6 +147,9 @@ pub struct ScanEntry {
     pub points: u64,
     /// Rays cast.
     pub rays: u64,
+    /// Hits on curved elements by how they were measured: on the exact surface, on the
+    /// smooth fallback (elements without a known exact surface) or left on a facet.
+    pub surface_hits: sim::SurfaceHits,
 }
 
 /// The merged cloud.

@@ -637,6 +637,7 @@ fn scan_stations(
                 pulses: stats.pulses,
                 points: stats.points,
                 rays: stats.rays,
+                surface_hits: stats.surface_hits,
             });
             out.summaries.push(ScanSummary {
                 name: s.name.clone(),

@@ -160,11 +160,14 @@ pub fn as_built(
         let mut e2 = e.clone();
         if l2 == "slab" && (p.slab_sigma_m > 0.0 || p.slab_tilt_deg > 0.0) {
             e2.mesh = deform_slab(e, p, &mut rng);
+            e2.surfaces.clear();
             rep.slabs_tilted += 1;
         } else {
             if l2 == "pipe" && p.pipe_sag_ratio > 0.0 && p.pipe_support_span_m > 0.0 {
                 if let Some((mesh, sag)) = sag_pipe(e, p, &mut rng) {
                     e2.mesh = mesh;
+                    // A sagging pipe is no longer a cylinder: the smooth surface stays.
+                    e2.surfaces.clear();
                     rep.pipes_sagged += 1;
                     rep.max_sag_m = rep.max_sag_m.max(sag);
                 }
@@ -175,7 +178,12 @@ pub fn as_built(
                 p.other_sigma_m
             };
             if sigma > 0.0 {
-                let t = displace(e, &mut e2.mesh, p, sigma, small, &mut rng);
+                let (t, motion) = displace(e, &mut e2.mesh, p, sigma, small, &mut rng);
+                e2.surfaces = e2
+                    .surfaces
+                    .iter()
+                    .filter_map(|s| s.transformed(&motion))
+                    .collect();
                 sum2 += t.length_squared();
                 rep.moved += 1;
             }
@@ -256,7 +264,8 @@ fn sag_pipe(e: &geom::Element, p: &AsBuiltParams, rng: &mut Rng) -> Option<(Mesh
 }
 
 /// Moves an element by a random translation (σ per axis, half vertically) and, for small
-/// items, a random rotation about its centre; returns the translation.
+/// items, a random rotation about its centre; returns the translation and the whole rigid
+/// motion (for the element's exact surfaces).
 fn displace(
     e: &geom::Element,
     mesh: &mut Mesh,
@@ -264,23 +273,24 @@ fn displace(
     sigma: f64,
     small: bool,
     rng: &mut Rng,
-) -> DVec3 {
+) -> (DVec3, geom::DMat4) {
     let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * sigma;
     let b = e.mesh.bounds();
     let c = b.center();
+    let mut motion = geom::DMat4::IDENTITY;
     if small && p.small_items_rotation_deg > 0.0 {
         let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal());
         if axis.length() > 1e-9 {
-            rotate_about(
-                mesh,
-                c,
-                axis,
-                (rng.normal() * p.small_items_rotation_deg).to_radians(),
-            );
+            let angle = (rng.normal() * p.small_items_rotation_deg).to_radians();
+            rotate_about(mesh, c, axis, angle);
+            let q = geom::DMat3::from_axis_angle(axis.normalize(), angle);
+            motion = geom::DMat4::from_translation(c)
+                * geom::DMat4::from_mat3(q)
+                * geom::DMat4::from_translation(-c);
         }
     }
     mesh.transform(|q| q + t);
-    t
+    (t, geom::DMat4::from_translation(t) * motion)
 }
 
 /// Clutter on the lowest floor (people, boxes, scaffold tubes), away from the scan positions

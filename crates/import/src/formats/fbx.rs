@@ -326,6 +326,7 @@ fn mesh_element(
         attributes,
         mesh,
         curved: false,
+        surfaces: vec![],
     }))
 }
 

@@ -131,6 +131,15 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     let mut sem = semantics(&mut decoder, &p1.rels);
     let (rewrites, curved) =
         rewrite_entities(&mut decoder, content, &p1, opts, path, &mut warnings);
+    let item_patches: super::ifc_analytic::ItemPatches = curved
+        .iter()
+        .filter_map(|&id| {
+            Some((
+                id,
+                super::ifc_analytic::extrusion_patches(&mut decoder, id)?,
+            ))
+        })
+        .collect();
     drop(decoder);
     let rewritten;
     let content: &[u8] = if !rewrites.is_empty() {
@@ -139,7 +148,7 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
     } else {
         content
     };
-    let results = pass2(content, &p1, &curved, path, opts);
+    let results = pass2(content, &p1, &curved, &item_patches, path, opts);
     Ok(assemble(results, &mut sem, path, warnings))
 }
 
@@ -418,6 +427,7 @@ fn pass2(
     content: &[u8],
     p1: &Pass1,
     curved_rewrites: &rustc_hash::FxHashSet<u32>,
+    item_patches: &super::ifc_analytic::ItemPatches,
     path: &Path,
     opts: &ImportOptions,
 ) -> Vec<Result<Element, Failure>> {
@@ -459,7 +469,17 @@ fn pass2(
                 };
                 out.push((
                     i,
-                    build_element(&router, &mut dec, *id, ty, voids, src, opts, rtc3, curved),
+                    build_element(
+                        &router,
+                        &mut dec,
+                        *id,
+                        ty,
+                        voids,
+                        src,
+                        opts,
+                        rtc3,
+                        (curved, item_patches),
+                    ),
                 ));
             }
             out
@@ -587,7 +607,10 @@ fn build_element(
     src: &str,
     opts: &ImportOptions,
     rtc: DVec3,
-    curved_rewrites: &rustc_hash::FxHashSet<u32>,
+    (curved_rewrites, item_patches): (
+        &rustc_hash::FxHashSet<u32>,
+        &super::ifc_analytic::ItemPatches,
+    ),
 ) -> Result<Element, Failure> {
     if std::env::var_os("BIM2SCAN_IFC_TRACE").is_some() {
         eprintln!("ifc: #{id} {ty}");
@@ -660,8 +683,14 @@ fn build_element(
         .get(6)
         .and_then(|r| r.as_entity_ref())
         .is_some_and(|rep| has_curved_geometry(dec, rep, curved_rewrites));
+    let surfaces = if curved {
+        super::ifc_analytic::element_surfaces(router, dec, &ent, item_patches, opts.world_matrix())
+    } else {
+        vec![]
+    };
     Ok(Element {
         curved,
+        surfaces,
         name: attr_str(&ent, 2).unwrap_or_default(),
         label_source: class,
         source: src.to_string(),

@@ -3,6 +3,7 @@
 pub mod fbx;
 pub mod ifc;
 mod ifc_alignment;
+mod ifc_analytic;
 mod ifc_compat;
 mod ifc_rewrite;
 mod ifc_sweep;

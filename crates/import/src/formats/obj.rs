@@ -328,6 +328,7 @@ fn build_elements(groups: Vec<Group>, positions: &[DVec3], path: &Path) -> Vec<E
             .collect();
         elements.push(Element {
             curved: false,
+            surfaces: vec![],
             label_source: main_mat.unwrap_or_else(|| g.name.clone()),
             source_id: g.name.clone(),
             name: g.name,
