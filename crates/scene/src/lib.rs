@@ -164,6 +164,13 @@ impl Surfaces {
         (p != geom::analytic::NO_PATCH).then_some(p)
     }
 
+    /// True when `element` has exact surfaces (its facets on none of them are flat faces).
+    pub fn element_has(&self, element: u32) -> bool {
+        self.element_range
+            .get(element as usize)
+            .is_some_and(|[a, b]| b > a)
+    }
+
     /// Patch `i`.
     pub fn patch(&self, i: u32) -> &geom::analytic::Patch {
         &self.patches[i as usize]

@@ -323,6 +323,10 @@ impl Pulser<'_> {
                 None => Refined::Missed { t, cos_inc },
             };
         }
+        if surfaces.element_has(self.scene.prim_element(prim)) {
+            // An element with exact surfaces: its other facets are its flat faces.
+            return Refined::Surface(t, cos_inc);
+        }
         if let Some(cn) = self.scene.corner_normals(prim) {
             let cn = cn.map(|v| v.as_dvec3());
             if let Some((tc, nc)) = geom::curved::intersect_phong(&p, &cn, o, dir, t) {

@@ -414,3 +414,124 @@ fn circle_through(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> ([f64; 2], f64) {
     let r = ((a[0] - ux).powi(2) + (a[1] - uy).powi(2)).sqrt();
     ([ux, uy], r)
 }
+
+/// Scans `model` in ideal mode from `positions` and returns (instance, world point) pairs and
+/// the hit tally.
+fn ideal_scan(
+    model: &geom::Model,
+    positions: &[DVec3],
+    resolution: &str,
+) -> (Vec<(usize, DVec3)>, sim::SurfaceHits) {
+    let scene = scene::Scene::build(model);
+    let spec = scanner::preset("faro-focus-s150").unwrap();
+    let grid =
+        scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution(resolution.into()), None)
+            .unwrap();
+    let mut cfg = sim::ScanConfig::new(spec, grid, 5);
+    cfg.ideal = true;
+    let n = model.elements.len();
+    let labels = sim::ElementLabels {
+        label: vec![1; n],
+        instance: (0..n as u32).collect(),
+        classes: vec![[1, 1, 1]; n],
+    };
+    let mut out = vec![];
+    let mut hits = sim::SurfaceHits::default();
+    for (i, &position) in positions.iter().enumerate() {
+        let st = sim::Station {
+            index: i as u32,
+            name: format!("s{i}"),
+            position,
+            heading_deg: 0.0,
+        };
+        let cancel = AtomicBool::new(false);
+        let stats = sim::scan_station(
+            &scene,
+            &labels,
+            &cfg,
+            &st,
+            0.0,
+            &mut io::filters::FnSink(|p: &[io::ScanPoint]| {
+                out.extend(p.iter().map(|p| (p.instance as usize, p.position)));
+                Ok(())
+            }),
+            &|_| {},
+            &cancel,
+        )
+        .unwrap();
+        hits += stats.surface_hits;
+    }
+    (out, hits)
+}
+
+/// Distance from `(x, y)` to the outline of an I-shape profile centred at the origin (half
+/// width `b`, half depth `d`, web thickness `tw`, flange thickness `tf`, fillet radius `r`).
+fn i_shape_distance(x: f64, y: f64, b: f64, d: f64, tw: f64, tf: f64, r: f64) -> f64 {
+    // By symmetry, the first quadrant.
+    let (x, y) = (x.abs(), y.abs());
+    let w = tw / 2.0;
+    let inner = d - tf;
+    let segments = [
+        ([0.0, d], [b, d]),
+        ([b, d], [b, inner]),
+        ([b, inner], [w + r, inner]),
+        ([w, inner - r], [w, 0.0]),
+    ];
+    let mut best = segments
+        .iter()
+        .map(|(a, e)| to_segment([x, y], *a, *e))
+        .fold(f64::INFINITY, f64::min);
+    let c = [w + r, inner - r];
+    if x <= c[0] && y >= c[1] {
+        best = best.min((((x - c[0]).powi(2) + (y - c[1]).powi(2)).sqrt() - r).abs());
+    }
+    best
+}
+
+/// The buildingSMART sample of a revolved IPE600 (IfcRevolvedAreaSolid of an
+/// IfcIShapeProfileDef about an axis 7.25 m away, 1.522 rad): every ideal point lies on the
+/// revolved I outline (fillets included) or on its two end faces.
+#[test]
+#[ignore = "needs ../shared/data (buildingSMART IFC4.3 sample models)"]
+fn revolved_ipe600_from_the_shared_samples_is_exact() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/buildingsmart-ifc4.3.x-sample-models/beam-revolved-solid.ifc");
+    let model = import::load(&path, &import::ImportOptions::default()).unwrap();
+    assert_eq!(model.elements.len(), 1);
+    assert!(
+        !model.elements[0].surfaces.is_empty(),
+        "the beam has exact surfaces"
+    );
+    // The beam's placement: z along (0.69, 0.72, 0), x along (-0.72, 0.69, 0).
+    let z = DVec3::new(0.68965517, 0.72413793, 0.0).normalize();
+    let x = DVec3::new(-0.72413793, 0.68965517, 0.0).normalize();
+    let frame = a2p(DVec3::ZERO, z, x).inverse();
+    let b = model.bounds();
+    let c = b.center();
+    let positions = [
+        c + DVec3::new(6.0, -5.0, 1.0),
+        c + DVec3::new(-5.0, 6.0, -2.0),
+        c + DVec3::new(0.5, 0.5, 0.3),
+    ];
+    let (pts, hits) = ideal_scan(&model, &positions, "1/10");
+    assert!(pts.len() > 5000, "{} points", pts.len());
+    let angle = 1.52202550844946f64;
+    for (_, p) in &pts {
+        let l = frame.transform_point3(*p);
+        // Revolution about the line x = 7.25, z = 0 along y.
+        let (u, v) = (l.x - 7.25, l.z);
+        let rho = (u * u + v * v).sqrt();
+        let (px, py) = (7.25 - rho, l.y);
+        let outline = i_shape_distance(px, py, 0.11, 0.3, 0.012, 0.019, 0.024);
+        // End faces: the profile plane (v = 0) and the plane at the end angle.
+        let n_end = DVec3::new(-angle.sin(), 0.0, -angle.cos());
+        let ends = v.abs().min(DVec3::new(u, 0.0, v).dot(n_end).abs());
+        let d = outline.min(ends);
+        assert!(
+            d < 5e-5,
+            "a point lies {:.3} mm off the revolved IPE600",
+            d * 1e3
+        );
+    }
+    assert_eq!((hits.smooth, hits.facet), (0, 0), "{hits:?}");
+}

@@ -128,6 +128,17 @@ fn profile_segments(
             }
             Some((segs, place2))
         }
+        IfcType::IfcIShapeProfileDef => {
+            let place2 = placement2(dec, profile, 2)?;
+            let f = |k: usize| profile.get_float(k).filter(|v| v.is_finite());
+            let (b, d) = (f(3)? / 2.0, f(4)? / 2.0);
+            let (tw, tf) = (f(5)?, f(6)?);
+            let r = f(7).unwrap_or(0.0);
+            if f(8).is_some_and(|v| v != 0.0) || f(9).is_some_and(|v| v != 0.0) {
+                return None; // flange edge radii and slopes: not read here
+            }
+            Some((i_shape(b, d, tw / 2.0, tf, r), place2))
+        }
         _ => {
             let p = ifc_lite_geometry::extract_analytic_profile(profile, dec);
             if p.status != AnalyticStatus::Complete {
@@ -153,6 +164,41 @@ fn rectangle(x: f64, y: f64) -> Vec<AnalyticCurveSegment> {
             end: c[(i + 1) % 4],
         })
         .collect()
+}
+
+/// The outline of an I shape (half width `b`, half depth `d`, half web `w`, flange `tf`,
+/// fillet radius `r`): per quadrant the flange's outer, edge and inner lines, the web line
+/// and the fillet arc.
+fn i_shape(b: f64, d: f64, w: f64, tf: f64, r: f64) -> Vec<AnalyticCurveSegment> {
+    let inner = d - tf;
+    let mut out = vec![];
+    for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
+        let p = |x: f64, y: f64| [sx * x, sy * y, 0.0];
+        let line = |a: [f64; 3], e: [f64; 3]| AnalyticCurveSegment::Line { start: a, end: e };
+        out.push(line(p(0.0, d), p(b, d)));
+        out.push(line(p(b, d), p(b, inner)));
+        out.push(line(p(b, inner), p(w + r, inner)));
+        out.push(line(p(w, inner - r), p(w, 0.0)));
+        if r > 0.0 {
+            // The fillet spans the quadrant facing the web-flange corner: from the flange
+            // (angle 90° in the first quadrant) to the web (180°), mirrored.
+            let a = |deg: f64| {
+                let (c, s) = (deg.to_radians().cos() * sx, deg.to_radians().sin() * sy);
+                s.atan2(c)
+            };
+            let (a0, a1) = (a(90.0), a(180.0));
+            let sweep = (a1 - a0 + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI;
+            out.push(AnalyticCurveSegment::Arc {
+                center: p(w + r, inner - r),
+                normal: [0.0, 0.0, 1.0],
+                x_axis: [1.0, 0.0, 0.0],
+                radius: r,
+                start_angle: a0,
+                sweep_angle: sweep,
+            });
+        }
+    }
+    out
 }
 
 /// An `IfcDirection`'s unit vector.
@@ -321,7 +367,55 @@ fn revolved_patches(dec: &mut EntityDecoder, e: &DecodedEntity) -> Option<Vec<Pa
             phi_sweep,
         });
     }
+    merge_collinear(&mut out);
     out.iter().map(|p| p.transformed(&position)).collect()
+}
+
+/// Joins straight meridians that continue each other (a face the kernel meshes whole may be
+/// drawn as several collinear profile edges: an I shape's flange across its web).
+fn merge_collinear(patches: &mut Vec<Patch>) {
+    let line = |p: &Patch| match p.meridian {
+        Meridian::Line { a, b } => Some((a, b)),
+        Meridian::Arc { .. } => None,
+    };
+    let mut i = 0;
+    while i < patches.len() {
+        let mut merged = false;
+        for j in (i + 1)..patches.len() {
+            let (Some((a1, b1)), Some((a2, b2))) = (line(&patches[i]), line(&patches[j])) else {
+                continue;
+            };
+            let tol = 1e-9 * (a1.length() + b1.length() + a2.length() + b2.length()).max(1.0);
+            let d = (b1 - a1).normalize_or_zero();
+            let off = |q: DVec2| (q - a1).perp_dot(d).abs();
+            if off(a2) > tol || off(b2) > tol {
+                continue;
+            }
+            let shared = [a2, b2]
+                .iter()
+                .any(|q| (*q - a1).length() <= tol || (*q - b1).length() <= tol);
+            if !shared {
+                continue;
+            }
+            let ends = [a1, b1, a2, b2];
+            let s = |q: &DVec2| (*q - a1).dot(d);
+            let lo = *ends
+                .iter()
+                .min_by(|x, y| s(x).total_cmp(&s(y)))
+                .expect("four ends");
+            let hi = *ends
+                .iter()
+                .max_by(|x, y| s(x).total_cmp(&s(y)))
+                .expect("four ends");
+            patches[i].meridian = Meridian::Line { a: lo, b: hi };
+            patches.remove(j);
+            merged = true;
+            break;
+        }
+        if !merged {
+            i += 1;
+        }
+    }
 }
 
 /// A cylinder per line and a torus per arc of the directrix (outer and inner walls).
