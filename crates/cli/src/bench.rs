@@ -124,6 +124,7 @@ fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
                 pose: Some((DVec3::ZERO, 0.0)),
                 index_limit: samples,
                 class_limit: [256, 256, 1 << 16], // as the default taxonomy
+                ..Default::default()
             },
         )?;
         // Batches of 64 Ki points, as the simulator hands them over, cycling through the scan.

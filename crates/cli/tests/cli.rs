@@ -488,7 +488,10 @@ w = e.read_scan(0, ignore_missing_fields=True, transform=True)
 x, y, z = w["cartesianX"], w["cartesianY"], w["cartesianZ"]
 m = np.minimum.reduce([np.abs(x + 4), np.abs(5 - x), np.abs(y + 3), np.abs(4 - y), np.abs(z + 1.5), np.abs(2.5 - z)])
 print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(float, h.translation)), "maxoff": float(m.max()),
-  "rows": int(d["rowIndex"].max()), "cols": int(d["columnIndex"].max())}))
+  "rows": int(d["rowIndex"].max()), "cols": int(d["columnIndex"].max()),
+  "guid": h.guid, "file_guid": e.root["guid"].value(), "name": h["name"].value(),
+  "vendor": h["sensorVendor"].value(), "model": h["sensorModel"].value(),
+  "crs": e.root["coordinateMetadata"].value()}))
 "#;
     let o = Command::new("python3")
         .args(["-c", script, out.join("scan_000.e57").to_str().unwrap()])
@@ -503,6 +506,17 @@ print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(
     assert!(v["maxoff"].as_f64().unwrap() < 1e-5, "{}", v["maxoff"]);
     assert_eq!(v["rows"], 1065);
     assert_eq!(v["cols"], 639);
+    // Identifiers derived from the survey (RFC 9562 version 8), names from the positions and
+    // the scanner file, the CRS as WKT.
+    let guid = v["guid"].as_str().unwrap();
+    assert_eq!((guid.len(), &guid[14..15]), (36, "8"), "{guid}");
+    assert_ne!(v["file_guid"], v["guid"]);
+    assert_eq!(v["name"], "scan_000", "the position's name");
+    assert_eq!(
+        (v["vendor"].as_str(), v["model"].as_str()),
+        (Some("FARO"), Some("Focus S 150"))
+    );
+    assert!(v["crs"].as_str().unwrap().starts_with("LOCAL_CS["));
     // Our eval reads the E57 back (pose applied) with its labels.
     let rep = t.path().join("rep");
     let o = run(&[
@@ -570,7 +584,10 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
   "range_err": float(np.max(np.abs(np.sqrt((f.x-0.5)**2+(f.y-0.5)**2+(f.z-0.5)**2) - f["range"]))),
   "src": sorted(set(int(s) for s in np.unique(f.point_source_id))),
   "cls": sorted(set(int(s) for s in np.unique(f.classification))),
-  "gps_monotonic": bool(np.all(np.diff(f.gps_time) > 0))}))
+  "gps_monotonic": bool(np.all(np.diff(f.gps_time) > 0)),
+  "wkt_bit": bool(f.header.global_encoding.wkt),
+  "vlrs": sorted([int(v.record_id) for v in f.header.vlrs]),
+  "date": str(f.header.creation_date)}))
 "#;
     let o = Command::new("python3")
         .args(["-c", script, las.to_str().unwrap()])
@@ -580,6 +597,16 @@ print(json.dumps({"version": str(f.header.version), "format": f.header.point_for
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["version"], "1.4");
     assert_eq!(v["format"], 6);
+    assert_eq!(
+        v["wkt_bit"], true,
+        "PDAL < 2.7.2 refuses format 6 without it"
+    );
+    assert_eq!(
+        v["vlrs"],
+        serde_json::json!([4, 2112]),
+        "Extra Bytes and the WKT CRS"
+    );
+    assert_eq!(v["date"], "2000-01-01");
     assert_eq!(
         v["names"],
         serde_json::json!([

@@ -195,6 +195,7 @@ fn laz_parallel_read_equals_las_read() {
                     pose: None,
                     index_limit: u32::MAX,
                     class_limit,
+                    ..Default::default()
                 },
             )
             .unwrap();

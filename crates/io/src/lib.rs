@@ -25,6 +25,7 @@ pub mod csv;
 pub mod e57;
 pub mod filters;
 pub mod las;
+pub mod meta;
 pub mod ply;
 pub mod read;
 pub mod xyz;
@@ -105,6 +106,8 @@ pub struct SinkHeader {
     /// Upper bound (exclusive) of the class ids of each taxonomy level: up to 256 LAS stores
     /// that level as u8.
     pub class_limit: [u32; 3],
+    /// CRS, creation date, identifiers, names and sensor (shared by a survey's files).
+    pub meta: std::sync::Arc<meta::FileMeta>,
 }
 
 impl Default for SinkHeader {
@@ -116,6 +119,7 @@ impl Default for SinkHeader {
             pose: None,
             index_limit: u32::MAX,
             class_limit: [u32::MAX; 3],
+            meta: Default::default(),
         }
     }
 }
@@ -226,7 +230,7 @@ pub const FORMATS: &[FormatEntry] = &[
     FormatEntry { format: Format::Laz, extension: "laz", aliases: &[], create: |p, h| Ok(Box::new(las::writer::LasWriter::create_laz(p, h)?)), read: las::reader::read_cloud },
     FormatEntry { format: Format::Ply, extension: "ply", aliases: &[], create: |p, _| Ok(Box::new(ply::writer::PlyWriter::create(p)?)), read: ply::reader::read_cloud },
     FormatEntry { format: Format::Xyz, extension: "xyz", aliases: &["txt"], create: |p, _| Ok(Box::new(xyz::writer::XyzWriter::create(p)?)), read: xyz::reader::read_cloud },
-    FormatEntry { format: Format::E57, extension: "e57", aliases: &[], create: |p, h| Ok(Box::new(e57::writer::E57Writer::create(p, h.pose)?)), read: e57::reader::read_cloud },
+    FormatEntry { format: Format::E57, extension: "e57", aliases: &[], create: |p, h| Ok(Box::new(e57::writer::E57Writer::create_with(p, h.pose, h.meta.clone())?)), read: e57::reader::read_cloud },
     FormatEntry { format: Format::Csv, extension: "csv", aliases: &[], create: |p, _| Ok(Box::new(csv::CsvWriter::create(p)?)), read: csv::read_cloud },
 ];
 

@@ -64,6 +64,7 @@ fn round_trip(format: Format, wide: bool) {
         pose: Some((DVec3::new(120.0, -5.0, 1.5), 30.0)),
         index_limit: if wide { 200_000 } else { 8192 },
         class_limit: if wide { [4000; 3] } else { [256; 3] },
+        ..Default::default()
     };
     let mut sink = create_sink(format, &path, &header).unwrap();
     // Two batches, as the simulator sends them.

@@ -112,6 +112,10 @@ pub struct SurveyFile {
     pub max_returns: Option<u32>,
     /// Scan flat facets instead of the smooth surfaces of curved elements.
     pub flat_surfaces: Option<bool>,
+    /// CRS of the model's coordinates (as `--crs`).
+    pub crs: Option<String>,
+    /// Creation date of the files, YYYY-MM-DD (as `--creation-date`).
+    pub creation_date: Option<String>,
     /// As-built deviation magnitudes used by `realism = "full"`.
     #[serde(default)]
     pub as_built: Option<taxonomy::asbuilt::AsBuiltParams>,

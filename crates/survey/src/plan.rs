@@ -1,7 +1,7 @@
 //! The typed plan a survey resolves to, and the one place where command-line overrides,
 //! survey-file values and defaults are merged ([`Plan::resolve`]).
 
-use crate::error::{bail, Result};
+use crate::error::{bail, invalid, Result};
 use crate::file::{parse_position, ModelSection, SurveyFile};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -151,6 +151,10 @@ pub struct Plan {
     pub registration: RegistrationParams,
     /// What resolving the survey could not reproduce (HELIOS++ features), for the caller to show.
     pub warnings: Vec<String>,
+    /// The CRS written into the files (LAS WKT VLR, E57 coordinate metadata).
+    pub crs: io::meta::Crs,
+    /// The files' creation date.
+    pub created: io::meta::CreationDate,
 }
 
 /// Values given on the command line (or by a caller such as the Python package); each
@@ -246,6 +250,15 @@ pub struct Overrides {
     /// Scan the flat facets of curved elements instead of their smooth (round) surfaces.
     #[arg(long)]
     pub flat_surfaces: bool,
+    /// CRS of the model's coordinates, written into LAS (WKT VLR) and E57: EPSG:<code> (the
+    /// UTM zones of WGS 84 and ETRS89, 4326), a WKT string or @<file with WKT>; default: a
+    /// local engineering CRS (the model's frame in metres).
+    #[arg(long)]
+    pub crs: Option<String>,
+    /// Creation date written into the files (YYYY-MM-DD); default: SOURCE_DATE_EPOCH when set,
+    /// else 2000-01-01, so runs stay reproducible.
+    #[arg(long, value_name = "YYYY-MM-DD")]
+    pub creation_date: Option<String>,
     /// Trace every sub-ray (no footprint shortcut; slower, differs only where an object smaller
     /// than the footprint sits inside it).
     #[arg(long)]
@@ -387,6 +400,8 @@ impl Plan {
             subsample_voxel,
             stations,
             warnings: vec![],
+            crs: crs(o.crs.as_deref().or(sf.crs.as_deref()))?,
+            created: creation_date(o.creation_date.as_deref().or(sf.creation_date.as_deref()))?,
         })
     }
 
@@ -401,6 +416,8 @@ impl Plan {
         out: PathBuf,
     ) -> Plan {
         Plan {
+            crs: io::meta::Crs::Local,
+            created: creation_date(None).unwrap_or_default(),
             models: vec![],
             subrays: spec.subrays,
             max_returns: spec.max_returns,
@@ -533,4 +550,28 @@ fn stations(sf: &SurveyFile, o: &Overrides) -> Result<Vec<StationPlan>> {
         bail!("at most {} positions per survey", u16::MAX);
     }
     Ok(stations)
+}
+
+/// The CRS setting: EPSG code, WKT or @file; local when not given.
+fn crs(s: Option<&str>) -> Result<io::meta::Crs> {
+    match s {
+        None => Ok(io::meta::Crs::Local),
+        Some(s) => io::meta::Crs::parse(s).map_err(|e| invalid!("--crs: {e}")),
+    }
+}
+
+/// The creation date: given (YYYY-MM-DD), else `SOURCE_DATE_EPOCH`, else the fixed default.
+fn creation_date(s: Option<&str>) -> Result<io::meta::CreationDate> {
+    if let Some(s) = s {
+        return io::meta::CreationDate::parse(s)
+            .ok_or_else(|| invalid!("--creation-date '{s}' is not a date: use YYYY-MM-DD"));
+    }
+    match std::env::var("SOURCE_DATE_EPOCH") {
+        Ok(v) => v
+            .trim()
+            .parse::<i64>()
+            .map(io::meta::CreationDate::from_unix)
+            .map_err(|_| invalid!("SOURCE_DATE_EPOCH '{v}' is not a number of seconds")),
+        Err(_) => Ok(io::meta::CreationDate::default()),
+    }
 }

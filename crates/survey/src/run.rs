@@ -435,7 +435,11 @@ impl Limits {
         Limits { class, index }
     }
     /// Header of a multi-scan file (merged, per class) in world coordinates near `origin`.
-    fn shared_header(self, origin: geom::DVec3) -> io::SinkHeader {
+    fn shared_header(
+        self,
+        origin: geom::DVec3,
+        meta: &std::sync::Arc<io::meta::FileMeta>,
+    ) -> io::SinkHeader {
         io::SinkHeader {
             offset: origin.round(),
             scale: 1e-5,
@@ -443,6 +447,7 @@ impl Limits {
             pose: None,
             index_limit: self.index,
             class_limit: self.class,
+            meta: meta.clone(),
         }
     }
 }
@@ -465,12 +470,69 @@ impl<S: PointSink> PointSink for ClassCount<'_, S> {
     }
 }
 
+/// What the files say about themselves: the plan's CRS and date, the station names, the
+/// scanner, and the survey's identity (its inputs and settings) from which GUIDs derive.
+fn file_meta(plan: &Plan, stations: &[sim::Station]) -> io::meta::FileMeta {
+    let mut identity = String::new();
+    for m in &plan.models {
+        let name = m
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default();
+        let bytes = std::fs::metadata(&m.path).map(|md| md.len()).unwrap_or(0);
+        identity += &format!("model {name} {bytes}\n");
+    }
+    identity += &format!(
+        "scanner {} {:?} seed {} realism {:?} ideal {}\n",
+        plan.spec.name, plan.timing, plan.seed, plan.realism, plan.ideal
+    );
+    for s in stations {
+        identity += &format!(
+            "station {} {} {:?} {}\n",
+            s.index, s.name, s.position, s.heading_deg
+        );
+    }
+    let mut scan_names = vec![];
+    for s in stations {
+        let i = s.index as usize;
+        if scan_names.len() <= i {
+            scan_names.resize(i + 1, String::new());
+        }
+        scan_names[i] = s.name.clone();
+    }
+    // "FARO Focus S 150 (phase-based, …)": vendor FARO, model Focus S 150.
+    let product = plan
+        .spec
+        .description
+        .split(" (")
+        .next()
+        .unwrap_or("")
+        .trim();
+    let (vendor, model) = match product.split_once(' ') {
+        Some((v, m)) => (v.to_string(), m.to_string()),
+        None => (product.to_string(), String::new()),
+    };
+    io::meta::FileMeta {
+        crs: plan.crs.clone(),
+        created: plan.created,
+        identity,
+        scan_names,
+        sensor: io::meta::Sensor {
+            vendor,
+            model,
+            serial: format!("bim2scan simulated {}", plan.spec.name),
+        },
+    }
+}
+
 /// The sinks that live for the whole survey: the merged cloud (subsampled as asked) and the
 /// per-class split, in that order.
 fn survey_sinks<'a>(
     plan: &'a Plan,
     limits: Limits,
     origin: geom::DVec3,
+    meta: &std::sync::Arc<io::meta::FileMeta>,
 ) -> Result<Vec<Box<dyn PointSink + 'a>>> {
     let ext = plan.format.extension();
     let mut sinks: Vec<Box<dyn PointSink + 'a>> = Vec::new();
@@ -478,7 +540,7 @@ fn survey_sinks<'a>(
         let m = io::create_sink(
             plan.format,
             &plan.out.join(format!("merged.{ext}")),
-            &limits.shared_header(origin),
+            &limits.shared_header(origin, meta),
         )?;
         sinks.push(match (plan.subsample_min_distance, plan.subsample_voxel) {
             (Some(d), _) => Box::new(MinDistance::new(m, d)),
@@ -490,7 +552,7 @@ fn survey_sinks<'a>(
         let dir = plan.out.join(format!("classes_l{level}"));
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
-        let header = limits.shared_header(origin);
+        let header = limits.shared_header(origin, meta);
         let open = move |c: u16| -> Result<Box<dyn PointSink + 'a>, io::IoError> {
             let name = plan.taxonomy.class_name(level, c).unwrap_or("unlabelled");
             io::create_sink(plan.format, &dir.join(format!("{name}.{ext}")), &header)
@@ -539,7 +601,8 @@ fn scan_stations(
 ) -> Result<Scans> {
     let limits = Limits::of(&labelled.labels, setups);
     let ext = plan.format.extension();
-    let mut shared = survey_sinks(plan, limits, stations[0].position)?;
+    let meta = std::sync::Arc::new(file_meta(plan, stations));
+    let mut shared = survey_sinks(plan, limits, stations[0].position, &meta)?;
     let mut class_table = vec![0u64; 1 << 16];
     // A scan file is completed (the last LAZ chunks compressed, renamed into place) on its own
     // thread while the next scan runs; the scope waits for it even on an error or an interrupt
@@ -579,6 +642,7 @@ fn scan_stations(
                     pose: Some((s.position, s.heading_deg)),
                     index_limit: grid.lines.max(grid.samples),
                     class_limit: limits.class,
+                    meta: meta.clone(),
                 },
             )?;
             let mut sinks = vec![sink];

@@ -21,6 +21,34 @@ pub const EXTENSION: (&str, &str) = (
     "https://github.com/bim2scan/bim2scan/blob/main/README.md#e57-extension",
 );
 
+/// GPS seconds (since 1980-01-06, no leap seconds) of a Unix time: the leap seconds
+/// announced since 1980 added.
+fn gps_time(unix: i64) -> f64 {
+    // Unix times at which a leap second had been inserted (1981-07-01 … 2017-01-01).
+    const LEAPS: [i64; 18] = [
+        362_793_600,
+        394_329_600,
+        425_865_600,
+        489_024_000,
+        567_993_600,
+        631_152_000,
+        662_688_000,
+        709_948_800,
+        741_484_800,
+        773_020_800,
+        820_454_400,
+        867_715_200,
+        915_148_800,
+        1_136_073_600,
+        1_230_768_000,
+        1_341_100_800,
+        1_435_708_800,
+        1_483_228_800,
+    ];
+    let leaps = LEAPS.iter().filter(|&&t| unix >= t).count() as i64;
+    (unix - 315_964_800 + leaps) as f64
+}
+
 const REC: usize = 8 * 3 + 2 + 4 + 4 + 8 + 6 + 4 + 2;
 
 /// Streaming E57 writer.
@@ -31,6 +59,7 @@ pub struct E57Writer {
     pose: Option<(DVec3, f64)>,
     count: u64,
     scans: std::collections::BTreeSet<u16>,
+    meta: std::sync::Arc<crate::meta::FileMeta>,
 }
 
 impl E57Writer {
@@ -38,6 +67,16 @@ impl E57Writer {
     /// file (points stored in the scanner frame); `None` stores world coordinates with one Data3D
     /// per scan index (merged clouds).
     pub fn create(path: &Path, pose: Option<(DVec3, f64)>) -> Result<Self, IoError> {
+        Self::create_with(path, pose, Default::default())
+    }
+
+    /// As [`E57Writer::create`], with the file's metadata: GUIDs derived from the survey's
+    /// identity, Data3D names from the scan positions, sensor fields, CRS and creation date.
+    pub fn create_with(
+        path: &Path,
+        pose: Option<(DVec3, f64)>,
+        meta: std::sync::Arc<crate::meta::FileMeta>,
+    ) -> Result<Self, IoError> {
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().to_string())
@@ -54,6 +93,7 @@ impl E57Writer {
             pose,
             count: 0,
             scans: Default::default(),
+            meta,
         })
     }
 
@@ -122,7 +162,14 @@ impl PointSink for E57Writer {
             .dest
             .with_file_name(format!(".{name}.{}.tmp", std::process::id()));
         let r = (|| -> Result<(), IoError> {
-            let mut w = e57::E57Writer::from_file(&tmp, "bim2scan-e57").map_err(|e| self.err(e))?;
+            let file_guid = self.meta.uuid(&format!("e57 file {name}"));
+            let mut w = e57::E57Writer::from_file(&tmp, &file_guid).map_err(|e| self.err(e))?;
+            w.set_coordinate_metadata(Some(self.meta.crs.wkt()));
+            let created = gps_time(self.meta.created.unix_seconds());
+            w.set_creation(Some(e57::DateTime {
+                gps_time: created,
+                atomic_reference: false,
+            }));
             w.register_extension(Extension::new(EXTENSION.0, EXTENSION.1))
                 .map_err(|e| self.err(e))?;
             let proto = prototype();
@@ -132,10 +179,22 @@ impl PointSink for E57Writer {
                 self.scans.iter().copied().collect()
             };
             for (k, scan) in scans.iter().enumerate() {
+                let guid = self.meta.uuid(&format!("e57 {name} scan {scan} part {k}"));
                 let mut pc = w
-                    .add_pointcloud(&format!("bim2scan-scan-{scan}-{k}"), proto.clone())
+                    .add_pointcloud(&guid, proto.clone())
                     .map_err(|e| self.err(e))?;
-                pc.set_name(Some(format!("scan_{scan:03}")));
+                pc.set_name(Some(self.meta.scan_name(*scan as usize)));
+                pc.set_description(Some(format!("scan_{scan:03}, simulated by bim2scan")));
+                let sensor = &self.meta.sensor;
+                let some = |s: &str| (!s.is_empty()).then(|| s.to_string());
+                pc.set_sensor_vendor(some(&sensor.vendor));
+                pc.set_sensor_model(some(&sensor.model));
+                pc.set_sensor_serial(some(&sensor.serial));
+                pc.set_sensor_sw_version(Some(format!("bim2scan {}", env!("CARGO_PKG_VERSION"))));
+                pc.set_acquisition_start(Some(e57::DateTime {
+                    gps_time: created,
+                    atomic_reference: false,
+                }));
                 if let Some((o, h)) = self.pose {
                     let half = h.to_radians() / 2.0;
                     pc.set_transform(Some(Transform {

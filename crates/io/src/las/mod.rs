@@ -158,6 +158,23 @@ pub(crate) fn vlr_header(
     v.extend_from_slice(&desc);
 }
 
+/// The OGC coordinate system WKT VLR (`LASF_Projection`, record 2112): the text, NUL
+/// terminated.
+pub(crate) fn wkt_vlr(wkt: &str) -> Vec<u8> {
+    let mut v = Vec::new();
+    let mut payload = wkt.as_bytes().to_vec();
+    payload.push(0);
+    vlr_header(
+        &mut v,
+        b"LASF_Projection",
+        2112,
+        payload.len(),
+        b"OGC WKT CRS",
+    );
+    v.extend_from_slice(&payload);
+    v
+}
+
 /// The Extra Bytes VLR (header and one 192-byte record per field) of a layout.
 pub(crate) fn extra_bytes_vlr(l: Layout) -> Vec<u8> {
     let fields = extra_fields(l);

@@ -142,7 +142,11 @@ pub struct LasWriter {
     batch_chunks: usize,
     index_limit: u32,
     class_limit: [u32; 3],
+    created: crate::meta::CreationDate,
 }
+
+/// Global encoding bit 4: the CRS is given as OGC WKT.
+pub const GLOBAL_ENCODING_WKT: u16 = 1 << 4;
 
 fn other(path: &Path, e: impl std::fmt::Display) -> IoError {
     IoError::Write {
@@ -173,6 +177,7 @@ impl LasWriter {
         let mut file = AtomicFile::create(path)?;
         let layout = Layout::for_header(h);
         let mut vlrs = extra_bytes_vlr(layout);
+        vlrs.extend_from_slice(&super::wkt_vlr(&h.meta.crs.wkt()));
         let lazvlr = if compressed {
             let v = laz::LazVlrBuilder::default()
                 .with_point_format(6, (record_length(layout) - BASE_RECORD) as u16)
@@ -215,6 +220,7 @@ impl LasWriter {
             batch_chunks,
             index_limit: h.index_limit,
             class_limit: h.class_limit,
+            created: h.meta.created,
         };
         let header = w.header();
         file.write_all(&header)?;
@@ -236,7 +242,8 @@ impl LasWriter {
         let mut h = Vec::with_capacity(HEADER_SIZE);
         h.extend_from_slice(b"LASF");
         h.extend_from_slice(&self.source_id.to_le_bytes());
-        h.extend_from_slice(&0u16.to_le_bytes()); // global encoding: GPS week time, no CRS
+        // Global encoding: GPS week time; bit 4, the CRS is WKT (required for point format 6).
+        h.extend_from_slice(&GLOBAL_ENCODING_WKT.to_le_bytes());
         h.extend_from_slice(&[0u8; 16]); // project GUID
         h.extend_from_slice(&[1u8, 4u8]);
         let mut sys = [0u8; 32];
@@ -246,11 +253,12 @@ impl LasWriter {
         let s = format!("bim2scan {}", env!("CARGO_PKG_VERSION"));
         sw[..s.len().min(31)].copy_from_slice(&s.as_bytes()[..s.len().min(31)]);
         h.extend_from_slice(&sw);
-        h.extend_from_slice(&0u16.to_le_bytes()); // creation day (0: not set, keeps files reproducible)
-        h.extend_from_slice(&0u16.to_le_bytes()); // creation year
+        h.extend_from_slice(&self.created.day_of_year.to_le_bytes());
+        h.extend_from_slice(&self.created.year.to_le_bytes());
         h.extend_from_slice(&(HEADER_SIZE as u16).to_le_bytes());
         h.extend_from_slice(&self.data_offset.to_le_bytes());
-        h.extend_from_slice(&(if self.compressed { 2u32 } else { 1u32 }).to_le_bytes()); // number of VLRs
+        // Number of VLRs: Extra Bytes, WKT CRS, LASzip.
+        h.extend_from_slice(&(if self.compressed { 3u32 } else { 2u32 }).to_le_bytes());
         h.push(if self.compressed { 6 | 0x80 } else { 6 }); // point data record format (bit 7: LASzip)
         h.extend_from_slice(&(record_length(self.layout) as u16).to_le_bytes());
         h.extend_from_slice(&0u32.to_le_bytes()); // legacy point count (0 for format 6)
@@ -560,6 +568,7 @@ mod tests {
                     pose: None,
                     index_limit: 100,
                     class_limit: [u32::MAX; 3],
+                    ..Default::default()
                 },
             )
             .unwrap(),
@@ -694,6 +703,7 @@ mod tests {
                 pose: None,
                 index_limit,
                 class_limit,
+                ..Default::default()
             };
             let layout = Layout::for_header(&h);
             // LAZ with the production chunks, and with small ones so that batches of whole
@@ -836,6 +846,7 @@ mod tests {
             pose: None,
             index_limit: 400,
             class_limit: [256, 256, 1 << 16],
+            ..Default::default()
         };
         for ext in ["las", "laz"] {
             let write = |name: &str, threads: usize, batches: &[usize]| -> Vec<u8> {
