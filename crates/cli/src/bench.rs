@@ -178,11 +178,7 @@ fn scan_once(
     cfg: &sim::ScanConfig,
     pos: DVec3,
 ) -> Result<(sim::ScanStats, u64)> {
-    let labels = sim::ElementLabels {
-        label: vec![1; elements],
-        instance: (1..=elements as u32).collect(),
-        classes: vec![[1, 1, 1]; elements],
-    };
+    let labels = sim::ElementLabels::one_class(elements);
     let station = sim::Station {
         index: 0,
         name: "bench".into(),

@@ -1,6 +1,6 @@
 //! `bim2scan generate plant`.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 
 /// Arguments of `generate`.
@@ -69,8 +69,7 @@ pub fn run(a: GenerateArgs) -> Result<()> {
     }
     let p = params(&a.size, a.seed, Some(&a))?;
     let plant = plantgen::generate(&p);
-    io::write_atomic(&a.out, plant.ifc.as_bytes())
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    io::write_atomic(&a.out, plant.ifc.as_bytes())?;
     let stem = a
         .out
         .file_stem()

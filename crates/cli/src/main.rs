@@ -96,8 +96,19 @@ fn main() -> ExitCode {
                 eprintln!("interrupted: unfinished files were removed");
                 return ExitCode::from(130);
             }
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", message(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes, each said once (library errors already name their source).
+fn message(e: &anyhow::Error) -> String {
+    e.chain()
+        .map(|c| c.to_string())
+        .fold(String::new(), |out, s| match () {
+            _ if out.contains(&s) => out,
+            _ if out.is_empty() => s,
+            _ => out + ": " + &s,
+        })
 }

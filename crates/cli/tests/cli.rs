@@ -278,13 +278,22 @@ fn ply_and_xyz_outputs() {
         assert!(o.status.success(), "{}", stderr(&o));
         let bytes = std::fs::read(out.join(format!("scan_000.{fmt}"))).unwrap();
         if fmt == "xyz" {
+            // No header line; the columns are named by the sidecar.
             let text = String::from_utf8(bytes).unwrap();
-            let mut lines = text.lines();
+            assert_eq!(text.lines().count(), 1280 * 533);
+            assert_eq!(text.lines().next().unwrap().split(' ').count(), 9);
+            let side = std::fs::read_to_string(out.join("scan_000.xyz.columns.json")).unwrap();
+            let names: Vec<String> = serde_json::from_str::<serde_json::Value>(&side).unwrap()
+                ["columns"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c["name"].as_str().unwrap().to_string())
+                .collect();
             assert_eq!(
-                lines.next().unwrap(),
+                names.join(" "),
                 "x y z intensity label instance class_l1 class_l2 class_l3"
             );
-            assert_eq!(lines.count(), 1280 * 533);
         } else {
             let text = String::from_utf8_lossy(&bytes);
             assert!(text.contains(&format!("element vertex {:020}", 1280 * 533)));
@@ -702,7 +711,7 @@ fn min_distance_subsampling_checked_by_scipy() {
     let script = r#"
 import numpy as np, sys
 from scipy.spatial import cKDTree
-load = lambda f: np.loadtxt(f, skiprows=1, usecols=(0, 1, 2))
+load = lambda f: np.loadtxt(f, usecols=(0, 1, 2))
 m = load(sys.argv[1]); a = np.vstack([load(sys.argv[2]), load(sys.argv[3])])
 t = cKDTree(m)
 pairs = t.query_pairs(0.1 - 1e-4)

@@ -19,10 +19,15 @@ impl AtomicFile {
             .map(|n| n.to_string_lossy().to_string())
             .unwrap_or_else(|| "out".into());
         let tmp = dest.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-        let f = File::create(&tmp).map_err(|e| IoError::Write {
+        let write_err = |e| IoError::Write {
             path: dest.into(),
             source: e,
-        })?;
+        };
+        // A missing output folder is made, as a user naming `out/plant.ifc` expects.
+        if let Some(dir) = dest.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(write_err)?;
+        }
+        let f = File::create(&tmp).map_err(write_err)?;
         Ok(AtomicFile {
             tmp,
             dest: dest.into(),

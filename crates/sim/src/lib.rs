@@ -65,6 +65,17 @@ pub struct ElementLabels {
     pub classes: Vec<[u16; 3]>,
 }
 
+impl ElementLabels {
+    /// `n` elements of class 1 at every level, instances 1..=n (benchmarks, geometry tests).
+    pub fn one_class(n: usize) -> ElementLabels {
+        ElementLabels {
+            label: vec![1; n],
+            instance: (1..=n as u32).collect(),
+            classes: vec![[1, 1, 1]; n],
+        }
+    }
+}
+
 /// Everything that fixes the output of a scan besides the scene and station.
 #[derive(Clone, Debug)]
 pub struct ScanConfig {

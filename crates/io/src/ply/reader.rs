@@ -48,7 +48,7 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
         let mut o = 0;
         for (p, s) in &props {
             let (ty, nm) = p.split_once(':').expect("ty:name");
-            if nm == name {
+            if nm == name || nm.strip_prefix("scalar_") == Some(name) {
                 return Some((o, ty.to_string()));
             }
             o += s;
@@ -65,6 +65,7 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
             "int" | "int32" => i32::from_le_bytes(b[..4].try_into().expect("4")) as f64,
             "ushort" | "uint16" => u16::from_le_bytes(b[..2].try_into().expect("2")) as f64,
             "short" | "int16" => i16::from_le_bytes(b[..2].try_into().expect("2")) as f64,
+            "char" | "int8" => b[0] as i8 as f64,
             _ => b[0] as f64,
         }
     };

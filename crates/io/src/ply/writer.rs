@@ -1,4 +1,11 @@
 //! Binary little-endian PLY writer with the same per-point fields as LAS.
+//!
+//! The layout is chosen so the tools people open PLY with keep every label: CloudCompare's
+//! command line loads properties named `scalar_*` as scalar fields (others it drops), and
+//! Open3D (0.17–0.20, `open3d.t.io.read_point_cloud`) skips unsigned 16- and 32-bit
+//! properties. So every attribute is `scalar_<field>`, integers as `int` (int32), ranges and
+//! angles as `float`, coordinates and GPS time as `double`. Our reader also takes the plain
+//! names and any integer type.
 
 use crate::{AtomicFile, IoError, PointSink, ScanPoint, SinkSummary};
 use std::path::Path;
@@ -8,21 +15,24 @@ pub const PROPERTIES: &[(&str, &str)] = &[
     ("double", "x"),
     ("double", "y"),
     ("double", "z"),
-    ("ushort", "intensity"),
-    ("double", "gps_time"),
-    ("ushort", "label"),
-    ("uint", "instance"),
-    ("ushort", "class_l1"),
-    ("ushort", "class_l2"),
-    ("ushort", "class_l3"),
-    ("float", "range"),
-    ("float", "incidence_angle"),
-    ("ushort", "scan"),
-    ("uint", "line"),
-    ("uint", "sample"),
-    ("uchar", "return_number"),
-    ("uchar", "number_of_returns"),
+    ("int", "scalar_intensity"),
+    ("double", "scalar_gps_time"),
+    ("int", "scalar_label"),
+    ("int", "scalar_instance"),
+    ("int", "scalar_class_l1"),
+    ("int", "scalar_class_l2"),
+    ("int", "scalar_class_l3"),
+    ("float", "scalar_range"),
+    ("float", "scalar_incidence_angle"),
+    ("int", "scalar_scan"),
+    ("int", "scalar_line"),
+    ("int", "scalar_sample"),
+    ("int", "scalar_return_number"),
+    ("int", "scalar_number_of_returns"),
 ];
+
+/// Bytes per vertex record.
+pub const RECORD: usize = 8 * 3 + 4 + 8 + 4 * 5 + 4 * 2 + 4 * 5;
 
 const COUNT_WIDTH: usize = 20;
 
@@ -70,20 +80,25 @@ impl PointSink for PlyWriter {
             for v in p.position.to_array() {
                 b.extend_from_slice(&v.to_le_bytes());
             }
-            b.extend_from_slice(&p.intensity.to_le_bytes());
+            let int = |b: &mut Vec<u8>, v: i64| {
+                b.extend_from_slice(
+                    &(v.clamp(i32::MIN as i64, i32::MAX as i64) as i32).to_le_bytes(),
+                )
+            };
+            int(b, p.intensity as i64);
             b.extend_from_slice(&p.gps_time.to_le_bytes());
-            b.extend_from_slice(&p.label.to_le_bytes());
-            b.extend_from_slice(&p.instance.to_le_bytes());
+            int(b, p.label as i64);
+            int(b, p.instance as i64);
             for c in p.classes {
-                b.extend_from_slice(&c.to_le_bytes());
+                int(b, c as i64);
             }
             b.extend_from_slice(&p.range.to_le_bytes());
             b.extend_from_slice(&p.incidence_deg.to_le_bytes());
-            b.extend_from_slice(&p.scan.to_le_bytes());
-            b.extend_from_slice(&p.line.to_le_bytes());
-            b.extend_from_slice(&p.sample.to_le_bytes());
-            b.push(p.return_number);
-            b.push(p.returns);
+            int(b, p.scan as i64);
+            int(b, p.line as i64);
+            int(b, p.sample as i64);
+            int(b, p.return_number as i64);
+            int(b, p.returns as i64);
         }
         self.count += points.len() as u64;
         let buf = std::mem::take(&mut self.buf);
@@ -126,7 +141,11 @@ mod tests {
         let text = String::from_utf8_lossy(&bytes);
         let end = text.find("end_header\n").unwrap() + "end_header\n".len();
         assert!(text.contains(&format!("element vertex {:020}\n", 3)));
-        let rec: usize = 8 * 3 + 2 + 8 + 2 + 4 + 6 + 4 + 4 + 2 + 4 + 4 + 1 + 1;
+        let rec: usize = PROPERTIES
+            .iter()
+            .map(|(t, _)| if *t == "double" { 8 } else { 4 })
+            .sum();
+        assert_eq!(rec, RECORD);
         assert_eq!(bytes.len() - end, 3 * rec);
         assert_eq!(
             f64::from_le_bytes(bytes[end + 8..end + 16].try_into().unwrap()),

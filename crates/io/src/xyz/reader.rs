@@ -1,33 +1,70 @@
-//! Reading ASCII XYZ clouds (ours with the header line, or plain `x y z …`).
+//! Reading ASCII XYZ clouds: ours (columns named by the `.columns.json` sidecar, or in our
+//! order when it is missing), files with a header line naming the columns, or plain `x y z`.
 
+use super::Columns;
 use crate::read::{bad, Cloud, CloudError};
 use geom::DVec3;
 use std::path::Path;
 
-/// Reads an ASCII cloud: `x y z` and, after a header line naming them, our label columns.
+/// The column layout of `path`: its sidecar, else a header line, else ours when the rows have
+/// our column count, else `x y z` only.
+fn layout(path: &Path, first_row: Option<&[&str]>) -> Result<(Vec<String>, bool), CloudError> {
+    let side = Columns::path_for(path);
+    if side.exists() {
+        let text = std::fs::read(&side).map_err(|e| bad(&side, e))?;
+        let c: Columns = serde_json::from_slice(&text)
+            .map_err(|e| bad(&side, format!("not a columns file: {e}")))?;
+        return Ok((c.columns.into_iter().map(|c| c.name).collect(), false));
+    }
+    let Some(row) = first_row else {
+        return Ok((vec![], false));
+    };
+    if row.iter().any(|v| v.parse::<f64>().is_err()) {
+        return Ok((row.iter().map(|s| s.to_string()).collect(), true));
+    }
+    let names = if row.len() == super::COLUMNS.len() {
+        super::COLUMNS.iter().map(|(n, _)| n.to_string()).collect()
+    } else {
+        vec!["x".into(), "y".into(), "z".into()]
+    };
+    Ok((names, false))
+}
+
+/// Reads an ASCII cloud.
 pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let text = std::fs::read_to_string(path).map_err(|e| bad(path, e))?;
     let mut c = Cloud {
         path: path.display().to_string(),
         ..Default::default()
     };
-    let mut header: Vec<String> = vec![];
-    let mut first = true;
+    let is_data = |l: &&str| !l.trim().is_empty() && !l.starts_with('#') && !l.starts_with("//");
+    let first: Option<Vec<&str>> = text
+        .lines()
+        .find(is_data)
+        .map(|l| l.split_whitespace().collect());
+    let (header, header_line) = layout(path, first.as_deref())?;
+    let col_of = |name: &str| header.iter().position(|h| h == name);
+    let (c1, c2, c3, lab, ins) = (
+        col_of("class_l1"),
+        col_of("class_l2"),
+        col_of("class_l3"),
+        col_of("label"),
+        col_of("instance"),
+    );
+    let mut skip_header = header_line;
     for (ln, line) in text.lines().enumerate() {
-        let t: Vec<&str> = line.split_whitespace().collect();
-        if t.is_empty() || line.starts_with('#') || line.starts_with("//") {
+        if !is_data(&line) {
             continue;
         }
-        let nums: Option<Vec<f64>> = t.iter().map(|v| v.parse().ok()).collect();
-        let Some(v) = nums else {
-            if first {
-                header = t.iter().map(|s| s.to_string()).collect();
-                first = false;
-                continue;
-            }
-            return Err(bad(path, format!("line {}: not numbers", ln + 1)));
-        };
-        first = false;
+        if skip_header {
+            skip_header = false;
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|v| v.parse())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad(path, format!("line {}: not numbers", ln + 1)))?;
         if v.len() < 3 {
             return Err(bad(path, format!("line {}: needs x y z", ln + 1)));
         }
@@ -39,29 +76,11 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
             (v[1] - c.origin.y) as f32,
             (v[2] - c.origin.z) as f32,
         ]);
-        let col = |name: &str| {
-            header
-                .iter()
-                .position(|h| h == name)
-                .and_then(|i| v.get(i))
-                .map(|x| *x as u32)
-                .unwrap_or(0)
-        };
-        c.classes.push([
-            col("class_l1") as u16,
-            if header.is_empty() {
-                0
-            } else {
-                col("class_l2").max(if header.iter().any(|h| h == "class_l2") {
-                    0
-                } else {
-                    col("label")
-                }) as u16
-            },
-            col("class_l3") as u16,
-        ]);
-        c.instance.push(col("instance"));
+        let get = |i: Option<usize>| i.and_then(|i| v.get(i)).map_or(0, |x| *x as u32);
+        c.classes
+            .push([get(c1) as u16, get(c2.or(lab)) as u16, get(c3) as u16]);
+        c.instance.push(get(ins));
     }
-    c.has_taxonomy = header.iter().any(|h| h == "class_l1");
+    c.has_taxonomy = c1.is_some();
     Ok(c)
 }

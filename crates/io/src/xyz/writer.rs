@@ -1,11 +1,10 @@
-//! ASCII XYZ writer: a header line, then `x y z intensity label instance class_l1 class_l2 class_l3` per point.
+//! ASCII XYZ writer: `x y z intensity label instance class_l1 class_l2 class_l3` per point, no
+//! header line; the column names go into the `.columns.json` sidecar. The integer columns end
+//! in `.0` (see [`super`]).
 
 use crate::{AtomicFile, IoError, PointSink, ScanPoint, SinkSummary};
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// The header line.
-pub const HEADER: &str = "x y z intensity label instance class_l1 class_l2 class_l3\n";
 
 /// Streaming XYZ writer.
 pub struct XyzWriter {
@@ -17,8 +16,7 @@ pub struct XyzWriter {
 impl XyzWriter {
     /// Creates the file.
     pub fn create(path: &Path) -> Result<Self, IoError> {
-        let mut file = AtomicFile::create(path)?;
-        file.write_all(HEADER.as_bytes())?;
+        let file = AtomicFile::create(path)?;
         Ok(XyzWriter {
             file,
             count: 0,
@@ -33,7 +31,9 @@ impl PointSink for XyzWriter {
         for p in points {
             let _ = writeln!(
                 self.buf,
-                "{:.5} {:.5} {:.5} {} {} {} {} {} {}",
+                // Integers with ".0": CloudCompare takes three integer columns in 0-255 for a
+                // colour; numbers with a decimal point it keeps as scalar fields.
+                "{:.5} {:.5} {:.5} {}.0 {}.0 {}.0 {}.0 {}.0 {}.0",
                 p.position.x,
                 p.position.y,
                 p.position.z,
@@ -54,6 +54,9 @@ impl PointSink for XyzWriter {
     fn finish(self: Box<Self>) -> Result<SinkSummary, IoError> {
         let n = self.count;
         let path = self.file.dest().to_owned();
+        let columns =
+            serde_json::to_vec_pretty(&super::Columns::ours()).expect("columns serialize");
+        crate::write_atomic(&super::Columns::path_for(&path), &columns)?;
         self.file.commit()?;
         Ok(SinkSummary {
             path,
