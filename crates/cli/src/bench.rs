@@ -1,7 +1,7 @@
 //! `bim2scan bench`: measures scene build and ray casting speed.
 
 use anyhow::Result;
-use geom::{DVec3, Rng};
+use geom::DVec3;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -37,9 +37,9 @@ pub struct BenchArgs {
     /// Intersect the flat facets of curved elements (no round pipes).
     #[arg(long)]
     flat_surfaces: bool,
-    /// With --formats: only this format (las, laz, ply, xyz, e57).
-    #[arg(long)]
-    format: Option<String>,
+    /// With --formats: only this format.
+    #[arg(long, value_enum, ignore_case = true)]
+    format: Option<io::Format>,
     /// Also cast the identical central rays through another engine and compare: `bvh` (our
     /// BVH, one ray at a time; hits must be identical) or `embree` (Embree 3; needs the
     /// `embree` cargo feature and libembree-dev).
@@ -51,64 +51,15 @@ pub struct BenchArgs {
 }
 
 /// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
-fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
+fn bench_formats(n: u64, only: Option<io::Format>) -> Result<()> {
     let dir = tempfile_dir()?;
-    // Scan-like points (neighbours are neighbours, as in a real scan, which is what the
-    // LAZ predictors expect): a station in a 30 × 20 × 8 m hall, one panorama line after the
-    // other, ranges to the walls with 1 mm noise; classes and instances per wall.
-    let mut rng = Rng::new(7);
     let (lines, samples) = (1024u32, 4096u32);
-    let half = DVec3::new(15.0, 10.0, 4.0);
-    let chunk: Vec<io::ScanPoint> = (0..lines * samples)
-        .map(|i| {
-            let (line, sample) = (i / samples, i % samples);
-            let head = line as f64 / lines as f64 * std::f64::consts::PI;
-            let mirror = (sample as f64 / samples as f64 - 0.5) * std::f64::consts::TAU;
-            let d = geom::direction_from_angles(head, mirror);
-            // Nearest wall of the box around the station (at its centre, 1.5 m above the floor).
-            let o = DVec3::new(0.0, 0.0, 1.5 - half.z);
-            let (mut t, mut wall) = (f64::INFINITY, 0usize);
-            for k in 0..3 {
-                if d[k] != 0.0 {
-                    let tk = ((half[k] * d[k].signum()) - o[k]) / d[k];
-                    if tk < t {
-                        (t, wall) = (tk, 2 * k + (d[k] > 0.0) as usize);
-                    }
-                }
-            }
-            let r = t + rng.normal() * 1e-3;
-            let cos_inc = d[wall / 2].abs();
-            io::ScanPoint {
-                position: o + d * r,
-                intensity: (cos_inc * 40_000.0 / (1.0 + 0.01 * r * r)) as u16
-                    + (rng.uniform() * 500.0) as u16,
-                gps_time: i as f64 / 122_000.0,
-                label: wall as u16 + 1,
-                classes: [1, wall as u16 + 1, 100 + wall as u16],
-                instance: wall as u32 + 1,
-                range: r as f32,
-                incidence_deg: cos_inc.acos().to_degrees() as f32,
-                elevation_deg: (mirror.sin().asin().to_degrees()) as f32,
-                scan: 0,
-                line,
-                sample,
-                return_number: 1,
-                returns: 1,
-            }
-        })
-        .collect();
+    let chunk = io::synthetic::hall_scan(lines, samples, 7);
     println!(
         "{:<6} {:>12} {:>14} {:>14} {:>12}",
         "format", "points", "write Mpts/s", "read Mpts/s", "bytes/point"
     );
-    let only: Option<io::Format> = only.map(str::parse).transpose()?;
-    for f in [
-        io::Format::Las,
-        io::Format::Laz,
-        io::Format::Ply,
-        io::Format::Xyz,
-        io::Format::E57,
-    ] {
+    for f in io::FORMATS.iter().map(|e| e.format) {
         if only.is_some_and(|o| o != f) {
             continue;
         }
@@ -138,7 +89,7 @@ fn bench_formats(n: u64, only: Option<&str>) -> Result<()> {
         sink.finish()?;
         let w = n as f64 / t.elapsed().as_secs_f64() / 1e6;
         let bytes = std::fs::metadata(&path)?.len() as f64 / n.max(1) as f64;
-        let r = if f == io::Format::Xyz {
+        let r = if matches!(f, io::Format::Xyz | io::Format::Csv) {
             "-".to_string()
         } else {
             let t = Instant::now();
@@ -454,7 +405,7 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
 /// Runs `bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
     if let Some(n) = a.formats {
-        return bench_formats(n, a.format.as_deref());
+        return bench_formats(n, a.format);
     }
     if let Some(d) = &a.scaling {
         return scaling(d, &a.scanner);

@@ -30,10 +30,13 @@ pub fn run(a: ScanArgs) -> Result<()> {
     Ok(())
 }
 
-/// Progress on the terminal: messages on stderr, a bar per scan, Ctrl-C as the cancel flag.
+/// Progress on the terminal: messages on stderr, a bar per scan ("scan k/N") with the survey's
+/// ETA, each scan's result when it ends, Ctrl-C as the cancel flag.
 pub struct Terminal {
     bar: Mutex<Option<ProgressBar>>,
     cancel: Arc<AtomicBool>,
+    /// When the first scan started.
+    survey: Mutex<Option<std::time::Instant>>,
 }
 
 impl Terminal {
@@ -42,6 +45,7 @@ impl Terminal {
         Terminal {
             bar: Mutex::new(None),
             cancel: install_ctrlc(),
+            survey: Mutex::new(None),
         }
     }
 }
@@ -53,16 +57,29 @@ impl survey::Progress for Terminal {
     fn warning(&self, text: &str) {
         eprintln!("warning: {text}");
     }
-    fn scan_started(&self, name: &str, pulses: u64) {
-        let pb = ProgressBar::new(pulses);
+    fn scan_started(&self, s: &survey::ScanStart) {
+        let t0 = *self
+            .survey
+            .lock()
+            .expect("survey lock")
+            .get_or_insert_with(std::time::Instant::now);
+        // The survey's ETA from its mean rate so far (none before the first scan ends).
+        let eta = (s.pulses_before > 0).then(|| {
+            let rate = s.pulses_before as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+            (s.survey_pulses - s.pulses_before) as f64 / rate
+        });
+        let pb = ProgressBar::new(s.pulses);
         pb.set_style(
             ProgressStyle::with_template(
-                "{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta}",
+                "{prefix} [{bar:30}] {percent}% {human_pos}/{human_len} pulses {per_sec} ETA {eta} {msg}",
             )
             .expect("valid template")
             .progress_chars("=> "),
         );
-        pb.set_prefix(name.to_string());
+        pb.set_prefix(format!("scan {}/{} {}", s.number, s.of, s.name));
+        if let Some(e) = eta {
+            pb.set_message(format!("(survey ETA {:.0} s)", e));
+        }
         *self.bar.lock().expect("progress bar lock") = Some(pb);
     }
     fn pulses_done(&self, n: u64) {
@@ -70,9 +87,20 @@ impl survey::Progress for Terminal {
             pb.inc(n);
         }
     }
-    fn scan_finished(&self) {
+    fn scan_finished(&self, s: &survey::ScanSummary) {
         if let Some(pb) = self.bar.lock().expect("progress bar lock").take() {
             pb.finish_and_clear();
+        }
+        if s.pulses > 0 {
+            let rate = s.pulses as f64 / s.seconds.max(1e-9) / 1e6;
+            eprintln!(
+                "{}: {} points of {} pulses -> {} ({:.1} s, {rate:.1} M pulses/s)",
+                s.name,
+                indicatif::HumanCount(s.points),
+                indicatif::HumanCount(s.pulses),
+                s.file.display(),
+                s.seconds,
+            );
         }
     }
     fn cancel_flag(&self) -> &AtomicBool {
@@ -80,19 +108,9 @@ impl survey::Progress for Terminal {
     }
 }
 
-/// Prints a short summary.
+/// Prints the survey's class split and where the outputs are (each scan's line was printed
+/// when it ended).
 pub fn print_summary(s: &survey::Summary) {
-    for x in &s.scans {
-        println!(
-            "{}: {} points of {} pulses -> {} ({:.2} s, {:.2} M pulses/s)",
-            x.name,
-            x.points,
-            x.pulses,
-            x.file.display(),
-            x.seconds,
-            x.pulses as f64 / x.seconds.max(1e-9) / 1e6
-        );
-    }
     println!("class split by L1 craft ({} points):", s.points);
     let mut v: Vec<_> = s.class_points.iter().collect();
     v.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));

@@ -834,3 +834,91 @@ b.write(d + "/pf6.laz", laz_backend=laspy.LazBackend.Lazrs)
     assert_eq!(a.classes, b.classes);
     assert_eq!(a.instance, b.instance);
 }
+
+#[test]
+fn messages_users_hit() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    // A model where a survey is expected.
+    let o = run(&["scan", m.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("is a model, not a survey: use `bim2scan scan --model"),
+        "{}",
+        stderr(&o)
+    );
+    // Presets ignore case; a near miss gets a suggestion; a bad resolution fails before the
+    // model is loaded.
+    let out = t.path().join("o");
+    let o = scan_1_32(&m, &out, &["0,0,0"], &["--scanner", "faro-focus-s15"]);
+    assert!(
+        stderr(&o).contains("did you mean 'faro-focus-s150'"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&[
+        "scan",
+        "-m",
+        m.to_str().unwrap(),
+        "-p",
+        "0,0,0",
+        "--resolution",
+        "1/3",
+    ]);
+    assert!(!o.status.success());
+    assert!(!stderr(&o).contains("loaded"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("choose one of"), "{}", stderr(&o));
+    // A file error names the file once.
+    let r = t.path().join("r0");
+    let o = run(&[
+        "eval",
+        t.path().join("missing.las").to_str().unwrap(),
+        "-o",
+        r.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(e.matches("not found").count(), 1, "{e}");
+    assert!(e.contains("missing.las"), "{e}");
+    // A position inside a closed solid: a warning naming the element, in the manifest too.
+    let cube = t.path().join("cube.obj");
+    let mut s = String::from("o block\n");
+    for i in 0..8 {
+        let c = |b: usize| if i & b == 0 { -1.0 } else { 1.0 };
+        s += &format!("v {} {} {}\n", c(1), c(2), c(4));
+    }
+    s += "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+    std::fs::write(&cube, s).unwrap();
+    let out = t.path().join("inside");
+    let o = scan_1_32(
+        &cube,
+        &out,
+        &["0.2,0.1,0.3"],
+        &["--ideal", "--format", "xyz"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("lies inside element 'block'"),
+        "{}",
+        stderr(&o)
+    );
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert!(
+        man["warnings"][0]
+            .as_str()
+            .unwrap()
+            .contains("inside element"),
+        "{man}"
+    );
+    // A cloud without points is an error for eval, not "median 0".
+    let empty = t.path().join("empty.xyz");
+    std::fs::write(&empty, "").unwrap();
+    let o = run(&[
+        "eval",
+        empty.to_str().unwrap(),
+        "-o",
+        t.path().join("r").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("has no points"), "{}", stderr(&o));
+}

@@ -273,7 +273,15 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
     let scene = req.model.as_ref().map(scene::Scene::build);
     let mut clouds = vec![];
     for p in &req.clouds {
-        clouds.push(read_cloud(p)?);
+        let c = read_cloud(p)?;
+        if c.is_empty() {
+            return Err(EvalError::Other(format!(
+                "{} has no points: there is nothing to measure (a scan from inside a solid or \
+                 facing away from the model?)",
+                p.display()
+            )));
+        }
+        clouds.push(c);
     }
     let mut images: Vec<(String, String)> = vec![];
     let mut cloud_json = vec![];

@@ -28,6 +28,7 @@ pub mod las;
 pub mod meta;
 pub mod ply;
 pub mod read;
+pub mod synthetic;
 pub mod xyz;
 pub use atomic::{write_atomic, AtomicFile};
 pub use read::{read_cloud, Cloud, CloudError};

@@ -26,7 +26,7 @@ pub use beam::{BeamPattern, SubRay};
 #[derive(Debug, thiserror::Error)]
 pub enum ScannerError {
     /// Unknown preset name.
-    #[error("unknown scanner preset '{0}'; run `bim2scan scanners` for the list, or pass a scanner TOML file")]
+    #[error("unknown scanner preset '{0}'{hint}; run `bim2scan scanners` for the list, or pass a scanner TOML file", hint = closest_preset(.0).map(|p| format!(" (did you mean '{p}'?)")).unwrap_or_default())]
     UnknownPreset(String),
     /// A scanner file could not be read or parsed.
     #[error("{path}: {message}")]
@@ -193,13 +193,46 @@ pub fn preset_names() -> Vec<&'static str> {
 
 /// The TOML text of a preset (to copy and edit).
 pub fn preset_toml(name: &str) -> Option<&'static str> {
-    PRESETS.iter().find(|p| p.0 == name).map(|p| p.1)
+    PRESETS
+        .iter()
+        .find(|p| p.0.eq_ignore_ascii_case(name.trim()))
+        .map(|p| p.1)
+}
+
+/// The preset name closest to `name` (edit distance), for "did you mean".
+pub fn closest_preset(name: &str) -> Option<&'static str> {
+    let name = name.to_ascii_lowercase();
+    PRESETS
+        .iter()
+        .map(|p| (edit_distance(&name, p.0), p.0))
+        .filter(|(d, p)| *d <= p.len() / 2)
+        .min()
+        .map(|(_, p)| p)
+}
+
+/// Levenshtein distance of two short strings.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for j in 0..b.len() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + (ca != b[j]) as usize).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 /// A built-in preset by name.
 pub fn preset(name: &str) -> Result<ScannerSpec, ScannerError> {
     let text = preset_toml(name).ok_or_else(|| ScannerError::UnknownPreset(name.to_string()))?;
-    ScannerSpec::from_toml(text, &format!("<preset {name}>"))
+    ScannerSpec::from_toml(
+        text,
+        &format!("<preset {}>", name.trim().to_ascii_lowercase()),
+    )
 }
 
 /// A preset name or a path to a scanner TOML file.
@@ -667,6 +700,15 @@ impl ScanGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn preset_names_ignore_case_and_suggest() {
+        assert_eq!(preset("FARO-Focus-S150").unwrap().name, "faro-focus-s150");
+        let e = preset("faro-focus-s15").unwrap_err().to_string();
+        assert!(e.contains("did you mean 'faro-focus-s150'"), "{e}");
+        let e = preset("zzz").unwrap_err().to_string();
+        assert!(!e.contains("did you mean"), "{e}");
+    }
 
     #[test]
     fn faro_grids() {

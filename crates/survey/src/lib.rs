@@ -28,4 +28,6 @@ pub use file::{parse_position, SurveyFile};
 pub use plan::{
     LegSettings, ModelInput, Overrides, Plan, Realism, RegistrationParams, StationPlan,
 };
-pub use run::{load_model, run, run_on_model, Labelled, Progress, Quiet, ScanSummary, Summary};
+pub use run::{
+    load_model, run, run_on_model, Labelled, Progress, Quiet, ScanStart, ScanSummary, Summary,
+};

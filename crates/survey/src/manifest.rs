@@ -32,6 +32,10 @@ pub struct Manifest {
     pub legs: Vec<Leg>,
     /// One entry per scan file.
     pub scans: Vec<ScanEntry>,
+    /// What went wrong without stopping the survey: positions inside solids or under the
+    /// model, scans without points.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// The merged cloud, if written.
     pub merged: Option<MergedOutput>,
     /// Where the taxonomy came from.

@@ -295,6 +295,12 @@ impl Plan {
             Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) => {
                 return crate::helios::plan(p, o);
             }
+            Some(p) if is_model_file(p) => bail!(
+                "{} is a model, not a survey: use `bim2scan scan --model {} -p X,Y,Z` (or a \
+                 survey file naming it; `bim2scan generate plant` writes an example)",
+                p.display(),
+                p.display()
+            ),
             Some(p) => SurveyFile::load(p)?,
             None => SurveyFile::default(),
         };
@@ -328,6 +334,8 @@ impl Plan {
             .unwrap_or_else(|| "faro-focus-s150".into());
         let spec = scanner::load(&scanner_name)?;
         let timing = timing(sf, o, &spec)?;
+        // Checked now, before a model is loaded: a wrong resolution fails at once.
+        scanner::ScanGrid::resolve(&spec, &timing, o.hfov.or(sc.hfov_deg))?;
         let subrays = o.subrays.or(sc.subrays).unwrap_or(spec.subrays);
         if subrays == 0 {
             bail!("--subrays must be at least 1");
@@ -574,4 +582,16 @@ fn creation_date(s: Option<&str>) -> Result<io::meta::CreationDate> {
             .map_err(|_| invalid!("SOURCE_DATE_EPOCH '{v}' is not a number of seconds")),
         Err(_) => Ok(io::meta::CreationDate::default()),
     }
+}
+
+/// True for files the importers read as models (by extension), which a survey never is.
+fn is_model_file(p: &Path) -> bool {
+    let ext = p
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    matches!(
+        ext.as_str(),
+        "ifc" | "ifczip" | "obj" | "gltf" | "glb" | "ply" | "stl" | "fbx"
+    )
 }

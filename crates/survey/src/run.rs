@@ -20,12 +20,12 @@ pub trait Progress: Sync {
     fn info(&self, _text: &str) {}
     /// A warning (a position outside the model, unclassified elements …).
     fn warning(&self, _text: &str) {}
-    /// A scan starts: its station name and pulse count.
-    fn scan_started(&self, _name: &str, _pulses: u64) {}
+    /// A scan starts.
+    fn scan_started(&self, _scan: &ScanStart) {}
     /// `n` more pulses of the current scan are done.
     fn pulses_done(&self, _n: u64) {}
-    /// The current scan is done.
-    fn scan_finished(&self) {}
+    /// The current scan is done (its file is being completed).
+    fn scan_finished(&self, _scan: &ScanSummary) {}
     /// Set to stop the run: unfinished files are removed and the run returns
     /// [`sim::SimError::Interrupted`].
     fn cancel_flag(&self) -> &AtomicBool;
@@ -39,6 +39,23 @@ impl Progress for Quiet {
     fn cancel_flag(&self) -> &AtomicBool {
         &self.0
     }
+}
+
+/// A scan about to run, and where the survey stands.
+#[derive(Clone, Debug)]
+pub struct ScanStart<'a> {
+    /// Station name.
+    pub name: &'a str,
+    /// 1-based number of this scan in the survey.
+    pub number: usize,
+    /// Scans in the survey.
+    pub of: usize,
+    /// Pulses of this scan.
+    pub pulses: u64,
+    /// Pulses of the scans already done.
+    pub pulses_before: u64,
+    /// Pulses of the whole survey.
+    pub survey_pulses: u64,
 }
 
 /// One scan file written.
@@ -131,6 +148,10 @@ pub fn run_on_model(
     describe_scene(&scene, tb, progress);
     progress.info(&grid.describe(&plan.spec));
     let stations = snap_to_ground(plan, &scene, progress);
+    let placement = position_warnings(&scene, model, &stations);
+    for w in &placement {
+        progress.warning(w);
+    }
     std::fs::create_dir_all(&plan.out)
         .with_context(|| format!("cannot create output directory {}", plan.out.display()))?;
     if plan.realism == Realism::Full {
@@ -143,7 +164,8 @@ pub fn run_on_model(
     if let Some(dir) = &plan.export_helios {
         return export_helios(plan, dir, &labelled, &cfg, &stations, &setups, progress);
     }
-    let scans = scan_stations(plan, &scene, &labelled, &cfg, &stations, &setups, progress)?;
+    let mut scans = scan_stations(plan, &scene, &labelled, &cfg, &stations, &setups, progress)?;
+    scans.warnings.splice(0..0, placement);
     io::write_json(&plan.out.join("labels.json"), &labelled.labelling)?;
     let manifest = manifest(
         plan,
@@ -199,6 +221,63 @@ fn station_setups<'p>(plan: &'p Plan, grid: &scanner::ScanGrid) -> Result<Vec<St
             })
         })
         .collect()
+}
+
+/// Positions the scanner could not really stand at: inside a closed element (every probe ray
+/// meets the inside of the same element) or under the model (nothing below, something above).
+fn position_warnings(
+    scene: &scene::Scene,
+    model: &import::Model,
+    stations: &[sim::Station],
+) -> Vec<String> {
+    let mut dirs = vec![];
+    for x in [-1.0, 0.0, 1.0] {
+        for y in [-1.0, 0.0, 1.0] {
+            for z in [-1.0, 0.0, 1.0] {
+                let d = geom::DVec3::new(x, y, z);
+                if d != geom::DVec3::ZERO {
+                    dirs.push(d.normalize());
+                }
+            }
+        }
+    }
+    let mut out = vec![];
+    for s in stations {
+        let o = scene.to_local(s.position);
+        let probe = |d: geom::DVec3| {
+            let (h, _) = scene.cast_ref(o, d.as_vec3(), 1e4)?;
+            let t = scene.prim_triangle(h.prim).map(|v| v.as_dvec3());
+            let back = (t[1] - t[0]).cross(t[2] - t[0]).dot(d) > 0.0;
+            Some((h.element, back))
+        };
+        let hits: Vec<Option<(u32, bool)>> = dirs.iter().map(|&d| probe(d)).collect();
+        let first = hits[0];
+        let name = |e: u32| {
+            let el = &model.elements[e as usize];
+            let id = el.attributes.get("guid").unwrap_or(&el.source_id);
+            format!("'{}' ({id})", el.name)
+        };
+        if let Some((e, true)) = first {
+            if hits.iter().all(|h| *h == Some((e, true))) {
+                out.push(format!(
+                    "position {} lies inside element {}: every direction meets its inside, so \
+                     the scan sees only that element",
+                    s.name,
+                    name(e)
+                ));
+                continue;
+            }
+        }
+        let down = probe(geom::DVec3::NEG_Z);
+        if let (None, Some((e, _))) = (down, probe(geom::DVec3::Z)) {
+            out.push(format!(
+                "position {} has nothing below it but {} above: is it under the ground?",
+                s.name,
+                name(e)
+            ));
+        }
+    }
+    out
 }
 
 fn warn_outside_bounds(plan: &Plan, b: geom::Aabb, progress: &dyn Progress) {
@@ -406,6 +485,8 @@ struct Scans {
     merged: Option<manifest::MergedOutput>,
     split: Vec<manifest::SplitFile>,
     class_counts: BTreeMap<u16, u64>,
+    /// Problems worth a line in the manifest (positions inside solids, empty scans).
+    warnings: Vec<String>,
 }
 
 /// Sink header bounds shared by every file of the survey.
@@ -618,6 +699,7 @@ fn scan_stations(
             merged: None,
             split: vec![],
             class_counts: BTreeMap::new(),
+            warnings: vec![],
         };
         let mut time_offset = 0.0;
         for (s, setup) in stations.iter().zip(setups) {
@@ -651,7 +733,17 @@ fn scan_stations(
                 table: &mut class_table,
                 inner: Tee::new(sinks),
             };
-            progress.scan_started(&s.name, grid.pulses());
+            progress.scan_started(&ScanStart {
+                name: &s.name,
+                number: out.entries.len() + 1,
+                of: stations.len(),
+                pulses: grid.pulses(),
+                pulses_before: setups[..out.entries.len()]
+                    .iter()
+                    .map(|x| x.grid.pulses())
+                    .sum(),
+                survey_pulses: setups.iter().map(|x| x.grid.pulses()).sum(),
+            });
             let cancel = progress.cancel_flag();
             let on_pulses = |n| progress.pulses_done(n);
             let stats = if plan.realism == Realism::Full {
@@ -682,8 +774,19 @@ fn scan_stations(
                     cancel,
                 )
             };
-            progress.scan_finished();
-            let stats = stats?;
+            let stats = match stats {
+                Ok(st) => st,
+                Err(e) => {
+                    progress.scan_finished(&ScanSummary {
+                        name: s.name.clone(),
+                        file: file.clone(),
+                        points: 0,
+                        pulses: 0,
+                        seconds: 0.0,
+                    });
+                    return Err(e.into());
+                }
+            };
             let mut sinks = chain.inner.into_sinks();
             shared = sinks.split_off(1);
             let sink = sinks.pop().expect("the scan file is the tee's first sink");
@@ -692,24 +795,7 @@ fn scan_stations(
             }
             finishing = Some(scope.spawn(move || sink.finish()));
             time_offset += grid.duration_s();
-            out.entries.push(manifest::ScanEntry {
-                index: s.index,
-                name: s.name.clone(),
-                file: file.file_name().map(|f| f.to_string_lossy().to_string()),
-                position: s.position.to_array(),
-                heading_deg: s.heading_deg,
-                pulses: stats.pulses,
-                points: stats.points,
-                rays: stats.rays,
-                surface_hits: stats.surface_hits,
-            });
-            out.summaries.push(ScanSummary {
-                name: s.name.clone(),
-                file,
-                points: stats.points,
-                pulses: stats.pulses,
-                seconds: stats.seconds,
-            });
+            record_scan(&mut out, s, file, &stats, progress);
         }
         if let Some(h) = finishing.take() {
             h.join().expect("finishing a scan file does not panic")?;
@@ -721,6 +807,45 @@ fn scan_stations(
             .collect();
         Ok(out)
     })
+}
+
+/// Records a finished scan: its manifest entry, its summary (reported), a warning when it
+/// has no points.
+fn record_scan(
+    out: &mut Scans,
+    s: &sim::Station,
+    file: PathBuf,
+    stats: &sim::ScanStats,
+    progress: &dyn Progress,
+) {
+    if stats.points == 0 {
+        let w = format!(
+            "scan {} ({}) returned no points: nothing within range in its field of view",
+            s.index, s.name
+        );
+        progress.warning(&w);
+        out.warnings.push(w);
+    }
+    out.entries.push(manifest::ScanEntry {
+        index: s.index,
+        name: s.name.clone(),
+        file: file.file_name().map(|f| f.to_string_lossy().to_string()),
+        position: s.position.to_array(),
+        heading_deg: s.heading_deg,
+        pulses: stats.pulses,
+        points: stats.points,
+        rays: stats.rays,
+        surface_hits: stats.surface_hits,
+    });
+    let summary = ScanSummary {
+        name: s.name.clone(),
+        file,
+        points: stats.points,
+        pulses: stats.pulses,
+        seconds: stats.seconds,
+    };
+    progress.scan_finished(&summary);
+    out.summaries.push(summary);
 }
 
 /// Completes the merged cloud and the per-class clouds and records them.
@@ -829,6 +954,7 @@ fn manifest(
             })
             .collect(),
         scans: scans.entries.clone(),
+        warnings: scans.warnings.clone(),
         merged: scans.merged.clone(),
         taxonomy: plan.taxonomy.source.clone(),
         realism: manifest::RealismSection {
