@@ -490,7 +490,18 @@ fn pye57_reads_our_e57() {
     assert!(o.status.success(), "{}", stderr(&o));
     let script = r#"
 import sys, json, pye57, numpy as np
+from pye57 import libe57
 e = pye57.E57(sys.argv[1])
+def labels():
+    # The README's snippet.
+    h = e.get_header(0)
+    n = h.point_count
+    labels = {k: np.zeros(n, np.float64) for k in ["class_l1", "class_l2", "class_l3", "instance"]}
+    bufs = libe57.VectorSourceDestBuffer()
+    for k, a in labels.items():
+        bufs.append(libe57.SourceDestBuffer(e.image_file, "bim2scan:" + k, a, n, True, True))
+    h.points.reader(bufs).read()
+    return {k: sorted(set(int(x) for x in np.unique(a))) for k, a in labels.items()}
 h = e.get_header(0)
 d = e.read_scan(0, ignore_missing_fields=True, intensity=True, row_column=True)
 w = e.read_scan(0, ignore_missing_fields=True, transform=True)
@@ -500,7 +511,7 @@ print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(
   "rows": int(d["rowIndex"].max()), "cols": int(d["columnIndex"].max()),
   "guid": h.guid, "file_guid": e.root["guid"].value(), "name": h["name"].value(),
   "vendor": h["sensorVendor"].value(), "model": h["sensorModel"].value(),
-  "crs": e.root["coordinateMetadata"].value()}))
+  "crs": e.root["coordinateMetadata"].value(), "labels": labels()}))
 "#;
     let o = Command::new("python3")
         .args(["-c", script, out.join("scan_000.e57").to_str().unwrap()])
@@ -526,6 +537,13 @@ print(json.dumps({"scans": e.scan_count, "n": int(h.point_count), "t": list(map(
         (Some("FARO"), Some("Focus S 150"))
     );
     assert!(v["crs"].as_str().unwrap().starts_with("LOCAL_CS["));
+    // The box room's three elements (floor, ceiling, walls) arrive as instances 1-3.
+    assert_eq!(v["labels"]["instance"], serde_json::json!([1, 2, 3]));
+    assert!(v["labels"]["class_l1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c.as_u64() > Some(0)));
     // Our eval reads the E57 back (pose applied) with its labels.
     let rep = t.path().join("rep");
     let o = run(&[
