@@ -259,6 +259,37 @@ fn helios_export_reads_back_with_the_same_grid() {
         .map(|e| std::fs::read_to_string(e.path()).unwrap())
         .collect();
     assert!(mtl.contains("helios_classification") && mtl.contains("helios_reflectance"));
+    // Classes HELIOS++'s 5-bit LAS classification keeps, with the map beside the survey.
+    let map: survey::helios::ClassMap =
+        serde_json::from_slice(&std::fs::read(exp.join("classes.json")).unwrap()).unwrap();
+    assert!(!map.classes.is_empty());
+    for c in &map.classes {
+        assert!((1..=31).contains(&c.helios_class), "{c:?}");
+        assert!(mtl.contains(&format!("helios_classification {}\n", c.helios_class)));
+    }
+    // The FARO's panoramic lines as HELIOS++ fires them: the mirror's front half (-60° to
+    // the zenith) while the head turns a whole revolution (HELIOS's beam angles stop at 180°).
+    let xml = std::fs::read_to_string(exp.join("survey.xml")).unwrap();
+    assert_eq!(
+        xml.matches("verticalAngleMax_deg=\"90\"").count(),
+        2,
+        "{xml}"
+    );
+    assert_eq!(
+        xml.matches("verticalAngleMin_deg=\"-60\"").count(),
+        2,
+        "{xml}"
+    );
+    let turn = |leg: &str| {
+        let num = |k: &str| -> f64 {
+            let i = leg.find(&format!("{k}=\"")).unwrap() + k.len() + 2;
+            leg[i..].split('"').next().unwrap().parse().unwrap()
+        };
+        num("headRotateStop_deg") - num("headRotateStart_deg")
+    };
+    for leg in xml.split("<leg>").skip(1) {
+        assert!((turn(leg) - 360.0).abs() < 0.5, "{leg}");
+    }
     // Original scan and the scan of the export: same pulses per scan, same geometry.
     let a = t.path().join("a");
     let b = t.path().join("b");

@@ -631,12 +631,18 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
             .or_default()
             .push(i);
     }
+    // HELIOS++'s LAS writer keeps 5 bits of classification: L2 classes are renumbered
+    // 1..=31 per export, the map written beside the survey (`classes.json`).
+    let map = ClassMap::of(groups.keys().copied(), x.taxonomy);
     let mut parts = vec![];
     for (l2, els) in &groups {
-        let (op, part) = scene_part(dir, x, *l2, els)?;
+        let (op, part) = scene_part(dir, x, *l2, map.helios_class(*l2), els)?;
         written.push(op);
         parts.push(part);
     }
+    let p = dir.join("classes.json");
+    io::write_json(&p, &map)?;
+    written.push(p);
     let mut scene = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<document>\n    <scene id=\"bim2scan_scene\" name=\"bim2scan export\">\n");
     for p in &parts {
         let _ = writeln!(scene, "        <part>\n            <filter type=\"objloader\">\n                <param type=\"string\" key=\"filepath\" value=\"{}\" />\n                <param type=\"string\" key=\"up\" value=\"z\" />\n            </filter>\n        </part>", xml_escape(p));
@@ -707,9 +713,69 @@ pub fn export(dir: &Path, x: &ExportInput) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
+/// The classification numbers of an export: HELIOS++ writes LAS classification in 5 bits, so
+/// the exported L2 classes get 1..=31 (more than 31 share 31, with a note).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ClassMap {
+    /// What the numbers mean.
+    pub note: String,
+    /// One entry per exported L2 class.
+    pub classes: Vec<ClassMapEntry>,
+}
+
+/// One class of a [`ClassMap`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ClassMapEntry {
+    /// The classification HELIOS++ writes.
+    pub helios_class: u8,
+    /// The bim2scan L2 class id (labels.json).
+    pub class_l2: u16,
+    /// Its name.
+    pub name: String,
+}
+
+impl ClassMap {
+    fn of(l2: impl Iterator<Item = u16>, tax: &taxonomy::Taxonomy) -> ClassMap {
+        let classes: Vec<ClassMapEntry> = l2
+            .enumerate()
+            .map(|(k, id)| ClassMapEntry {
+                helios_class: (k + 1).min(31) as u8,
+                class_l2: id,
+                name: tax.class_name(2, id).unwrap_or("unclassified").to_string(),
+            })
+            .collect();
+        let shared = if classes.len() > 31 {
+            format!(" {} classes share 31.", classes.len() - 30)
+        } else {
+            String::new()
+        };
+        ClassMap {
+            note: format!(
+                "HELIOS++ writes LAS classification in 5 bits (0-31): helios_class is what its \
+                 LAS files hold, class_l2 the bim2scan class.{shared}"
+            ),
+            classes,
+        }
+    }
+
+    /// The HELIOS++ class of L2 class `l2`.
+    pub fn helios_class(&self, l2: u16) -> u8 {
+        self.classes
+            .iter()
+            .find(|c| c.class_l2 == l2)
+            .map_or(0, |c| c.helios_class)
+    }
+}
+
 /// One scene part: the OBJ and MTL of the elements of L2 class `l2` (materials carry the
 /// class and reflectance); returns the OBJ's path and its reference from `scene.xml`.
-fn scene_part(dir: &Path, x: &ExportInput, l2: u16, els: &[usize]) -> Result<(PathBuf, String)> {
+fn scene_part(
+    dir: &Path,
+    x: &ExportInput,
+    l2: u16,
+    helios_class: u8,
+    els: &[usize],
+) -> Result<(PathBuf, String)> {
     use std::fmt::Write as _;
     let cname = safe_name(x.taxonomy.class_name(2, l2).unwrap_or("unclassified"));
     let stem = format!("{l2:03}_{cname}");
@@ -725,7 +791,7 @@ fn scene_part(dir: &Path, x: &ExportInput, l2: u16, els: &[usize]) -> Result<(Pa
         if used.insert(mname.clone()) {
             let _ = writeln!(
                 mtl,
-                "newmtl {mname}\nKd {r:.4} {r:.4} {r:.4}\nKs {s:.4} {s:.4} {s:.4}\nNs {n:.1}\nhelios_classification {l2}\nhelios_reflectance {r:.4}\n",
+                "newmtl {mname}\nKd {r:.4} {r:.4} {r:.4}\nKs {s:.4} {s:.4} {s:.4}\nNs {n:.1}\nhelios_classification {helios_class}\nhelios_reflectance {r:.4}\n",
                 r = mat.reflectance,
                 s = mat.specular,
                 n = mat.shininess
@@ -764,40 +830,83 @@ fn scene_part(dir: &Path, x: &ExportInput, l2: u16, els: &[usize]) -> Result<(Pa
     Ok((op, format!("sceneparts/{stem}.obj")))
 }
 
+/// Head rotation and vertical window of one HELIOS++ leg.
+struct LegWindow {
+    start: f64,
+    stop: f64,
+    vmin: f64,
+    vmax: f64,
+}
+
+/// The HELIOS++ legs that fire our pattern. HELIOS's rotating mirror sweeps beam angles in
+/// [−scanAngleMax, scanAngleMax) = [−180°, 180°) and emits a pulse only when the angle lies in
+/// (verticalAngleMin, verticalAngleMax] (`PolygonMirrorBeamDeflector::lastPulseLeftDevice`),
+/// so a panoramic window over the zenith (FARO: −60° … 240°) cannot be one window: 240° is
+/// −120° there and half the sweep is lost. Our panoramic pattern (each mirror line covers
+/// both sides while the head turns T) is the same set of directions as the front half
+/// (−60° … 90°) while the head turns T and then T more from the opposite side: one leg over
+/// 2T when T is a half turn, else two legs of T.
+fn leg_windows(
+    st: &sim::Station,
+    spec: &scanner::ScannerSpec,
+    g: &scanner::ScanGrid,
+) -> Vec<LegWindow> {
+    let turn = g.lines as f64 * g.head_step_rad.to_degrees();
+    let start = st.heading_deg + g.head_start_rad.to_degrees();
+    if !g.panoramic {
+        let (lo, hi) = (
+            spec.vertical_center_deg - spec.vertical_fov_deg / 2.0,
+            spec.vertical_center_deg + spec.vertical_fov_deg / 2.0,
+        );
+        return vec![LegWindow {
+            start,
+            stop: start + turn,
+            vmin: lo,
+            vmax: hi,
+        }];
+    }
+    let vmin = 90.0 - spec.vertical_fov_deg / 2.0;
+    if turn >= 180.0 - 1e-6 {
+        return vec![LegWindow {
+            start,
+            stop: start + 2.0 * turn,
+            vmin,
+            vmax: 90.0,
+        }];
+    }
+    [start, start + 180.0]
+        .map(|s| LegWindow {
+            start: s,
+            stop: s + turn,
+            vmin,
+            vmax: 90.0,
+        })
+        .into()
+}
+
 /// `survey.xml`: one leg per station with its grid's rates, head start/stop and vertical window.
 fn survey_xml(x: &ExportInput, scanner_id: &str) -> String {
     use std::fmt::Write as _;
     let id = scanner_id;
     let mut survey = format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<document>\n    <!-- Exported by bim2scan {}; run from this directory: helios++ survey.xml -->\n    <survey name=\"bim2scan_survey\" scene=\"scene.xml#bim2scan_scene\" platform=\"platforms.xml#tripod\" scanner=\"scanners.xml#{id}\">\n", env!("CARGO_PKG_VERSION"));
     for (st, spec, g) in &x.stations {
-        let (vmin, vmax) = if g.panoramic {
-            (
-                90.0 - spec.vertical_fov_deg / 2.0,
-                90.0 + spec.vertical_fov_deg / 2.0,
-            )
-        } else {
-            (
-                spec.vertical_center_deg - spec.vertical_fov_deg / 2.0,
-                spec.vertical_center_deg + spec.vertical_fov_deg / 2.0,
-            )
-        };
-        let turn = g.lines as f64 * g.head_step_rad.to_degrees();
-        let start = st.heading_deg + g.head_start_rad.to_degrees();
-        let _ = writeln!(
-            survey,
-            "        <leg>\n            <!-- {} -->\n            <platformSettings x=\"{}\" y=\"{}\" z=\"{}\" onGround=\"false\"/>\n            <scannerSettings active=\"true\" pulseFreq_hz=\"{}\" scanFreq_hz=\"{}\" headRotatePerSec_deg=\"{}\" headRotateStart_deg=\"{}\" headRotateStop_deg=\"{}\" verticalAngleMin_deg=\"{}\" verticalAngleMax_deg=\"{}\"/>\n        </leg>",
-            xml_escape(&st.name),
-            st.position.x,
-            st.position.y,
-            st.position.z,
-            g.pulse_rate_hz,
-            g.scan_freq_hz(),
-            g.head_step_rad.to_degrees() / g.line_period_s,
-            start,
-            start + turn,
-            vmin,
-            vmax
-        );
+        for w in leg_windows(st, spec, g) {
+            let _ = writeln!(
+                survey,
+                "        <leg>\n            <!-- {} -->\n            <platformSettings x=\"{}\" y=\"{}\" z=\"{}\" onGround=\"false\"/>\n            <scannerSettings active=\"true\" pulseFreq_hz=\"{}\" scanFreq_hz=\"{}\" headRotatePerSec_deg=\"{}\" headRotateStart_deg=\"{}\" headRotateStop_deg=\"{}\" verticalAngleMin_deg=\"{}\" verticalAngleMax_deg=\"{}\"/>\n        </leg>",
+                xml_escape(&st.name),
+                st.position.x,
+                st.position.y,
+                st.position.z,
+                g.pulse_rate_hz,
+                g.scan_freq_hz(),
+                g.head_step_rad.to_degrees() / g.line_period_s,
+                w.start,
+                w.stop,
+                w.vmin,
+                w.vmax
+            );
+        }
     }
     survey += "    </survey>\n</document>\n";
     survey
