@@ -940,3 +940,60 @@ fn messages_users_hit() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("has no points"), "{}", stderr(&o));
 }
+
+#[test]
+fn report_shows_classes_elements_and_the_run() {
+    let t = tempfile::tempdir().unwrap();
+    let m = box_room(t.path());
+    let out = t.path().join("s");
+    let o = scan_1_32(&m, &out, &["0.5,0.5,0.5"], &["--seed", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rep = t.path().join("rep");
+    let o = run(&[
+        "eval",
+        out.join("scan_000.las").to_str().unwrap(),
+        "--model",
+        m.to_str().unwrap(),
+        "--labels",
+        out.join("labels.json").to_str().unwrap(),
+        "-o",
+        rep.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(rep.join("metrics.json")).unwrap()).unwrap();
+    let d = &mj["clouds"][0]["distance_to_model"];
+    let worst: Vec<&str> = d["worst_elements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    let mut sorted = worst.clone();
+    sorted.sort();
+    assert_eq!(sorted, ["ceiling", "floor", "walls"]);
+    // Sorted by median distance, largest first; p95 above the median.
+    let med: Vec<f64> = d["worst_elements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["median"].as_f64().unwrap())
+        .collect();
+    assert!(med.windows(2).all(|w| w[0] >= w[1]), "{med:?}");
+    assert!(!d["per_class_l2"].as_array().unwrap().is_empty());
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(
+        md.contains("**Run**: bim2scan") && md.contains("faro-focus-s150"),
+        "{md}"
+    );
+    assert!(md.contains("Elements farthest from the model"), "{md}");
+    assert!(md.contains("| L2 |") && md.contains("p95 (mm)"), "{md}");
+    assert!(
+        !md.contains("e-"),
+        "no scientific notation in the tables: {md}"
+    );
+    assert!(
+        !md.contains("| p75 | max |"),
+        "no two columns both called p75"
+    );
+}

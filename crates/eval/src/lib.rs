@@ -33,6 +33,9 @@ pub struct Stats {
     pub p25: f64,
     /// 75th percentile.
     pub p75: f64,
+    /// 95th percentile.
+    #[serde(default)]
+    pub p95: f64,
     /// Mean.
     pub mean: f64,
     /// Maximum.
@@ -55,6 +58,7 @@ pub fn stats(v: &mut [f64]) -> Stats {
         median: q(0.5),
         p25: q(0.25),
         p75: q(0.75),
+        p95: q(0.95),
         mean: v.iter().sum::<f64>() / v.len() as f64,
         max: v[v.len() - 1],
     }
@@ -184,12 +188,15 @@ struct ClassInfo {
     names: BTreeMap<(u8, u16), (String, String)>,
     /// (L1, L2) class ids of each instance id.
     instance_classes: BTreeMap<u32, [u16; 2]>,
+    /// Name and GlobalId (or source id) of each instance id.
+    instance_names: BTreeMap<u32, (String, String)>,
 }
 
 impl ClassInfo {
     fn load(p: Option<&Path>) -> ClassInfo {
         let mut names = BTreeMap::new();
         let mut instance_classes = BTreeMap::new();
+        let mut instance_names = BTreeMap::new();
         // An unreadable labels.json leaves the classes unnamed (the report says "class N").
         if let Some(l) = p.and_then(|p| taxonomy::Labelling::read(p).ok()) {
             for c in l.classes {
@@ -197,11 +204,18 @@ impl ClassInfo {
             }
             for i in l.instances {
                 instance_classes.insert(i.id, [i.class_l1, i.class_l2]);
+                let id = if i.guid.is_empty() {
+                    i.source_id.clone()
+                } else {
+                    i.guid.clone()
+                };
+                instance_names.insert(i.id, (i.name.clone(), id));
             }
         }
         ClassInfo {
             names,
             instance_classes,
+            instance_names,
         }
     }
     fn name(&self, level: u8, id: u16) -> String {
@@ -558,12 +572,26 @@ fn distance_metrics(
     let st = stats(&mut un);
     let ss = stats(&mut sg);
     let mut per_class: BTreeMap<u16, Vec<f64>> = BTreeMap::new();
+    let mut per_l2: BTreeMap<u16, Vec<f64>> = BTreeMap::new();
+    let mut per_instance: BTreeMap<u32, Vec<f64>> = BTreeMap::new();
     for (i, x) in d.iter().enumerate() {
         if x.0.is_finite() {
             per_class.entry(c.classes[i][0]).or_default().push(x.0);
+            per_l2.entry(c.classes[i][1]).or_default().push(x.0);
+            per_instance.entry(c.instance[i]).or_default().push(x.0);
         }
     }
     let pc = per_class_l1_stats(per_class, info);
+    let per_class_l2 = per_l2
+        .into_iter()
+        .map(|(k, mut v)| metrics::ClassStats {
+            level: 2,
+            id: k,
+            name: info.name(2, k),
+            stats: stats(&mut v),
+        })
+        .collect();
+    let worst_elements = worst_elements(per_instance, info);
     let m = metrics::Distance {
         median: st.median,
         p25: st.p25,
@@ -573,6 +601,8 @@ fn distance_metrics(
         n: st.n,
         signed: ss.clone(),
         per_class_l1: pc,
+        per_class_l2,
+        worst_elements,
         beyond_5m: d.len() - st.n,
     };
     let logd: Vec<f64> = unv.iter().map(|x| x.max(1e-9).log10()).collect();
@@ -601,6 +631,47 @@ fn distance_metrics(
         format!("{}: distance map", c.path),
     ));
     m
+}
+
+/// The ten elements (of at least 20 points) whose points lie farthest from the model, by
+/// median distance: where the ground truth and the cloud disagree.
+fn worst_elements(
+    per_instance: BTreeMap<u32, Vec<f64>>,
+    info: &ClassInfo,
+) -> Vec<metrics::ElementDistance> {
+    let mut v: Vec<metrics::ElementDistance> = per_instance
+        .into_iter()
+        .filter(|(id, d)| *id > 0 && d.len() >= 20)
+        .map(|(id, mut d)| {
+            let st = stats(&mut d);
+            let (name, guid) = info
+                .instance_names
+                .get(&id)
+                .cloned()
+                .unwrap_or_else(|| (format!("instance {id}"), String::new()));
+            let class = info
+                .instance_classes
+                .get(&id)
+                .map(|k| info.name(2, k[1]))
+                .unwrap_or_default();
+            metrics::ElementDistance {
+                instance: id,
+                name,
+                guid,
+                class_l2: class,
+                points: st.n,
+                median: st.median,
+                p95: st.p95,
+            }
+        })
+        .collect();
+    v.sort_by(|a, b| {
+        b.median
+            .total_cmp(&a.median)
+            .then(a.instance.cmp(&b.instance))
+    });
+    v.truncate(10);
+    v
 }
 
 fn pipe_sections(
@@ -723,6 +794,79 @@ fn pipe_sections(
     res
 }
 
+/// The run a report is about, from the `manifest.json` beside the first cloud: scanner,
+/// resolution, pulses, realism, seed, positions, version and the inputs' checksums.
+fn metadata_block(m: &metrics::Metrics) -> String {
+    let Some(first) = m.clouds.first() else {
+        return String::new();
+    };
+    let dir = Path::new(&first.path).parent().unwrap_or(Path::new("."));
+    let Ok(text) = std::fs::read(dir.join("manifest.json")) else {
+        return String::new();
+    };
+    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&text) else {
+        return String::new();
+    };
+    let s = |p: &str| {
+        v.pointer(p).map_or("-".to_string(), |x| {
+            x.to_string().trim_matches('"').to_string()
+        })
+    };
+    let mut out = format!(
+        "**Run**: bim2scan {}, scanner {} ({}), {} pulses per scan, realism {}, ideal {}, seed {}, {} positions.\n\n",
+        s("/version"),
+        s("/scanner/spec/name"),
+        s("/scanner/timing"),
+        s("/scanner/derived/pulses"),
+        s("/realism/mode"),
+        s("/ideal"),
+        s("/seed"),
+        v["positions"].as_array().map_or(0, |a| a.len()),
+    );
+    for i in v["inputs"].as_array().into_iter().flatten() {
+        out += &format!(
+            "- input `{}`: {} bytes, SHA-256 `{}`\n",
+            i["path"].as_str().unwrap_or(""),
+            i["bytes"],
+            i["sha256"].as_str().unwrap_or("")
+        );
+    }
+    out + "\n"
+}
+
+/// Per-class distance tables (L1, L2) and the elements farthest from the model.
+fn distance_tables(path: &str, d: &metrics::Distance) -> String {
+    let mm = |x: f64| format!("{:.3}", x * 1e3);
+    let mut md = format!("\n## Distance to the model by class: {path}\n\n| level | class | points | median (mm) | p75 (mm) | p95 (mm) |\n|---|---|---|---|---|---|\n");
+    for c in d.per_class_l1.iter().chain(&d.per_class_l2) {
+        md += &format!(
+            "| L{} | {} | {} | {} | {} | {} |\n",
+            c.level,
+            c.name,
+            c.stats.n,
+            mm(c.stats.median),
+            mm(c.stats.p75),
+            mm(c.stats.p95)
+        );
+    }
+    if !d.worst_elements.is_empty() {
+        md += "\n### Elements farthest from the model\n\n| element | GlobalId | instance | class | points | median (mm) | p95 (mm) |\n|---|---|---|---|---|---|---|\n";
+        for e in &d.worst_elements {
+            md += &format!(
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
+                e.name,
+                e.guid,
+                e.instance,
+                e.class_l2,
+                e.points,
+                mm(e.median),
+                mm(e.p95)
+            );
+        }
+    }
+    md
+}
+
 fn write_reports(
     out: &Path,
     m: &metrics::Metrics,
@@ -730,19 +874,11 @@ fn write_reports(
 ) -> Result<(), EvalError> {
     use base64::Engine;
     let mut md = String::from("# bim2scan evaluation report\n\n");
-    let f = |v: Option<f64>| {
-        v.map(|x| {
-            if x.abs() >= 100.0 {
-                format!("{x:.0}")
-            } else if x.abs() >= 0.01 {
-                format!("{x:.4}")
-            } else {
-                format!("{x:.3e}")
-            }
-        })
-        .unwrap_or_else(|| "-".into())
-    };
-    md.push_str("| cloud | points | density median (pts/m²) | p25 | p75 | distance median (m) | p75 | max | coverage |\n|---|---|---|---|---|---|---|---|---|\n");
+    // Units: densities in points/m² (whole numbers), distances in millimetres (3 decimals).
+    let mm = |v: Option<f64>| v.map_or("-".into(), |x| format!("{:.3}", x * 1e3));
+    let dens = |x: f64| format!("{x:.0}");
+    md.push_str(&metadata_block(m));
+    md.push_str("| cloud | points | density median (pts/m²) | density p25 | density p75 | distance median (mm) | distance p75 (mm) | distance max (mm) | coverage |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut rows: Vec<&metrics::CloudMetrics> = m.clouds.iter().collect();
     if let Some(r) = &m.reference {
         rows.push(&r.metrics);
@@ -753,20 +889,27 @@ fn write_reports(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.path,
             c.points,
-            f(Some(c.density.median)),
-            f(Some(c.density.p25)),
-            f(Some(c.density.p75)),
-            f(d.map(|d| d.median)),
-            f(d.map(|d| d.p75)),
-            f(d.map(|d| d.max)),
-            f(c.coverage.as_ref().map(|x| x.share))
+            dens(c.density.median),
+            dens(c.density.p25),
+            dens(c.density.p75),
+            mm(d.map(|d| d.median)),
+            mm(d.map(|d| d.p75)),
+            mm(d.map(|d| d.max)),
+            c.coverage
+                .as_ref()
+                .map_or("-".into(), |x| format!("{:.1} %", 100.0 * x.share))
         ));
+    }
+    for c in &m.clouds {
+        if let Some(d) = &c.distance_to_model {
+            md.push_str(&distance_tables(&c.path, d));
+        }
     }
     if let Some(r) = &m.reference {
         md.push_str(&format!(
-            "\nCloud-to-cloud distance: synthetic → real median {} m, real → synthetic median {} m.\n",
-            f(Some(r.cloud_to_reference.median)),
-            f(Some(r.reference_to_cloud.median))
+            "\nCloud-to-cloud distance: synthetic → real median {} mm, real → synthetic median {} mm.\n",
+            mm(Some(r.cloud_to_reference.median)),
+            mm(Some(r.reference_to_cloud.median))
         ));
     }
     if let Some(c) = &m.coverage {
@@ -782,15 +925,15 @@ fn write_reports(
         }
     }
     if !m.pipe_sections.is_empty() {
-        md.push_str("\n## Pipe cross-sections\n\n| pipe | radius m | points | RMS vs circle (m) | RMS vs mesh (m) |\n|---|---|---|---|---|\n");
+        md.push_str("\n## Pipe cross-sections\n\n| pipe | radius (mm) | points | RMS vs circle (mm) | RMS vs mesh (mm) |\n|---|---|---|---|---|\n");
         for x in &m.pipe_sections {
             md.push_str(&format!(
                 "| {} | {} | {} | {} | {} |\n",
                 x.name,
-                f(Some(x.radius)),
+                mm(Some(x.radius)),
                 x.points,
-                f(Some(x.residual_circle.rms)),
-                f(Some(x.residual_mesh.rms))
+                mm(Some(x.residual_circle.rms)),
+                mm(Some(x.residual_mesh.rms))
             ));
         }
     }

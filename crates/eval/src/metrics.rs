@@ -109,8 +109,33 @@ pub struct Distance {
     pub signed: Stats,
     /// Per L1 class.
     pub per_class_l1: Vec<ClassStats>,
+    /// Per L2 class.
+    #[serde(default)]
+    pub per_class_l2: Vec<ClassStats>,
+    /// The elements whose points lie farthest from the model (by median).
+    #[serde(default)]
+    pub worst_elements: Vec<ElementDistance>,
     /// Points farther than 5 m from the model.
     pub beyond_5m: usize,
+}
+
+/// How far one element's points lie from the model.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ElementDistance {
+    /// Instance id (labels.json).
+    pub instance: u32,
+    /// Element name.
+    pub name: String,
+    /// IFC GlobalId (or the source's id).
+    pub guid: String,
+    /// L2 class name.
+    pub class_l2: String,
+    /// Points.
+    pub points: usize,
+    /// Median distance (m).
+    pub median: f64,
+    /// 95th percentile (m).
+    pub p95: f64,
 }
 
 /// The survey's coverage as listed per cloud.
