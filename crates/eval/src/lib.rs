@@ -536,12 +536,21 @@ fn per_class_l1_stats(
     per_class: BTreeMap<u16, Vec<f64>>,
     info: &ClassInfo,
 ) -> Vec<metrics::ClassStats> {
+    per_class_stats(1, per_class, info)
+}
+
+/// Statistics of values grouped by class id of `level`, in class id order.
+fn per_class_stats(
+    level: u8,
+    per_class: BTreeMap<u16, Vec<f64>>,
+    info: &ClassInfo,
+) -> Vec<metrics::ClassStats> {
     per_class
         .into_iter()
         .map(|(k, mut v)| metrics::ClassStats {
-            level: 1,
+            level,
             id: k,
-            name: info.name(1, k),
+            name: info.name(level, k),
             stats: stats(&mut v),
         })
         .collect()
@@ -582,15 +591,7 @@ fn distance_metrics(
         }
     }
     let pc = per_class_l1_stats(per_class, info);
-    let per_class_l2 = per_l2
-        .into_iter()
-        .map(|(k, mut v)| metrics::ClassStats {
-            level: 2,
-            id: k,
-            name: info.name(2, k),
-            stats: stats(&mut v),
-        })
-        .collect();
+    let per_class_l2 = per_class_stats(2, per_l2, info);
     let worst_elements = worst_elements(per_instance, info);
     let m = metrics::Distance {
         median: st.median,

@@ -207,56 +207,18 @@ fn ideal_points_lie_on_the_closed_form_surfaces() {
     for e in &model.elements {
         assert!(!e.surfaces.is_empty(), "{} has no exact surfaces", e.name);
     }
-    let scene = scene::Scene::build(&model);
-    let spec = scanner::preset("faro-focus-s150").unwrap();
-    let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution("1/20".into()), None)
-        .unwrap();
-    let mut cfg = sim::ScanConfig::new(spec, grid, 7);
-    cfg.ideal = true;
     let n = model.elements.len();
-    let labels = sim::ElementLabels {
-        label: vec![1; n],
-        instance: (0..n as u32).collect(),
-        classes: vec![[1, 1, 1]; n],
-    };
     let b = model.bounds();
     let c = b.center();
+    let positions = [DVec3::new(-9.0, -7.0, 0.0), DVec3::new(8.0, 6.0, 3.0)]
+        .map(|off| DVec3::new(c.x, c.y, b.min.z + 1.5) + off);
+    let (pts, hits) = ideal_scan(&model, &positions, "1/20");
     let mut worst = vec![0.0f64; n];
     let mut counts = vec![0usize; n];
-    let mut hits = sim::SurfaceHits::default();
-    for (i, off) in [DVec3::new(-9.0, -7.0, 0.0), DVec3::new(8.0, 6.0, 3.0)]
-        .into_iter()
-        .enumerate()
-    {
-        let st = sim::Station {
-            index: i as u32,
-            name: format!("s{i}"),
-            position: DVec3::new(c.x, c.y, b.min.z + 1.5) + off,
-            heading_deg: 0.0,
-        };
-        let mut pts = vec![];
-        let cancel = AtomicBool::new(false);
-        let stats = sim::scan_station(
-            &scene,
-            &labels,
-            &cfg,
-            &st,
-            0.0,
-            &mut io::filters::FnSink(|p: &[io::ScanPoint]| {
-                pts.extend_from_slice(p);
-                Ok(())
-            }),
-            &|_| {},
-            &cancel,
-        )
-        .unwrap();
-        hits += stats.surface_hits;
-        for p in &pts {
-            let k = p.instance as usize;
-            let d = closed_form_distance(k, &fx.frames[k], p.position);
-            worst[k] = worst[k].max(d);
-            counts[k] += 1;
-        }
+    for &(k, p) in &pts {
+        let d = closed_form_distance(k, &fx.frames[k], p);
+        worst[k] = worst[k].max(d);
+        counts[k] += 1;
     }
     for k in 0..n {
         assert!(counts[k] > 200, "{}: only {} points", names[k], counts[k]);
@@ -291,18 +253,6 @@ fn generated_plant_vessels_are_exact() {
             e.name
         );
     }
-    let scene = scene::Scene::build(&model);
-    let spec = scanner::preset("faro-focus-s150").unwrap();
-    let grid = scanner::ScanGrid::resolve(&spec, &scanner::Timing::Resolution("1/32".into()), None)
-        .unwrap();
-    let mut cfg = sim::ScanConfig::new(spec, grid, 3);
-    cfg.ideal = true;
-    let n = model.elements.len();
-    let labels = sim::ElementLabels {
-        label: vec![1; n],
-        instance: (0..n as u32).collect(),
-        classes: vec![[1, 1, 1]; n],
-    };
     // Vessel parameters from the tessellation.
     let vessels: Vec<Option<(DVec3, f64, f64)>> = model
         .elements
@@ -322,47 +272,23 @@ fn generated_plant_vessels_are_exact() {
         })
         .collect();
     assert!(vessels.iter().any(Option::is_some), "the plant has vessels");
-    let mut hits = sim::SurfaceHits::default();
+    let positions: Vec<DVec3> = plant.positions.iter().take(2).map(|p| p.xyz).collect();
+    let (pts, hits) = ideal_scan(&model, &positions, "1/32");
     let mut vessel_points = 0;
-    for (i, pos) in plant.positions.iter().take(2).enumerate() {
-        let st = sim::Station {
-            index: i as u32,
-            name: pos.name.clone(),
-            position: pos.xyz,
-            heading_deg: 0.0,
+    for &(k, p) in &pts {
+        let Some((axis, rad, h)) = vessels[k] else {
+            continue;
         };
-        let mut pts = vec![];
-        let cancel = AtomicBool::new(false);
-        let stats = sim::scan_station(
-            &scene,
-            &labels,
-            &cfg,
-            &st,
-            0.0,
-            &mut io::filters::FnSink(|p: &[io::ScanPoint]| {
-                pts.extend_from_slice(p);
-                Ok(())
-            }),
-            &|_| {},
-            &cancel,
-        )
-        .unwrap();
-        hits += stats.surface_hits;
-        for p in &pts {
-            let Some((axis, rad, h)) = vessels[p.instance as usize] else {
-                continue;
-            };
-            let (outline, arcs) = plantgen::torispherical_outline(rad, h);
-            let l = p.position - axis;
-            let q = [l.truncate().length(), l.z];
-            let d = outline_distance(q, &outline, &arcs);
-            assert!(
-                d < 5e-5,
-                "a vessel point lies {:.3} mm off its outline",
-                d * 1e3
-            );
-            vessel_points += 1;
-        }
+        let (outline, arcs) = plantgen::torispherical_outline(rad, h);
+        let l = p - axis;
+        let q = [l.truncate().length(), l.z];
+        let d = outline_distance(q, &outline, &arcs);
+        assert!(
+            d < 5e-5,
+            "a vessel point lies {:.3} mm off its outline",
+            d * 1e3
+        );
+        vessel_points += 1;
     }
     assert!(vessel_points > 1000, "{vessel_points} vessel points");
     assert!(hits.exact > 10_000, "{hits:?}");
