@@ -467,10 +467,25 @@ fn interrupt_leaves_no_half_file() {
         .status();
     let st = child.wait().unwrap();
     assert!(!st.success());
-    let left: Vec<_> = std::fs::read_dir(&out)
-        .map(|d| d.flatten().map(|e| e.file_name()).collect())
+    let mut left: Vec<String> = std::fs::read_dir(&out)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .collect()
+        })
         .unwrap_or_default();
-    assert!(left.is_empty(), "left behind: {left:?}");
+    left.sort();
+    // No half scan, no temporary file: the labels and a manifest marked incomplete, listing
+    // the scans finished before Ctrl-C (none here).
+    assert_eq!(
+        left,
+        ["labels.json", "manifest.json"],
+        "left behind: {left:?}"
+    );
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(man["complete"], false);
+    assert_eq!(man["scans"], serde_json::json!([]));
 }
 
 #[test]

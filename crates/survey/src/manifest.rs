@@ -32,6 +32,9 @@ pub struct Manifest {
     pub legs: Vec<Leg>,
     /// One entry per scan file.
     pub scans: Vec<ScanEntry>,
+    /// False when the survey was interrupted: `scans` lists the scans that were completed.
+    #[serde(default = "yes")]
+    pub complete: bool,
     /// What went wrong without stopping the survey: positions inside solids or under the
     /// model, scans without points.
     #[serde(default)]
@@ -269,4 +272,8 @@ impl Manifest {
             message: format!("not a bim2scan manifest: {e}"),
         })
     }
+}
+
+fn yes() -> bool {
+    true
 }

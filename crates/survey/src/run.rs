@@ -180,6 +180,9 @@ pub fn run_on_model(
         &scans,
     )?;
     manifest.write(&plan.out.join("manifest.json"))?;
+    if scans.interrupted {
+        return Err(sim::SimError::Interrupted.into());
+    }
     class_split_chart(plan, &scans.class_counts, progress);
     Ok(Summary {
         out: plan.out.clone(),
@@ -487,6 +490,8 @@ struct Scans {
     class_counts: BTreeMap<u16, u64>,
     /// Problems worth a line in the manifest (positions inside solids, empty scans).
     warnings: Vec<String>,
+    /// Ctrl-C stopped the survey after `entries`.
+    interrupted: bool,
 }
 
 /// Sink header bounds shared by every file of the survey.
@@ -700,6 +705,7 @@ fn scan_stations(
             split: vec![],
             class_counts: BTreeMap::new(),
             warnings: vec![],
+            interrupted: false,
         };
         let mut time_offset = 0.0;
         for (s, setup) in stations.iter().zip(setups) {
@@ -784,7 +790,19 @@ fn scan_stations(
                         pulses: 0,
                         seconds: 0.0,
                     });
-                    return Err(e.into());
+                    if !matches!(e, sim::SimError::Interrupted) {
+                        return Err(e.into());
+                    }
+                    // Interrupted: the scans already done stay (their files are completed),
+                    // this one and the survey-long outputs are dropped (their temporary files
+                    // removed); the caller records what was done.
+                    drop(chain);
+                    drop(shared);
+                    if let Some(h) = finishing.take() {
+                        h.join().expect("finishing a scan file does not panic")?;
+                    }
+                    out.interrupted = true;
+                    return Ok(out);
                 }
             };
             let mut sinks = chain.inner.into_sinks();
@@ -954,6 +972,7 @@ fn manifest(
             })
             .collect(),
         scans: scans.entries.clone(),
+        complete: !scans.interrupted,
         warnings: scans.warnings.clone(),
         merged: scans.merged.clone(),
         taxonomy: plan.taxonomy.source.clone(),
