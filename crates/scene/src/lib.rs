@@ -100,6 +100,20 @@ pub struct Surfaces {
     element_range: Vec<[u32; 2]>,
 }
 
+/// Marks the facets of elements with exact surfaces that lie on none of them (flat faces).
+const FLAT_FACE: u32 = u32::MAX - 1;
+
+/// What a facet is to the exact surfaces ([`Surfaces::facet`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Facet {
+    /// On patch `i` (global index).
+    Exact(u32),
+    /// A flat face of an element with exact surfaces.
+    Flat,
+    /// Of an element whose exact surfaces are unknown.
+    Unknown,
+}
+
 /// A ray's hit on an exact surface.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfaceHit {
@@ -134,9 +148,15 @@ impl Surfaces {
             out.element_range
                 .push([base, base + e.surfaces.len() as u32]);
             out.patches.extend_from_slice(&e.surfaces);
+            // Untagged facets of an element with exact surfaces are its flat faces.
+            let untagged = if e.surfaces.is_empty() {
+                geom::analytic::NO_PATCH
+            } else {
+                FLAT_FACE
+            };
             out.of_triangle.extend(tags.into_iter().map(|t| {
                 if t == geom::analytic::NO_PATCH {
-                    t
+                    untagged
                 } else {
                     base + t
                 }
@@ -154,21 +174,18 @@ impl Surfaces {
     pub fn triangle_count(&self) -> usize {
         self.of_triangle
             .iter()
-            .filter(|&&t| t != geom::analytic::NO_PATCH)
+            .filter(|&&t| t != geom::analytic::NO_PATCH && t != FLAT_FACE)
             .count()
     }
 
-    /// The patch triangle `prim` lies on.
-    pub fn patch_of(&self, prim: u32) -> Option<u32> {
-        let p = *self.of_triangle.get(prim as usize)?;
-        (p != geom::analytic::NO_PATCH).then_some(p)
-    }
-
-    /// True when `element` has exact surfaces (its facets on none of them are flat faces).
-    pub fn element_has(&self, element: u32) -> bool {
-        self.element_range
-            .get(element as usize)
-            .is_some_and(|[a, b]| b > a)
+    /// What triangle `prim` is: on a patch, a flat face of an element with exact surfaces,
+    /// or a facet whose exact surface is unknown.
+    pub fn facet(&self, prim: u32) -> Facet {
+        match self.of_triangle.get(prim as usize) {
+            None | Some(&geom::analytic::NO_PATCH) => Facet::Unknown,
+            Some(&FLAT_FACE) => Facet::Flat,
+            Some(&p) => Facet::Exact(p),
+        }
     }
 
     /// Patch `i`.
@@ -176,20 +193,19 @@ impl Surfaces {
         &self.patches[i as usize]
     }
 
-    /// The exact hit of the ray `o + t·d` (world) whose flat hit at `t_flat` is on
-    /// triangle `prim` of `element`: on the triangle's patch, or, when that root lies outside
+    /// The exact hit of the ray `o + t·d` (world) whose flat hit at `t_flat` is on a
+    /// triangle of `element` lying on patch `own`: on that patch, or, when that root lies outside
     /// the patch (a ray by a rim), on the element's other patch nearest to `t_flat`. `window`
     /// bounds the search around `t_flat`.
     pub fn hit(
         &self,
-        prim: u32,
+        own: u32,
         element: u32,
         o: DVec3,
         d: DVec3,
         t_flat: f64,
         window: f64,
     ) -> Option<SurfaceHit> {
-        let own = self.patch_of(prim)?;
         let at = |i: u32| {
             self.patches[i as usize]
                 .intersect(o, d, t_flat, window)

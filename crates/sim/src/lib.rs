@@ -323,20 +323,21 @@ impl Pulser<'_> {
             return Refined::Surface(t, cos_inc);
         }
         let surfaces = self.scene.surfaces();
-        if surfaces.patch_of(prim).is_some() {
-            let element = self.scene.prim_element(prim);
-            let window = 2.0 * longest_edge(&p) + 1e-3;
-            return match surfaces.hit(prim, element, o, dir, t, window) {
-                Some(h) => {
-                    count_surface_hit(SurfaceMethod::Exact);
-                    Refined::Surface(h.t, h.normal.dot(dir).abs())
-                }
-                None => Refined::Missed { t, cos_inc },
-            };
-        }
-        if surfaces.element_has(self.scene.prim_element(prim)) {
+        match surfaces.facet(prim) {
+            scene::Facet::Exact(own) => {
+                let element = self.scene.prim_element(prim);
+                let window = 2.0 * longest_edge(&p) + 1e-3;
+                return match surfaces.hit(own, element, o, dir, t, window) {
+                    Some(h) => {
+                        count_surface_hit(SurfaceMethod::Exact);
+                        Refined::Surface(h.t, h.normal.dot(dir).abs())
+                    }
+                    None => Refined::Missed { t, cos_inc },
+                };
+            }
             // An element with exact surfaces: its other facets are its flat faces.
-            return Refined::Surface(t, cos_inc);
+            scene::Facet::Flat => return Refined::Surface(t, cos_inc),
+            scene::Facet::Unknown => {}
         }
         if let Some(cn) = self.scene.corner_normals(prim) {
             let cn = cn.map(|v| v.as_dvec3());
