@@ -76,9 +76,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
         model: Some(model),
         reference: None,
         radius: 0.05,
-        coverage_distance: 0.01,
+        coverage_distance: None,
         out: a.out.join("report"),
         labels: Some(scans.join("labels.json")),
+        run: crate::eval::run_beside(&scans.join("labels.json")),
     })?;
     println!("evaluation: {}", report.display());
     println!(

@@ -19,9 +19,10 @@ pub struct EvalArgs {
     /// Density radius (m).
     #[arg(long, default_value_t = 0.05)]
     radius: f64,
-    /// Coverage distance (m).
-    #[arg(long, default_value_t = 0.01)]
-    coverage_distance: f64,
+    /// Coverage distance (m) [default: 1.5 × the point spacing of the densest cloud's median
+    /// density, 5 mm – 20 cm].
+    #[arg(long)]
+    coverage_distance: Option<f64>,
     /// labels.json of the scans (class names and colours); default: beside the first cloud.
     #[arg(long)]
     labels: Option<PathBuf>,
@@ -32,7 +33,8 @@ pub struct EvalArgs {
 
 /// Runs `eval`.
 pub fn run(a: EvalArgs) -> Result<()> {
-    if !(a.radius > 0.0 && a.radius.is_finite() && a.coverage_distance > 0.0) {
+    let distance_ok = a.coverage_distance.is_none_or(|d| d > 0.0 && d.is_finite());
+    if !(a.radius > 0.0 && a.radius.is_finite() && distance_ok) {
         anyhow::bail!("--radius and --coverage-distance must be positive");
     }
     for c in &a.clouds {
@@ -59,6 +61,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         coverage_distance: a.coverage_distance,
         out: a.out.clone(),
         labels,
+        run: run_beside(&a.clouds[0]),
     })?;
     let m = eval::metrics::Metrics::read(&a.out.join("metrics.json"))?;
     for c in &m.clouds {
@@ -78,7 +81,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         println!(
             "coverage: {:.1} % of the model surface within {} m",
             100.0 * c.share,
-            a.coverage_distance
+            c.distance
         );
     }
     println!(
@@ -87,4 +90,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The survey behind a cloud: the `manifest.json` beside it, when there is a readable one.
+pub fn run_beside(cloud: &std::path::Path) -> Option<eval::metrics::Run> {
+    let path = cloud.parent()?.join("manifest.json");
+    path.exists()
+        .then(|| survey::manifest::Manifest::read(&path).ok())
+        .flatten()
+        .map(|m| m.run_info())
 }

@@ -122,6 +122,18 @@ pub fn print_summary(s: &survey::Summary) {
             100.0 * *n as f64 / s.points.max(1) as f64
         );
     }
+    let h = &s.surface_hits;
+    if h.exact + h.smooth + h.facet + h.passed > 0 {
+        println!(
+            "curved surfaces: {} hits exact, {} smooth (offset from the facets mean {:.3} mm, max {:.3} mm), {} on facets, {} passed by",
+            h.exact,
+            h.smooth,
+            h.smooth_offset_mean_m() * 1e3,
+            h.smooth_offset_max_nm as f64 * 1e-6,
+            h.facet,
+            h.passed
+        );
+    }
     println!("outputs in {}", s.out.display());
 }
 

@@ -148,6 +148,10 @@ fn helios_survey_runs_with_its_transforms_legs_and_asset_paths() {
     let g0 = man["legs"][0]["grid"]["samples"].as_u64().unwrap();
     let g1 = man["legs"][1]["grid"]["samples"].as_u64().unwrap();
     assert!(g1 < g0);
+    // HELIOS++'s mirror sweeps [−180°, 180°): leg 1's window −60°…240° is −60°…180° there.
+    let fov = man["legs"][0]["spec"]["vertical_fov_deg"].as_f64().unwrap();
+    assert_eq!(fov, 240.0, "{}", man["legs"][0]["spec"]);
+    assert!(err.contains("never reached"), "{err}");
 }
 
 #[test]

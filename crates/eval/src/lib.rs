@@ -9,12 +9,15 @@
 #![deny(missing_docs)]
 
 pub mod cloud;
+pub mod coverage;
 pub mod grid;
 pub mod metrics;
+mod pipes;
 pub mod plot;
+mod report;
 
 use cloud::Cloud;
-use geom::{DVec3, Rng};
+use geom::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -73,81 +76,16 @@ pub fn density(c: &Cloud, r: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Per-point (unsigned, signed) distance to the model, searched up to `max_d`.
+/// Per-point (unsigned, signed) distance to the model, searched up to `max_d`: to the exact
+/// curved surface where the nearest facet lies on one, else to the facet.
 pub fn distance_to_model(c: &Cloud, scene: &scene::Scene, max_d: f64) -> Vec<(f64, f64)> {
     (0..c.len())
         .into_par_iter()
         .map(|i| {
             scene
-                .nearest(c.world(i), max_d)
+                .nearest_exact(c.world(i), max_d)
                 .map(|h| (h.distance, h.signed))
                 .unwrap_or((f64::NAN, f64::NAN))
-        })
-        .collect()
-}
-
-/// Coverage of each element: (sampled area, covered area) from uniform surface samples.
-pub fn coverage(
-    model: &geom::Model,
-    clouds: &[&Cloud],
-    d: f64,
-    max_samples: usize,
-    seed: u64,
-) -> Vec<(f64, f64)> {
-    // One shared frame: the first cloud's origin.
-    let Some(first) = clouds.first() else {
-        return vec![(0.0, 0.0); model.elements.len()];
-    };
-    let origin = first.origin;
-    let mut pts: Vec<[f32; 3]> = Vec::with_capacity(clouds.iter().map(|c| c.len()).sum());
-    for c in clouds {
-        let off = c.origin - origin;
-        pts.extend(c.xyz.iter().map(|p| {
-            [
-                p[0] + off.x as f32,
-                p[1] + off.y as f32,
-                p[2] + off.z as f32,
-            ]
-        }));
-    }
-    let g = grid::Grid::new(&pts, d.max(0.005) as f32);
-    let total_area: f64 = model.elements.iter().map(|e| e.mesh.area()).sum();
-    let per_m2 = (max_samples as f64 / total_area.max(1e-9)).min(2500.0);
-    model
-        .elements
-        .par_iter()
-        .enumerate()
-        .map(|(ei, e)| {
-            let mut rng = Rng::new(geom::mix64(seed ^ ei as u64));
-            let (mut sampled, mut covered) = (0.0, 0.0);
-            for t in 0..e.mesh.triangle_count() {
-                let [a, b, cc] = e.mesh.triangle(t);
-                let area = geom::triangle_area(a, b, cc);
-                let expect = area * per_m2;
-                let n = expect.floor() as usize + usize::from(rng.uniform() < expect.fract());
-                for _ in 0..n {
-                    let (mut u, mut v) = (rng.uniform(), rng.uniform());
-                    if u + v > 1.0 {
-                        u = 1.0 - u;
-                        v = 1.0 - v;
-                    }
-                    let p = a + (b - a) * u + (cc - a) * v - origin;
-                    sampled += 1.0;
-                    let mut hit = false;
-                    g.for_each_within([p.x as f32, p.y as f32, p.z as f32], d as f32, |_, _| {
-                        hit = true
-                    });
-                    if hit {
-                        covered += 1.0;
-                    }
-                }
-            }
-            let w = if sampled > 0.0 {
-                e.mesh.area() / sampled
-            } else {
-                0.0
-            };
-            (sampled * w, covered * w)
         })
         .collect()
 }
@@ -162,8 +100,12 @@ pub struct EvalRequest {
     pub reference: Option<PathBuf>,
     /// Density radius (m).
     pub radius: f64,
-    /// Coverage distance (m).
-    pub coverage_distance: f64,
+    /// Coverage distance (m); `None`: from the point spacing
+    /// ([`coverage::distance_from_density`] of the densest cloud's median density).
+    pub coverage_distance: Option<f64>,
+    /// The survey that produced the clouds (its positions are drawn on the maps and cast
+    /// from for the scannable surface).
+    pub run: Option<metrics::Run>,
     /// Output directory.
     pub out: PathBuf,
     /// `labels.json` of the scans (class names, colours, instances).
@@ -301,87 +243,26 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
     let mut cloud_json = vec![];
     let mut md_rows = vec![];
     let mut all_pipes: Vec<metrics::PipeSection> = vec![];
+    let mut coverage_json = None;
     for (ci, c) in clouds.iter().enumerate() {
         let tag = format!("cloud{ci}");
         let m = cloud_metrics(c, scene.as_ref(), req, &info, &tag, &mut images);
         md_rows.push(m.clone());
         cloud_json.push(m);
     }
-    // Coverage over all clouds together.
-    let mut coverage_json = None;
-    if let (Some(model), false) = (&req.model, clouds.is_empty()) {
+    if let (Some(model), Some(scene)) = (&req.model, &scene) {
         let refs: Vec<&Cloud> = clouds.iter().collect();
-        let cov = coverage(model, &refs, req.coverage_distance, 2_000_000, 7);
-        let (sa, ca): (f64, f64) = cov.iter().fold((0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
-        let mut least: Vec<(usize, f64, f64)> = cov
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c.0 > 0.5)
-            .map(|(i, c)| (i, c.1 / c.0, c.0))
-            .collect();
-        least.sort_by(|a, b| a.1.total_cmp(&b.1).then(b.2.total_cmp(&a.2)));
-        let least_json: Vec<metrics::ElementCoverage> = least
-            .iter()
-            .take(20)
-            .map(|&(i, s, a)| {
-                let e = &model.elements[i];
-                metrics::ElementCoverage {
-                    element: i,
-                    instance: i + 1,
-                    name: e.name.clone(),
-                    guid: e.attributes.get("guid").cloned(),
-                    ifc_class: e.attributes.get("ifc_class").cloned(),
-                    area_m2: a,
-                    share: s,
-                }
-            })
-            .collect();
-        // Per class (levels 1 and 2), when labels.json maps instances (element index + 1) to classes.
-        let mut per_class: BTreeMap<(u8, u16), (f64, f64)> = BTreeMap::new();
-        for (i, c) in cov.iter().enumerate() {
-            if let Some(cl) = info.instance_classes.get(&(i as u32 + 1)) {
-                for (lv, id) in [(1u8, cl[0]), (2u8, cl[1])] {
-                    let e = per_class.entry((lv, id)).or_default();
-                    e.0 += c.0;
-                    e.1 += c.1;
-                }
-            }
-        }
-        let per_class_json: Vec<metrics::ClassCoverage> = per_class
-            .iter()
-            .map(|(&(lv, id), &(a, c))| metrics::ClassCoverage {
-                level: lv,
-                id,
-                name: info.name(lv, id),
-                area_m2: a,
-                share: if a > 0.0 { c / a } else { 0.0 },
-            })
-            .collect();
-        let share = if sa > 0.0 { ca / sa } else { 0.0 };
-        coverage_json = Some(metrics::Coverage {
-            distance: req.coverage_distance,
-            share,
-            area_m2: sa,
-            covered_m2: ca,
-            per_class: per_class_json,
-            least_covered: least_json,
-        });
+        let cov = survey_coverage(model, scene, &refs, &cloud_json, req, &info);
         for cj in &mut cloud_json {
             cj.coverage = Some(metrics::CloudCoverage {
-                distance: req.coverage_distance,
-                share,
+                distance: cov.distance,
+                share: cov.share,
                 scope: "all clouds together".into(),
             });
         }
+        coverage_json = Some(cov);
         // Pipe sections: the largest pipe elements.
-        all_pipes = pipe_sections(
-            model,
-            &clouds,
-            scene.as_ref().expect("scene with model"),
-            &req.out,
-            &mut images,
-            3,
-        );
+        all_pipes = pipes::pipe_sections(model, &clouds, scene, &req.out, &mut images, 3);
     }
     // Reference comparison.
     let mut reference_json = None;
@@ -407,10 +288,46 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         coverage: coverage_json,
         pipe_sections: all_pipes,
         reference: reference_json,
+        run: req.run.clone(),
     };
     metrics.write(&req.out.join("metrics.json"))?;
-    write_reports(&req.out, &metrics, &images)?;
+    report::write_reports(&req.out, &metrics, &images)?;
     Ok(req.out.join("report.html"))
+}
+
+/// Coverage of the model by every cloud, at the requested distance or the one the densest
+/// cloud's spacing suggests, with the scannable surface when the positions are known.
+fn survey_coverage(
+    model: &geom::Model,
+    scene: &scene::Scene,
+    clouds: &[&Cloud],
+    metrics: &[metrics::CloudMetrics],
+    req: &EvalRequest,
+    info: &ClassInfo,
+) -> metrics::Coverage {
+    let settings = match req.coverage_distance {
+        Some(d) => coverage::CoverageSettings {
+            distance: d,
+            source: "given",
+        },
+        None => coverage::CoverageSettings {
+            distance: coverage::distance_from_density(
+                metrics.iter().map(|m| m.density.median).fold(0.0, f64::max),
+            ),
+            source: "from the point spacing",
+        },
+    };
+    let positions: Vec<DVec3> = req
+        .run
+        .iter()
+        .flat_map(|r| r.positions.iter().map(|p| DVec3::from_array(p.position)))
+        .collect();
+    let sight = coverage::Sight {
+        scene,
+        positions: &positions,
+    };
+    let sight = (!positions.is_empty()).then_some(&sight);
+    coverage::coverage_metrics(model, clouds, sight, &settings, info)
 }
 
 fn c2c(a: &Cloud, b: &Cloud) -> Stats {
@@ -468,13 +385,18 @@ fn cloud_metrics(
     let xy: Vec<(f64, f64)> = (0..c.len())
         .map(|i| (c.xyz[i][0] as f64, c.xyz[i][1] as f64))
         .collect();
+    let markers = position_markers(c, req);
     let _ = plot::map(
         &req.out.join(format!("{tag}_density_map.png")),
-        "density (points/m², top view)",
         &xy,
         &dens,
-        ds.p25 * 0.5,
-        ds.p75 * 1.5,
+        &plot::MapStyle {
+            title: "density, top view (p1–p99; +: scanner positions)",
+            unit: "points/m²",
+            range: None,
+            log: true,
+            markers: &markers,
+        },
     );
     images.push((
         format!("{tag}_density_map.png"),
@@ -529,6 +451,21 @@ fn cloud_metrics(
     ));
     out.distance_to_model = scene.map(|s| distance_metrics(c, s, req, info, tag, &xy, images));
     out
+}
+
+/// The survey's scanner positions in the frame of `c`'s points (x, y, name).
+fn position_markers(c: &Cloud, req: &EvalRequest) -> Vec<(f64, f64, String)> {
+    req.run
+        .iter()
+        .flat_map(|r| &r.positions)
+        .map(|p| {
+            (
+                p.position[0] - c.origin.x,
+                p.position[1] - c.origin.y,
+                p.name.clone(),
+            )
+        })
+        .collect()
 }
 
 /// Statistics of values grouped by L1 class id, in class id order.
@@ -618,14 +555,20 @@ fn distance_metrics(
         format!("{tag}_distance_hist.png"),
         format!("{}: distance to model histogram", c.path),
     ));
-    let dd: Vec<f64> = d.iter().map(|x| x.0).collect();
+    let dd: Vec<f64> = d.iter().map(|x| x.0 * 1e3).collect();
+    let markers = position_markers(c, req);
+    let range = plot::robust_range(&dd).map(|(_, hi)| (0.0, hi.max(1e-3)));
     let _ = plot::map(
         &req.out.join(format!("{tag}_distance_map.png")),
-        "distance to model (m, top view)",
         xy,
         &dd,
-        0.0,
-        (st.p75 * 3.0).max(1e-6),
+        &plot::MapStyle {
+            title: "distance to model, top view (0–p99; +: scanner positions)",
+            unit: "mm",
+            range,
+            log: false,
+            markers: &markers,
+        },
     );
     images.push((
         format!("{tag}_distance_map.png"),
@@ -673,344 +616,6 @@ fn worst_elements(
     });
     v.truncate(10);
     v
-}
-
-fn pipe_sections(
-    model: &geom::Model,
-    clouds: &[Cloud],
-    scene: &scene::Scene,
-    out: &Path,
-    images: &mut Vec<(String, String)>,
-    n: usize,
-) -> Vec<metrics::PipeSection> {
-    let is_pipe = |e: &geom::Element| {
-        e.attributes
-            .get("ifc_class")
-            .is_some_and(|c| c == "IfcPipeSegment" || c == "IfcFlowSegment")
-            || e.label_source.to_ascii_lowercase().contains("pipe")
-    };
-    let mut pipes: Vec<(usize, f64)> = model
-        .elements
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| is_pipe(e))
-        .map(|(i, e)| (i, e.mesh.area()))
-        .collect();
-    pipes.sort_by(|a, b| b.1.total_cmp(&a.1));
-    // Pick the most-scanned among the largest candidates.
-    let mut counts: Vec<(usize, usize)> = pipes
-        .iter()
-        .take(40)
-        .map(|&(i, _)| {
-            (
-                i,
-                clouds
-                    .iter()
-                    .map(|c| c.instance.iter().filter(|&&x| x as usize == i + 1).count())
-                    .sum(),
-            )
-        })
-        .collect();
-    counts.sort_by_key(|c| std::cmp::Reverse(c.1));
-    let mut res = vec![];
-    for &(ei, npts) in counts.iter().take(n) {
-        if npts < 20 {
-            continue;
-        }
-        let e = &model.elements[ei];
-        let (c, axis) = pca_axis(&e.mesh.positions);
-        let (u, v) = geom::orthonormal_basis(axis);
-        let radius = e
-            .mesh
-            .positions
-            .iter()
-            .map(|p| {
-                let d = *p - c;
-                (d - axis * d.dot(axis)).length()
-            })
-            .fold(0.0, f64::max);
-        let mut pts2 = vec![];
-        let mut circ = vec![];
-        let mut mesh_d = vec![];
-        for cl in clouds {
-            for i in 0..cl.len() {
-                if cl.instance[i] as usize != ei + 1 {
-                    continue;
-                }
-                let w = cl.world(i);
-                let d = w - c;
-                let q = d - axis * d.dot(axis);
-                pts2.push((q.dot(u), q.dot(v)));
-                circ.push(q.length() - radius);
-                if let Some(h) = scene.nearest(w, 1.0) {
-                    mesh_d.push(h.signed);
-                }
-            }
-        }
-        let tag = format!("pipe{}", res.len());
-        let _ = plot::section(
-            &out.join(format!("{tag}_section.png")),
-            &format!("{} — cross-section", e.name),
-            &pts2,
-            radius,
-        );
-        images.push((
-            format!("{tag}_section.png"),
-            format!(
-                "pipe {}: points projected on the cross-section (red: ideal circle)",
-                e.name
-            ),
-        ));
-        let _ = plot::histogram(
-            &out.join(format!("{tag}_residuals.png")),
-            &format!("{}: radial residual vs ideal circle", e.name),
-            "m",
-            &circ,
-            50,
-        );
-        images.push((
-            format!("{tag}_residuals.png"),
-            format!("pipe {}: residuals against the ideal circle", e.name),
-        ));
-        let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-        let mut cs = circ.clone();
-        let mut ms = mesh_d.clone();
-        res.push(metrics::PipeSection {
-            element: ei,
-            instance: ei + 1,
-            name: e.name.clone(),
-            guid: e.attributes.get("guid").cloned(),
-            radius,
-            points: pts2.len(),
-            residual_circle: metrics::Residual {
-                rms: rms(&circ),
-                stats: stats(&mut cs),
-            },
-            residual_mesh: metrics::Residual {
-                rms: rms(&mesh_d),
-                stats: stats(&mut ms),
-            },
-        });
-    }
-    res
-}
-
-/// The run a report is about, from the `manifest.json` beside the first cloud: scanner,
-/// resolution, pulses, realism, seed, positions, version and the inputs' checksums.
-fn metadata_block(m: &metrics::Metrics) -> String {
-    let Some(first) = m.clouds.first() else {
-        return String::new();
-    };
-    let dir = Path::new(&first.path).parent().unwrap_or(Path::new("."));
-    let Ok(text) = std::fs::read(dir.join("manifest.json")) else {
-        return String::new();
-    };
-    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&text) else {
-        return String::new();
-    };
-    let s = |p: &str| {
-        v.pointer(p).map_or("-".to_string(), |x| {
-            x.to_string().trim_matches('"').to_string()
-        })
-    };
-    let mut out = format!(
-        "**Run**: bim2scan {}, scanner {} ({}), {} pulses per scan, realism {}, ideal {}, seed {}, {} positions.\n\n",
-        s("/version"),
-        s("/scanner/spec/name"),
-        s("/scanner/timing"),
-        s("/scanner/derived/pulses"),
-        s("/realism/mode"),
-        s("/ideal"),
-        s("/seed"),
-        v["positions"].as_array().map_or(0, |a| a.len()),
-    );
-    for i in v["inputs"].as_array().into_iter().flatten() {
-        out += &format!(
-            "- input `{}`: {} bytes, SHA-256 `{}`\n",
-            i["path"].as_str().unwrap_or(""),
-            i["bytes"],
-            i["sha256"].as_str().unwrap_or("")
-        );
-    }
-    out + "\n"
-}
-
-/// Per-class distance tables (L1, L2) and the elements farthest from the model.
-fn distance_tables(path: &str, d: &metrics::Distance) -> String {
-    let mm = |x: f64| format!("{:.3}", x * 1e3);
-    let mut md = format!("\n## Distance to the model by class: {path}\n\n| level | class | points | median (mm) | p75 (mm) | p95 (mm) |\n|---|---|---|---|---|---|\n");
-    for c in d.per_class_l1.iter().chain(&d.per_class_l2) {
-        md += &format!(
-            "| L{} | {} | {} | {} | {} | {} |\n",
-            c.level,
-            c.name,
-            c.stats.n,
-            mm(c.stats.median),
-            mm(c.stats.p75),
-            mm(c.stats.p95)
-        );
-    }
-    if !d.worst_elements.is_empty() {
-        md += "\n### Elements farthest from the model\n\n| element | GlobalId | instance | class | points | median (mm) | p95 (mm) |\n|---|---|---|---|---|---|---|\n";
-        for e in &d.worst_elements {
-            md += &format!(
-                "| {} | {} | {} | {} | {} | {} | {} |\n",
-                e.name,
-                e.guid,
-                e.instance,
-                e.class_l2,
-                e.points,
-                mm(e.median),
-                mm(e.p95)
-            );
-        }
-    }
-    md
-}
-
-fn write_reports(
-    out: &Path,
-    m: &metrics::Metrics,
-    images: &[(String, String)],
-) -> Result<(), EvalError> {
-    use base64::Engine;
-    let mut md = String::from("# bim2scan evaluation report\n\n");
-    // Units: densities in points/m² (whole numbers), distances in millimetres (3 decimals).
-    let mm = |v: Option<f64>| v.map_or("-".into(), |x| format!("{:.3}", x * 1e3));
-    let dens = |x: f64| format!("{x:.0}");
-    md.push_str(&metadata_block(m));
-    md.push_str("| cloud | points | density median (pts/m²) | density p25 | density p75 | distance median (mm) | distance p75 (mm) | distance max (mm) | coverage |\n|---|---|---|---|---|---|---|---|---|\n");
-    let mut rows: Vec<&metrics::CloudMetrics> = m.clouds.iter().collect();
-    if let Some(r) = &m.reference {
-        rows.push(&r.metrics);
-    }
-    for c in rows {
-        let d = c.distance_to_model.as_ref();
-        md.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            c.path,
-            c.points,
-            dens(c.density.median),
-            dens(c.density.p25),
-            dens(c.density.p75),
-            mm(d.map(|d| d.median)),
-            mm(d.map(|d| d.p75)),
-            mm(d.map(|d| d.max)),
-            c.coverage
-                .as_ref()
-                .map_or("-".into(), |x| format!("{:.1} %", 100.0 * x.share))
-        ));
-    }
-    for c in &m.clouds {
-        if let Some(d) = &c.distance_to_model {
-            md.push_str(&distance_tables(&c.path, d));
-        }
-    }
-    if let Some(r) = &m.reference {
-        md.push_str(&format!(
-            "\nCloud-to-cloud distance: synthetic → real median {} mm, real → synthetic median {} mm.\n",
-            mm(Some(r.cloud_to_reference.median)),
-            mm(Some(r.reference_to_cloud.median))
-        ));
-    }
-    if let Some(c) = &m.coverage {
-        md.push_str(&format!("\n## Coverage\n\n{:.1} % of the model's surface has a point within {} m.\n\nLeast covered elements:\n\n| element | class | area m² | covered |\n|---|---|---|---|\n", 100.0 * c.share, c.distance));
-        for e in c.least_covered.iter().take(10) {
-            md.push_str(&format!(
-                "| {} | {} | {:.2} | {:.1} % |\n",
-                e.name,
-                e.ifc_class.as_deref().unwrap_or(""),
-                e.area_m2,
-                100.0 * e.share
-            ));
-        }
-    }
-    if !m.pipe_sections.is_empty() {
-        md.push_str("\n## Pipe cross-sections\n\n| pipe | radius (mm) | points | RMS vs circle (mm) | RMS vs mesh (mm) |\n|---|---|---|---|---|\n");
-        for x in &m.pipe_sections {
-            md.push_str(&format!(
-                "| {} | {} | {} | {} | {} |\n",
-                x.name,
-                mm(Some(x.radius)),
-                x.points,
-                mm(Some(x.residual_circle.rms)),
-                mm(Some(x.residual_mesh.rms))
-            ));
-        }
-    }
-    md.push_str(
-        "\n## Class split\n\n| cloud | level | class | points | share |\n|---|---|---|---|---|\n",
-    );
-    for c in &m.clouds {
-        for s in c.class_split.iter().filter(|s| s.level == 1) {
-            md.push_str(&format!(
-                "| {} | 1 | {} | {} | {:.1} % |\n",
-                c.path,
-                s.name,
-                s.points,
-                100.0 * s.share
-            ));
-        }
-    }
-    md.push_str("\n## Plots\n\n");
-    let mut html = String::from("<!doctype html><html><head><meta charset=\"utf-8\"><title>bim2scan evaluation</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px}img{max-width:100%;border:1px solid #eee}</style></head><body>\n");
-    for (file, caption) in images {
-        let p = out.join(file);
-        if !p.exists() {
-            continue;
-        }
-        md.push_str(&format!("![{caption}]({file})\n\n"));
-    }
-    io::write_atomic(&out.join("report.md"), md.as_bytes())?;
-    // HTML: the markdown tables converted line by line, images embedded.
-    let mut in_table = false;
-    for line in md.lines() {
-        if line.starts_with("|---") {
-            continue;
-        }
-        if line.starts_with('|') {
-            if !in_table {
-                html.push_str("<table>");
-                in_table = true;
-            }
-            html.push_str("<tr>");
-            for cell in line.trim_matches('|').split('|') {
-                html.push_str(&format!("<td>{}</td>", esc(cell.trim())));
-            }
-            html.push_str("</tr>\n");
-            continue;
-        }
-        if in_table {
-            html.push_str("</table>\n");
-            in_table = false;
-        }
-        if let Some(h) = line.strip_prefix("# ") {
-            html.push_str(&format!("<h1>{}</h1>\n", esc(h)));
-        } else if let Some(h) = line.strip_prefix("## ") {
-            html.push_str(&format!("<h2>{}</h2>\n", esc(h)));
-        } else if line.starts_with("![") {
-            let cap = &line[2..line.find("](").unwrap_or(2)];
-            let file = &line[line.find("](").map(|i| i + 2).unwrap_or(0)..line.len() - 1];
-            if let Ok(b) = std::fs::read(out.join(file)) {
-                html.push_str(&format!("<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>\n", esc(cap), base64::engine::general_purpose::STANDARD.encode(b), esc(cap)));
-            }
-        } else if !line.is_empty() {
-            html.push_str(&format!("<p>{}</p>\n", esc(line)));
-        }
-    }
-    if in_table {
-        html.push_str("</table>\n");
-    }
-    html.push_str("</body></html>\n");
-    io::write_atomic(&out.join("report.html"), html.as_bytes())?;
-    Ok(())
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 #[cfg(test)]

@@ -22,6 +22,52 @@ pub struct Metrics {
     pub pipe_sections: Vec<PipeSection>,
     /// The reference cloud's metrics and cloud-to-cloud distances (with `--reference`).
     pub reference: Option<Reference>,
+    /// The survey the clouds came from (from its `manifest.json`, when known).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<Run>,
+}
+
+/// The survey a report is about: what produced the clouds.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Run {
+    /// bim2scan version that scanned.
+    pub version: String,
+    /// Scanner name.
+    pub scanner: String,
+    /// Resolution or rates, as the user set them.
+    pub timing: String,
+    /// Pulses per scan.
+    pub pulses_per_scan: u64,
+    /// Realism mode.
+    pub realism: String,
+    /// Ideal (noise-free) scans.
+    pub ideal: bool,
+    /// Survey seed.
+    pub seed: u64,
+    /// Scanner positions.
+    pub positions: Vec<RunPosition>,
+    /// Input files with their checksums.
+    pub inputs: Vec<RunInput>,
+}
+
+/// One scanner position of a [`Run`].
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct RunPosition {
+    /// Position name.
+    pub name: String,
+    /// Optical centre (world metres).
+    pub position: [f64; 3],
+}
+
+/// One input file of a [`Run`].
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct RunInput {
+    /// Path as given.
+    pub path: String,
+    /// Size (bytes).
+    pub bytes: u64,
+    /// SHA-256 (hex).
+    pub sha256: String,
 }
 
 /// The metrics of one cloud.
@@ -154,16 +200,36 @@ pub struct CloudCoverage {
 pub struct Coverage {
     /// Distance (m).
     pub distance: f64,
-    /// Covered share.
+    /// How `distance` was chosen: "given" or "from the point spacing".
+    #[serde(default)]
+    pub distance_source: String,
+    /// Covered share of the whole surface.
     pub share: f64,
     /// Surface area (m²).
     pub area_m2: f64,
     /// Covered area (m²).
     pub covered_m2: f64,
+    /// The scannable surface: the part an unobstructed line of sight reaches from at least
+    /// one scanner position (known when the positions are).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scannable: Option<Scannable>,
     /// Per class (levels 1 and 2).
     pub per_class: Vec<ClassCoverage>,
     /// The least covered elements (of more than 0.5 m²).
     pub least_covered: Vec<ElementCoverage>,
+}
+
+/// Coverage of the scannable part of the surface.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Scannable {
+    /// Scannable area (m²).
+    pub area_m2: f64,
+    /// Scannable share of the whole surface.
+    pub share_of_surface: f64,
+    /// Covered share of the scannable surface.
+    pub covered_share: f64,
+    /// Scanner positions the lines of sight were cast from.
+    pub positions: usize,
 }
 
 /// Coverage of one class.
@@ -215,19 +281,32 @@ pub struct PipeSection {
     pub radius: f64,
     /// Points on the pipe.
     pub points: usize,
+    /// Points taken for mixed pixels (beyond the robust band around the median residual
+    /// against the circle) and left out of the robust figures.
+    #[serde(default)]
+    pub mixed_pixels: usize,
     /// Against the ideal circle.
     pub residual_circle: Residual,
-    /// Against the mesh (signed distance).
+    /// Against the model (signed distance, to the exact surface where known).
     pub residual_mesh: Residual,
 }
 
 /// A residual distribution.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Residual {
-    /// Root mean square (m).
+    /// Root mean square (m) of every point.
     pub rms: f64,
-    /// Statistics.
+    /// Statistics of every point.
     pub stats: Stats,
+    /// Median of the points that are not mixed pixels (m).
+    #[serde(default)]
+    pub robust_median: f64,
+    /// Median absolute deviation from it, unscaled (m).
+    #[serde(default)]
+    pub robust_mad: f64,
+    /// 95th percentile of the absolute residual of the points that are not mixed pixels (m).
+    #[serde(default)]
+    pub robust_p95_abs: f64,
 }
 
 /// A real (reference) cloud against the first synthetic one.

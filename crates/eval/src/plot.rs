@@ -18,25 +18,42 @@ fn e<E: std::fmt::Display>(x: E) -> String {
     x.to_string()
 }
 
-/// Histogram of `values` with `bins` bins.
+/// The p1–p99 range of the finite `values` (a colour scale or histogram range one outlier
+/// cannot squash), widened when the values are all equal. `None` without finite values.
+pub fn robust_range(values: &[f64]) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_unstable_by(f64::total_cmp);
+    let q = |f: f64| v[((f * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+    let (lo, hi) = (q(0.01), q(0.99));
+    if hi > lo {
+        Some((lo, hi))
+    } else {
+        let pad = lo.abs().max(1e-9) * 0.5;
+        Some((lo - pad, hi + pad))
+    }
+}
+
+/// Histogram of `values` with `bins` bins over their robust range ([`robust_range`]); the
+/// points outside it are counted in the caption, not drawn.
 pub fn histogram(path: &Path, title: &str, xlabel: &str, values: &[f64], bins: usize) -> R {
     init_font();
-    let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
+    let Some((lo, hi)) = robust_range(values) else {
         return Ok(());
-    }
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &x in &v {
-        lo = lo.min(x);
-        hi = hi.max(x);
-    }
-    if hi <= lo {
-        hi = lo + 1.0;
-    }
+    };
     let w = (hi - lo) / bins as f64;
     let mut counts = vec![0u64; bins];
-    for &x in &v {
-        counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
+    let (mut below, mut above) = (0u64, 0u64);
+    for &x in values.iter().filter(|x| x.is_finite()) {
+        if x < lo {
+            below += 1;
+        } else if x > hi {
+            above += 1;
+        } else {
+            counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
+        }
     }
     let maxc = *counts.iter().max().unwrap_or(&1) as f64;
     let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
@@ -46,10 +63,12 @@ pub fn histogram(path: &Path, title: &str, xlabel: &str, values: &[f64], bins: u
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
-        .build_cartesian_2d(lo..hi, 0.0..maxc * 1.05)
+        .build_cartesian_2d(lo..hi, 0.0..maxc.max(1.0) * 1.05)
         .map_err(e)?;
     ch.configure_mesh()
-        .x_desc(xlabel)
+        .x_desc(format!(
+            "{xlabel} (p1–p99; {below} points below, {above} above not drawn)"
+        ))
         .y_desc("points")
         .label_style(("sans-serif", 14))
         .draw()
@@ -115,85 +134,209 @@ pub fn hex(c: &str) -> RGBColor {
     RGBColor(h(1), h(3), h(5))
 }
 
-/// Top-down map: mean of `values` per pixel over the xy extent of `pts`.
-pub fn map(
-    path: &Path,
-    title: &str,
-    pts: &[(f64, f64)],
-    values: &[f64],
-    vmin: f64,
-    vmax: f64,
-) -> R {
+/// How a top-down map shows its values.
+pub struct MapStyle<'a> {
+    /// Title.
+    pub title: &'a str,
+    /// Unit of the values (colour bar label).
+    pub unit: &'a str,
+    /// Colour scale range; `None`: the values' robust range ([`robust_range`]).
+    pub range: Option<(f64, f64)>,
+    /// Logarithmic colour scale (for values spanning decades, such as densities).
+    pub log: bool,
+    /// Marked places (x, y in the points' frame, label): the scanner positions.
+    pub markers: &'a [(f64, f64, String)],
+}
+
+/// Map pixel geometry: the xy extent of the points (and markers) at a fixed width.
+struct MapFrame {
+    x0: f64,
+    y1: f64,
+    /// Metres per pixel.
+    m_per_px: f64,
+    w: usize,
+    h: usize,
+}
+
+impl MapFrame {
+    const LEFT: i32 = 60;
+    const TOP: i32 = 40;
+    fn new(pts: &[(f64, f64)], markers: &[(f64, f64, String)]) -> MapFrame {
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for (x, y) in pts
+            .iter()
+            .copied()
+            .chain(markers.iter().map(|m| (m.0, m.1)))
+        {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        let w = 700usize;
+        let m_per_px = ((x1 - x0).max(1e-6) / (w - 1) as f64).max((y1 - y0) / 899.0);
+        let h = (((y1 - y0) / m_per_px) as usize + 1).clamp(100, 900);
+        MapFrame {
+            x0,
+            y1,
+            m_per_px,
+            w,
+            h,
+        }
+    }
+    fn pixel(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let i = ((x - self.x0) / self.m_per_px) as usize;
+        let j = ((self.y1 - y) / self.m_per_px) as usize;
+        (i < self.w && j < self.h).then_some((i, j))
+    }
+}
+
+/// A round length (1, 2 or 5 × 10ᵏ m) near a fifth of `span` metres, for a scale bar.
+pub fn scale_bar_length(span: f64) -> f64 {
+    let target = (span / 5.0).max(1e-3);
+    let k = 10f64.powf(target.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|f| f * k)
+        .rfind(|l| *l <= target * 1.5)
+        .unwrap_or(k)
+}
+
+/// Top-down map: mean of `values` per pixel over the xy extent of `pts` (metres), with a
+/// colour bar, axes in metres, a scale bar and the marked positions.
+pub fn map(path: &Path, pts: &[(f64, f64)], values: &[f64], style: &MapStyle) -> R {
     init_font();
     if pts.is_empty() {
         return Ok(());
     }
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    let (wpx, hpx) = (
-        700usize,
-        (700.0 * ((y1 - y0) / (x1 - x0).max(1e-9))).clamp(100.0, 900.0) as usize,
-    );
-    let mut sum = vec![0f64; wpx * hpx];
-    let mut cnt = vec![0u32; wpx * hpx];
+    let f = MapFrame::new(pts, style.markers);
+    let scale = |v: f64| if style.log { v.max(1e-12).log10() } else { v };
+    let (vmin, vmax) = match style.range.or_else(|| robust_range(values)) {
+        Some((a, b)) => (scale(a), scale(b)),
+        None => return Ok(()),
+    };
+    let mut sum = vec![0f64; f.w * f.h];
+    let mut cnt = vec![0u32; f.w * f.h];
     for (&(x, y), &v) in pts.iter().zip(values) {
-        if !v.is_finite() {
-            continue;
+        if let (true, Some((i, j))) = (v.is_finite(), f.pixel(x, y)) {
+            sum[j * f.w + i] += scale(v);
+            cnt[j * f.w + i] += 1;
         }
-        let i = (((x - x0) / (x1 - x0).max(1e-9)) * (wpx - 1) as f64) as usize;
-        let j = (((y1 - y) / (y1 - y0).max(1e-9)) * (hpx - 1) as f64) as usize;
-        sum[j * wpx + i] += v;
-        cnt[j * wpx + i] += 1;
     }
-    let root = BitMapBackend::new(path, (wpx as u32 + 120, hpx as u32 + 60)).into_drawing_area();
+    let root = BitMapBackend::new(path, (f.w as u32 + 200, f.h as u32 + 100)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    root.draw(&Text::new(title.to_string(), (10, 5), ("sans-serif", 18)))
-        .map_err(e)?;
-    for j in 0..hpx {
-        for i in 0..wpx {
-            let k = j * wpx + i;
+    root.draw(&Text::new(
+        style.title.to_string(),
+        (10, 5),
+        ("sans-serif", 18),
+    ))
+    .map_err(e)?;
+    let (l, t) = (MapFrame::LEFT, MapFrame::TOP);
+    for j in 0..f.h {
+        for i in 0..f.w {
+            let k = j * f.w + i;
             if cnt[k] > 0 {
-                let t =
+                let c =
                     ((sum[k] / cnt[k] as f64 - vmin) / (vmax - vmin).max(1e-12)).clamp(0.0, 1.0);
-                root.draw_pixel((i as i32 + 10, j as i32 + 40), &ViridisRGB::get_color(t))
+                root.draw_pixel((i as i32 + l, j as i32 + t), &ViridisRGB::get_color(c))
                     .map_err(e)?;
             }
         }
     }
-    // Colour bar.
-    for j in 0..hpx {
-        let t = 1.0 - j as f64 / (hpx - 1) as f64;
-        for i in 0..20 {
-            root.draw_pixel(
-                (wpx as i32 + 30 + i, j as i32 + 40),
-                &ViridisRGB::get_color(t),
-            )
-            .map_err(e)?;
-        }
-    }
-    root.draw(&Text::new(
-        format!("{vmax:.3}"),
-        (wpx as i32 + 55, 40),
-        ("sans-serif", 13),
-    ))
-    .map_err(e)?;
-    root.draw(&Text::new(
-        format!("{vmin:.3}"),
-        (wpx as i32 + 55, hpx as i32 + 28),
-        ("sans-serif", 13),
-    ))
-    .map_err(e)?;
+    draw_map_axes(&root, &f)?;
+    draw_markers(&root, &f, style.markers)?;
+    draw_colour_bar(&root, &f, style, (vmin, vmax))?;
     root.present().map_err(e)
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// Frame, tick labels in metres (the points' frame) and a scale bar.
+fn draw_map_axes(root: &Area, f: &MapFrame) -> R {
+    let (l, t) = (MapFrame::LEFT, MapFrame::TOP);
+    let (w, h) = (f.w as i32, f.h as i32);
+    root.draw(&Rectangle::new(
+        [(l - 1, t - 1), (l + w, t + h)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(e)?;
+    let font = ("sans-serif", 12);
+    for k in 0..=4 {
+        let px = l + (w - 1) * k / 4;
+        let x = f.x0 + f.m_per_px * (px - l) as f64;
+        root.draw(&Text::new(format!("{x:.1}"), (px - 12, t + h + 4), font))
+            .map_err(e)?;
+        let py = t + (h - 1) * k / 4;
+        let y = f.y1 - f.m_per_px * (py - t) as f64;
+        root.draw(&Text::new(format!("{y:.1}"), (4, py - 6), font))
+            .map_err(e)?;
+    }
+    root.draw(&Text::new("x (m)", (l + w / 2 - 15, t + h + 20), font))
+        .map_err(e)?;
+    let len = scale_bar_length(f.m_per_px * f.w as f64);
+    let px = (len / f.m_per_px).round() as i32;
+    let y = t + h + 50;
+    root.draw(&Rectangle::new([(l, y), (l + px, y + 5)], BLACK.filled()))
+        .map_err(e)?;
+    root.draw(&Text::new(format!("{len} m"), (l + px + 8, y - 4), font))
+        .map_err(e)
+}
+
+/// Scanner positions: red crosses with their names.
+fn draw_markers(root: &Area, f: &MapFrame, markers: &[(f64, f64, String)]) -> R {
+    for (x, y, name) in markers {
+        let Some((i, j)) = f.pixel(*x, *y) else {
+            continue;
+        };
+        let (x, y) = (i as i32 + MapFrame::LEFT, j as i32 + MapFrame::TOP);
+        root.draw(&Cross::new((x, y), 5, RED.stroke_width(2)))
+            .map_err(e)?;
+        root.draw(&Text::new(
+            name.clone(),
+            (x + 6, y - 14),
+            ("sans-serif", 11),
+        ))
+        .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// The colour bar with its range (log-scaled values shown as the values themselves).
+fn draw_colour_bar(root: &Area, f: &MapFrame, style: &MapStyle, (vmin, vmax): (f64, f64)) -> R {
+    let (x, t, h) = (MapFrame::LEFT + f.w as i32 + 20, MapFrame::TOP, f.h as i32);
+    for j in 0..h {
+        let c = 1.0 - j as f64 / (h - 1).max(1) as f64;
+        root.draw(&Rectangle::new(
+            [(x, t + j), (x + 20, t + j + 1)],
+            ViridisRGB::get_color(c).filled(),
+        ))
+        .map_err(e)?;
+    }
+    let show = |v: f64| {
+        let v = if style.log { 10f64.powf(v) } else { v };
+        if v.abs() >= 100.0 {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    let font = ("sans-serif", 13);
+    root.draw(&Text::new(show(vmax), (x + 25, t), font))
+        .map_err(e)?;
+    root.draw(&Text::new(show(vmin), (x + 25, t + h - 12), font))
+        .map_err(e)?;
+    let scale = if style.log { ", log" } else { "" };
+    root.draw(&Text::new(
+        format!("{}{scale}", style.unit),
+        (x, t + h + 20),
+        font,
+    ))
+    .map_err(e)
 }
 
 /// Scatter of 2D points (a pipe cross-section) with the ideal circle.

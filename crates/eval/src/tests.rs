@@ -41,7 +41,7 @@ fn density_of_a_regular_grid_is_analytic() {
 
 #[test]
 fn density_matches_brute_force_on_random_cloud() {
-    let mut rng = Rng::new(3);
+    let mut rng = geom::Rng::new(3);
     let pts: Vec<DVec3> = (0..3000)
         .map(|_| DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 0.2))
         .collect();
@@ -127,9 +127,85 @@ fn coverage_of_box_scanned_from_inside() {
         }
     }
     let c = cloud_of(pts);
-    let cov = coverage(&model, &[&c], 0.01, 200_000, 1);
-    assert!((cov[0].1 / cov[0].0 - 1.0).abs() < 1e-9, "{:?}", cov[0]);
-    assert_eq!(cov[1].1, 0.0);
+    let cov = coverage::coverage(&model, &[&c], 0.01, 200_000, 1, None);
+    assert!(
+        (cov[0].covered / cov[0].sampled - 1.0).abs() < 1e-9,
+        "{:?}",
+        cov[0]
+    );
+    assert_eq!(cov[1].covered, 0.0);
+    // Seen from inside the room, the room is scannable whole and the box outside not at all.
+    let s = scene::Scene::build(&model);
+    let inside = [DVec3::splat(1.0)];
+    let sight = coverage::Sight {
+        scene: &s,
+        positions: &inside,
+    };
+    let cov = coverage::coverage(&model, &[&c], 0.01, 200_000, 1, Some(&sight));
+    assert!(
+        (cov[0].scannable / cov[0].sampled - 1.0).abs() < 1e-9,
+        "{:?}",
+        cov[0]
+    );
+    assert_eq!(cov[1].scannable, 0.0);
+}
+
+#[test]
+fn scannable_surface_is_what_a_line_of_sight_reaches() {
+    // From (10, 5.5, 5.5) a cube [5, 6]³ shows exactly one face (1/6 of its surface) and the
+    // room [0, 2]³ three (x = 2, y = 2, z = 2: half), none hiding the other.
+    let mut room = Mesh::default();
+    room.push_box(DVec3::ZERO, DVec3::splat(2.0));
+    let mut cube = Mesh::default();
+    cube.push_box(DVec3::splat(5.0), DVec3::splat(6.0));
+    let model = geom::Model::from_meshes([room, cube], "box");
+    let s = scene::Scene::build(&model);
+    let eye = [DVec3::new(10.0, 5.5, 5.5)];
+    let sight = coverage::Sight {
+        scene: &s,
+        positions: &eye,
+    };
+    let far = cloud_of(vec![DVec3::splat(-50.0)]);
+    let cov = coverage::coverage(&model, &[&far], 0.01, 400_000, 2, Some(&sight));
+    let share = |i: usize| cov[i].scannable / cov[i].sampled;
+    assert!((share(0) - 0.5).abs() < 0.01, "room {}", share(0));
+    assert!((share(1) - 1.0 / 6.0).abs() < 0.01, "cube {}", share(1));
+    assert_eq!(cov[0].covered + cov[1].covered, 0.0);
+}
+
+#[test]
+fn coverage_distance_follows_the_point_spacing() {
+    // A 1 cm grid has 10 000 points/m²: spacing 1 cm, distance 1.5 cm; clamped at the ends.
+    assert!((coverage::distance_from_density(10_000.0) - 0.015).abs() < 1e-12);
+    assert_eq!(coverage::distance_from_density(1e9), 0.005);
+    assert_eq!(coverage::distance_from_density(1.0), 0.2);
+    assert_eq!(coverage::distance_from_density(0.0), 0.01);
+}
+
+#[test]
+fn robust_ranges_ignore_outliers_and_scale_bars_are_round() {
+    let mut v: Vec<f64> = (0..1000).map(|i| i as f64 / 1000.0).collect();
+    v.push(1e6);
+    v.push(f64::NAN);
+    let (lo, hi) = plot::robust_range(&v).unwrap();
+    assert!(lo < 0.02 && (0.97..1.0).contains(&hi), "{lo} {hi}");
+    assert_eq!(plot::robust_range(&[f64::NAN]), None);
+    assert_eq!(plot::scale_bar_length(12.0), 2.0);
+    assert_eq!(plot::scale_bar_length(40.0), 10.0);
+    assert_eq!(plot::scale_bar_length(0.9), 0.2);
+}
+
+#[test]
+fn mixed_pixels_are_counted_apart_from_the_pipe_surface() {
+    // 1000 residuals of ±0.1 mm noise plus 30 mixed pixels 5–20 cm behind the pipe.
+    let mut r: Vec<f64> = (0..1000).map(|i| ((i % 21) as f64 - 10.0) * 1e-5).collect();
+    r.extend((0..30).map(|i| 0.05 + i as f64 * 0.005));
+    let mixed = pipes::mixed_pixels(&r);
+    assert_eq!(mixed.iter().filter(|m| **m).count(), 30);
+    let res = pipes::residual(&r, &mixed);
+    assert!(res.robust_median.abs() < 1e-9);
+    assert!(res.robust_p95_abs <= 1e-4 + 1e-12);
+    assert!(res.stats.max > 0.19 && res.rms > 1e-2);
 }
 
 #[test]
@@ -153,6 +229,34 @@ fn pipe_section_on_polygon_shows_sagitta() {
     let min = d.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
     assert!((max - sag).abs() < 1e-4, "max {max} vs sagitta {sag}");
     assert!(min.abs() < 1e-4);
+}
+
+#[test]
+fn distance_is_to_the_exact_surface_where_the_element_has_one() {
+    // The same 12-gon pipe, now carrying its exact cylinder: points on the true circle are at
+    // 0 from it, and a point 2 cm outside at 2 cm, signed outward.
+    let r = 0.5;
+    let mut m = Mesh::default();
+    m.push_cylinder(DVec3::ZERO, DVec3::new(0.0, 0.0, 5.0), r, 12);
+    let mut model = model_of(m);
+    model.elements[0].surfaces =
+        vec![geom::analytic::Patch::cylinder(DVec3::ZERO, DVec3::Z, r, 5.0).unwrap()];
+    let s = scene::Scene::build(&model);
+    let mut pts: Vec<DVec3> = (0..720)
+        .map(|k| {
+            let a = (k as f64 / 720.0) * std::f64::consts::TAU + 0.01;
+            DVec3::new(r * a.cos(), r * a.sin(), 2.5)
+        })
+        .collect();
+    pts.push(DVec3::new(0.0, r + 0.02, 1.0));
+    let d = distance_to_model(&cloud_of(pts), &s, 1.0);
+    let (last, on) = d.split_last().unwrap();
+    assert!(
+        on.iter().all(|x| x.0 < 1e-6),
+        "{:?}",
+        on.iter().map(|x| x.0).fold(0.0, f64::max)
+    );
+    assert!((last.1 - 0.02).abs() < 1e-6, "{last:?}");
 }
 
 #[test]

@@ -457,6 +457,25 @@ impl Scene {
         })
     }
 
+    /// As [`Scene::nearest`], measured to the exact surface where the nearest facet lies on
+    /// one (a cylinder, torus or surface of revolution of its element): the distance to the
+    /// nearest of that element's patches, signed by the facet's side. Elsewhere the facet's.
+    pub fn nearest_exact(&self, p: DVec3, max_d: f64) -> Option<NearestHit> {
+        let mut h = self.nearest(p, max_d)?;
+        if let Facet::Exact(_) = self.surfaces.facet(h.prim) {
+            let [a, b] = self.surfaces.element_range[h.element as usize];
+            let d = geom::analytic::distance_to_patches(
+                &self.surfaces.patches[a as usize..b as usize],
+                p,
+            );
+            if d.is_finite() {
+                h.distance = d;
+                h.signed = d.copysign(h.signed);
+            }
+        }
+        Some(h)
+    }
+
     /// A reference of global triangle `prim` (for [`Scene::reference_triangle`]).
     pub fn prim_ref(&self, prim: u32) -> u32 {
         self.prim_ref[prim as usize]

@@ -178,6 +178,25 @@ pub struct SurfaceHits {
     pub facet: u64,
     /// Rays that hit a facet lying outside the exact solid (a sliver by a rim) and went on.
     pub passed: u64,
+    /// Sum over the smooth hits of how far the smooth surface lies from the facet there
+    /// (normal to the facet, nanometres): what the smooth surface adds to an uncertain
+    /// ground truth. Integers, so sums do not depend on the order.
+    #[serde(default)]
+    pub smooth_offset_sum_nm: u64,
+    /// The largest such offset (nanometres).
+    #[serde(default)]
+    pub smooth_offset_max_nm: u64,
+}
+
+impl SurfaceHits {
+    /// Mean offset of the smooth hits from their facets (m); 0 without smooth hits.
+    pub fn smooth_offset_mean_m(&self) -> f64 {
+        if self.smooth == 0 {
+            0.0
+        } else {
+            self.smooth_offset_sum_nm as f64 * 1e-9 / self.smooth as f64
+        }
+    }
 }
 
 impl std::ops::AddAssign for SurfaceHits {
@@ -186,13 +205,16 @@ impl std::ops::AddAssign for SurfaceHits {
         self.smooth += o.smooth;
         self.facet += o.facet;
         self.passed += o.passed;
+        self.smooth_offset_sum_nm += o.smooth_offset_sum_nm;
+        self.smooth_offset_max_nm = self.smooth_offset_max_nm.max(o.smooth_offset_max_nm);
     }
 }
 
 #[derive(Clone, Copy)]
 enum SurfaceMethod {
     Exact,
-    Smooth,
+    /// With the offset from the facet (m).
+    Smooth(f64),
     Facet,
     Passed,
 }
@@ -208,7 +230,7 @@ enum Refined {
 thread_local! {
     /// Per-thread tally of [`SurfaceHits`]; a scan job takes it when it ends (a job runs on
     /// one thread, and sums do not depend on the order).
-    static SURFACE_HITS: std::cell::Cell<SurfaceHits> = const { std::cell::Cell::new(SurfaceHits { exact: 0, smooth: 0, facet: 0, passed: 0 }) };
+    static SURFACE_HITS: std::cell::Cell<SurfaceHits> = const { std::cell::Cell::new(SurfaceHits { exact: 0, smooth: 0, facet: 0, passed: 0, smooth_offset_sum_nm: 0, smooth_offset_max_nm: 0 }) };
 }
 
 fn count_surface_hit(m: SurfaceMethod) {
@@ -216,7 +238,12 @@ fn count_surface_hit(m: SurfaceMethod) {
         let mut v = c.get();
         match m {
             SurfaceMethod::Exact => v.exact += 1,
-            SurfaceMethod::Smooth => v.smooth += 1,
+            SurfaceMethod::Smooth(offset) => {
+                let nm = (offset.abs() * 1e9).round() as u64;
+                v.smooth += 1;
+                v.smooth_offset_sum_nm += nm;
+                v.smooth_offset_max_nm = v.smooth_offset_max_nm.max(nm);
+            }
             SurfaceMethod::Facet => v.facet += 1,
             SurfaceMethod::Passed => v.passed += 1,
         }
@@ -342,7 +369,7 @@ impl Pulser<'_> {
         if let Some(cn) = self.scene.corner_normals(prim) {
             let cn = cn.map(|v| v.as_dvec3());
             if let Some((tc, nc)) = geom::curved::intersect_phong(&p, &cn, o, dir, t) {
-                count_surface_hit(SurfaceMethod::Smooth);
+                count_surface_hit(SurfaceMethod::Smooth((tc - t) * cos_inc));
                 return Refined::Surface(tc, nc.dot(dir).abs());
             }
             count_surface_hit(SurfaceMethod::Facet);

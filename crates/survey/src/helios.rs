@@ -425,6 +425,37 @@ struct LegContext<'a, 'd, 'i> {
     mount_z: f64,
 }
 
+/// A leg's vertical window as HELIOS++ reads it.
+struct VerticalWindow {
+    min: Option<f64>,
+    max: Option<f64>,
+    scan_angle: Option<f64>,
+}
+
+impl VerticalWindow {
+    /// Sets `spec`'s vertical field of view. HELIOS++ sweeps the mirror over
+    /// [−scanAngleMax, scanAngleMax) and fires only inside the window, so angles beyond the
+    /// sweep are never reached: they are clipped, with the warning returned.
+    fn apply(&self, spec: &mut scanner::ScannerSpec, scan_angle_max: f64) -> Option<String> {
+        let clip = |v: Option<f64>| v.map(|x| x.clamp(-scan_angle_max, scan_angle_max));
+        let (a, b) = (clip(self.min), clip(self.max));
+        match (a, b) {
+            (Some(a), Some(b)) if b > a => {
+                spec.vertical_fov_deg = (b - a).min(360.0);
+                spec.vertical_center_deg = (a + b) / 2.0;
+            }
+            _ => {
+                let sa = self.scan_angle.unwrap_or(scan_angle_max).min(180.0);
+                spec.vertical_fov_deg = (2.0 * sa).min(360.0);
+                spec.vertical_center_deg = 0.0;
+            }
+        }
+        (a != self.min || b != self.max).then(|| {
+            format!("vertical angles beyond ±{scan_angle_max}° (the mirror's sweep) are never reached; clipped as HELIOS++ does")
+        })
+    }
+}
+
 /// One leg: its position and scanner settings (its own, else its template's); `None` when
 /// the leg is inactive.
 fn read_leg(
@@ -500,18 +531,13 @@ fn read_leg(
     let on_ground = ps.attribute("onGround") == Some("true");
     let mut spec = base.clone();
     let pf_hz = get("pulseFreq_hz")?.unwrap_or(spec.default_pulse_rate_hz);
-    let vmin = get("verticalAngleMin_deg")?;
-    let vmax = get("verticalAngleMax_deg")?;
-    match (vmin, vmax) {
-        (Some(a), Some(b)) if b > a => {
-            spec.vertical_fov_deg = (b - a).min(360.0);
-            spec.vertical_center_deg = (a + b) / 2.0;
-        }
-        _ => {
-            let sa = get("scanAngle_deg")?.unwrap_or(scan_angle_max).min(180.0);
-            spec.vertical_fov_deg = (2.0 * sa).min(360.0);
-            spec.vertical_center_deg = 0.0;
-        }
+    let window = VerticalWindow {
+        min: get("verticalAngleMin_deg")?,
+        max: get("verticalAngleMax_deg")?,
+        scan_angle: get("scanAngle_deg")?,
+    };
+    if let Some(w) = window.apply(&mut spec, scan_angle_max) {
+        warn.push(format!("leg {}: {w}", li + 1));
     }
     let start = get("headRotateStart_deg")?.unwrap_or(0.0);
     let stop = get("headRotateStop_deg")?.unwrap_or(start + 360.0);

@@ -261,6 +261,47 @@ impl Manifest {
         let value = serde_json::to_value(self).expect("the manifest serialises");
         io::write_json(path, &value)
     }
+
+    /// What an evaluation report shows of this survey ([`eval::metrics::Run`]).
+    pub fn run_info(&self) -> eval::metrics::Run {
+        let timing = match &self.scanner.timing {
+            scanner::Timing::Resolution(r) => format!("resolution {r}"),
+            scanner::Timing::Rates {
+                pulse_freq_hz,
+                scan_freq_hz,
+                head_rotate_deg_s,
+            } => format!(
+                "{pulse_freq_hz} Hz pulses, {scan_freq_hz} Hz mirror, {head_rotate_deg_s} °/s head"
+            ),
+        };
+        eval::metrics::Run {
+            version: self.version.clone(),
+            scanner: self.scanner.spec.name.clone(),
+            timing,
+            pulses_per_scan: self.scanner.derived.pulses,
+            realism: format!("{:?}", self.realism.mode).to_lowercase(),
+            ideal: self.ideal,
+            seed: self.seed,
+            positions: self
+                .positions
+                .iter()
+                .map(|p| eval::metrics::RunPosition {
+                    name: p.name.clone(),
+                    position: p.position.to_array(),
+                })
+                .collect(),
+            inputs: self
+                .inputs
+                .iter()
+                .map(|i| eval::metrics::RunInput {
+                    path: i.path.clone(),
+                    bytes: i.bytes,
+                    sha256: i.sha256.clone().unwrap_or_default(),
+                })
+                .collect(),
+        }
+    }
+
     /// Reads a manifest.
     pub fn read(path: &std::path::Path) -> Result<Manifest, crate::SurveyError> {
         let text = std::fs::read_to_string(path).map_err(|e| io::IoError::Read {

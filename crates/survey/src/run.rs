@@ -84,6 +84,8 @@ pub struct Summary {
     pub class_points: BTreeMap<String, u64>,
     /// Total points.
     pub points: u64,
+    /// How the hits on curved elements were measured, over every scan.
+    pub surface_hits: sim::SurfaceHits,
 }
 
 /// Loads and runs a plan.
@@ -201,6 +203,13 @@ pub fn run_on_model(
             })
             .collect(),
         points: scans.entries.iter().map(|e| e.points).sum(),
+        surface_hits: scans
+            .entries
+            .iter()
+            .fold(sim::SurfaceHits::default(), |mut a, e| {
+                a += e.surface_hits;
+                a
+            }),
         scans: scans.summaries,
     })
 }

@@ -154,56 +154,177 @@ const LABEL_KEYS: &[&str] = &[
     "scalar_class",
 ];
 
+/// Where a record's label came from: its index in [`LABEL_KEYS`] (lower wins) and value.
+#[derive(Clone, Copy)]
+struct RecordLabel {
+    key: u8,
+    value: i64,
+}
+
+impl RecordLabel {
+    const NONE: RecordLabel = RecordLabel {
+        key: u8::MAX,
+        value: 0,
+    };
+    /// Takes `p` when `name` is a label key of higher priority than the one held.
+    fn offer(&mut self, name: &str, p: &ply_rs_bw::ply::Property) {
+        if let Some(k) = LABEL_KEYS.iter().position(|k| *k == name) {
+            if (k as u8) < self.key {
+                if let Some(v) = prop_f64(p) {
+                    *self = RecordLabel {
+                        key: k as u8,
+                        value: v as i64,
+                    };
+                }
+            }
+        }
+    }
+}
+
+/// A PLY vertex as read: only the position and a label (the parser streams records into
+/// these compact structs instead of a map per record).
+struct PlyVertex {
+    xyz: [f64; 3],
+    set: u8,
+    label: RecordLabel,
+}
+
+impl ply_rs_bw::ply::PropertyAccess for PlyVertex {
+    fn new() -> Self {
+        PlyVertex {
+            xyz: [0.0; 3],
+            set: 0,
+            label: RecordLabel::NONE,
+        }
+    }
+    fn set_property(
+        &mut self,
+        name: &str,
+        p: ply_rs_bw::ply::Property,
+    ) -> ply_rs_bw::ply::PropertyAccessResult {
+        let axis = match name {
+            "x" => Some(0),
+            "y" => Some(1),
+            "z" => Some(2),
+            _ => None,
+        };
+        match (axis, prop_f64(&p)) {
+            (Some(i), Some(v)) => {
+                self.xyz[i] = v;
+                self.set |= 1 << i;
+            }
+            _ => self.label.offer(name, &p),
+        }
+        ply_rs_bw::ply::PropertyAccessResult::Set
+    }
+}
+
+/// A PLY face as read: its vertex indices (`None` when absent or not integers) and a label.
+struct PlyFace {
+    indices: Option<Vec<i64>>,
+    label: RecordLabel,
+}
+
+impl ply_rs_bw::ply::PropertyAccess for PlyFace {
+    fn new() -> Self {
+        PlyFace {
+            indices: None,
+            label: RecordLabel::NONE,
+        }
+    }
+    fn set_property(
+        &mut self,
+        name: &str,
+        p: ply_rs_bw::ply::Property,
+    ) -> ply_rs_bw::ply::PropertyAccessResult {
+        if name == "vertex_indices" || name == "vertex_index" {
+            self.indices = prop_list(&p);
+        } else {
+            self.label.offer(name, &p);
+        }
+        ply_rs_bw::ply::PropertyAccessResult::Set
+    }
+}
+
+/// Vertices (world) and their labels, read from `path`'s vertex records.
+fn ply_positions(
+    path: &Path,
+    verts: Vec<PlyVertex>,
+    opts: &ImportOptions,
+) -> Result<(Vec<DVec3>, Vec<RecordLabel>), ImportError> {
+    let mut positions = Vec::with_capacity(verts.len());
+    let mut labels = Vec::with_capacity(verts.len());
+    for (i, v) in verts.into_iter().enumerate() {
+        if v.set != 0b111 {
+            return Err(syntax(path, format!("vertex {i} lacks numeric x/y/z")));
+        }
+        let w = opts.to_world(DVec3::from_array(v.xyz));
+        if !w.is_finite() {
+            return Err(syntax(
+                path,
+                format!("vertex {i} has non-finite coordinates"),
+            ));
+        }
+        positions.push(w);
+        labels.push(v.label);
+    }
+    Ok((positions, labels))
+}
+
+/// Reads the header and the vertex and face records (other elements skipped).
+fn ply_records(path: &Path) -> Result<(Vec<PlyVertex>, Vec<PlyFace>), ImportError> {
+    use ply_rs_bw::parser::{Parser, Reader};
+    let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+    let mut r = Reader::new(std::io::BufReader::with_capacity(1 << 20, f));
+    let invalid =
+        |e: ply_rs_bw::parser::ParseError| syntax(path, format!("not a valid PLY file: {e}"));
+    let header = Parser::<PlyVertex>::new()
+        .read_header(&mut r)
+        .map_err(invalid)?;
+    let (mut verts, mut faces) = (None, vec![]);
+    for (name, def) in &header.elements {
+        match name.as_str() {
+            "vertex" => {
+                let p = Parser::<PlyVertex>::new();
+                verts = Some(
+                    p.read_payload_for_element(&mut r, def, &header)
+                        .map_err(invalid)?,
+                );
+            }
+            "face" => {
+                let p = Parser::<PlyFace>::new();
+                faces = p
+                    .read_payload_for_element(&mut r, def, &header)
+                    .map_err(invalid)?;
+            }
+            _ => {
+                // Skipped, but read through: later elements follow it.
+                let p = Parser::<PlyFace>::new();
+                drop(
+                    p.read_payload_for_element(&mut r, def, &header)
+                        .map_err(invalid)?,
+                );
+            }
+        }
+    }
+    let verts = verts.ok_or_else(|| syntax(path, "no 'vertex' element".into()))?;
+    Ok((verts, faces))
+}
+
 impl SceneReader for PlyReader {
     fn extensions(&self) -> &'static [&'static str] {
         &["ply"]
     }
     fn read(&self, path: &Path, opts: &ImportOptions) -> Result<Model, ImportError> {
-        let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-        let mut r = std::io::BufReader::new(f);
-        let p = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new();
-        let ply = p
-            .read_ply(&mut r)
-            .map_err(|e| syntax(path, format!("not a valid PLY file: {e}")))?;
-        let verts = ply
-            .payload
-            .get("vertex")
-            .ok_or_else(|| syntax(path, "no 'vertex' element".into()))?;
-        let mut positions = Vec::with_capacity(verts.len());
-        let mut vlabel = Vec::new();
-        let vkey = verts
-            .first()
-            .and_then(|v| LABEL_KEYS.iter().find(|k| v.contains_key(**k)).copied());
-        for (i, v) in verts.iter().enumerate() {
-            let c = |k: &str| v.get(k).and_then(prop_f64);
-            let (Some(x), Some(y), Some(z)) = (c("x"), c("y"), c("z")) else {
-                return Err(syntax(path, format!("vertex {i} lacks numeric x/y/z")));
-            };
-            let w = opts.to_world(DVec3::new(x, y, z));
-            if !w.is_finite() {
-                return Err(syntax(
-                    path,
-                    format!("vertex {i} has non-finite coordinates"),
-                ));
-            }
-            positions.push(w);
-            if let Some(k) = vkey {
-                vlabel.push(v.get(k).and_then(prop_f64).unwrap_or(0.0) as i64);
-            }
-        }
-        let faces = ply.payload.get("face").map(|f| f.as_slice()).unwrap_or(&[]);
-        let fkey = faces
-            .first()
-            .and_then(|f| LABEL_KEYS.iter().find(|k| f.contains_key(**k)).copied());
+        let (verts, faces) = ply_records(path)?;
+        let vkey = verts.first().map(|v| v.label.key).filter(|k| *k != u8::MAX);
+        let (positions, vlabel) = ply_positions(path, verts, opts)?;
+        let fkey = faces.first().map(|f| f.label.key).filter(|k| *k != u8::MAX);
         let n = positions.len() as i64;
         let mut groups: BTreeMap<i64, Vec<[u32; 3]>> = BTreeMap::new();
         let mut bad = 0usize;
         for f in faces {
-            let Some(idx) = f
-                .get("vertex_indices")
-                .or_else(|| f.get("vertex_index"))
-                .and_then(prop_list)
-            else {
+            let Some(idx) = f.indices else {
                 bad += 1;
                 continue;
             };
@@ -212,8 +333,8 @@ impl SceneReader for PlyReader {
                 continue;
             }
             let label = match (fkey, vkey) {
-                (Some(k), _) => f.get(k).and_then(prop_f64).unwrap_or(0.0) as i64,
-                (None, Some(_)) => vlabel[idx[0] as usize],
+                (Some(_), _) => f.label.value,
+                (None, Some(_)) => vlabel[idx[0] as usize].value,
                 _ => 0,
             };
             let g = groups.entry(label).or_default();
@@ -221,6 +342,7 @@ impl SceneReader for PlyReader {
                 g.push([idx[0] as u32, idx[k] as u32, idx[k + 1] as u32]);
             }
         }
+        drop(vlabel);
         let mut model = Model {
             sources: vec![source(path)],
             ..Default::default()
@@ -231,52 +353,64 @@ impl SceneReader for PlyReader {
                 path.display()
             ));
         }
-        let name = stem(path);
-        let key = fkey.or(vkey);
-        let mut map = vec![u32::MAX; positions.len()];
-        for (label, tris) in groups {
-            // Only this group's vertices (copying every position per group made files with
-            // many labels quadratic).
-            let mut local = Vec::new();
-            let mut indices = tris;
-            for t in &mut indices {
-                for i in t.iter_mut() {
-                    let k = *i as usize;
-                    if map[k] == u32::MAX {
-                        map[k] = local.len() as u32;
-                        local.push(k);
-                    }
-                    *i = map[k];
-                }
-            }
-            let mut mesh = Mesh {
-                positions: local.iter().map(|&k| positions[k]).collect(),
-                indices,
-            };
-            for &k in &local {
-                map[k] = u32::MAX;
-            }
-            mesh.remove_degenerate();
-            compact(&mut mesh);
-            let (nm, ls) = match key {
-                Some(k) => (format!("{name} {k} {label}"), format!("{k} {label}")),
-                None => (name.clone(), name.clone()),
-            };
-            let mut e = Element {
-                name: nm.clone(),
-                label_source: ls,
-                source: path.display().to_string(),
-                source_id: nm,
-                mesh,
-                ..Default::default()
-            };
-            if let Some(k) = key {
-                e.attributes.insert(k.to_string(), label.to_string());
-            }
-            model.elements.push(e);
-        }
+        let key = fkey.or(vkey).map(|k| LABEL_KEYS[k as usize]);
+        model.elements = ply_elements(path, &positions, groups, key);
         Ok(model)
     }
+}
+
+/// One element per label group, each with only its own vertices.
+fn ply_elements(
+    path: &Path,
+    positions: &[DVec3],
+    groups: BTreeMap<i64, Vec<[u32; 3]>>,
+    key: Option<&str>,
+) -> Vec<Element> {
+    let name = stem(path);
+    let mut map = vec![u32::MAX; positions.len()];
+    let mut out = vec![];
+    for (label, tris) in groups {
+        // Only this group's vertices (copying every position per group made files with
+        // many labels quadratic).
+        let mut local = Vec::new();
+        let mut indices = tris;
+        for t in &mut indices {
+            for i in t.iter_mut() {
+                let k = *i as usize;
+                if map[k] == u32::MAX {
+                    map[k] = local.len() as u32;
+                    local.push(k);
+                }
+                *i = map[k];
+            }
+        }
+        let mut mesh = Mesh {
+            positions: local.iter().map(|&k| positions[k]).collect(),
+            indices,
+        };
+        for &k in &local {
+            map[k] = u32::MAX;
+        }
+        mesh.remove_degenerate();
+        compact(&mut mesh);
+        let (nm, ls) = match key {
+            Some(k) => (format!("{name} {k} {label}"), format!("{k} {label}")),
+            None => (name.clone(), name.clone()),
+        };
+        let mut e = Element {
+            name: nm.clone(),
+            label_source: ls,
+            source: path.display().to_string(),
+            source_id: nm,
+            mesh,
+            ..Default::default()
+        };
+        if let Some(k) = key {
+            e.attributes.insert(k.to_string(), label.to_string());
+        }
+        out.push(e);
+    }
+    out
 }
 
 /// Drops unreferenced vertices.
