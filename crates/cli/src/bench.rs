@@ -48,69 +48,33 @@ pub struct BenchArgs {
     /// Stop after the ray-casting pass (no full simulation).
     #[arg(long)]
     rays_only: bool,
+    /// Instead: read these clouds as `eval` does and compute their density (r = 0.05 m).
+    #[arg(long, num_args = 1..)]
+    eval: Vec<std::path::PathBuf>,
 }
 
 /// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
 fn bench_formats(n: u64, only: Option<io::Format>) -> Result<()> {
     let dir = tempfile_dir()?;
-    let (lines, samples) = (1024u32, 4096u32);
-    let chunk = io::synthetic::hall_scan(lines, samples, 7);
     println!(
         "{:<6} {:>12} {:>14} {:>14} {:>12}",
         "format", "points", "write Mpts/s", "read Mpts/s", "bytes/point"
     );
-    for f in io::FORMATS.iter().map(|e| e.format) {
-        if only.is_some_and(|o| o != f) {
-            continue;
-        }
-        let path = dir.join(format!("bench.{}", f.extension()));
-        let t = Instant::now();
-        let mut sink = io::create_sink(
-            f,
-            &path,
-            &io::SinkHeader {
-                offset: DVec3::ZERO,
-                scale: 1e-5,
-                source_id: 0,
-                pose: Some((DVec3::ZERO, 0.0)),
-                index_limit: samples,
-                class_limit: [256, 256, 1 << 16], // as the default taxonomy
-                ..Default::default()
-            },
-        )?;
-        // Batches of 64 Ki points, as the simulator hands them over, cycling through the scan.
-        let (mut left, mut at) = (n, 0usize);
-        while left > 0 {
-            let k = (left.min(65_536) as usize).min(chunk.len() - at);
-            sink.write(&chunk[at..at + k])?;
-            left -= k as u64;
-            at = (at + k) % chunk.len();
-        }
-        sink.finish()?;
-        let w = n as f64 / t.elapsed().as_secs_f64() / 1e6;
-        let bytes = std::fs::metadata(&path)?.len() as f64 / n.max(1) as f64;
-        let r = if matches!(f, io::Format::Xyz | io::Format::Csv) {
-            "-".to_string()
-        } else {
-            let t = Instant::now();
-            let c = eval::cloud::read_cloud(&path)?;
-            anyhow::ensure!(
-                c.len() as u64 == n,
-                "{}: read {} of {n} points",
-                path.display(),
-                c.len()
-            );
-            format!("{:.2}", n as f64 / t.elapsed().as_secs_f64() / 1e6)
-        };
+    for f in io::FORMATS
+        .iter()
+        .map(|e| e.format)
+        .filter(|f| only.is_none_or(|o| o == *f))
+    {
+        let b = io::synthetic::round_trip(f, n, &dir)?;
+        let read = b
+            .read_s
+            .map_or("-".into(), |s| format!("{:.2}", n as f64 / s / 1e6));
+        let write = n as f64 / b.write_s / 1e6;
         println!(
-            "{:<6} {:>12} {:>14.2} {:>14} {:>12.1}",
+            "{:<6} {n:>12} {write:>14.2} {read:>14} {:>12.1}",
             f.extension(),
-            n,
-            w,
-            r,
-            bytes
+            b.bytes as f64 / n.max(1) as f64
         );
-        std::fs::remove_file(&path)?;
     }
     let _ = std::fs::remove_dir(&dir);
     Ok(())
@@ -409,6 +373,30 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     if let Some(d) = &a.scaling {
         return scaling(d, &a.scanner);
+    }
+    if !a.eval.is_empty() {
+        let mut sum = eval::CloudBench::default();
+        for p in &a.eval {
+            let b = eval::bench_cloud(p, 0.05)?;
+            println!(
+                "{}: {} points, read {:.2} s, density {:.2} s",
+                p.display(),
+                b.points,
+                b.read_s,
+                b.density_s
+            );
+            sum += b;
+        }
+        let rate = |s: f64| sum.points as f64 / s / 1e6;
+        println!(
+            "{} points: read {:.2} M points/s, density {:.2} M points/s ({:.1} s, {} threads)",
+            sum.points,
+            rate(sum.read_s),
+            rate(sum.density_s),
+            sum.density_s,
+            rayon::current_num_threads()
+        );
+        return Ok(());
     }
     let threads = rayon::current_num_threads();
     let t0 = Instant::now();

@@ -321,3 +321,36 @@ fn laz_parallel_read_equals_las_read() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn neighbour_counts_equal_brute_force_on_dense_and_sparse_surfaces() {
+    // Two planes and a cylinder, with densities varying 100× (near and far from a scanner),
+    // against the O(n²) count: the cell shortcuts and tight cell bounds must change nothing.
+    let mut rng = geom::Rng::new(11);
+    let mut pts: Vec<[f32; 3]> = vec![];
+    for i in 0..6000 {
+        let u = rng.uniform().powi(3) * 2.0;
+        let v = rng.uniform() * 0.6;
+        pts.push([u as f32, v as f32, 0.0]);
+        if i % 2 == 0 {
+            pts.push([u as f32, 0.0, v as f32]);
+        }
+        let a = rng.uniform() * std::f64::consts::TAU;
+        pts.push([
+            (0.1 * a.cos()) as f32 + 1.0,
+            (0.1 * a.sin()) as f32,
+            (u * 0.3) as f32,
+        ]);
+    }
+    let r = 0.05f32;
+    let got = grid::count_all_within(&pts, r);
+    for (i, p) in pts.iter().enumerate().step_by(7) {
+        let want = pts
+            .iter()
+            .filter(|q| {
+                (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2) <= r * r
+            })
+            .count() as u32;
+        assert_eq!(got[i], want, "point {i} {p:?}");
+    }
+}

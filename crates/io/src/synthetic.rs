@@ -48,3 +48,72 @@ pub fn hall_scan(lines: u32, samples: u32, seed: u64) -> Vec<ScanPoint> {
         })
         .collect()
 }
+
+/// One format's round trip ([`round_trip`]).
+#[derive(Clone, Copy, Debug)]
+pub struct RoundTrip {
+    /// Seconds to write the points.
+    pub write_s: f64,
+    /// Seconds to read them back (`None` for the formats `read_cloud` does not read).
+    pub read_s: Option<f64>,
+    /// File size.
+    pub bytes: u64,
+}
+
+/// Writes `n` points of a synthetic scan (1024 × 4096, cycled; batches of 64 Ki as the simulator
+/// hands them over) as `format` into `dir`, reads them back and removes the file: the speed of
+/// each format's writer and reader (`bim2scan bench --formats`).
+pub fn round_trip(
+    format: crate::Format,
+    n: u64,
+    dir: &std::path::Path,
+) -> Result<RoundTrip, crate::IoError> {
+    let (lines, samples) = (1024u32, 4096u32);
+    let chunk = hall_scan(lines, samples, 7);
+    let path = dir.join(format!("bench.{}", format.extension()));
+    let t = std::time::Instant::now();
+    let header = crate::SinkHeader {
+        offset: DVec3::ZERO,
+        scale: 1e-5,
+        source_id: 0,
+        pose: Some((DVec3::ZERO, 0.0)),
+        index_limit: samples,
+        class_limit: [256, 256, 1 << 16], // as the default taxonomy
+        ..Default::default()
+    };
+    let mut sink = crate::create_sink(format, &path, &header)?;
+    let (mut left, mut at) = (n, 0usize);
+    while left > 0 {
+        let k = (left.min(65_536) as usize).min(chunk.len() - at);
+        sink.write(&chunk[at..at + k])?;
+        left -= k as u64;
+        at = (at + k) % chunk.len();
+    }
+    sink.finish()?;
+    let write_s = t.elapsed().as_secs_f64();
+    let read_err = |e: std::io::Error| crate::IoError::Read {
+        path: path.clone(),
+        source: e,
+    };
+    let bytes = std::fs::metadata(&path).map_err(read_err)?.len();
+    let read_s = if matches!(format, crate::Format::Xyz | crate::Format::Csv) {
+        None
+    } else {
+        let t = std::time::Instant::now();
+        let c = crate::read_cloud(&path).map_err(|e| read_err(std::io::Error::other(e)))?;
+        if c.len() as u64 != n {
+            let e = format!("read {} of {n} points", c.len());
+            return Err(read_err(std::io::Error::other(e)));
+        }
+        Some(t.elapsed().as_secs_f64())
+    };
+    std::fs::remove_file(&path).map_err(|e| crate::IoError::Write {
+        path: path.clone(),
+        source: e,
+    })?;
+    Ok(RoundTrip {
+        write_s,
+        read_s,
+        bytes,
+    })
+}
