@@ -129,8 +129,20 @@ pub fn read_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Mod
         ));
     }
     let mut sem = semantics(&mut decoder, &p1.rels);
-    let (rewrites, curved) =
+    let (mut rewrites, curved) =
         rewrite_entities(&mut decoder, content, &p1, opts, path, &mut warnings);
+    let bodies =
+        super::ifc_representations::choose_bodies(&mut decoder, &p1.products, &mut rewrites);
+    if bodies.deduplicated > 0 {
+        warnings.push(format!(
+            "{}: {} products list their body more than once (a second 'Body' representation or a repeated item): meshed once",
+            path.display(),
+            bodies.deduplicated
+        ));
+    }
+    for (id, rep) in bodies.used {
+        add(&mut sem.attributes, id, "representation", rep);
+    }
     let item_patches: super::ifc_analytic::ItemPatches = curved
         .iter()
         .filter_map(|&id| {
@@ -643,7 +655,7 @@ fn build_element(
     .map_err(|_| fail("the geometry kernel panicked on this element".into()))?
     .map_err(|e| fail(format!("{e}")))?;
     if mesh.indices.is_empty() {
-        return Err(fail(NO_GEOMETRY.into()));
+        return Err(fail(empty_body(dec, &ent)));
     }
     let o = rtc + DVec3::from_array(mesh.origin);
     let positions: Vec<DVec3> = mesh
@@ -664,7 +676,10 @@ fn build_element(
     let mut m = Mesh { positions, indices };
     m.remove_degenerate();
     if m.indices.is_empty() {
-        return Err(fail(NO_GEOMETRY.into()));
+        return Err(fail(format!(
+            "{} (only degenerate triangles)",
+            empty_body(dec, &ent)
+        )));
     }
     let mut attributes = BTreeMap::new();
     attributes.insert("guid".to_string(), guid.clone());
@@ -699,6 +714,52 @@ fn build_element(
         attributes,
         mesh: m,
     })
+}
+
+/// Why a product with a representation has no mesh: what its representations hold (mapped
+/// items followed to their source representation), so that nothing is dropped silently.
+fn empty_body(dec: &mut EntityDecoder, product: &DecodedEntity) -> String {
+    use super::ifc_rewrite::{entity, ref_at};
+    fn items(dec: &mut EntityDecoder, rep: u32, depth: u32) -> Vec<String> {
+        let Some(r) = entity(dec, rep) else {
+            return vec![format!("#{rep} (unreadable)")];
+        };
+        let kind = r
+            .get(2)
+            .and_then(AttributeValue::as_string)
+            .unwrap_or("")
+            .to_string();
+        let ids: Vec<u32> = r.get_refs(3).unwrap_or_default();
+        let mut out = vec![];
+        for id in ids {
+            let Some(it) = entity(dec, id) else { continue };
+            let name = it.ifc_type.name().to_string();
+            let source = ref_at(&it, 0)
+                .and_then(|m| entity(dec, m))
+                .and_then(|m| ref_at(&m, 1));
+            match source.filter(|_| name.eq_ignore_ascii_case("IfcMappedItem") && depth < 4) {
+                Some(src) => out.push(format!(
+                    "{name} of #{src} [{}]",
+                    items(dec, src, depth + 1).join(", ")
+                )),
+                None => out.push(format!("{name} #{id} in a '{kind}' representation")),
+            }
+        }
+        out
+    }
+    let reps: Vec<u32> = ref_at(product, 6)
+        .and_then(|s| entity(dec, s))
+        .and_then(|s| s.get_refs(2))
+        .unwrap_or_default();
+    let what: Vec<String> = reps.into_iter().flat_map(|r| items(dec, r, 0)).collect();
+    format!(
+        "its representation gave no triangles: {}",
+        if what.is_empty() {
+            "no items".to_string()
+        } else {
+            what.join("; ")
+        }
+    )
 }
 
 /// The first entity reference in a record's text (`#12=IFCX(#34,...)` -> 34).

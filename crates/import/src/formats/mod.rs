@@ -5,6 +5,7 @@ pub mod ifc;
 mod ifc_alignment;
 mod ifc_analytic;
 mod ifc_compat;
+mod ifc_representations;
 mod ifc_rewrite;
 mod ifc_sweep;
 pub mod mesh;
