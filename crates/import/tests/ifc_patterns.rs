@@ -108,3 +108,133 @@ fn a_body_that_gives_no_geometry_is_reported_with_its_reason() {
         m.warnings
     );
 }
+
+/// `IfcSurfaceCurveSweptAreaSolid` of a centred `xdim × ydim` rectangle along `directrix` (its
+/// records, ending with `#60`) on reference surface `#61`, as an IfcMember.
+fn swept_member(directrix: &str, surface: &str, xdim: f64, ydim: f64) -> import::Model {
+    load(&ifc(&format!(
+        "{directrix}{surface}\
+#62=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,{xdim:?},{ydim:?});\n\
+#63=IFCSURFACECURVESWEPTAREASOLID(#62,#6,#60,$,$,#61);\n\
+#64=IFCSHAPEREPRESENTATION(#3,'Body','AdvancedSweptSolid',(#63));\n\
+#65=IFCPRODUCTDEFINITIONSHAPE($,$,(#64));\n\
+#66=IFCMEMBER('4YvctVUKr0kugbFTf53O9L',$,'member',$,$,#7,#65,$,$);\n"
+    )))
+}
+
+/// A quarter circle of radius 5 about the origin in the xy plane, from (5, 0) to (0, 5).
+const QUARTER_CIRCLE: &str = "#50=IFCCARTESIANPOINT((5.,0.,0.));\n\
+#51=IFCCARTESIANPOINT((0.,5.,0.));\n\
+#52=IFCAXIS2PLACEMENT3D(#5,$,$);\n\
+#53=IFCCIRCLE(#52,5.);\n\
+#60=IFCTRIMMEDCURVE(#53,(#50),(#51),.T.,.CARTESIAN.);\n";
+
+/// Area and bounds of a solid annular sector: radii r ± w/2, height h, angle θ.
+fn annular_sector_area(r: f64, w: f64, h: f64, theta: f64) -> f64 {
+    2.0 * theta * r * w + 2.0 * theta * r * h + 2.0 * w * h
+}
+
+fn assert_close(got: f64, want: f64, rel: f64, what: &str) {
+    assert!((got / want - 1.0).abs() < rel, "{what}: {got} vs {want}");
+}
+
+fn assert_bounds(e: &geom::Element, min: [f64; 3], max: [f64; 3]) {
+    let b = e.mesh.bounds();
+    for k in 0..3 {
+        assert!(
+            (b.min[k] - min[k]).abs() < 0.01 && (b.max[k] - max[k]).abs() < 0.01,
+            "{b:?}"
+        );
+    }
+}
+
+#[test]
+fn a_sweep_along_an_arc_on_a_plane_is_an_annular_sector() {
+    // Profile x along the plane's normal (z, 0.4 m), y radial (0.2 m).
+    let m = swept_member(QUARTER_CIRCLE, "#61=IFCPLANE(#6);\n", 0.4, 0.2);
+    let e = &m.elements[0];
+    let want = annular_sector_area(5.0, 0.2, 0.4, std::f64::consts::FRAC_PI_2);
+    assert_close(e.mesh.area(), want, 0.005, "area");
+    assert_bounds(e, [0.0, 0.0, -0.2], [5.1, 5.1, 0.2]);
+}
+
+#[test]
+fn a_sweep_on_a_cylindrical_surface_turns_the_profile_with_its_normal() {
+    // The same arc on the cylinder r = 5 about z: the profile's x is radial (0.2 m), its y
+    // vertical (0.4 m): the same annular sector.
+    let m = swept_member(
+        QUARTER_CIRCLE,
+        "#61=IFCCYLINDRICALSURFACE(#6,5.);\n",
+        0.2,
+        0.4,
+    );
+    let e = &m.elements[0];
+    let want = annular_sector_area(5.0, 0.2, 0.4, std::f64::consts::FRAC_PI_2);
+    assert_close(e.mesh.area(), want, 0.005, "area");
+    assert_bounds(e, [0.0, 0.0, -0.2], [5.1, 5.1, 0.2]);
+}
+
+#[test]
+fn a_sweep_along_a_composite_of_a_line_and_an_arc() {
+    // 3 m straight along x, then a quarter circle of radius 2 to (5, 2): a 0.2 m square bar.
+    let directrix = "#40=IFCCARTESIANPOINT((0.,0.,0.));\n\
+#41=IFCCARTESIANPOINT((3.,0.,0.));\n\
+#42=IFCPOLYLINE((#40,#41));\n\
+#43=IFCCOMPOSITECURVESEGMENT(.CONTINUOUS.,.T.,#42);\n\
+#44=IFCCARTESIANPOINT((3.,2.,0.));\n\
+#45=IFCAXIS2PLACEMENT3D(#44,$,$);\n\
+#46=IFCCIRCLE(#45,2.);\n\
+#47=IFCCARTESIANPOINT((5.,2.,0.));\n\
+#48=IFCTRIMMEDCURVE(#46,(#41),(#47),.T.,.CARTESIAN.);\n\
+#49=IFCCOMPOSITECURVESEGMENT(.CONTINUOUS.,.T.,#48);\n\
+#60=IFCCOMPOSITECURVE((#43,#49),.F.);\n";
+    let m = swept_member(directrix, "#61=IFCPLANE(#6);\n", 0.2, 0.2);
+    let e = &m.elements[0];
+    let straight = 4.0 * 0.2 * 3.0;
+    let arc = annular_sector_area(2.0, 0.2, 0.2, std::f64::consts::FRAC_PI_2) - 2.0 * 0.04;
+    assert_close(e.mesh.area(), straight + arc + 2.0 * 0.04, 0.005, "area");
+    assert_bounds(e, [0.0, -0.1, -0.1], [5.1, 2.0, 0.1]);
+}
+
+#[test]
+fn a_sweep_along_an_arc_on_a_vertical_plane_has_its_profile_across_the_plane() {
+    // The quarter circle in the xz plane (an arch), on the plane y = 0: the profile's x is
+    // the plane's normal y (0.4 m), its y radial in the plane (0.2 m).
+    let directrix = "#50=IFCCARTESIANPOINT((5.,0.,0.));\n\
+#51=IFCCARTESIANPOINT((0.,0.,5.));\n\
+#54=IFCDIRECTION((0.,-1.,0.));\n\
+#55=IFCDIRECTION((1.,0.,0.));\n\
+#52=IFCAXIS2PLACEMENT3D(#5,#54,#55);\n\
+#53=IFCCIRCLE(#52,5.);\n\
+#60=IFCTRIMMEDCURVE(#53,(#50),(#51),.T.,.CARTESIAN.);\n";
+    let m = swept_member(directrix, "#61=IFCPLANE(#52);\n", 0.4, 0.2);
+    let e = &m.elements[0];
+    let want = annular_sector_area(5.0, 0.2, 0.4, std::f64::consts::FRAC_PI_2);
+    assert_close(e.mesh.area(), want, 0.005, "area");
+    assert_bounds(e, [0.0, -0.2, 0.0], [5.1, 0.2, 5.1]);
+}
+
+#[test]
+fn a_sweep_along_a_b_spline_follows_the_curve() {
+    // A clamped quadratic B-spline with control points (0,0), (2,0), (2,2): a 0.1 m square bar
+    // whose length is the curve's (checked by the area of the four sides, caps aside).
+    let directrix = "#40=IFCCARTESIANPOINT((0.,0.,0.));\n\
+#41=IFCCARTESIANPOINT((2.,0.,0.));\n\
+#42=IFCCARTESIANPOINT((2.,2.,0.));\n\
+#60=IFCBSPLINECURVEWITHKNOTS(2,(#40,#41,#42),.UNSPECIFIED.,.F.,.F.,(3,3),(0.,1.),.UNSPECIFIED.);\n";
+    let m = swept_member(directrix, "#61=IFCPLANE(#6);\n", 0.1, 0.1);
+    let e = m
+        .elements
+        .first()
+        .unwrap_or_else(|| panic!("{:?} {:?}", m.failures, m.warnings));
+    // The curve is P(u) = (4u − 2u², 2u²): length ∫ |P'| du, |P'| = √((4 − 4u)² + (4u)²).
+    let n = 100_000;
+    let len: f64 = (0..n)
+        .map(|i| {
+            let u = (i as f64 + 0.5) / n as f64;
+            ((4.0 - 4.0 * u).powi(2) + (4.0 * u).powi(2)).sqrt() / n as f64
+        })
+        .sum();
+    assert_close(e.mesh.area(), 4.0 * 0.1 * len + 2.0 * 0.01, 0.01, "area");
+    assert_bounds(e, [0.0, -0.05, -0.05], [2.05, 2.0, 0.05]);
+}

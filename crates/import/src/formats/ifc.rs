@@ -376,7 +376,7 @@ fn rewrite_entities(
         .count();
     if swept > 0 {
         warnings.push(format!(
-            "{}: {swept} IfcSurfaceCurveSweptAreaSolid on planar polylines swept with exact mitres{}",
+            "{}: {swept} IfcSurfaceCurveSweptAreaSolid swept by bim2scan (mitred along polylines, arcs, composite curves and B-splines on planes and cylinders){}",
             path.display(),
             if whole_range {
                 " (StartParam 0 / EndParam 1 read as the whole directrix, as this exporter means)"

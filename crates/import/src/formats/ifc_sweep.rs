@@ -1,4 +1,4 @@
-//! Mitred sweeps of polygonal profiles along polylines lying on a plane.
+//! Mitred sweeps of polygonal profiles along directrices on a reference surface.
 //!
 //! `IfcSurfaceCurveSweptAreaSolid` with an `IfcPlane` reference surface and an `IfcPolyline`
 //! directrix is a profile extruded along each edge, the pieces meeting in mitre planes at the
@@ -10,8 +10,11 @@
 //! Frame (ISO 10303-42): Axis1 = the plane's normal `n` (the profile's x), Axis3 = the edge
 //! tangent `t`, Axis2 = `t × n` (the profile's y). At a vertex joining edges with Axis2 `a`
 //! and `b`, the section point `(x, y)` lies at `P + x n + y (a + b) / (1 + a·b)`: the
-//! intersection of the two offset lines, which is the mitre. Anything else (a curved
-//! directrix, a profile with voids or curves, a directrix off the plane) is left to the kernel.
+//! intersection of the two offset lines, which is the mitre. A curved directrix (trimmed
+//! circles, composite curves of lines and arcs through the kernel's curve reader, B-splines by
+//! de Boor) is swept as its sampled polyline; on an `IfcCylindricalSurface` the normal (the
+//! profile's x) turns with the point. Anything else (a profile with voids or curves, a
+//! directrix off its plane, other surfaces) is left to the kernel.
 
 use super::ifc_rewrite::{
     axis2_placement, coords, entity, is, optional_direction, optional_placement, ref_at, Rewrites,
@@ -182,28 +185,181 @@ fn sweep(dec: &mut EntityDecoder, id: u32, whole_range: bool) -> Option<FaceSet>
     let profile = profile_polygon(dec, ref_at(&e, 0)?, 0)?;
     let position = optional_placement(dec, &e, 1)?;
     let directrix = entity(dec, ref_at(&e, 2)?)?;
-    if !is(&directrix, "IfcPolyline") {
-        return None;
-    }
-    let mut pts = vec![];
-    for r in directrix.get_refs(0)? {
-        pts.push(coords(dec, r)?);
-    }
     let (start, end) = if whole_range {
         (None, None)
     } else {
         (e.get_float(3), e.get_float(4))
     };
-    let pts = trim_polyline(&pts, start, end)?;
-    let surface = entity(dec, ref_at(&e, 5)?)?;
-    if !is(&surface, "IfcPlane") {
+    let pts = if is(&directrix, "IfcPolyline") {
+        let mut pts = vec![];
+        for r in directrix.get_refs(0)? {
+            pts.push(coords(dec, r)?);
+        }
+        trim_polyline(&pts, start, end)?
+    } else {
+        curve_points(dec, &directrix, start, end)?
+    };
+    let surface = ReferenceSurface::read(dec, ref_at(&e, 5)?)?;
+    let normals: Vec<DVec3> = pts
+        .iter()
+        .map(|&p| surface.normal(p))
+        .collect::<Option<_>>()?;
+    let (vertices, triangles) = mitred_sweep(&profile, &pts, &normals)?;
+    Some((position, vertices, triangles))
+}
+
+/// The reference surface of a sweep: its normal is the profile's x axis along the directrix.
+enum ReferenceSurface {
+    /// `IfcPlane`: one normal.
+    Plane(DVec3),
+    /// `IfcCylindricalSurface`: the radial direction from the axis (origin, unit axis).
+    Cylinder(DVec3, DVec3),
+}
+
+impl ReferenceSurface {
+    fn read(dec: &mut EntityDecoder, id: u32) -> Option<ReferenceSurface> {
+        let s = entity(dec, id)?;
+        let frame = axis2_placement(dec, ref_at(&s, 0)?)?;
+        if is(&s, "IfcPlane") {
+            Some(ReferenceSurface::Plane(frame.z_axis.truncate()))
+        } else if is(&s, "IfcCylindricalSurface") {
+            Some(ReferenceSurface::Cylinder(
+                frame.w_axis.truncate(),
+                frame.z_axis.truncate().normalize(),
+            ))
+        } else {
+            None
+        }
+    }
+    /// Unit normal at directrix point `p` (which lies on the surface).
+    fn normal(&self, p: DVec3) -> Option<DVec3> {
+        match *self {
+            ReferenceSurface::Plane(n) => Some(n),
+            ReferenceSurface::Cylinder(o, axis) => {
+                let d = p - o;
+                let radial = d - axis * d.dot(axis);
+                (radial.length() > 1e-12).then(|| radial.normalize())
+            }
+        }
+    }
+}
+
+/// A curved directrix (trimmed circles, composite curves of lines and arcs, B-splines)
+/// sampled by the kernel's curve reader at its finest quality, trimmed by the sweep's
+/// parameters where the curve's parametrisation is known (composite curves); other curves
+/// with parameters are left to the kernel.
+fn curve_points(
+    dec: &mut EntityDecoder,
+    curve: &ifc_lite_core::DecodedEntity,
+    start: Option<f64>,
+    end: Option<f64>,
+) -> Option<Vec<DVec3>> {
+    use ifc_lite_geometry::{ProfileProcessor, TessellationQuality};
+    let pp = ProfileProcessor::new(ifc_lite_core::IfcSchema::new());
+    let name = curve.ifc_type.name().to_ascii_uppercase();
+    let pts = if name.starts_with("IFCBSPLINECURVEWITHKNOTS")
+        || name.starts_with("IFCRATIONALBSPLINECURVEWITHKNOTS")
+    {
+        if start.is_some() || end.is_some() {
+            return None;
+        }
+        return bspline_points(dec, curve);
+    } else if is(curve, "IfcCompositeCurve") && (start.is_some() || end.is_some()) {
+        pp.get_composite_curve_points_trimmed(curve, dec, start, end)
+            .ok()?
+    } else if start.is_none() && end.is_none() {
+        pp.get_curve_points(curve, dec, TessellationQuality::Highest)
+            .ok()?
+    } else {
+        return None;
+    };
+    let pts: Vec<DVec3> = pts.iter().map(|p| DVec3::new(p.x, p.y, p.z)).collect();
+    (pts.len() >= 2 && pts.iter().all(|p| p.is_finite())).then_some(pts)
+}
+
+/// Samples per knot span of a B-spline directrix.
+const BSPLINE_SAMPLES_PER_SPAN: usize = 32;
+
+/// An `IfcBSplineCurveWithKnots` (or its rational subtype) sampled uniformly in each knot
+/// span by de Boor's algorithm (the kernel's curve reader does not read them in 3D).
+fn bspline_points(
+    dec: &mut EntityDecoder,
+    curve: &ifc_lite_core::DecodedEntity,
+) -> Option<Vec<DVec3>> {
+    let degree = curve.get_float(0)? as usize;
+    let mut ctrl = vec![];
+    for r in curve.get_refs(1)? {
+        ctrl.push(coords(dec, r)?);
+    }
+    let list = |i: usize| -> Option<Vec<f64>> {
+        curve.get_list(i)?.iter().map(|v| v.as_float()).collect()
+    };
+    let mults = list(5)?;
+    let knots_distinct = list(6)?;
+    let weights = if curve
+        .ifc_type
+        .name()
+        .to_ascii_uppercase()
+        .starts_with("IFCRATIONAL")
+    {
+        list(8)?
+    } else {
+        vec![1.0; ctrl.len()]
+    };
+    let mut knots = vec![];
+    for (k, m) in knots_distinct.iter().zip(&mults) {
+        knots.extend(std::iter::repeat_n(*k, *m as usize));
+    }
+    if degree == 0
+        || ctrl.len() <= degree
+        || knots.len() != ctrl.len() + degree + 1
+        || weights.len() != ctrl.len()
+    {
         return None;
     }
-    let n = axis2_placement(dec, ref_at(&surface, 0)?)?
-        .z_axis
-        .truncate();
-    let (vertices, triangles) = mitred_sweep(&profile, &pts, n)?;
-    Some((position, vertices, triangles))
+    let (u0, u1) = (knots[degree], knots[ctrl.len()]);
+    let mut out = vec![];
+    for span in degree..ctrl.len() {
+        let (a, b) = (knots[span], knots[span + 1]);
+        if !(b > a) {
+            continue;
+        }
+        for j in 0..BSPLINE_SAMPLES_PER_SPAN {
+            let u = a + (b - a) * j as f64 / BSPLINE_SAMPLES_PER_SPAN as f64;
+            out.push(de_boor(degree, &knots, &ctrl, &weights, span, u));
+        }
+    }
+    out.push(de_boor(
+        degree,
+        &knots,
+        &ctrl,
+        &weights,
+        (ctrl.len() - 1).max(degree),
+        u1.max(u0),
+    ));
+    (out.len() >= 2 && out.iter().all(|p| p.is_finite())).then_some(out)
+}
+
+/// Point of a (rational) B-spline at `u` in knot span `span` (homogeneous de Boor).
+fn de_boor(p: usize, t: &[f64], c: &[DVec3], w: &[f64], span: usize, u: f64) -> DVec3 {
+    let mut d: Vec<(DVec3, f64)> = (0..=p)
+        .map(|j| {
+            let i = span + j - p;
+            (c[i] * w[i], w[i])
+        })
+        .collect();
+    for r in 1..=p {
+        for j in (r..=p).rev() {
+            let i = span + j - p;
+            let den = t[i + p + 1 - r] - t[i];
+            let a = if den > 0.0 { (u - t[i]) / den } else { 0.0 };
+            d[j] = (
+                d[j - 1].0 * (1.0 - a) + d[j].0 * a,
+                d[j - 1].1 * (1.0 - a) + d[j].1 * a,
+            );
+        }
+    }
+    d[p].0 / d[p].1
 }
 
 /// Outer boundary of a polygonal profile in its own xy, without the closing duplicate.
@@ -285,30 +441,46 @@ fn trim_polyline(pts: &[DVec3], start: Option<f64>, end: Option<f64>) -> Option<
     Some(out)
 }
 
-/// Profile `profile` (x along `n`, y along `t × n`) swept along `pts`, mitred at vertices.
-fn mitred_sweep(profile: &[DVec2], pts: &[DVec3], n: DVec3) -> Option<(Vec<DVec3>, Vec<[u32; 3]>)> {
-    let mut p: Vec<DVec3> = pts.to_vec();
-    let length: f64 = p.windows(2).map(|w| w[0].distance(w[1])).sum();
+/// Profile `profile` swept along `pts`, mitred at vertices: at vertex `i` the profile's x runs
+/// along the reference surface's normal `normals[i]` and its y along `t × n` of the edges
+/// meeting there (ISO 10303-42 surface curve swept area). With one normal (a plane) the
+/// solid is exact for a polyline; a curved directrix is its sampled polyline.
+fn mitred_sweep(
+    profile: &[DVec2],
+    pts: &[DVec3],
+    normals: &[DVec3],
+) -> Option<(Vec<DVec3>, Vec<[u32; 3]>)> {
+    let mut pn: Vec<(DVec3, DVec3)> = pts.iter().copied().zip(normals.iter().copied()).collect();
+    let length: f64 = pts.windows(2).map(|w| w[0].distance(w[1])).sum();
     if !(length > 0.0) {
         return None;
     }
     let eps = 1e-9 * length;
-    p.dedup_by(|a, b| a.distance(*b) <= eps);
-    let closed = p.len() >= 4 && p[0].distance(p[p.len() - 1]) <= eps;
+    pn.dedup_by(|a, b| a.0.distance(b.0) <= eps);
+    let closed = pn.len() >= 4 && pn[0].0.distance(pn[pn.len() - 1].0) <= eps;
     if closed {
-        p.pop();
+        pn.pop();
     }
-    if p.len() < 2 {
+    if pn.len() < 2 {
         return None;
     }
+    let (p, nv): (Vec<DVec3>, Vec<DVec3>) = pn.into_iter().unzip();
+    let planar = nv.iter().all(|n| n.distance(nv[0]) < 1e-12);
     let edges = if closed { p.len() } else { p.len() - 1 };
+    // Axis2 of each edge at each of its two ends (the normals there).
     let mut axis2 = Vec::with_capacity(edges);
     for k in 0..edges {
         let t = (p[(k + 1) % p.len()] - p[k]).normalize();
-        if t.dot(n).abs() > 1e-6 {
-            return None; // the directrix leaves the plane
-        }
-        axis2.push(t.cross(n).normalize());
+        let at = |n: DVec3| -> Option<DVec3> {
+            // A chord of a curve on a curved surface leaves the tangent plane by half its
+            // turning angle; a plane's directrix must lie in the plane.
+            if planar {
+                return (t.dot(n).abs() <= 1e-6).then(|| t.cross(n).normalize());
+            }
+            let tt = t - n * t.dot(n);
+            (tt.length() >= 0.5).then(|| tt.normalize().cross(n).normalize())
+        };
+        axis2.push([at(nv[k])?, at(nv[(k + 1) % p.len()])?]);
     }
     // Section direction for the profile's y at each vertex.
     let mitre = |a: DVec3, b: DVec3| -> Option<DVec3> {
@@ -319,13 +491,13 @@ fn mitred_sweep(profile: &[DVec2], pts: &[DVec3], n: DVec3) -> Option<(Vec<DVec3
     let mut m = Vec::with_capacity(sections);
     for i in 0..sections {
         let v = if closed {
-            mitre(axis2[(i + edges - 1) % edges], axis2[i])?
+            mitre(axis2[(i + edges - 1) % edges][1], axis2[i][0])?
         } else if i == 0 {
-            axis2[0]
+            axis2[0][0]
         } else if i == sections - 1 {
-            axis2[edges - 1]
+            axis2[edges - 1][1]
         } else {
-            mitre(axis2[i - 1], axis2[i])?
+            mitre(axis2[i - 1][1], axis2[i][0])?
         };
         m.push(v);
     }
@@ -341,7 +513,7 @@ fn mitred_sweep(profile: &[DVec2], pts: &[DVec3], n: DVec3) -> Option<(Vec<DVec3
     let mut verts = Vec::with_capacity(sections * np);
     for i in 0..sections {
         for q in &profile {
-            verts.push(p[i] + n * q.x + m[i] * q.y);
+            verts.push(p[i] + nv[i] * q.x + m[i] * q.y);
         }
     }
     let mut tris = Vec::with_capacity(2 * edges * np + 2 * np);
@@ -454,7 +626,7 @@ mod tests {
             [(-0.1, -0.1), (0.1, -0.1), (0.1, 0.1), (-0.1, 0.1)].map(|(x, y)| DVec2::new(x, y));
         let path =
             [(0., 0.), (4., 0.), (4., 2.), (0., 2.), (0., 0.)].map(|(x, y)| DVec3::new(x, y, 0.0));
-        let (v, t) = mitred_sweep(&prof, &path, DVec3::Z).unwrap();
+        let (v, t) = mitred_sweep(&prof, &path, &vec![DVec3::Z; path.len()]).unwrap();
         let top = 4.2 * 2.2 - 3.8 * 1.8;
         let sides = 0.2 * 2.0 * (4.2 + 2.2) + 0.2 * 2.0 * (3.8 + 1.8);
         assert!(
@@ -491,7 +663,7 @@ mod tests {
         .map(|(x, y)| DVec2::new(x, y));
         let a = 0.3 * 0.3 - 0.2 * 0.2;
         let path = [(0., 0.), (3., 0.), (3., 2.)].map(|(x, y)| DVec3::new(x, y, 0.0));
-        let (v, t) = mitred_sweep(&prof, &path, DVec3::Z).unwrap();
+        let (v, t) = mitred_sweep(&prof, &path, &vec![DVec3::Z; path.len()]).unwrap();
         let sy = 0.3 * 0.1 * 0.05 + 0.1 * 0.2 * 0.2;
         let want = a * 5.0 + 2.0 * sy;
         assert!(
