@@ -238,3 +238,206 @@ fn a_sweep_along_a_b_spline_follows_the_curve() {
     assert_close(e.mesh.area(), 4.0 * 0.1 * len + 2.0 * 0.01, 0.01, "area");
     assert_bounds(e, [0.0, -0.05, -0.05], [2.05, 2.0, 0.05]);
 }
+
+/// An `IfcFacetedBrep` box `[x0,x1]×[y0,y1]×[z0,z1]` with instance ids from `id` (the brep
+/// itself is `#id`).
+fn brep_box(id: u32, min: [f64; 3], max: [f64; 3]) -> String {
+    let mut s = String::new();
+    let p = |i: u32| id + 1 + i;
+    for (i, c) in (0..8u32).enumerate() {
+        let x = if c & 1 == 0 { min[0] } else { max[0] };
+        let y = if c & 2 == 0 { min[1] } else { max[1] };
+        let z = if c & 4 == 0 { min[2] } else { max[2] };
+        s += &format!("#{}=IFCCARTESIANPOINT(({x:?},{y:?},{z:?}));\n", p(i as u32));
+    }
+    // Outward loops (counter-clockwise seen from outside).
+    let faces = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut face_ids = vec![];
+    for (k, f) in faces.iter().enumerate() {
+        let base = id + 20 + 3 * k as u32;
+        s += &format!(
+            "#{base}=IFCPOLYLOOP((#{},#{},#{},#{}));\n#{}=IFCFACEOUTERBOUND(#{base},.T.);\n#{}=IFCFACE((#{}));\n",
+            p(f[0]), p(f[1]), p(f[2]), p(f[3]), base + 1, base + 2, base + 1
+        );
+        face_ids.push(format!("#{}", base + 2));
+    }
+    s += &format!(
+        "#{}=IFCCLOSEDSHELL(({}));\n#{id}=IFCFACETEDBREP(#{});\n",
+        id + 40,
+        face_ids.join(","),
+        id + 40
+    );
+    s
+}
+
+#[test]
+fn a_difference_whose_subtrahend_shares_the_bottom_face_stays_closed() {
+    // Box [0,2]×[0,1]×[0,1] minus a box [1.5,2.5]×[−0.5,1.5]×[0,0.5] sharing its bottom plane
+    // (an ArchiCAD part): an L-section prism, area 2·1.75 + 6·1 = 9.5 m², closed.
+    let m = load(&ifc(&format!(
+        "#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,2.,1.);\n\
+#11=IFCCARTESIANPOINT((1.,0.5,0.));\n\
+#12=IFCAXIS2PLACEMENT3D(#11,$,$);\n\
+#21=IFCEXTRUDEDAREASOLID(#20,#12,#8,1.);\n\
+{}#90=IFCBOOLEANRESULT(.DIFFERENCE.,#21,#100);\n\
+#91=IFCSHAPEREPRESENTATION(#3,'Body','CSG',(#90));\n\
+#92=IFCPRODUCTDEFINITIONSHAPE($,$,(#91));\n\
+#93=IFCBUILDINGELEMENTPROXY('5YvctVUKr0kugbFTf53O9L',$,'part',$,$,#7,#92,$,$);\n",
+        brep_box(100, [1.5, -0.5, 0.0], [2.5, 1.5, 0.5])
+    )));
+    let e = m
+        .elements
+        .first()
+        .unwrap_or_else(|| panic!("{:?}", m.failures));
+    assert_close(e.mesh.area(), 9.5, 1e-6, "area");
+    assert_bounds(e, [0.0, 0.0, 0.0], [2.0, 1.0, 1.0]);
+    assert_eq!(open_edges(&e.mesh), 0, "open mesh");
+}
+
+/// Edges (vertices welded at 1 µm) used by other than exactly two triangles, counting
+/// T-junctions as open: 0 for a closed, conforming mesh.
+fn open_edges(m: &geom::Mesh) -> usize {
+    use std::collections::HashMap;
+    let key = |i: u32| {
+        let p = m.positions[i as usize];
+        (
+            (p.x * 1e6).round() as i64,
+            (p.y * 1e6).round() as i64,
+            (p.z * 1e6).round() as i64,
+        )
+    };
+    let mut edges: HashMap<_, i32> = HashMap::new();
+    for t in &m.indices {
+        for k in 0..3 {
+            let (a, b) = (key(t[k]), key(t[(k + 1) % 3]));
+            if a != b {
+                *edges
+                    .entry(if a < b { (a, b) } else { (b, a) })
+                    .or_default() += 1;
+            }
+        }
+    }
+    edges.values().filter(|&&n| n != 2).count()
+}
+
+#[test]
+fn a_chain_of_differences_with_coplanar_overlapping_subtrahends_stays_closed() {
+    // Box [0,4]×[0,1]×[0,1] minus, in a chain, [3,5]×[−1,2]×[0,0.5] (shares the bottom),
+    // [2.5,3.5]×[0,1]×[0,0.5] (shares the bottom and both sides, overlaps the first) and
+    // [0,0.5]×[0,1]×[0,1] (shares five planes): [0.5,4]×[0,1]×[0,1] with a notch
+    // [2.5,4]×[0,1]×[0,0.5]: L-section 2.75 m², perimeter 9 m, area 2·2.75 + 9 = 14.5 m².
+    let m = load(&ifc(&format!(
+        "#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,4.,1.);\n\
+#11=IFCCARTESIANPOINT((2.,0.5,0.));\n\
+#12=IFCAXIS2PLACEMENT3D(#11,$,$);\n\
+#21=IFCEXTRUDEDAREASOLID(#20,#12,#8,1.);\n\
+{}{}{}#90=IFCBOOLEANRESULT(.DIFFERENCE.,#21,#100);\n\
+#94=IFCBOOLEANRESULT(.DIFFERENCE.,#90,#200);\n\
+#95=IFCBOOLEANRESULT(.DIFFERENCE.,#94,#300);\n\
+#91=IFCSHAPEREPRESENTATION(#3,'Body','CSG',(#95));\n\
+#92=IFCPRODUCTDEFINITIONSHAPE($,$,(#91));\n\
+#93=IFCBUILDINGELEMENTPROXY('6YvctVUKr0kugbFTf53O9L',$,'part',$,$,#7,#92,$,$);\n",
+        brep_box(100, [3.0, -1.0, 0.0], [5.0, 2.0, 0.5]),
+        brep_box(200, [2.5, 0.0, 0.0], [3.5, 1.0, 0.5]),
+        brep_box(300, [0.0, 0.0, 0.0], [0.5, 1.0, 1.0]),
+    )));
+    let e = m
+        .elements
+        .first()
+        .unwrap_or_else(|| panic!("{:?}", m.failures));
+    assert_close(e.mesh.area(), 14.5, 1e-6, "area");
+    assert_bounds(e, [0.5, 0.0, 0.0], [4.0, 1.0, 1.0]);
+    assert_eq!(open_edges(&e.mesh), 0, "open mesh");
+}
+
+#[test]
+fn nearly_coplanar_subtrahends_within_the_precision_count_as_coplanar() {
+    // As the chain above with the subtrahends' shared planes off by ±0.1 µm (exporters round
+    // millimetres): the same solid within the model's precision.
+    for eps in [1e-7, -1e-7] {
+        let m = load(&ifc(&format!(
+            "#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,4.,1.);\n\
+#11=IFCCARTESIANPOINT((2.,0.5,0.));\n\
+#12=IFCAXIS2PLACEMENT3D(#11,$,$);\n\
+#21=IFCEXTRUDEDAREASOLID(#20,#12,#8,1.);\n\
+{}{}{}#90=IFCBOOLEANRESULT(.DIFFERENCE.,#21,#100);\n\
+#94=IFCBOOLEANRESULT(.DIFFERENCE.,#90,#200);\n\
+#95=IFCBOOLEANRESULT(.DIFFERENCE.,#94,#300);\n\
+#91=IFCSHAPEREPRESENTATION(#3,'Body','CSG',(#95));\n\
+#92=IFCPRODUCTDEFINITIONSHAPE($,$,(#91));\n\
+#93=IFCBUILDINGELEMENTPROXY('6YvctVUKr0kugbFTf53O9L',$,'part',$,$,#7,#92,$,$);\n",
+            brep_box(100, [3.0, -1.0, eps], [5.0, 2.0, 0.5]),
+            brep_box(200, [2.5, eps, -eps], [3.5, 1.0 - eps, 0.5]),
+            brep_box(300, [-eps, eps, eps], [0.5, 1.0 + eps, 1.0 - eps]),
+        )));
+        let e = m
+            .elements
+            .first()
+            .unwrap_or_else(|| panic!("{:?}", m.failures));
+        assert_close(e.mesh.area(), 14.5, 1e-4, "area");
+        assert_bounds(e, [0.5, 0.0, 0.0], [4.0, 1.0, 1.0]);
+        assert_eq!(open_edges(&e.mesh), 0, "open mesh (eps {eps})");
+    }
+}
+
+#[test]
+fn renga_stars_for_plain_attributes_are_read() {
+    // Renga writes `*` (derived) for attributes that are not derived (Name, Description …).
+    let m = load(&ifc(&format!(
+        "{BOX_MAP}#26=IFCSHAPEREPRESENTATION(#3,'Body','MappedRepresentation',(#25));\n\
+#28=IFCPRODUCTDEFINITIONSHAPE(*,*,(#26));\n\
+#29=IFCCOLUMN('7YvctVUKr0kugbFTf53O9L',*,*,*,*,#7,#28,*,*);\n"
+    )));
+    assert_eq!(m.elements.len(), 1, "{:?}", m.failures);
+    assert!((m.elements[0].mesh.area() - 22.0).abs() < 1e-6);
+}
+
+#[test]
+fn a_keyhole_face_keeps_its_hole() {
+    // One IfcPolyLoop around a 2 × 2 square that runs in along a slit to a 1 × 1 hole, around
+    // it and back out (IfcShellBasedSurfaceModel): area 4 − 1 = 3 m² (IfcOpenShell fills the
+    // hole: 4 m²).
+    let pts = [
+        (0.0, 0.0),
+        (2.0, 0.0),
+        (2.0, 2.0),
+        (0.0, 2.0),
+        (0.0, 1.0), // outer, to the slit
+        (0.5, 1.0),
+        (0.5, 1.5),
+        (1.5, 1.5),
+        (1.5, 0.5),
+        (0.5, 0.5),
+        (0.5, 1.0), // hole, clockwise
+        (0.0, 1.0), // back out
+    ];
+    let mut body = String::new();
+    let mut refs = vec![];
+    for (i, (x, y)) in pts.iter().enumerate() {
+        body += &format!("#{}=IFCCARTESIANPOINT(({x:?},{y:?},0.));\n", 100 + i);
+        refs.push(format!("#{}", 100 + i));
+    }
+    body += &format!(
+        "#90=IFCPOLYLOOP(({}));\n#91=IFCFACEOUTERBOUND(#90,.T.);\n#92=IFCFACE((#91));\n\
+#93=IFCOPENSHELL((#92));\n#94=IFCSHELLBASEDSURFACEMODEL((#93));\n\
+#95=IFCSHAPEREPRESENTATION(#3,'Body','SurfaceModel',(#94));\n\
+#96=IFCPRODUCTDEFINITIONSHAPE($,$,(#95));\n\
+#97=IFCPLATE('8YvctVUKr0kugbFTf53O9L',$,'keyhole',$,$,#7,#96,$,$);\n",
+        refs.join(",")
+    );
+    let m = load(&ifc(&body));
+    let e = m
+        .elements
+        .first()
+        .unwrap_or_else(|| panic!("{:?}", m.failures));
+    // A surface model's face may be meshed one- or two-sided.
+    let a = e.mesh.area();
+    assert!((a - 3.0).abs() < 1e-6 || (a - 6.0).abs() < 1e-6, "area {a}");
+}
