@@ -46,13 +46,49 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let cl = ["class_l1", "class_l2", "class_l3"].map(|k| offsets.get(k).copied());
     let inst = offsets.get("instance").copied();
     c.has_taxonomy = cl.iter().all(|x| x.is_some());
-    // Raw records, parsed here: LAZ decompressed in parallel (laz's ParLasZipDecompressor,
-    // only the layers the cloud keeps), LAS read as it is.
-    let mut f = std::fs::File::open(path).map_err(|e| bad(path, e))?;
+    let t = h.transforms();
+    let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
+    // x, y, z, classification and the extra bytes; intensity, times, angles and flags stay
+    // compressed.
+    let selection = laz::DecompressionSelection(
+        laz::DecompressionSelection::XY_RETURNS_CHANNEL
+            | laz::DecompressionSelection::Z
+            | laz::DecompressionSelection::CLASSIFICATION
+            | laz::DecompressionSelection::ALL_EXTRA_BYTES,
+    );
+    for_each_record(path, &h, selection, |rec| {
+        let i32at = |o: usize| i32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+        let x = t.x.direct(i32at(0));
+        let y = t.y.direct(i32at(4));
+        let z = t.z.direct(i32at(8));
+        let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
+        push_point(
+            &mut c,
+            origin,
+            [x, y, z],
+            &rec[base.min(rec.len())..],
+            cl,
+            inst,
+            cls,
+        );
+    })?;
+    Ok(c)
+}
+
+/// Calls `f` with every raw point record of `path` (header `h`): LAZ decompressed in parallel
+/// (laz's ParLasZipDecompressor, only the `selection` layers), LAS read as it is.
+fn for_each_record(
+    path: &Path,
+    h: &las::Header,
+    selection: laz::DecompressionSelection,
+    mut f: impl FnMut(&[u8]),
+) -> Result<(), CloudError> {
+    let n = h.number_of_points() as usize;
+    let mut file = std::fs::File::open(path).map_err(|e| bad(path, e))?;
     let mut head = [0u8; 100];
-    f.read_exact(&mut head).map_err(|e| bad(path, e))?;
+    file.read_exact(&mut head).map_err(|e| bad(path, e))?;
     let data_off = u32::from_le_bytes([head[96], head[97], head[98], head[99]]) as u64;
-    f.seek(std::io::SeekFrom::Start(data_off))
+    file.seek(std::io::SeekFrom::Start(data_off))
         .map_err(|e| bad(path, e))?;
     let laz_vlr = h
         .vlrs()
@@ -66,28 +102,21 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let (mut src, per_call) = match laz_vlr {
         Some(v) => {
             let vlr = laz::LazVlr::read_from(v.data.as_slice()).map_err(|e| bad(path, e))?;
-            // x, y, z, classification and the extra bytes; intensity, times, angles and
-            // flags stay compressed.
-            let selection = laz::DecompressionSelection(
-                laz::DecompressionSelection::XY_RETURNS_CHANNEL
-                    | laz::DecompressionSelection::Z
-                    | laz::DecompressionSelection::CLASSIFICATION
-                    | laz::DecompressionSelection::ALL_EXTRA_BYTES,
-            );
             // Whole chunks, a multiple of the thread count per call: the decompressor works a
             // chunk per thread, so 5 chunks on 2 threads would leave one idle a third of the
             // time.
             let per_call = (vlr.chunk_size() as usize).clamp(1, 262_144) * threads * 4;
-            let dec =
-                laz::ParLasZipDecompressor::selective(std::io::BufReader::new(f), vlr, selection)
-                    .map_err(|e| bad(path, e))?;
+            let dec = laz::ParLasZipDecompressor::selective(
+                std::io::BufReader::new(file),
+                vlr,
+                selection,
+            )
+            .map_err(|e| bad(path, e))?;
             (Records::Laz(Box::new(dec)), per_call)
         }
-        None => (Records::Plain(f), 1 << 20),
+        None => (Records::Plain(file), 1 << 20),
     };
     let rl = h.point_format().len() as usize;
-    let t = h.transforms();
-    let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
     let mut left = n;
     let mut buf = vec![];
     while left > 0 {
@@ -99,25 +128,10 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
                 .read_exact(&mut buf)
                 .map_err(|e| bad(path, format!("point records end early: {e}")))?,
         }
-        for rec in buf.chunks_exact(rl) {
-            let i32at = |o: usize| i32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
-            let x = t.x.direct(i32at(0));
-            let y = t.y.direct(i32at(4));
-            let z = t.z.direct(i32at(8));
-            let cls = if pf6 { rec[16] } else { rec[15] & 0x1f };
-            push_point(
-                &mut c,
-                origin,
-                [x, y, z],
-                &rec[base.min(rec.len())..],
-                cl,
-                inst,
-                cls,
-            );
-        }
+        buf.chunks_exact(rl).for_each(&mut f);
         left -= k;
     }
-    Ok(c)
+    Ok(())
 }
 
 fn push_point(
@@ -154,4 +168,115 @@ fn push_point(
         c.classes.push([0, las_class as u16, 0]);
     }
     c.instance.push(int_at(inst) as u32);
+}
+
+/// Every field of a LAS/LAZ point cloud, column by column ([`read_points`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PointColumns {
+    /// World coordinates, x y z per point.
+    pub xyz: Vec<f64>,
+    /// Intensity.
+    pub intensity: Vec<u16>,
+    /// GPS time (s).
+    pub gps_time: Vec<f64>,
+    /// LAS classification.
+    pub classification: Vec<u8>,
+    /// Class ids at levels 1, 2, 3 (bim2scan's extra bytes; 0 without them).
+    pub class_l1: Vec<u16>,
+    /// Level 2.
+    pub class_l2: Vec<u16>,
+    /// Level 3.
+    pub class_l3: Vec<u16>,
+    /// Instance id (0 = none).
+    pub instance: Vec<u32>,
+    /// Measured range (m; 0 without the field).
+    pub range: Vec<f32>,
+    /// Incidence angle (degrees; 0 without the field).
+    pub incidence: Vec<f32>,
+    /// Mirror line of the pulse.
+    pub line: Vec<u32>,
+    /// Sample within the line.
+    pub sample: Vec<u32>,
+    /// Return number (1-based).
+    pub return_number: Vec<u8>,
+    /// Point source id (bim2scan: the scan index).
+    pub scan_id: Vec<u16>,
+}
+
+impl PointColumns {
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.intensity.len()
+    }
+    /// True without points.
+    pub fn is_empty(&self) -> bool {
+        self.intensity.is_empty()
+    }
+}
+
+/// Reads every field of a LAS/LAZ file into columns (the extra bytes bim2scan writes by their
+/// declared names and scales).
+pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
+    let h = las::Reader::from_path(path)
+        .map_err(|e| bad(path, e))?
+        .header()
+        .clone();
+    let fields: std::collections::HashMap<String, super::DeclaredField> = h
+        .vlrs()
+        .iter()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+        .map(|v| {
+            super::declared_fields(&v.data)
+                .into_iter()
+                .map(|f| (f.name.clone(), f))
+                .collect()
+        })
+        .unwrap_or_default();
+    let base = h.point_format().len() as usize - h.point_format().extra_bytes as usize;
+    let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
+    let has_gps = pf6 || h.point_format().has_gps_time;
+    let t = h.transforms();
+    let mut c = PointColumns::default();
+    let extra = |rec: &[u8], name: &str| -> f64 {
+        let Some(f) = fields.get(name).filter(|f| f.int_width > 0) else {
+            return 0.0;
+        };
+        let raw = rec
+            .get(base + f.offset..base + f.offset + f.int_width)
+            .map_or(0, |b| b.iter().rev().fold(0u64, |v, &x| v << 8 | x as u64));
+        raw as f64 * f.scale.unwrap_or(1.0)
+    };
+    let all = laz::DecompressionSelection(u32::MAX);
+    for_each_record(path, &h, all, |rec| {
+        let i32at = |o: usize| i32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
+        let u16at = |o: usize| u16::from_le_bytes([rec[o], rec[o + 1]]);
+        c.xyz.extend([
+            t.x.direct(i32at(0)),
+            t.y.direct(i32at(4)),
+            t.z.direct(i32at(8)),
+        ]);
+        c.intensity.push(u16at(12));
+        let (ret, class, psid, gps) = if pf6 {
+            (rec[14] & 0x0f, rec[16], u16at(20), 22)
+        } else {
+            (rec[14] & 0x07, rec[15] & 0x1f, u16at(18), 20)
+        };
+        c.return_number.push(ret);
+        c.classification.push(class);
+        c.scan_id.push(psid);
+        c.gps_time.push(if has_gps {
+            f64::from_le_bytes(rec[gps..gps + 8].try_into().expect("8 bytes"))
+        } else {
+            0.0
+        });
+        c.class_l1.push(extra(rec, "class_l1") as u16);
+        c.class_l2.push(extra(rec, "class_l2") as u16);
+        c.class_l3.push(extra(rec, "class_l3") as u16);
+        c.instance.push(extra(rec, "instance") as u32);
+        c.range.push(extra(rec, "range") as f32);
+        c.incidence.push(extra(rec, "incidence_angle") as f32);
+        c.line.push(extra(rec, "line") as u32);
+        c.sample.push(extra(rec, "sample") as u32);
+    })?;
+    Ok(c)
 }
