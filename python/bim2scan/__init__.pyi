@@ -1,0 +1,76 @@
+"""Type stubs of bim2scan."""
+
+from os import PathLike
+from typing import Any, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, PathLike]
+_Position = Union[str, Sequence[float]]
+
+class Bim2ScanError(Exception):
+    """An error of bim2scan (bad input, unreadable file …), with the library's message."""
+
+class Scan:
+    """One scan's points and labels, one row per point."""
+
+    xyz: npt.NDArray[np.float64]
+    """N×3 world coordinates (m)."""
+    intensity: npt.NDArray[np.uint16]
+    class_l1: npt.NDArray[np.uint16]
+    class_l2: npt.NDArray[np.uint16]
+    class_l3: npt.NDArray[np.uint16]
+    instance: npt.NDArray[np.uint32]
+    """Instance id (``labels["instances"]``; 0 = none)."""
+    range: npt.NDArray[np.float32]
+    incidence: npt.NDArray[np.float32]
+    line: npt.NDArray[np.uint32]
+    sample: npt.NDArray[np.uint32]
+    return_number: npt.NDArray[np.uint8]
+    scan_id: npt.NDArray[np.uint16]
+    gps_time: npt.NDArray[np.float64]
+    pose: npt.NDArray[np.float64]
+    """4×4 scanner pose (world from scanner); identity when unknown."""
+    labels: Optional[dict]
+    """labels.json: ``classes`` and ``instances``."""
+    path: str
+    def __len__(self) -> int: ...
+
+def scan(
+    models: Sequence[_Path],
+    positions: Sequence[_Position],
+    scanner: str = "faro-focus-s150",
+    resolution: str = "1/20",
+    seed: int = 0,
+    realism: str = "scanner",
+    taxonomy: Optional[_Path] = None,
+    subrays: Optional[int] = None,
+    threads: Optional[int] = None,
+    out: Optional[_Path] = None,
+) -> list[Scan]:
+    """Scans ``models`` from ``positions`` ("x,y,z[,heading]" or (x, y, z[, heading])); one
+    Scan per position. ``out`` keeps the files (LAS, labels.json, manifest.json)."""
+
+def run_survey(
+    survey: Union[_Path, Mapping[str, Any]],
+    out: Optional[_Path] = None,
+    threads: Optional[int] = None,
+) -> list[Scan]:
+    """Runs a survey file (TOML or HELIOS++ XML) or a dict with the TOML's structure."""
+
+def read(path: _Path) -> Scan:
+    """Reads a LAS/LAZ cloud bim2scan wrote (labels from the labels.json beside it)."""
+
+def generate_plant(
+    size: str = "small", seed: int = 1, out: Optional[_Path] = None, resolution: str = "1/10"
+) -> Tuple[str, str]:
+    """Writes a generated plant (IFC4) and its survey TOML; returns both paths."""
+
+def evaluate(
+    clouds: Sequence[_Path],
+    model: Optional[_Path] = None,
+    out: Optional[_Path] = None,
+    radius: float = 0.05,
+) -> dict:
+    """Evaluates clouds (against a model): metrics.json as a dict; the report goes to ``out``."""

@@ -1,0 +1,411 @@
+//! `bim2scan._native`: the Python bindings. Every function calls the Rust library (a survey
+//! through `survey::run`, clouds through `io`'s readers, evaluation through `eval::evaluate`);
+//! nothing is re-implemented here. Arrays are handed to numpy without copies (numpy takes the
+//! Rust buffers), the GIL is released while scanning and Ctrl-C cancels the survey.
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+create_exception!(
+    _native,
+    Bim2ScanError,
+    PyException,
+    "An error of bim2scan (bad input, unreadable file …), with the library's message."
+);
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    Bim2ScanError::new_err(e.to_string())
+}
+
+/// The survey progress seen from Python: nothing printed, cancelled by Ctrl-C.
+#[derive(Default)]
+struct Cancel(AtomicBool);
+
+impl survey::Progress for Cancel {
+    fn cancel_flag(&self) -> &AtomicBool {
+        &self.0
+    }
+}
+
+/// One scan's points and labels, as numpy arrays (one row per point).
+#[pyclass(module = "bim2scan", get_all)]
+struct Scan {
+    /// float64 N×3, world coordinates (m).
+    xyz: PyObject,
+    /// uint16 N.
+    intensity: PyObject,
+    /// uint16 N, taxonomy level 1.
+    class_l1: PyObject,
+    /// uint16 N, level 2.
+    class_l2: PyObject,
+    /// uint16 N, level 3.
+    class_l3: PyObject,
+    /// uint32 N, instance id (labels.json `instances`; 0 = none).
+    instance: PyObject,
+    /// float32 N, measured range (m).
+    range: PyObject,
+    /// float32 N, incidence angle (degrees).
+    incidence: PyObject,
+    /// uint32 N, mirror line of the pulse.
+    line: PyObject,
+    /// uint32 N, sample within the line.
+    sample: PyObject,
+    /// uint8 N, return number (1-based).
+    return_number: PyObject,
+    /// uint16 N, scan index.
+    scan_id: PyObject,
+    /// float64 N, GPS time (s).
+    gps_time: PyObject,
+    /// float64 4×4, scanner pose (world from scanner), identity when unknown.
+    pose: PyObject,
+    /// labels.json as dicts (classes, instances), None when unknown.
+    labels: PyObject,
+    /// The file the scan was read from.
+    path: String,
+}
+
+#[pymethods]
+impl Scan {
+    fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
+        self.intensity.bind(py).len()
+    }
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("Scan({} points, {})", self.__len__(py)?, self.path))
+    }
+}
+
+fn array<T: numpy::Element>(py: Python<'_>, v: Vec<T>) -> PyObject {
+    PyArray1::from_vec(py, v).into_any().unbind()
+}
+
+/// Reads `path` (LAS/LAZ) into a [`Scan`]; `labels` is labels.json's text, `pose` the pose.
+fn scan_of(py: Python<'_>, path: &Path, labels: Option<String>, pose: [f64; 16]) -> PyResult<Scan> {
+    let c = py
+        .allow_threads(|| io::las::reader::read_points(path))
+        .map_err(err)?;
+    let n = c.len();
+    let xyz = PyArray1::from_vec(py, c.xyz)
+        .reshape([n, 3])?
+        .into_any()
+        .unbind();
+    let pose = PyArray1::from_vec(py, pose.to_vec())
+        .reshape([4, 4])?
+        .call_method0("transpose")?
+        .call_method0("copy")?
+        .unbind();
+    let labels = match labels {
+        Some(t) => py.import("json")?.call_method1("loads", (t,))?.unbind(),
+        None => py.None(),
+    };
+    Ok(Scan {
+        xyz,
+        intensity: array(py, c.intensity),
+        class_l1: array(py, c.class_l1),
+        class_l2: array(py, c.class_l2),
+        class_l3: array(py, c.class_l3),
+        instance: array(py, c.instance),
+        range: array(py, c.range),
+        incidence: array(py, c.incidence),
+        line: array(py, c.line),
+        sample: array(py, c.sample),
+        return_number: array(py, c.return_number),
+        scan_id: array(py, c.scan_id),
+        gps_time: array(py, c.gps_time),
+        pose,
+        labels,
+        path: path.display().to_string(),
+    })
+}
+
+/// Column-major 4×4 of a scanner at `position` turned by `heading_deg` about z.
+fn pose_matrix(position: [f64; 3], heading_deg: f64) -> [f64; 16] {
+    let m = glam::DMat4::from_translation(glam::DVec3::from_array(position))
+        * glam::DMat4::from_rotation_z(heading_deg.to_radians());
+    m.to_cols_array()
+}
+
+/// Runs `plan` with the GIL released, in a worker thread, checking for Ctrl-C meanwhile.
+fn run_plan(
+    py: Python<'_>,
+    plan: survey::Plan,
+    threads: Option<usize>,
+) -> PyResult<survey::Summary> {
+    let cancel = std::sync::Arc::new(Cancel::default());
+    let worker = {
+        let cancel = cancel.clone();
+        std::thread::spawn(move || -> Result<survey::Summary, String> {
+            let run = || survey::run(&plan, &mut CancelRef(&cancel)).map_err(|e| e.to_string());
+            match threads {
+                Some(t) => rayon::ThreadPoolBuilder::new()
+                    .num_threads(t.max(1))
+                    .build()
+                    .map_err(|e| e.to_string())?
+                    .install(run),
+                None => run(),
+            }
+        })
+    };
+    loop {
+        if worker.is_finished() {
+            break;
+        }
+        py.allow_threads(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+        if let Err(e) = py.check_signals() {
+            cancel.0.store(true, Ordering::SeqCst);
+            let _ = py.allow_threads(|| worker.join());
+            return Err(e);
+        }
+    }
+    let result = py
+        .allow_threads(|| worker.join())
+        .map_err(|_| err("the survey thread panicked"))?;
+    result.map_err(err)
+}
+
+/// A borrowed [`Cancel`] as a `Progress`.
+struct CancelRef<'a>(&'a Cancel);
+
+impl survey::Progress for CancelRef<'_> {
+    fn cancel_flag(&self) -> &AtomicBool {
+        &self.0 .0
+    }
+}
+
+/// Where a run writes: `out`, or a temporary folder removed after reading.
+fn out_dir(out: Option<PathBuf>) -> PyResult<(PathBuf, Option<tempfile::TempDir>)> {
+    match out {
+        Some(o) => Ok((o, None)),
+        None => {
+            let t = tempfile::Builder::new()
+                .prefix("bim2scan-")
+                .tempdir()
+                .map_err(err)?;
+            Ok((t.path().to_owned(), Some(t)))
+        }
+    }
+}
+
+/// Reads every scan of a finished survey in `out`.
+fn scans_of(py: Python<'_>, s: &survey::Summary, out: &Path) -> PyResult<Vec<Scan>> {
+    let labels = std::fs::read_to_string(out.join("labels.json")).ok();
+    let manifest = survey::manifest::Manifest::read(&out.join("manifest.json")).map_err(err)?;
+    s.scans
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let pose = manifest
+                .scans
+                .get(i)
+                .map_or(pose_matrix([0.0; 3], 0.0), |e| {
+                    pose_matrix(e.position, e.heading_deg)
+                });
+            scan_of(py, &x.file, labels.clone(), pose)
+        })
+        .collect()
+}
+
+/// A position as `"x,y,z[,heading]"`: a string as given, or a sequence of 3 or 4 numbers.
+fn position_text(p: &Bound<'_, PyAny>) -> PyResult<String> {
+    if let Ok(s) = p.extract::<String>() {
+        return Ok(s);
+    }
+    let v: Vec<f64> = p.extract().map_err(|_| {
+        err(format!(
+            "a position is \"x,y,z[,heading]\" or (x, y, z[, heading]), got {p}"
+        ))
+    })?;
+    if !(3..=4).contains(&v.len()) {
+        return Err(err(format!(
+            "a position has 3 or 4 numbers (x, y, z[, heading]), got {}",
+            v.len()
+        )));
+    }
+    Ok(v.iter()
+        .map(|x| format!("{x:?}"))
+        .collect::<Vec<_>>()
+        .join(","))
+}
+
+/// Scans `models` from `positions` and returns one `Scan` per position.
+#[pyfunction]
+#[pyo3(signature = (models, positions, scanner="faro-focus-s150", resolution="1/20", seed=0, realism="scanner", taxonomy=None, subrays=None, threads=None, out=None))]
+#[allow(clippy::too_many_arguments)]
+fn scan(
+    py: Python<'_>,
+    models: Vec<PathBuf>,
+    positions: Vec<Bound<'_, PyAny>>,
+    scanner: &str,
+    resolution: &str,
+    seed: u64,
+    realism: &str,
+    taxonomy: Option<PathBuf>,
+    subrays: Option<u32>,
+    threads: Option<usize>,
+    out: Option<PathBuf>,
+) -> PyResult<Vec<Scan>> {
+    if models.is_empty() || positions.is_empty() {
+        return Err(err("scan needs at least one model and one position"));
+    }
+    let (dir, _keep) = out_dir(out)?;
+    let o = survey::Overrides {
+        models,
+        scanner: Some(scanner.to_string()),
+        resolution: Some(resolution.to_string()),
+        seed: Some(seed),
+        realism: Some(realism.parse().map_err(err)?),
+        taxonomy,
+        subrays,
+        positions: positions
+            .iter()
+            .map(position_text)
+            .collect::<PyResult<_>>()?,
+        format: Some(io::Format::Las),
+        out: Some(dir.clone()),
+        ..Default::default()
+    };
+    let plan = survey::Plan::resolve(None, &o).map_err(err)?;
+    let summary = run_plan(py, plan, threads)?;
+    scans_of(py, &summary, &dir)
+}
+
+/// Runs a survey file (TOML or HELIOS++ XML) or a survey given as a dict (the TOML's
+/// structure); returns its scans.
+#[pyfunction]
+#[pyo3(signature = (survey, out=None, threads=None))]
+fn run_survey(
+    py: Python<'_>,
+    survey: &Bound<'_, PyAny>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+) -> PyResult<Vec<Scan>> {
+    let (dir, _keep) = out_dir(out)?;
+    let o = survey::Overrides {
+        format: Some(io::Format::Las),
+        out: Some(dir.clone()),
+        ..Default::default()
+    };
+    let plan = if survey.is_instance_of::<PyDict>() {
+        let text: String = py
+            .import("json")?
+            .call_method1("dumps", (survey,))?
+            .extract()?;
+        let sf: survey::SurveyFile =
+            serde_json::from_str(&text).map_err(|e| err(format!("not a survey: {e}")))?;
+        survey::Plan::merge(&sf, &o)
+    } else {
+        let p: PathBuf = survey.extract()?;
+        survey::Plan::resolve(Some(&p), &o)
+    }
+    .map_err(err)?;
+    let summary = run_plan(py, plan, threads)?;
+    scans_of(py, &summary, &dir)
+}
+
+/// Reads a LAS/LAZ cloud bim2scan wrote (labels from the labels.json beside it).
+#[pyfunction]
+fn read(py: Python<'_>, path: PathBuf) -> PyResult<Scan> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    if !matches!(ext.as_deref(), Some("las" | "laz")) {
+        return Err(err(format!(
+            "{}: bim2scan.read reads LAS and LAZ (every field); write scans with format \"las\" or \"laz\"",
+            path.display()
+        )));
+    }
+    if !path.exists() {
+        return Err(err(format!("{}: no such file", path.display())));
+    }
+    let labels = path
+        .parent()
+        .and_then(|d| std::fs::read_to_string(d.join("labels.json")).ok());
+    scan_of(py, &path, labels, pose_matrix([0.0; 3], 0.0))
+}
+
+/// Writes a generated plant: `out` (IFC4) and `<stem>.survey.toml` beside it. Returns both
+/// paths.
+#[pyfunction]
+#[pyo3(signature = (size="small", seed=1, out=None, resolution="1/10"))]
+fn generate_plant(
+    size: &str,
+    seed: u64,
+    out: Option<PathBuf>,
+    resolution: &str,
+) -> PyResult<(PathBuf, PathBuf)> {
+    let out = out.unwrap_or_else(|| PathBuf::from("plant.ifc"));
+    let size: plantgen::Size = size.parse().map_err(err)?;
+    let plant = plantgen::generate(&plantgen::PlantParams::for_size(size, seed));
+    io::write_atomic(&out, plant.ifc.as_bytes()).map_err(err)?;
+    let stem = out
+        .file_stem()
+        .map_or("plant".into(), |s| s.to_string_lossy().to_string());
+    let survey = out.with_file_name(format!("{stem}.survey.toml"));
+    let name = out
+        .file_name()
+        .map_or("plant.ifc".into(), |s| s.to_string_lossy().to_string());
+    let text = plantgen::survey_toml(&plant, &name, resolution, seed);
+    io::write_atomic(&survey, text.as_bytes()).map_err(err)?;
+    Ok((out, survey))
+}
+
+/// Evaluates clouds against a model; returns metrics.json as a dict (the report goes to `out`).
+#[pyfunction]
+#[pyo3(signature = (clouds, model=None, out=None, radius=0.05))]
+fn evaluate(
+    py: Python<'_>,
+    clouds: Vec<PathBuf>,
+    model: Option<PathBuf>,
+    out: Option<PathBuf>,
+    radius: f64,
+) -> PyResult<PyObject> {
+    let (dir, _keep) = out_dir(out)?;
+    let first = clouds
+        .first()
+        .ok_or_else(|| err("evaluate needs at least one cloud"))?
+        .clone();
+    let model = match model {
+        Some(m) => Some(import::load(&m, &import::ImportOptions::default()).map_err(err)?),
+        None => None,
+    };
+    let labels = first
+        .parent()
+        .map(|d| d.join("labels.json"))
+        .filter(|p| p.exists());
+    let run = first
+        .parent()
+        .map(|d| d.join("manifest.json"))
+        .filter(|p| p.exists())
+        .and_then(|p| survey::manifest::Manifest::read(&p).ok())
+        .map(|m| m.run_info());
+    let req = eval::EvalRequest {
+        clouds,
+        model,
+        reference: None,
+        radius,
+        coverage_distance: None,
+        out: dir.clone(),
+        labels,
+        run,
+    };
+    py.allow_threads(|| eval::evaluate(&req)).map_err(err)?;
+    let text = std::fs::read_to_string(dir.join("metrics.json")).map_err(err)?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("Bim2ScanError", m.py().get_type::<Bim2ScanError>())?;
+    m.add_class::<Scan>()?;
+    m.add_function(wrap_pyfunction!(scan, m)?)?;
+    m.add_function(wrap_pyfunction!(run_survey, m)?)?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(generate_plant, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    Ok(())
+}
