@@ -18,21 +18,7 @@ pub struct Grid<'a> {
 impl<'a> Grid<'a> {
     /// Builds the grid.
     pub fn new(pts: &'a [[f32; 3]], cell: f32) -> Self {
-        use rayon::prelude::*;
-        let key = |p: &[f32; 3]| {
-            (
-                (p[0] / cell).floor() as i32,
-                (p[1] / cell).floor() as i32,
-                (p[2] / cell).floor() as i32,
-            )
-        };
-        // Keys computed once per point, not once per comparison.
-        let mut keyed: Vec<((i32, i32, i32), u32)> = pts
-            .par_iter()
-            .enumerate()
-            .map(|(i, p)| (key(p), i as u32))
-            .collect();
-        keyed.par_sort_unstable();
+        let keyed = sorted_by_cell(pts, cell);
         let mut cells = FxHashMap::default();
         let mut i = 0;
         while i < keyed.len() {
@@ -126,6 +112,26 @@ impl<'a> Grid<'a> {
     }
 }
 
+/// Every point's cell key and index, sorted by key then index (keys computed once per point,
+/// not once per comparison).
+fn sorted_by_cell(pts: &[[f32; 3]], cell: f32) -> Vec<((i32, i32, i32), u32)> {
+    use rayon::prelude::*;
+    let key = |p: &[f32; 3]| {
+        (
+            (p[0] / cell).floor() as i32,
+            (p[1] / cell).floor() as i32,
+            (p[2] / cell).floor() as i32,
+        )
+    };
+    let mut keyed: Vec<((i32, i32, i32), u32)> = pts
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| (key(p), i as u32))
+        .collect();
+    keyed.par_sort_unstable();
+    keyed
+}
+
 /// Exact neighbour counts within `r` for every point (the point itself included), processed cell
 /// by cell on a grid of cell size r/2: cells entirely inside a point's sphere are counted without
 /// visiting their points, so dense regions (near the scanner) stay cheap.
@@ -175,19 +181,7 @@ struct CellTable {
 impl CellTable {
     fn new(pts: &[[f32; 3]], cell: f32) -> CellTable {
         use rayon::prelude::*;
-        let key = |p: &[f32; 3]| {
-            (
-                (p[0] / cell).floor() as i32,
-                (p[1] / cell).floor() as i32,
-                (p[2] / cell).floor() as i32,
-            )
-        };
-        let mut keyed: Vec<((i32, i32, i32), u32)> = pts
-            .par_iter()
-            .enumerate()
-            .map(|(i, p)| (key(p), i as u32))
-            .collect();
-        keyed.par_sort_unstable();
+        let keyed = sorted_by_cell(pts, cell);
         let (mut keys, mut spans) = (vec![], vec![]);
         for (i, k) in keyed.iter().enumerate() {
             if keys.last() != Some(&k.0) {

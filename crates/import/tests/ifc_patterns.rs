@@ -327,13 +327,12 @@ fn open_edges(m: &geom::Mesh) -> usize {
     edges.values().filter(|&&n| n != 2).count()
 }
 
-#[test]
-fn a_chain_of_differences_with_coplanar_overlapping_subtrahends_stays_closed() {
-    // Box [0,4]×[0,1]×[0,1] minus, in a chain, [3,5]×[−1,2]×[0,0.5] (shares the bottom),
-    // [2.5,3.5]×[0,1]×[0,0.5] (shares the bottom and both sides, overlaps the first) and
-    // [0,0.5]×[0,1]×[0,1] (shares five planes): [0.5,4]×[0,1]×[0,1] with a notch
-    // [2.5,4]×[0,1]×[0,0.5]: L-section 2.75 m², perimeter 9 m, area 2·2.75 + 9 = 14.5 m².
-    let m = load(&ifc(&format!(
+/// Box [0,4]×[0,1]×[0,1] minus, in a chain, [3,5]×[−1,2]×[0,0.5] (shares the bottom),
+/// [2.5,3.5]×[0,1]×[0,0.5] (shares the bottom and both sides, overlaps the first) and
+/// [0,0.5]×[0,1]×[0,1] (shares five planes), the shared planes of the subtrahends moved by
+/// `eps`.
+fn chain_of_differences(eps: f64) -> import::Model {
+    load(&ifc(&format!(
         "#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,4.,1.);\n\
 #11=IFCCARTESIANPOINT((2.,0.5,0.));\n\
 #12=IFCAXIS2PLACEMENT3D(#11,$,$);\n\
@@ -344,44 +343,24 @@ fn a_chain_of_differences_with_coplanar_overlapping_subtrahends_stays_closed() {
 #91=IFCSHAPEREPRESENTATION(#3,'Body','CSG',(#95));\n\
 #92=IFCPRODUCTDEFINITIONSHAPE($,$,(#91));\n\
 #93=IFCBUILDINGELEMENTPROXY('6YvctVUKr0kugbFTf53O9L',$,'part',$,$,#7,#92,$,$);\n",
-        brep_box(100, [3.0, -1.0, 0.0], [5.0, 2.0, 0.5]),
-        brep_box(200, [2.5, 0.0, 0.0], [3.5, 1.0, 0.5]),
-        brep_box(300, [0.0, 0.0, 0.0], [0.5, 1.0, 1.0]),
-    )));
-    let e = m
-        .elements
-        .first()
-        .unwrap_or_else(|| panic!("{:?}", m.failures));
-    assert_close(e.mesh.area(), 14.5, 1e-6, "area");
-    assert_bounds(e, [0.5, 0.0, 0.0], [4.0, 1.0, 1.0]);
-    assert_eq!(open_edges(&e.mesh), 0, "open mesh");
+        brep_box(100, [3.0, -1.0, eps], [5.0, 2.0, 0.5]),
+        brep_box(200, [2.5, eps, -eps], [3.5, 1.0 - eps, 0.5]),
+        brep_box(300, [-eps, eps, eps], [0.5, 1.0 + eps, 1.0 - eps]),
+    )))
 }
 
 #[test]
-fn nearly_coplanar_subtrahends_within_the_precision_count_as_coplanar() {
-    // As the chain above with the subtrahends' shared planes off by ±0.1 µm (exporters round
-    // millimetres): the same solid within the model's precision.
-    for eps in [1e-7, -1e-7] {
-        let m = load(&ifc(&format!(
-            "#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,4.,1.);\n\
-#11=IFCCARTESIANPOINT((2.,0.5,0.));\n\
-#12=IFCAXIS2PLACEMENT3D(#11,$,$);\n\
-#21=IFCEXTRUDEDAREASOLID(#20,#12,#8,1.);\n\
-{}{}{}#90=IFCBOOLEANRESULT(.DIFFERENCE.,#21,#100);\n\
-#94=IFCBOOLEANRESULT(.DIFFERENCE.,#90,#200);\n\
-#95=IFCBOOLEANRESULT(.DIFFERENCE.,#94,#300);\n\
-#91=IFCSHAPEREPRESENTATION(#3,'Body','CSG',(#95));\n\
-#92=IFCPRODUCTDEFINITIONSHAPE($,$,(#91));\n\
-#93=IFCBUILDINGELEMENTPROXY('6YvctVUKr0kugbFTf53O9L',$,'part',$,$,#7,#92,$,$);\n",
-            brep_box(100, [3.0, -1.0, eps], [5.0, 2.0, 0.5]),
-            brep_box(200, [2.5, eps, -eps], [3.5, 1.0 - eps, 0.5]),
-            brep_box(300, [-eps, eps, eps], [0.5, 1.0 + eps, 1.0 - eps]),
-        )));
+fn a_chain_of_differences_with_coplanar_overlapping_subtrahends_stays_closed() {
+    // The result: [0.5,4]×[0,1]×[0,1] with a notch [2.5,4]×[0,1]×[0,0.5]: L-section 2.75 m²,
+    // perimeter 9 m, area 2·2.75 + 9 = 14.5 m², closed. With the shared planes off by ±0.1 µm
+    // (exporters round millimetres) the same solid within the model's precision.
+    for (eps, tol) in [(0.0, 1e-6), (1e-7, 1e-4), (-1e-7, 1e-4)] {
+        let m = chain_of_differences(eps);
         let e = m
             .elements
             .first()
             .unwrap_or_else(|| panic!("{:?}", m.failures));
-        assert_close(e.mesh.area(), 14.5, 1e-4, "area");
+        assert_close(e.mesh.area(), 14.5, tol, "area");
         assert_bounds(e, [0.5, 0.0, 0.0], [4.0, 1.0, 1.0]);
         assert_eq!(open_edges(&e.mesh), 0, "open mesh (eps {eps})");
     }

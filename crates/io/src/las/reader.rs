@@ -15,17 +15,10 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let n = h.number_of_points() as usize;
     // Extra bytes layout from the VLR: per field, its offset and its width if it is an
     // integer (0 otherwise).
-    let offsets: std::collections::HashMap<String, (usize, usize)> = h
-        .vlrs()
-        .iter()
-        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
-        .map(|v| {
-            super::declared_fields(&v.data)
-                .into_iter()
-                .map(|f| (f.name, (f.offset, f.int_width)))
-                .collect()
-        })
-        .unwrap_or_default();
+    let offsets: std::collections::HashMap<String, (usize, usize)> = extra_fields(&h)
+        .into_iter()
+        .map(|f| (f.name, (f.offset, f.int_width)))
+        .collect();
     let base = h.point_format().len() as usize - h.point_format().extra_bytes as usize;
     let origin = {
         let b = h.bounds();
@@ -73,6 +66,15 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
         );
     })?;
     Ok(c)
+}
+
+/// The extra-bytes fields the header's Extra Bytes VLR declares (none without one).
+fn extra_fields(h: &las::Header) -> Vec<super::DeclaredField> {
+    h.vlrs()
+        .iter()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+        .map(|v| super::declared_fields(&v.data))
+        .unwrap_or_default()
 }
 
 /// Calls `f` with every raw point record of `path` (header `h`): LAZ decompressed in parallel
@@ -221,17 +223,10 @@ pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
         .map_err(|e| bad(path, e))?
         .header()
         .clone();
-    let fields: std::collections::HashMap<String, super::DeclaredField> = h
-        .vlrs()
-        .iter()
-        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
-        .map(|v| {
-            super::declared_fields(&v.data)
-                .into_iter()
-                .map(|f| (f.name.clone(), f))
-                .collect()
-        })
-        .unwrap_or_default();
+    let fields: std::collections::HashMap<String, super::DeclaredField> = extra_fields(&h)
+        .into_iter()
+        .map(|f| (f.name.clone(), f))
+        .collect();
     let base = h.point_format().len() as usize - h.point_format().extra_bytes as usize;
     let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
     let has_gps = pf6 || h.point_format().has_gps_time;
