@@ -83,11 +83,9 @@ fn array<T: numpy::Element>(py: Python<'_>, v: Vec<T>) -> PyObject {
     PyArray1::from_vec(py, v).into_any().unbind()
 }
 
-/// Reads `path` (LAS/LAZ) into a [`Scan`]; `labels` is labels.json's text, `pose` the pose.
+/// Reads `path` (LAS/LAZ/PLY) into a [`Scan`]; `labels` is labels.json's text, `pose` the pose.
 fn scan_of(py: Python<'_>, path: &Path, labels: Option<String>, pose: [f64; 16]) -> PyResult<Scan> {
-    let c = py
-        .allow_threads(|| io::las::reader::read_points(path))
-        .map_err(err)?;
+    let c = py.allow_threads(|| io::read_points(path)).map_err(err)?;
     let n = c.len();
     let xyz = PyArray1::from_vec(py, c.xyz)
         .reshape([n, 3])?
@@ -306,15 +304,15 @@ fn run_survey(
     scans_of(py, &summary, &dir)
 }
 
-/// Reads a LAS/LAZ cloud bim2scan wrote (labels from the labels.json beside it).
+/// Reads a LAS/LAZ/PLY cloud bim2scan wrote, every field (labels from the labels.json beside it).
 #[pyfunction]
 fn read(py: Python<'_>, path: PathBuf) -> PyResult<Scan> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    if !matches!(ext.as_deref(), Some("las" | "laz")) {
+    if !matches!(ext.as_deref(), Some("las" | "laz" | "ply")) {
         return Err(err(format!(
-            "{}: bim2scan.read reads LAS and LAZ (every field); write scans with format \"las\" or \"laz\"",
+            "{}: bim2scan.read reads LAS, LAZ and PLY (every field); write scans as las, laz or ply",
             path.display()
         )));
     }

@@ -31,7 +31,7 @@ pub mod read;
 pub mod synthetic;
 pub mod xyz;
 pub use atomic::{write_atomic, AtomicFile};
-pub use read::{read_cloud, Cloud, CloudError};
+pub use read::{read_cloud, read_points, Cloud, CloudError, PointColumns};
 
 /// Errors of the output side.
 #[derive(Debug, thiserror::Error)]

@@ -58,6 +58,67 @@ pub(crate) fn bad(path: &Path, m: impl std::fmt::Display) -> CloudError {
     }
 }
 
+/// Every field of a point cloud, column by column ([`read_points`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PointColumns {
+    /// World coordinates, x y z per point.
+    pub xyz: Vec<f64>,
+    /// Intensity.
+    pub intensity: Vec<u16>,
+    /// GPS time (s).
+    pub gps_time: Vec<f64>,
+    /// LAS classification.
+    pub classification: Vec<u8>,
+    /// Class ids at levels 1, 2, 3 (bim2scan's extra bytes; 0 without them).
+    pub class_l1: Vec<u16>,
+    /// Level 2.
+    pub class_l2: Vec<u16>,
+    /// Level 3.
+    pub class_l3: Vec<u16>,
+    /// Instance id (0 = none).
+    pub instance: Vec<u32>,
+    /// Measured range (m; 0 without the field).
+    pub range: Vec<f32>,
+    /// Incidence angle (degrees; 0 without the field).
+    pub incidence: Vec<f32>,
+    /// Mirror line of the pulse.
+    pub line: Vec<u32>,
+    /// Sample within the line.
+    pub sample: Vec<u32>,
+    /// Return number (1-based).
+    pub return_number: Vec<u8>,
+    /// Point source id (bim2scan: the scan index).
+    pub scan_id: Vec<u16>,
+}
+
+impl PointColumns {
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.intensity.len()
+    }
+    /// True without points.
+    pub fn is_empty(&self) -> bool {
+        self.intensity.is_empty()
+    }
+}
+
+/// Reads every field of a LAS/LAZ or PLY cloud (ours: every attribute bim2scan writes) into
+/// columns; fields a file lacks are 0.
+pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "las" | "laz" => crate::las::reader::read_points(path),
+        "ply" => crate::ply::reader::read_points(path),
+        _ => Err(bad(
+            path,
+            "every field is read from LAS, LAZ and PLY (E57 and XYZ: use read_cloud for coordinates and labels)",
+        )),
+    }
+}
+
 /// Reads a cloud by extension: .las/.laz, .ply (binary little endian, ours or any with x y z), .xyz/.txt.
 pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let ext = path

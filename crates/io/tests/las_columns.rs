@@ -1,8 +1,8 @@
-//! `read_points` gives back every field the LAS/LAZ writers wrote.
+//! `read_points` gives back every field the LAS, LAZ and PLY writers wrote.
 use geom::DVec3;
 
 #[test]
-fn every_field_round_trips_through_las_and_laz() {
+fn every_field_round_trips_through_las_laz_and_ply() {
     let pts: Vec<io::ScanPoint> = (0..70_000u32)
         .map(|i| io::ScanPoint {
             position: DVec3::new(i as f64 * 0.001, 2.0 - i as f64 * 1e-4, 1.5)
@@ -27,7 +27,7 @@ fn every_field_round_trips_through_las_and_laz() {
         })
         .collect();
     let dir = tempfile::tempdir().unwrap();
-    for f in [io::Format::Las, io::Format::Laz] {
+    for f in [io::Format::Las, io::Format::Laz, io::Format::Ply] {
         let p = dir.path().join(format!("t.{}", f.extension()));
         let header = io::SinkHeader {
             offset: DVec3::new(500.0, 0.0, 0.0),
@@ -40,7 +40,7 @@ fn every_field_round_trips_through_las_and_laz() {
         let mut s = io::create_sink(f, &p, &header).unwrap();
         s.write(&pts).unwrap();
         s.finish().unwrap();
-        let c = io::las::reader::read_points(&p).unwrap();
+        let c = io::read_points(&p).unwrap();
         assert_eq!(c.len(), pts.len());
         for (i, q) in pts.iter().enumerate() {
             for k in 0..3 {

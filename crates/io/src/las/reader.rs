@@ -172,53 +172,9 @@ fn push_point(
     c.instance.push(int_at(inst) as u32);
 }
 
-/// Every field of a LAS/LAZ point cloud, column by column ([`read_points`]).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct PointColumns {
-    /// World coordinates, x y z per point.
-    pub xyz: Vec<f64>,
-    /// Intensity.
-    pub intensity: Vec<u16>,
-    /// GPS time (s).
-    pub gps_time: Vec<f64>,
-    /// LAS classification.
-    pub classification: Vec<u8>,
-    /// Class ids at levels 1, 2, 3 (bim2scan's extra bytes; 0 without them).
-    pub class_l1: Vec<u16>,
-    /// Level 2.
-    pub class_l2: Vec<u16>,
-    /// Level 3.
-    pub class_l3: Vec<u16>,
-    /// Instance id (0 = none).
-    pub instance: Vec<u32>,
-    /// Measured range (m; 0 without the field).
-    pub range: Vec<f32>,
-    /// Incidence angle (degrees; 0 without the field).
-    pub incidence: Vec<f32>,
-    /// Mirror line of the pulse.
-    pub line: Vec<u32>,
-    /// Sample within the line.
-    pub sample: Vec<u32>,
-    /// Return number (1-based).
-    pub return_number: Vec<u8>,
-    /// Point source id (bim2scan: the scan index).
-    pub scan_id: Vec<u16>,
-}
-
-impl PointColumns {
-    /// Number of points.
-    pub fn len(&self) -> usize {
-        self.intensity.len()
-    }
-    /// True without points.
-    pub fn is_empty(&self) -> bool {
-        self.intensity.is_empty()
-    }
-}
-
 /// Reads every field of a LAS/LAZ file into columns (the extra bytes bim2scan writes by their
 /// declared names and scales).
-pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
+pub fn read_points(path: &Path) -> Result<crate::read::PointColumns, CloudError> {
     let h = las::Reader::from_path(path)
         .map_err(|e| bad(path, e))?
         .header()
@@ -231,7 +187,7 @@ pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
     let pf6 = h.point_format().to_u8().map_err(|e| bad(path, e))? >= 6;
     let has_gps = pf6 || h.point_format().has_gps_time;
     let t = h.transforms();
-    let mut c = PointColumns::default();
+    let mut c = crate::read::PointColumns::default();
     let extra = |rec: &[u8], name: &str| -> f64 {
         let Some(f) = fields.get(name).filter(|f| f.int_width > 0) else {
             return 0.0;
