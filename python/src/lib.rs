@@ -374,12 +374,7 @@ fn evaluate(
         .parent()
         .map(|d| d.join("labels.json"))
         .filter(|p| p.exists());
-    let run = first
-        .parent()
-        .map(|d| d.join("manifest.json"))
-        .filter(|p| p.exists())
-        .and_then(|p| survey::manifest::Manifest::read(&p).ok())
-        .map(|m| m.run_info());
+    let run = survey::manifest::Manifest::run_beside(&first);
     let req = eval::EvalRequest {
         clouds,
         model,

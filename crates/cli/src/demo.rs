@@ -79,7 +79,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         coverage_distance: None,
         out: a.out.join("report"),
         labels: Some(scans.join("labels.json")),
-        run: crate::eval::run_beside(&scans.join("labels.json")),
+        run: survey::manifest::Manifest::run_beside(&scans.join("labels.json")),
     })?;
     println!("evaluation: {}", report.display());
     println!(

@@ -61,7 +61,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         coverage_distance: a.coverage_distance,
         out: a.out.clone(),
         labels,
-        run: run_beside(&a.clouds[0]),
+        run: survey::manifest::Manifest::run_beside(&a.clouds[0]),
     })?;
     let m = eval::metrics::Metrics::read(&a.out.join("metrics.json"))?;
     for c in &m.clouds {
@@ -90,13 +90,4 @@ pub fn run(a: EvalArgs) -> Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
-}
-
-/// The survey behind a cloud: the `manifest.json` beside it, when there is a readable one.
-pub fn run_beside(cloud: &std::path::Path) -> Option<eval::metrics::Run> {
-    let path = cloud.parent()?.join("manifest.json");
-    path.exists()
-        .then(|| survey::manifest::Manifest::read(&path).ok())
-        .flatten()
-        .map(|m| m.run_info())
 }

@@ -98,7 +98,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Residual statistics of every point and robust ones of the points that are not `mixed`.
 pub(crate) fn residual(values: &[f64], mixed: &[bool]) -> metrics::Residual {
-    let all: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    let mut all: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let rms = (all.iter().map(|x| x * x).sum::<f64>() / all.len().max(1) as f64).sqrt();
     let kept: Vec<f64> = values
         .iter()
@@ -110,7 +110,7 @@ pub(crate) fn residual(values: &[f64], mixed: &[bool]) -> metrics::Residual {
     let mut abs: Vec<f64> = kept.iter().map(|x| x.abs()).collect();
     metrics::Residual {
         rms,
-        stats: stats(&mut all.clone()),
+        stats: stats(&mut all),
         robust_median,
         robust_mad: median(kept.iter().map(|x| (x - robust_median).abs()).collect()),
         robust_p95_abs: stats(&mut abs).p95,

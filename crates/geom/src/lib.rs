@@ -24,7 +24,7 @@ mod ray;
 mod rng;
 
 pub use aabb::Aabb;
-pub use mesh::{triangle_area, Mesh};
+pub use mesh::{box_corner, triangle_area, Mesh, BOX_FACES};
 pub use model::{Element, Model};
 pub use ray::{intersect_triangle_watertight, PreparedRay, TriHit};
 pub use rng::{mix64, Rng};

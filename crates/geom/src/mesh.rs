@@ -15,6 +15,26 @@ pub fn triangle_area(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     0.5 * (b - a).cross(c - a).length()
 }
 
+/// Corner `i` (0–7) of the box `[min, max]`: bit 0 picks max x, bit 1 max y, bit 2 max z.
+pub fn box_corner(min: DVec3, max: DVec3, i: u32) -> DVec3 {
+    DVec3::new(
+        if i & 1 == 0 { min.x } else { max.x },
+        if i & 2 == 0 { min.y } else { max.y },
+        if i & 4 == 0 { min.z } else { max.z },
+    )
+}
+
+/// The six faces of a box as corner quads ([`box_corner`] numbering), counter-clockwise seen
+/// from outside.
+pub const BOX_FACES: [[u32; 4]; 6] = [
+    [0, 2, 3, 1],
+    [4, 5, 7, 6],
+    [0, 1, 5, 4],
+    [2, 6, 7, 3],
+    [0, 4, 6, 2],
+    [1, 3, 7, 5],
+];
+
 impl Mesh {
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
@@ -105,21 +125,9 @@ impl Mesh {
     pub fn push_box(&mut self, min: DVec3, max: DVec3) {
         let base = self.positions.len() as u32;
         for i in 0..8u32 {
-            self.positions.push(DVec3::new(
-                if i & 1 == 0 { min.x } else { max.x },
-                if i & 2 == 0 { min.y } else { max.y },
-                if i & 4 == 0 { min.z } else { max.z },
-            ));
+            self.positions.push(box_corner(min, max, i));
         }
-        const F: [[u32; 4]; 6] = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        for q in F {
+        for q in BOX_FACES {
             self.indices.push([base + q[0], base + q[1], base + q[2]]);
             self.indices.push([base + q[0], base + q[2], base + q[3]]);
         }

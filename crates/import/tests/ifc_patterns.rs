@@ -244,23 +244,19 @@ fn a_sweep_along_a_b_spline_follows_the_curve() {
 fn brep_box(id: u32, min: [f64; 3], max: [f64; 3]) -> String {
     let mut s = String::new();
     let p = |i: u32| id + 1 + i;
-    for (i, c) in (0..8u32).enumerate() {
-        let x = if c & 1 == 0 { min[0] } else { max[0] };
-        let y = if c & 2 == 0 { min[1] } else { max[1] };
-        let z = if c & 4 == 0 { min[2] } else { max[2] };
-        s += &format!("#{}=IFCCARTESIANPOINT(({x:?},{y:?},{z:?}));\n", p(i as u32));
+    let (lo, hi) = (geom::DVec3::from_array(min), geom::DVec3::from_array(max));
+    for i in 0..8u32 {
+        let c = geom::box_corner(lo, hi, i);
+        s += &format!(
+            "#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
+            p(i),
+            c.x,
+            c.y,
+            c.z
+        );
     }
-    // Outward loops (counter-clockwise seen from outside).
-    let faces = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
     let mut face_ids = vec![];
-    for (k, f) in faces.iter().enumerate() {
+    for (k, f) in geom::BOX_FACES.iter().enumerate() {
         let base = id + 20 + 3 * k as u32;
         s += &format!(
             "#{base}=IFCPOLYLOOP((#{},#{},#{},#{}));\n#{}=IFCFACEOUTERBOUND(#{base},.T.);\n#{}=IFCFACE((#{}));\n",

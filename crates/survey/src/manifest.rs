@@ -302,6 +302,13 @@ impl Manifest {
         }
     }
 
+    /// What a report shows of the survey behind a cloud: from the `manifest.json` beside
+    /// `cloud`, when there is a readable one.
+    pub fn run_beside(cloud: &std::path::Path) -> Option<eval::metrics::Run> {
+        let path = cloud.parent()?.join("manifest.json");
+        Manifest::read(&path).ok().map(|m| m.run_info())
+    }
+
     /// Reads a manifest.
     pub fn read(path: &std::path::Path) -> Result<Manifest, crate::SurveyError> {
         let text = std::fs::read_to_string(path).map_err(|e| io::IoError::Read {

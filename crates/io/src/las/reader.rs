@@ -188,8 +188,21 @@ pub fn read_points(path: &Path) -> Result<crate::read::PointColumns, CloudError>
     let has_gps = pf6 || h.point_format().has_gps_time;
     let t = h.transforms();
     let mut c = crate::read::PointColumns::default();
-    let extra = |rec: &[u8], name: &str| -> f64 {
-        let Some(f) = fields.get(name).filter(|f| f.int_width > 0) else {
+    // Each field looked up once, not per point.
+    let field = |name: &str| fields.get(name).filter(|f| f.int_width > 0).cloned();
+    let [l1, l2, l3, inst, range, inc, line, sample] = [
+        "class_l1",
+        "class_l2",
+        "class_l3",
+        "instance",
+        "range",
+        "incidence_angle",
+        "line",
+        "sample",
+    ]
+    .map(field);
+    let extra = |rec: &[u8], f: &Option<super::DeclaredField>| -> f64 {
+        let Some(f) = f else {
             return 0.0;
         };
         let raw = rec
@@ -220,14 +233,14 @@ pub fn read_points(path: &Path) -> Result<crate::read::PointColumns, CloudError>
         } else {
             0.0
         });
-        c.class_l1.push(extra(rec, "class_l1") as u16);
-        c.class_l2.push(extra(rec, "class_l2") as u16);
-        c.class_l3.push(extra(rec, "class_l3") as u16);
-        c.instance.push(extra(rec, "instance") as u32);
-        c.range.push(extra(rec, "range") as f32);
-        c.incidence.push(extra(rec, "incidence_angle") as f32);
-        c.line.push(extra(rec, "line") as u32);
-        c.sample.push(extra(rec, "sample") as u32);
+        c.class_l1.push(extra(rec, &l1) as u16);
+        c.class_l2.push(extra(rec, &l2) as u16);
+        c.class_l3.push(extra(rec, &l3) as u16);
+        c.instance.push(extra(rec, &inst) as u32);
+        c.range.push(extra(rec, &range) as f32);
+        c.incidence.push(extra(rec, &inc) as f32);
+        c.line.push(extra(rec, &line) as u32);
+        c.sample.push(extra(rec, &sample) as u32);
     })?;
     Ok(c)
 }
