@@ -6,6 +6,7 @@
 mod bench;
 mod classify;
 mod convert;
+mod dataset;
 mod demo;
 mod eval;
 mod generate;
@@ -48,6 +49,8 @@ enum Cmd {
     Eval(eval::EvalArgs),
     /// Write the triangulated, labelled scene as a mesh (.ply, .obj, .glb).
     Convert(convert::ConvertArgs),
+    /// Scan many plants into a data set (Pointcept, S3DIS or Semantic3D layout).
+    Dataset(::dataset::DatasetArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
     /// Surface materials (reflectance, specular, transmission): the table and a model's assignment.
@@ -79,6 +82,7 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => bench::run(a),
         Cmd::Convert(a) => convert::run(a),
         Cmd::Eval(a) => eval::run(a),
+        Cmd::Dataset(a) => dataset::run(a),
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),
@@ -91,6 +95,8 @@ fn main() -> ExitCode {
                 .downcast_ref::<sim::SimError>()
                 .is_some_and(|s| matches!(s, sim::SimError::Interrupted))
                 || e.downcast_ref::<survey::SurveyError>()
+                    .is_some_and(|s| s.is_interrupted())
+                || e.downcast_ref::<::dataset::DatasetError>()
                     .is_some_and(|s| s.is_interrupted());
             if interrupted {
                 eprintln!("interrupted: unfinished files were removed");

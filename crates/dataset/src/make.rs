@@ -1,0 +1,435 @@
+//! Making a data set, in stages: check the output folder, plan every plant (so bad input fails
+//! before anything is scanned), assign splits, then per plant: run its survey, read each scan
+//! back, write its scenes, drop them; finally the split files, `classes.json` and
+//! `dataset.json`. A failed or interrupted run removes what it wrote.
+
+use crate::error::os;
+use crate::layout::Writer;
+use crate::manifest::{
+    DatasetManifest, FileRecord, Generator, PlantRecord, PlantSource, SceneRecord,
+};
+use crate::positions::{automatic_positions, INSTRUMENT_HEIGHT_M};
+use crate::{
+    assign_splits, ClassMap, DatasetError, Inputs, Layout, Request, Result, SceneData, SceneKind,
+    Split, SplitCounts,
+};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+
+/// The work folder inside the output (removed at the end).
+const WORK: &str = ".bim2scan-work";
+
+/// A plant ready to scan.
+struct PlantJob {
+    name: String,
+    source: PlantSource,
+    plan: survey::Plan,
+    /// A generated model to move into `models/`.
+    generated_model: Option<PathBuf>,
+}
+
+/// Makes the data set `req` in `out` (absent or empty), reporting through `progress`.
+pub fn make(
+    req: &Request,
+    out: &Path,
+    progress: &mut dyn survey::Progress,
+) -> Result<DatasetManifest> {
+    req.check()?;
+    let created = prepare_out(out)?;
+    let result = make_in(req, out, progress);
+    if result.is_err() {
+        remove_written(out, created);
+    }
+    result
+}
+
+fn make_in(
+    req: &Request,
+    out: &Path,
+    progress: &mut dyn survey::Progress,
+) -> Result<DatasetManifest> {
+    let work = out.join(WORK);
+    let taxonomy = taxonomy::Taxonomy::load_or_builtin(req.taxonomy.as_deref())?;
+    let classes = ClassMap::new(&taxonomy);
+    let jobs = plan_plants(req, &work, &*progress)?;
+    let splits = assign_splits(jobs.len(), req.split, req.split_seed);
+    check_layout(req, &jobs, &splits)?;
+    let mut writer = Writer::new(out, &work, req.layout, req.level, classes.clone());
+    let mut counts: [Vec<SplitCounts>; 3] =
+        std::array::from_fn(|l| vec![SplitCounts::default(); classes.len(l as u8 + 1)]);
+    let mut plants = Vec::new();
+    let mut scenes = Vec::new();
+    for (k, job) in jobs.iter().enumerate() {
+        progress.info(&format!(
+            "plant {}/{}: {} ({} scans, {})",
+            k + 1,
+            jobs.len(),
+            job.name,
+            job.plan.stations.len(),
+            splits[k].name()
+        ));
+        let ctx = PlantContext {
+            req,
+            out,
+            classes: &classes,
+            split: splits[k],
+        };
+        let (plant, mut s) = run_plant(&ctx, job, &mut writer, &mut counts, progress)?;
+        plants.push(plant);
+        scenes.append(&mut s);
+    }
+    if writer.single_points > 0 {
+        progress.warning(&format!(
+            "{} points of single-point objects are only in the S3DIS scene files (annotation files need ≥ 2 points)",
+            writer.single_points
+        ));
+    }
+    let mut files = writer.finish()?;
+    io::write_json(&out.join("classes.json"), &classes.file(req.level, &counts))?;
+    files.insert(0, FileRecord::of(out, "classes.json")?);
+    let manifest = DatasetManifest {
+        format: "bim2scan-dataset".into(),
+        format_version: 1,
+        generator: Generator::this(),
+        request: req.clone(),
+        taxonomy: taxonomy.source.clone(),
+        points: scenes.iter().map(|s: &SceneRecord| s.points).sum(),
+        plants,
+        scenes,
+        files,
+    };
+    io::write_json(&out.join("dataset.json"), &manifest)?;
+    std::fs::remove_dir_all(&work).map_err(os(&work))?;
+    Ok(manifest)
+}
+
+/// Makes `out` if absent; refuses a folder with files in it. True when it was made.
+fn prepare_out(out: &Path) -> Result<bool> {
+    if out.exists() {
+        let mut entries = std::fs::read_dir(out).map_err(os(out))?;
+        if entries.next().is_some() {
+            return Err(DatasetError::Invalid(format!(
+                "{}: the output folder is not empty; give a new or empty folder (a data set is written whole)",
+                out.display()
+            )));
+        }
+        return Ok(false);
+    }
+    std::fs::create_dir_all(out).map_err(os(out))?;
+    Ok(true)
+}
+
+/// Removes what a failed run wrote: the folder it made, or the contents of the empty one it was given.
+fn remove_written(out: &Path, created: bool) {
+    if created {
+        let _ = std::fs::remove_dir_all(out);
+    } else if let Ok(entries) = std::fs::read_dir(out) {
+        for e in entries.flatten() {
+            let p = e.path();
+            let _ = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+        }
+    }
+}
+
+/// The overrides every plant's survey gets.
+fn overrides(req: &Request, scans: &Path) -> survey::Overrides {
+    survey::Overrides {
+        scanner: req.scanner.clone(),
+        resolution: req.resolution.clone(),
+        realism: Some(req.realism),
+        format: Some(io::Format::Las),
+        out: Some(scans.to_owned()),
+        taxonomy: req.taxonomy.clone(),
+        merged: req.scene == SceneKind::Plant,
+        subsample_voxel: req
+            .subsample_voxel
+            .filter(|_| req.scene == SceneKind::Plant),
+        ..Default::default()
+    }
+}
+
+/// Every plant of the request, materialised (generated models written) and planned.
+fn plan_plants(
+    req: &Request,
+    work: &Path,
+    progress: &dyn survey::Progress,
+) -> Result<Vec<PlantJob>> {
+    match &req.inputs {
+        Inputs::Generated { count, size, seed } => {
+            let size: plantgen::Size = size.parse().map_err(DatasetError::Invalid)?;
+            (0..*count)
+                .map(|k| generated_plant(req, work, size, seed + k as u64, k))
+                .collect()
+        }
+        Inputs::Files { paths, positions } => {
+            let mut names = Vec::new();
+            paths
+                .iter()
+                .map(|p| {
+                    let name = unique_name(&mut names, p);
+                    file_plant(req, work, p, name, *positions, progress)
+                })
+                .collect()
+        }
+    }
+}
+
+fn generated_plant(
+    req: &Request,
+    work: &Path,
+    size: plantgen::Size,
+    seed: u64,
+    k: u32,
+) -> Result<PlantJob> {
+    let name = format!("plant_{k:03}");
+    let dir = work.join(&name);
+    let params = plantgen::PlantParams::for_size(size, seed);
+    let plant = plantgen::generate(&params);
+    let ifc = dir.join(format!("{name}.ifc"));
+    io::write_atomic(&ifc, plant.ifc.as_bytes())?;
+    let survey_file = dir.join(format!("{name}.survey.toml"));
+    let resolution = req.resolution.clone().unwrap_or_else(|| "1/20".into());
+    let toml = plantgen::survey_toml(&plant, &format!("{name}.ifc"), &resolution, seed);
+    io::write_atomic(&survey_file, toml.as_bytes())?;
+    let plan = survey::Plan::resolve(Some(&survey_file), &overrides(req, &dir.join("scans")))?;
+    Ok(PlantJob {
+        name,
+        source: PlantSource::Generated {
+            size: format!("{size:?}").to_ascii_lowercase(),
+            seed,
+        },
+        plan,
+        generated_model: Some(ifc),
+    })
+}
+
+/// A user's file: a survey (TOML/XML), or a model scanned from the survey beside it or from
+/// automatic positions.
+fn file_plant(
+    req: &Request,
+    work: &Path,
+    path: &Path,
+    name: String,
+    positions: u32,
+    progress: &dyn survey::Progress,
+) -> Result<PlantJob> {
+    let scans = work.join(&name).join("scans");
+    let mut o = overrides(req, &scans);
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let beside = path.with_file_name(format!("{stem}.survey.toml"));
+    let (plan, survey_used) = if ext == "toml" || ext == "xml" {
+        (
+            survey::Plan::resolve(Some(path), &o)?,
+            path.display().to_string(),
+        )
+    } else if beside.is_file() {
+        o.models = vec![path.to_owned()];
+        (
+            survey::Plan::resolve(Some(&beside), &o)?,
+            beside.display().to_string(),
+        )
+    } else {
+        let model = import::load(path, &import::ImportOptions::default())?;
+        o.models = vec![path.to_owned()];
+        o.positions = automatic_positions(&model, positions);
+        let mut plan = survey::Plan::resolve(None, &o)?;
+        for s in &mut plan.stations {
+            s.ground_snap = Some(INSTRUMENT_HEIGHT_M);
+        }
+        progress.info(&format!(
+            "{}: no survey beside it ({}); {} automatic positions",
+            path.display(),
+            beside.display(),
+            plan.stations.len()
+        ));
+        (plan, "automatic".to_string())
+    };
+    Ok(PlantJob {
+        name,
+        source: PlantSource::File {
+            path: path.display().to_string(),
+            sha256: io::sha256_file(path)?,
+            survey: survey_used,
+        },
+        plan,
+        generated_model: None,
+    })
+}
+
+/// A scene-safe name from a file stem (letters, digits, `-`, `_`), unique among `taken`.
+fn unique_name(taken: &mut Vec<String>, path: &Path) -> String {
+    let stem = path
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let stem = stem.split('.').next().unwrap_or_default();
+    let mut base: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    if base.is_empty() {
+        base = "model".into();
+    }
+    let mut name = base.clone();
+    let mut k = 2;
+    while taken.contains(&name) {
+        name = format!("{base}-{k}");
+        k += 1;
+    }
+    taken.push(name.clone());
+    name
+}
+
+/// S3DIS areas (the splits) need ≥ 2 scenes each: Pointcept reads the alignment file as rows.
+fn check_layout(req: &Request, jobs: &[PlantJob], splits: &[Split]) -> Result<()> {
+    if req.layout != Layout::S3dis {
+        return Ok(());
+    }
+    for split in Split::ALL {
+        let scenes: usize = jobs
+            .iter()
+            .zip(splits)
+            .filter(|(_, s)| **s == split)
+            .map(|(j, _)| match req.scene {
+                SceneKind::Scan => j.plan.stations.len(),
+                SceneKind::Plant => 1,
+            })
+            .sum();
+        if scenes == 1 {
+            return Err(DatasetError::Invalid(format!(
+                "the s3dis layout needs at least 2 scenes per area, and {} ({}) would have 1: use more plants, --scene scan, or a --split without {}",
+                crate::layout::area_of(split),
+                split.name(),
+                split.name()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// What every plant's scenes share.
+struct PlantContext<'a> {
+    req: &'a Request,
+    out: &'a Path,
+    classes: &'a ClassMap,
+    split: Split,
+}
+
+/// Runs one plant's survey and writes its scenes.
+fn run_plant(
+    ctx: &PlantContext,
+    job: &PlantJob,
+    writer: &mut Writer,
+    counts: &mut [Vec<SplitCounts>; 3],
+    progress: &mut dyn survey::Progress,
+) -> Result<(PlantRecord, Vec<SceneRecord>)> {
+    let summary = survey::run(&job.plan, progress)?;
+    let model = match &job.generated_model {
+        Some(m) => {
+            let rel = format!("models/{}.ifc", job.name);
+            crate::layout::move_into(m, &ctx.out.join(&rel))?;
+            Some(FileRecord::of(ctx.out, &rel)?)
+        }
+        None => None,
+    };
+    let labels = copy_labels(ctx, job, model.as_ref())?;
+    let files: Vec<(Option<usize>, String, PathBuf)> = match ctx.req.scene {
+        SceneKind::Scan => summary
+            .scans
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (Some(i), format!("{}_scan_{i:03}", job.name), s.file.clone()))
+            .collect(),
+        SceneKind::Plant => vec![(None, job.name.clone(), job.plan.out.join("merged.las"))],
+    };
+    let mut scenes = Vec::new();
+    for (scan, name, file) in files {
+        if progress.cancel_flag().load(Ordering::SeqCst) {
+            return Err(survey::SurveyError::Sim(sim::SimError::Interrupted).into());
+        }
+        let cols = io::read_points(&file)?;
+        let voxel = ctx
+            .req
+            .subsample_voxel
+            .filter(|_| ctx.req.scene == SceneKind::Scan);
+        let scene = SceneData::from_columns(name, &cols, ctx.classes, voxel);
+        drop(cols);
+        std::fs::remove_file(&file).map_err(os(&file))?;
+        if scene.is_empty() {
+            progress.warning(&format!("{}: no points; the scene is left out", scene.name));
+            continue;
+        }
+        count_classes(&scene, ctx.split, counts);
+        let written = writer.scene(&scene, ctx.split)?;
+        scenes.push(SceneRecord {
+            name: scene.name.clone(),
+            split: ctx.split,
+            plant: job.name.clone(),
+            scan,
+            points: scene.len() as u64,
+            offset: written.offset,
+            files: written.files,
+        });
+    }
+    let dir = job.plan.out.parent().unwrap_or(&job.plan.out).to_owned();
+    std::fs::remove_dir_all(&dir).map_err(os(&dir))?;
+    let plant = PlantRecord {
+        name: job.name.clone(),
+        split: ctx.split,
+        source: job.source.clone(),
+        model,
+        labels,
+        scanner: job.plan.spec.name.clone(),
+        scans: summary.scans.len(),
+        survey_seed: job.plan.seed,
+    };
+    Ok((plant, scenes))
+}
+
+/// `labels/<plant>.json`: the survey's labels.json with instance sources relative to the data set.
+fn copy_labels(
+    ctx: &PlantContext,
+    job: &PlantJob,
+    model: Option<&FileRecord>,
+) -> Result<FileRecord> {
+    let mut l = taxonomy::Labelling::read(&job.plan.out.join("labels.json"))?;
+    if let Some(m) = model {
+        for i in &mut l.instances {
+            i.source = m.path.clone();
+        }
+    }
+    let rel = format!("labels/{}.json", job.name);
+    io::write_json(&ctx.out.join(&rel), &l)?;
+    FileRecord::of(ctx.out, &rel)
+}
+
+fn count_classes(scene: &SceneData, split: Split, counts: &mut [Vec<SplitCounts>; 3]) {
+    for l in 0..3 {
+        let mut n = vec![0u64; counts[l].len()];
+        for &c in &scene.segment[l] {
+            if c >= 0 {
+                n[c as usize] += 1;
+            }
+        }
+        for (c, k) in counts[l].iter_mut().zip(n) {
+            c.add(split, k);
+        }
+    }
+}
