@@ -34,7 +34,7 @@ pub use classes::{ClassEntry, ClassMap, ClassesFile, LevelClasses, SplitCounts};
 pub use error::{DatasetError, Result};
 pub use make::make;
 pub use manifest::{DatasetManifest, FileRecord, Generator, PlantRecord, PlantSource, SceneRecord};
-pub use positions::automatic_positions;
+pub use positions::{automatic_positions, INSTRUMENT_HEIGHT_M};
 pub use request::{DatasetArgs, Inputs, Layout, Request, SceneKind, SplitFractions};
 pub use scene::SceneData;
 pub use split::{assign_splits, Split};
