@@ -229,7 +229,7 @@ impl Request {
 /// Arguments of `bim2scan dataset`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct DatasetArgs {
-    /// Layout: pointcept (npy per scene), s3dis (Area_k/<scene>/Annotations), semantic3d (txt + labels).
+    /// Layout: pointcept (npy per scene), s3dis (Area_k/SCENE/Annotations), semantic3d (txt + labels).
     #[arg(long, value_enum)]
     pub layout: Layout,
     /// Output folder (made; must be empty or absent).
@@ -245,7 +245,7 @@ pub struct DatasetArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The user's own models (IFC, OBJ, glTF, PLY, STL, FBX) or survey files instead of
-    /// generated plants. A model is scanned from `<stem>.survey.toml` beside it if present,
+    /// generated plants. A model is scanned from STEM.survey.toml beside it if present,
     /// else from --positions automatic positions.
     #[arg(long, num_args = 1..)]
     pub models: Vec<PathBuf>,
