@@ -91,7 +91,7 @@ impl Array {
     }
 }
 
-/// Reads a 2-D `.npy` file written by [`write`].
+/// Reads a 2-D `.npy` file written by [`write()`].
 pub fn read(path: &Path) -> Result<Array, String> {
     let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
