@@ -9,6 +9,8 @@ Every point carries its class in the 3-level industrial taxonomy (``class_l1``, 
 >>> ifc, survey = bim2scan.generate_plant("small", seed=1, out="plant.ifc")
 >>> scans = bim2scan.run_survey(survey)
 >>> scans[0].xyz.shape, scans[0].class_l2[:5]
+>>> bim2scan.make_dataset("data", layout="pointcept", plants=3)   # dataset.json as a dict
+>>> from bim2scan.data import BlockDataset                          # blocks for training
 """
 
 from ._native import (  # noqa: F401
@@ -16,16 +18,21 @@ from ._native import (  # noqa: F401
     Scan,
     evaluate,
     generate_plant,
+    make_dataset,
     read,
     run_survey,
     scan,
 )
 
+from . import data  # noqa: E402,F401
+
 __all__ = [
+    "data",
     "Bim2ScanError",
     "Scan",
     "evaluate",
     "generate_plant",
+    "make_dataset",
     "read",
     "run_survey",
     "scan",

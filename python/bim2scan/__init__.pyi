@@ -74,3 +74,26 @@ def evaluate(
     radius: float = 0.05,
 ) -> dict:
     """Evaluates clouds (against a model): metrics.json as a dict; the report goes to ``out``."""
+
+def make_dataset(
+    out: _Path,
+    layout: str = "pointcept",
+    plants: int = 3,
+    size: str = "small",
+    seed: int = 0,
+    models: Optional[Sequence[_Path]] = None,
+    positions: int = 4,
+    scanner: Optional[str] = None,
+    resolution: str = "1/20",
+    realism: str = "scanner",
+    scene: str = "scan",
+    subsample_voxel: Optional[float] = None,
+    split: Tuple[float, float, float] = (0.7, 0.15, 0.15),
+    level: int = 2,
+    taxonomy: Optional[_Path] = None,
+    threads: Optional[int] = None,
+) -> dict:
+    """Makes a data set as ``bim2scan dataset`` does: ``plants`` generated plants (seeds
+    ``seed``…) or ``models`` (with the survey beside each, else ``positions`` automatic
+    positions) × their surveys, in the ``layout`` pointcept, s3dis or semantic3d under ``out``
+    (absent or empty). Returns dataset.json as a dict."""

@@ -133,11 +133,24 @@ fn run_plan(
     plan: survey::Plan,
     threads: Option<usize>,
 ) -> PyResult<survey::Summary> {
+    run_cancellable(py, threads, move |p| {
+        survey::run(&plan, p).map_err(|e| e.to_string())
+    })
+}
+
+/// Runs `work` with the GIL released in a worker thread (in a pool of `threads` if given),
+/// checking for Ctrl-C meanwhile: a signal sets the cancel flag `work` reports through and
+/// waits for it to stop.
+fn run_cancellable<T: Send + 'static>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    work: impl FnOnce(&mut dyn survey::Progress) -> Result<T, String> + Send + 'static,
+) -> PyResult<T> {
     let cancel = std::sync::Arc::new(Cancel::default());
     let worker = {
         let cancel = cancel.clone();
-        std::thread::spawn(move || -> Result<survey::Summary, String> {
-            let run = || survey::run(&plan, &mut CancelRef(&cancel)).map_err(|e| e.to_string());
+        std::thread::spawn(move || -> Result<T, String> {
+            let run = || work(&mut CancelRef(&cancel));
             match threads {
                 Some(t) => rayon::ThreadPoolBuilder::new()
                     .num_threads(t.max(1))
@@ -161,7 +174,7 @@ fn run_plan(
     }
     let result = py
         .allow_threads(|| worker.join())
-        .map_err(|_| err("the survey thread panicked"))?;
+        .map_err(|_| err("the worker thread panicked"))?;
     result.map_err(err)
 }
 
@@ -390,6 +403,62 @@ fn evaluate(
     Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
 }
 
+/// Makes a data set (`bim2scan dataset`): generated plants (or `models`) × their surveys in
+/// the `layout` under `out`; returns dataset.json as a dict.
+#[pyfunction]
+#[pyo3(signature = (out, layout="pointcept", plants=3, size="small", seed=0, models=None, positions=4, scanner=None, resolution="1/20", realism="scanner", scene="scan", subsample_voxel=None, split=(0.7, 0.15, 0.15), level=2, taxonomy=None, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn make_dataset(
+    py: Python<'_>,
+    out: PathBuf,
+    layout: &str,
+    plants: u32,
+    size: &str,
+    seed: u64,
+    models: Option<Vec<PathBuf>>,
+    positions: u32,
+    scanner: Option<String>,
+    resolution: &str,
+    realism: &str,
+    scene: &str,
+    subsample_voxel: Option<f64>,
+    split: (f64, f64, f64),
+    level: u8,
+    taxonomy: Option<PathBuf>,
+    threads: Option<usize>,
+) -> PyResult<PyObject> {
+    let req = dataset::Request {
+        layout: layout.parse().map_err(err)?,
+        inputs: match models {
+            Some(paths) => dataset::Inputs::Files { paths, positions },
+            None => dataset::Inputs::Generated {
+                count: plants,
+                size: size.to_ascii_lowercase(),
+                seed,
+            },
+        },
+        scanner,
+        resolution: Some(resolution.to_string()),
+        realism: realism.parse().map_err(err)?,
+        scene: scene.parse().map_err(err)?,
+        subsample_voxel,
+        split: dataset::SplitFractions {
+            train: split.0,
+            val: split.1,
+            test: split.2,
+        },
+        level,
+        taxonomy,
+        split_seed: seed,
+    };
+    let dir = out.clone();
+    run_cancellable(py, threads, move |p| {
+        dataset::make(&req, &dir, p).map_err(|e| e.to_string())
+    })?;
+    let text = std::fs::read_to_string(out.join("dataset.json")).map_err(err)?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -400,5 +469,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(generate_plant, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(make_dataset, m)?)?;
     Ok(())
 }
