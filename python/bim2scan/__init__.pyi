@@ -82,7 +82,7 @@ def make_dataset(
     size: str = "small",
     seed: int = 0,
     models: Optional[Sequence[_Path]] = None,
-    positions: int = 4,
+    positions: Optional[int] = None,
     scanner: Optional[str] = None,
     resolution: str = "1/20",
     realism: str = "scanner",
@@ -94,6 +94,6 @@ def make_dataset(
     threads: Optional[int] = None,
 ) -> dict:
     """Makes a data set as ``bim2scan dataset`` does: ``plants`` generated plants (seeds
-    ``seed``…) or ``models`` (with the survey beside each, else ``positions`` automatic
-    positions) × their surveys, in the ``layout`` pointcept, s3dis or semantic3d under ``out``
+    ``seed``…, ``positions`` scans each, default the size's) or ``models`` (with the survey
+    beside each, else ``positions`` automatic positions, default 4) × their surveys, in the ``layout`` pointcept, s3dis or semantic3d under ``out``
     (absent or empty). Returns dataset.json as a dict."""

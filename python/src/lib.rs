@@ -406,7 +406,7 @@ fn evaluate(
 /// Makes a data set (`bim2scan dataset`): generated plants (or `models`) × their surveys in
 /// the `layout` under `out`; returns dataset.json as a dict.
 #[pyfunction]
-#[pyo3(signature = (out, layout="pointcept", plants=3, size="small", seed=0, models=None, positions=4, scanner=None, resolution="1/20", realism="scanner", scene="scan", subsample_voxel=None, split=(0.7, 0.15, 0.15), level=2, taxonomy=None, threads=None))]
+#[pyo3(signature = (out, layout="pointcept", plants=3, size="small", seed=0, models=None, positions=None, scanner=None, resolution="1/20", realism="scanner", scene="scan", subsample_voxel=None, split=(0.7, 0.15, 0.15), level=2, taxonomy=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn make_dataset(
     py: Python<'_>,
@@ -416,7 +416,7 @@ fn make_dataset(
     size: &str,
     seed: u64,
     models: Option<Vec<PathBuf>>,
-    positions: u32,
+    positions: Option<u32>,
     scanner: Option<String>,
     resolution: &str,
     realism: &str,
@@ -430,11 +430,15 @@ fn make_dataset(
     let req = dataset::Request {
         layout: layout.parse().map_err(err)?,
         inputs: match models {
-            Some(paths) => dataset::Inputs::Files { paths, positions },
+            Some(paths) => dataset::Inputs::Files {
+                paths,
+                positions: positions.unwrap_or(4),
+            },
             None => dataset::Inputs::Generated {
                 count: plants,
                 size: size.to_ascii_lowercase(),
                 seed,
+                positions,
             },
         },
         scanner,

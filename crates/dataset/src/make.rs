@@ -159,10 +159,19 @@ fn plan_plants(
     progress: &dyn survey::Progress,
 ) -> Result<Vec<PlantJob>> {
     match &req.inputs {
-        Inputs::Generated { count, size, seed } => {
-            let size: plantgen::Size = size.parse().map_err(DatasetError::Invalid)?;
+        Inputs::Generated {
+            count,
+            size: size_name,
+            seed,
+            positions,
+        } => {
+            let size: plantgen::Size = size_name.parse().map_err(DatasetError::Invalid)?;
             (0..*count)
-                .map(|k| generated_plant(req, work, size, seed + k as u64, k))
+                .map(|k| {
+                    let mut params = plantgen::PlantParams::for_size(size, seed + k as u64);
+                    params.positions = positions.unwrap_or(params.positions);
+                    generated_plant(req, work, &params, size_name, k)
+                })
                 .collect()
         }
         Inputs::Files { paths, positions } => {
@@ -181,14 +190,14 @@ fn plan_plants(
 fn generated_plant(
     req: &Request,
     work: &Path,
-    size: plantgen::Size,
-    seed: u64,
+    params: &plantgen::PlantParams,
+    size_name: &str,
     k: u32,
 ) -> Result<PlantJob> {
     let name = format!("plant_{k:03}");
     let dir = work.join(&name);
-    let params = plantgen::PlantParams::for_size(size, seed);
-    let plant = plantgen::generate(&params);
+    let seed = params.seed;
+    let plant = plantgen::generate(params);
     let ifc = dir.join(format!("{name}.ifc"));
     io::write_atomic(&ifc, plant.ifc.as_bytes())?;
     let survey_file = dir.join(format!("{name}.survey.toml"));
@@ -199,7 +208,7 @@ fn generated_plant(
     Ok(PlantJob {
         name,
         source: PlantSource::Generated {
-            size: format!("{size:?}").to_ascii_lowercase(),
+            size: size_name.to_string(),
             seed,
         },
         plan,

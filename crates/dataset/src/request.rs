@@ -60,6 +60,9 @@ pub enum Inputs {
         size: String,
         /// Seed of the first plant.
         seed: u64,
+        /// Scan positions per plant (None: the size's).
+        #[serde(default)]
+        positions: Option<u32>,
     },
     /// The user's files: models (IFC, OBJ, glTF …; scanned from the survey beside them,
     /// `<stem>.survey.toml`, else from automatic positions) or survey files.
@@ -164,6 +167,7 @@ impl Default for Request {
                 count: 3,
                 size: "small".into(),
                 seed: 0,
+                positions: None,
             },
             scanner: None,
             resolution: Some("1/20".into()),
@@ -196,9 +200,19 @@ impl Request {
             }
         }
         match &self.inputs {
-            Inputs::Generated { count, size, .. } => {
+            Inputs::Generated {
+                count,
+                size,
+                positions,
+                ..
+            } => {
                 if *count == 0 {
                     return Err(DatasetError::Invalid("--plants must be at least 1".into()));
+                }
+                if positions.is_some_and(|p| !(1..=u16::MAX as u32).contains(&p)) {
+                    return Err(DatasetError::Invalid(
+                        "--positions must be 1 to 65535".into(),
+                    ));
                 }
                 size.parse::<plantgen::Size>()
                     .map_err(DatasetError::Invalid)?;
@@ -249,9 +263,10 @@ pub struct DatasetArgs {
     /// else from --positions automatic positions.
     #[arg(long, num_args = 1..)]
     pub models: Vec<PathBuf>,
-    /// Automatic scan positions per model that has no survey.
-    #[arg(long, default_value_t = 4)]
-    pub positions: u32,
+    /// Scan positions per generated plant (default: the size's: small 4, medium 8, large 16),
+    /// or automatic positions per model without a survey (default 4).
+    #[arg(long)]
+    pub positions: Option<u32>,
     /// Scanner preset or scanner file (default: the survey's, else faro-focus-s150).
     #[arg(long)]
     pub scanner: Option<String>,
@@ -288,11 +303,12 @@ impl DatasetArgs {
                     count: self.plants,
                     size: self.size.to_ascii_lowercase(),
                     seed: self.seed,
+                    positions: self.positions,
                 }
             } else {
                 Inputs::Files {
                     paths: self.models.clone(),
-                    positions: self.positions,
+                    positions: self.positions.unwrap_or(4),
                 }
             },
             scanner: self.scanner.clone(),

@@ -13,6 +13,7 @@ fn request(layout: Layout, plants: u32) -> Request {
             count: plants,
             size: "small".into(),
             seed: 5,
+            positions: None,
         },
         resolution: Some("1/32".into()),
         ..Default::default()
@@ -361,11 +362,26 @@ fn same_request_gives_identical_files_and_bad_input_leaves_nothing() {
             count: 3,
             size: "small".into(),
             seed: 1,
+            positions: None,
         },
-        ..req
+        ..req.clone()
     };
     let e = dataset::make(&s3, &d.path().join("s3"), &mut survey::Quiet::default()).unwrap_err();
     assert!(e.to_string().contains("at least 2 scenes per area"), "{e}");
+    // Nor can scan scenes of plants with one position each.
+    let one = Request {
+        scene: SceneKind::Scan,
+        inputs: Inputs::Generated {
+            count: 3,
+            size: "small".into(),
+            seed: 1,
+            positions: Some(1),
+        },
+        ..s3
+    };
+    let e = dataset::make(&one, &d.path().join("s3"), &mut survey::Quiet::default()).unwrap_err();
+    assert!(e.to_string().contains("at least 2 scenes per area"), "{e}");
+    assert!(!d.path().join("s3").exists());
 }
 
 #[test]
