@@ -60,7 +60,8 @@ def run_survey(
     """Runs a survey file (TOML or HELIOS++ XML) or a dict with the TOML's structure."""
 
 def read(path: _Path) -> Scan:
-    """Reads a LAS/LAZ/PLY cloud bim2scan wrote, every field (labels from the labels.json beside it)."""
+    """Reads a LAS/LAZ/PLY/E57 cloud bim2scan wrote, every field (labels from the labels.json beside it;
+    E57 stores no return number or incidence: 0, and its range is the distance from the scan origin)."""
 
 def generate_plant(
     size: str = "small", seed: int = 1, out: Optional[_Path] = None, resolution: str = "1/10"

@@ -317,15 +317,15 @@ fn run_survey(
     scans_of(py, &summary, &dir)
 }
 
-/// Reads a LAS/LAZ/PLY cloud bim2scan wrote, every field (labels from the labels.json beside it).
+/// Reads a LAS/LAZ/PLY/E57 cloud bim2scan wrote, every field (labels from the labels.json beside it).
 #[pyfunction]
 fn read(py: Python<'_>, path: PathBuf) -> PyResult<Scan> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    if !matches!(ext.as_deref(), Some("las" | "laz" | "ply")) {
+    if !matches!(ext.as_deref(), Some("las" | "laz" | "ply" | "e57")) {
         return Err(err(format!(
-            "{}: bim2scan.read reads LAS, LAZ and PLY (every field); write scans as las, laz or ply",
+            "{}: bim2scan.read reads LAS, LAZ, PLY and E57 (every field they store); write scans as las, laz, ply or e57",
             path.display()
         )));
     }

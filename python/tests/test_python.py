@@ -116,7 +116,7 @@ def test_bad_input_raises_bim2scan_error_and_writes_nothing(plant, tmp_path, kwa
 def test_read_rejects_what_it_cannot_read(tmp_path):
     with pytest.raises(bim2scan.Bim2ScanError, match="no such file"):
         bim2scan.read(str(tmp_path / "missing.las"))
-    with pytest.raises(bim2scan.Bim2ScanError, match="LAS, LAZ and PLY"):
+    with pytest.raises(bim2scan.Bim2ScanError, match="LAS, LAZ, PLY and E57"):
         bim2scan.read(str(tmp_path / "cloud.xyz"))
 
 
@@ -132,19 +132,22 @@ def test_ctrl_c_interrupts_a_scan(plant, tmp_path):
 
 
 @pytest.mark.skipif(not BIN.exists(), reason="needs the bim2scan binary (cargo build --release)")
-def test_read_gives_the_same_fields_from_ply_as_from_las(plant, tmp_path):
+@pytest.mark.parametrize("other", ["ply", "e57"])
+def test_read_gives_the_same_fields_as_from_las(plant, tmp_path, other):
     ifc, _ = plant
-    for fmt in ["las", "ply"]:
+    for fmt in ["las", other]:
         subprocess.run(
             [str(BIN), "scan", "--model", str(ifc), "-p", "0,0,1.6", "--resolution", "1/32",
              "--seed", "2", "--format", fmt, "--out", str(tmp_path / fmt)],
             check=True, capture_output=True,
         )
     a = bim2scan.read(str(tmp_path / "las" / "scan_000.las"))
-    b = bim2scan.read(str(tmp_path / "ply" / "scan_000.ply"))
+    b = bim2scan.read(str(tmp_path / other / f"scan_000.{other}"))
     assert len(a) == len(b) > 1000
     np.testing.assert_allclose(a.xyz, b.xyz, atol=1e-4)  # LAS stores 0.1 mm steps
-    for f in ["intensity", "class_l1", "class_l2", "class_l3", "instance", "line", "sample",
-              "return_number", "scan_id", "gps_time"]:
+    fields = ["intensity", "class_l1", "class_l2", "class_l3", "instance", "line", "sample", "scan_id", "gps_time"]
+    if other == "ply":
+        fields.append("return_number")  # E57 has no return number
+    for f in fields:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
     np.testing.assert_allclose(a.range, b.range, atol=1e-4)

@@ -102,7 +102,7 @@ impl PointColumns {
     }
 }
 
-/// Reads every field of a LAS/LAZ or PLY cloud (ours: every attribute bim2scan writes) into
+/// Reads every field of a LAS/LAZ, PLY or E57 cloud (ours: every attribute bim2scan writes) into
 /// columns; fields a file lacks are 0.
 pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
     let ext = path
@@ -112,9 +112,10 @@ pub fn read_points(path: &Path) -> Result<PointColumns, CloudError> {
     match ext.as_str() {
         "las" | "laz" => crate::las::reader::read_points(path),
         "ply" => crate::ply::reader::read_points(path),
+        "e57" => crate::e57::reader::read_points(path),
         _ => Err(bad(
             path,
-            "every field is read from LAS, LAZ and PLY (E57 and XYZ: use read_cloud for coordinates and labels)",
+            "every field is read from LAS, LAZ, PLY and E57 (XYZ text: use read_cloud for coordinates and labels)",
         )),
     }
 }

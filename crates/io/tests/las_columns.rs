@@ -66,3 +66,64 @@ fn every_field_round_trips_through_las_laz_and_ply() {
         }
     }
 }
+
+/// E57 keeps the scanner frame and the pose: positions, intensity, row/column, time stamps,
+/// labels and the scan come back; the range is the distance from the scan's origin.
+#[test]
+fn e57_fields_round_trip_with_the_range_from_the_pose() {
+    let origin = DVec3::new(10.0, -4.0, 1.6);
+    let pts: Vec<io::ScanPoint> = (0..20_000u32)
+        .map(|i| {
+            let (az, el) = (i as f64 * 0.003, (i % 50) as f64 * 0.01 - 0.2);
+            let range = 2.0 + (i % 700) as f64 * 0.01;
+            let dir = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+            io::ScanPoint {
+                position: origin + dir * range,
+                intensity: (i * 13 % 65_536) as u16,
+                gps_time: 1e9 + i as f64 * 1e-6,
+                classes: [
+                    (i % 6) as u16 + 1,
+                    (i % 36) as u16 + 1,
+                    (i % 300) as u16 + 1,
+                ],
+                instance: i / 3,
+                range: range as f32,
+                scan: 4,
+                line: i / 100,
+                sample: i % 100,
+                return_number: 1,
+                returns: 1,
+                ..Default::default()
+            }
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("t.e57");
+    let header = io::SinkHeader {
+        pose: Some((origin, 30.0)),
+        source_id: 4,
+        ..Default::default()
+    };
+    let mut s = io::create_sink(io::Format::E57, &p, &header).unwrap();
+    s.write(&pts).unwrap();
+    s.finish().unwrap();
+    let c = io::read_points(&p).unwrap();
+    assert_eq!(c.len(), pts.len());
+    for (i, q) in pts.iter().enumerate() {
+        for k in 0..3 {
+            assert!((c.xyz[3 * i + k] - q.position[k]).abs() < 1e-9, "{i}");
+        }
+        assert_eq!(c.intensity[i], q.intensity);
+        assert_eq!(c.gps_time[i], q.gps_time);
+        assert_eq!([c.class_l1[i], c.class_l2[i], c.class_l3[i]], q.classes);
+        assert_eq!(c.instance[i], q.instance);
+        assert!(
+            (c.range[i] - q.range).abs() < 1e-5,
+            "{} {}",
+            c.range[i],
+            q.range
+        );
+        assert_eq!((c.line[i], c.sample[i]), (q.line, q.sample));
+        assert_eq!(c.scan_id[i], 4);
+    }
+}
