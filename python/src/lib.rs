@@ -8,6 +8,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -83,9 +84,20 @@ fn array<T: numpy::Element>(py: Python<'_>, v: Vec<T>) -> PyObject {
     PyArray1::from_vec(py, v).into_any().unbind()
 }
 
-/// Reads `path` (LAS/LAZ/PLY) into a [`Scan`]; `labels` is labels.json's text, `pose` the pose.
+/// Reads `path` (LAS/LAZ/PLY/E57) into a [`Scan`]; `labels` is labels.json's text, `pose` the pose.
 fn scan_of(py: Python<'_>, path: &Path, labels: Option<String>, pose: [f64; 16]) -> PyResult<Scan> {
     let c = py.allow_threads(|| io::read_points(path)).map_err(err)?;
+    scan_from(py, c, path, labels, pose)
+}
+
+/// A [`Scan`] of columns (handed to numpy without copies).
+fn scan_from(
+    py: Python<'_>,
+    c: io::PointColumns,
+    path: &Path,
+    labels: Option<String>,
+    pose: [f64; 16],
+) -> PyResult<Scan> {
     let n = c.len();
     let xyz = PyArray1::from_vec(py, c.xyz)
         .reshape([n, 3])?
@@ -127,15 +139,80 @@ fn pose_matrix(position: [f64; 3], heading_deg: f64) -> [f64; 16] {
     m.to_cols_array()
 }
 
-/// Runs `plan` with the GIL released, in a worker thread, checking for Ctrl-C meanwhile.
+/// The scans' columns as their LAS files store them, by station index.
+type Tapped = std::sync::Arc<std::sync::Mutex<BTreeMap<u32, io::PointColumns>>>;
+
+/// Runs `plan` with the GIL released, in a worker thread, checking for Ctrl-C meanwhile;
+/// returns the summary and every scan's columns, collected from the survey's scan taps while
+/// it writes the (LAS) files: no read-back.
 fn run_plan(
     py: Python<'_>,
     plan: survey::Plan,
     threads: Option<usize>,
-) -> PyResult<survey::Summary> {
+) -> PyResult<(survey::Summary, BTreeMap<u32, io::PointColumns>)> {
     run_cancellable(py, threads, move |p| {
-        survey::run(&plan, p).map_err(|e| e.to_string())
+        let mut taps = Taps {
+            inner: p,
+            scans: Tapped::default(),
+        };
+        let summary = survey::run(&plan, &mut taps).map_err(|e| e.to_string())?;
+        let scans = std::mem::take(&mut *taps.scans.lock().expect("taps lock"));
+        Ok((summary, scans))
     })
+}
+
+/// A progress that taps every scan into columns.
+struct Taps<'a> {
+    inner: &'a mut dyn survey::Progress,
+    scans: Tapped,
+}
+
+impl survey::Progress for Taps<'_> {
+    fn cancel_flag(&self) -> &AtomicBool {
+        self.inner.cancel_flag()
+    }
+    fn scan_tap(
+        &self,
+        station: &sim::Station,
+        header: &io::SinkHeader,
+    ) -> Option<Box<dyn io::PointSink>> {
+        Some(Box::new(ColumnTap {
+            index: station.index,
+            offset: header.offset,
+            scale: header.scale,
+            columns: io::PointColumns::default(),
+            into: self.scans.clone(),
+        }))
+    }
+}
+
+/// One scan's points as the LAS file stores them.
+struct ColumnTap {
+    index: u32,
+    offset: glam::DVec3,
+    scale: f64,
+    columns: io::PointColumns,
+    into: Tapped,
+}
+
+impl io::PointSink for ColumnTap {
+    fn write(&mut self, points: &[io::ScanPoint]) -> Result<(), io::IoError> {
+        for p in points {
+            io::las::writer::push_as_stored(&mut self.columns, p, self.offset, self.scale);
+        }
+        Ok(())
+    }
+    fn finish(self: Box<Self>) -> Result<io::SinkSummary, io::IoError> {
+        let n = self.columns.len() as u64;
+        self.into
+            .lock()
+            .expect("taps lock")
+            .insert(self.index, self.columns);
+        Ok(io::SinkSummary {
+            points: n,
+            ..Default::default()
+        })
+    }
 }
 
 /// Runs `work` with the GIL released in a worker thread (in a pool of `threads` if given),
@@ -201,8 +278,13 @@ fn out_dir(out: Option<PathBuf>) -> PyResult<(PathBuf, Option<tempfile::TempDir>
     }
 }
 
-/// Reads every scan of a finished survey in `out`.
-fn scans_of(py: Python<'_>, s: &survey::Summary, out: &Path) -> PyResult<Vec<Scan>> {
+/// Every scan of a finished survey in `out`, from the columns tapped while it ran.
+fn scans_of(
+    py: Python<'_>,
+    s: &survey::Summary,
+    mut tapped: BTreeMap<u32, io::PointColumns>,
+    out: &Path,
+) -> PyResult<Vec<Scan>> {
     let labels = std::fs::read_to_string(out.join("labels.json")).ok();
     let manifest = survey::manifest::Manifest::read(&out.join("manifest.json")).map_err(err)?;
     s.scans
@@ -215,7 +297,10 @@ fn scans_of(py: Python<'_>, s: &survey::Summary, out: &Path) -> PyResult<Vec<Sca
                 .map_or(pose_matrix([0.0; 3], 0.0), |e| {
                     pose_matrix(e.position, e.heading_deg)
                 });
-            scan_of(py, &x.file, labels.clone(), pose)
+            match tapped.remove(&(i as u32)) {
+                Some(c) => scan_from(py, c, &x.file, labels.clone(), pose),
+                None => scan_of(py, &x.file, labels.clone(), pose),
+            }
         })
         .collect()
 }
@@ -280,8 +365,8 @@ fn scan(
         ..Default::default()
     };
     let plan = survey::Plan::resolve(None, &o).map_err(err)?;
-    let summary = run_plan(py, plan, threads)?;
-    scans_of(py, &summary, &dir)
+    let (summary, tapped) = run_plan(py, plan, threads)?;
+    scans_of(py, &summary, tapped, &dir)
 }
 
 /// Runs a survey file (TOML or HELIOS++ XML) or a survey given as a dict (the TOML's
@@ -313,8 +398,8 @@ fn run_survey(
         survey::Plan::resolve(Some(&p), &o)
     }
     .map_err(err)?;
-    let summary = run_plan(py, plan, threads)?;
-    scans_of(py, &summary, &dir)
+    let (summary, tapped) = run_plan(py, plan, threads)?;
+    scans_of(py, &summary, tapped, &dir)
 }
 
 /// Reads a LAS/LAZ/PLY/E57 cloud bim2scan wrote, every field (labels from the labels.json beside it).

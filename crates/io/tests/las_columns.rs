@@ -42,6 +42,14 @@ fn every_field_round_trips_through_las_laz_and_ply() {
         s.finish().unwrap();
         let c = io::read_points(&p).unwrap();
         assert_eq!(c.len(), pts.len());
+        if f != io::Format::Ply {
+            // The columns a LAS file gives back, made without the file.
+            let mut stored = io::PointColumns::default();
+            for q in &pts {
+                io::las::writer::push_as_stored(&mut stored, q, header.offset, header.scale);
+            }
+            assert!(stored == c, "{f:?}: push_as_stored differs from the file");
+        }
         for (i, q) in pts.iter().enumerate() {
             for k in 0..3 {
                 assert!(

@@ -26,6 +26,16 @@ pub trait Progress: Sync {
     fn pulses_done(&self, _n: u64) {}
     /// The current scan is done (its file is being completed).
     fn scan_finished(&self, _scan: &ScanSummary) {}
+    /// A sink that receives the points of `station`'s scan file too: the same points in the
+    /// same order (after any registration error), finished when the file is; `header` is the
+    /// file's. For callers that keep the points in memory (the Python package).
+    fn scan_tap(
+        &self,
+        _station: &sim::Station,
+        _header: &io::SinkHeader,
+    ) -> Option<Box<dyn io::PointSink>> {
+        None
+    }
     /// Set to stop the run: unfinished files are removed and the run returns
     /// [`sim::SimError::Interrupted`].
     fn cancel_flag(&self) -> &AtomicBool;
@@ -729,19 +739,19 @@ fn scan_stations(
             };
             let grid = &setup.grid;
             let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
-            let sink = io::create_sink(
-                plan.format,
-                &file,
-                &io::SinkHeader {
-                    offset: s.position.round(),
-                    scale: 1e-5,
-                    source_id: s.index as u16,
-                    pose: Some((s.position, s.heading_deg)),
-                    index_limit: grid.lines.max(grid.samples),
-                    class_limit: limits.class,
-                    meta: meta.clone(),
-                },
-            )?;
+            let header = io::SinkHeader {
+                offset: s.position.round(),
+                scale: 1e-5,
+                source_id: s.index as u16,
+                pose: Some((s.position, s.heading_deg)),
+                index_limit: grid.lines.max(grid.samples),
+                class_limit: limits.class,
+                meta: meta.clone(),
+            };
+            let mut sink = io::create_sink(plan.format, &file, &header)?;
+            if let Some(tap) = progress.scan_tap(s, &header) {
+                sink = Box::new(Tee::new(vec![sink, tap]));
+            }
             let mut sinks = vec![sink];
             sinks.append(&mut shared);
             let mut chain = ClassCount {

@@ -430,10 +430,51 @@ struct Encoder {
     inv_scale: f64,
 }
 
+/// The integer a coordinate is stored as.
+fn quantize(v: f64, offset: f64, inv_scale: f64) -> i32 {
+    round_i64((v - offset) * inv_scale).clamp(i32::MIN as i64, i32::MAX as i64) as i32
+}
+
+/// The range's stored integer (steps of [`RANGE_STEP`]).
+fn range_steps(range: f32) -> u32 {
+    round_i64(range as f64 * (1.0 / RANGE_STEP)).clamp(0, u32::MAX as i64) as u32
+}
+
+/// The incidence angle's stored integer (steps of [`INCIDENCE_STEP`]).
+fn incidence_steps(deg: f32) -> u16 {
+    round_i64(deg as f64 * (1.0 / INCIDENCE_STEP)).clamp(0, u16::MAX as i64) as u16
+}
+
+/// Appends `p` to `c` as a LAS file written with this `offset` and `scale` stores it and
+/// [`crate::read_points`] gives it back (coordinates on the scale grid, range and incidence on
+/// their steps, return number clamped, the label byte as classification): the columns of a
+/// scan without the file round trip.
+pub fn push_as_stored(c: &mut crate::PointColumns, p: &ScanPoint, offset: DVec3, scale: f64) {
+    let inv = 1.0 / scale;
+    for k in 0..3 {
+        c.xyz
+            .push(scale * f64::from(quantize(p.position[k], offset[k], inv)) + offset[k]);
+    }
+    c.intensity.push(p.intensity);
+    c.gps_time.push(p.gps_time);
+    c.classification.push(p.label.min(255) as u8);
+    c.class_l1.push(p.classes[0]);
+    c.class_l2.push(p.classes[1]);
+    c.class_l3.push(p.classes[2]);
+    c.instance.push(p.instance);
+    c.range
+        .push((range_steps(p.range) as f64 * RANGE_STEP) as f32);
+    c.incidence
+        .push((incidence_steps(p.incidence_deg) as f64 * INCIDENCE_STEP) as f32);
+    c.line.push(p.line);
+    c.sample.push(p.sample);
+    c.return_number.push(p.return_number.clamp(1, 15));
+    c.scan_id.push(p.scan);
+}
+
 impl Encoder {
     fn quantize(&self, v: f64, k: usize) -> i32 {
-        round_i64((v - self.offset[k]) * self.inv_scale).clamp(i32::MIN as i64, i32::MAX as i64)
-            as i32
+        quantize(v, self.offset[k], self.inv_scale)
     }
 
     /// Encodes `points` into `out` (exactly their records). Each record is assembled in a
@@ -479,10 +520,8 @@ impl Encoder {
                     o += 2;
                 }
             }
-            let range =
-                round_i64(p.range as f64 * (1.0 / RANGE_STEP)).clamp(0, u32::MAX as i64) as u32;
-            let inc = round_i64(p.incidence_deg as f64 * (1.0 / INCIDENCE_STEP))
-                .clamp(0, u16::MAX as i64) as u16;
+            let range = range_steps(p.range);
+            let inc = incidence_steps(p.incidence_deg);
             r[o..o + 4].copy_from_slice(&range.to_le_bytes());
             r[o + 4..o + 6].copy_from_slice(&inc.to_le_bytes());
             o += 6;
