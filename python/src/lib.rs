@@ -436,16 +436,7 @@ fn generate_plant(
     let out = out.unwrap_or_else(|| PathBuf::from("plant.ifc"));
     let size: plantgen::Size = size.parse().map_err(err)?;
     let plant = plantgen::generate(&plantgen::PlantParams::for_size(size, seed));
-    io::write_atomic(&out, plant.ifc.as_bytes()).map_err(err)?;
-    let stem = out
-        .file_stem()
-        .map_or("plant".into(), |s| s.to_string_lossy().to_string());
-    let survey = out.with_file_name(format!("{stem}.survey.toml"));
-    let name = out
-        .file_name()
-        .map_or("plant.ifc".into(), |s| s.to_string_lossy().to_string());
-    let text = plantgen::survey_toml(&plant, &name, resolution, seed);
-    io::write_atomic(&survey, text.as_bytes()).map_err(err)?;
+    let survey = survey::write_generated_plant(&out, &plant, resolution, seed).map_err(err)?;
     Ok((out, survey))
 }
 

@@ -69,22 +69,7 @@ pub fn run(a: GenerateArgs) -> Result<()> {
     }
     let p = params(&a.size, a.seed, Some(&a))?;
     let plant = plantgen::generate(&p);
-    io::write_atomic(&a.out, plant.ifc.as_bytes())?;
-    let stem = a
-        .out
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "plant".into());
-    let survey = a.out.with_file_name(format!("{stem}.survey.toml"));
-    let file_name = a
-        .out
-        .file_name()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default();
-    io::write_atomic(
-        &survey,
-        plantgen::survey_toml(&plant, &file_name, &a.resolution, a.seed).as_bytes(),
-    )?;
+    let survey = survey::write_generated_plant(&a.out, &plant, &a.resolution, a.seed)?;
     let n: usize = plant.counts.values().sum();
     println!(
         "{}: {} products ({:?}), {} scan positions; survey {}",

@@ -49,6 +49,9 @@ enum Cmd {
     Eval(eval::EvalArgs),
     /// Write the triangulated, labelled scene as a mesh (.ply, .obj, .glb).
     Convert(convert::ConvertArgs),
+    /// Survey outputs: `survey merge OUT` completes a survey run as tasks (--task K --tasks N).
+    #[command(subcommand)]
+    Survey(survey::SurveyCommand),
     /// Scan many plants into a data set (Pointcept, S3DIS or Semantic3D layout).
     Dataset(::dataset::DatasetArgs),
     /// Measure scene build and ray casting speed.
@@ -83,6 +86,7 @@ fn main() -> ExitCode {
         Cmd::Convert(a) => convert::run(a),
         Cmd::Eval(a) => eval::run(a),
         Cmd::Dataset(a) => dataset::run(a),
+        Cmd::Survey(c) => scan::survey(c),
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),

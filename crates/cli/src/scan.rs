@@ -30,6 +30,13 @@ pub fn run(a: ScanArgs) -> Result<()> {
     Ok(())
 }
 
+/// Runs `survey merge`.
+pub fn survey(c: survey::SurveyCommand) -> Result<()> {
+    let survey::SurveyCommand::Merge { out } = c;
+    print_summary(&survey::merge(&out, &mut Terminal::new())?);
+    Ok(())
+}
+
 /// Progress on the terminal: messages on stderr, a bar per scan ("scan k/N") with the survey's
 /// ETA, each scan's result when it ends, Ctrl-C as the cancel flag.
 pub struct Terminal {

@@ -476,12 +476,18 @@ fn interrupt_leaves_no_half_file() {
         .unwrap_or_default();
     left.sort();
     // No half scan, no temporary file: the labels and a manifest marked incomplete, listing
-    // the scans finished before Ctrl-C (none here).
+    // the scans finished before Ctrl-C (none here), and the plan for --resume with no part of
+    // a scan.
     assert_eq!(
         left,
-        ["labels.json", "manifest.json"],
+        ["labels.json", "manifest.json", "parts"],
         "left behind: {left:?}"
     );
+    let parts: Vec<String> = std::fs::read_dir(out.join("parts"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(parts, ["plan.json"]);
     let man: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(man["complete"], false);

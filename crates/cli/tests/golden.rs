@@ -39,6 +39,10 @@ fn digests(root: &Path, dir: &Path, out: &mut BTreeMap<String, String>) {
                 .unwrap()
                 .to_string_lossy()
                 .replace('\\', "/");
+            // The plan file records the working directory (for `survey merge`).
+            if rel.ends_with("parts/plan.json") {
+                continue;
+            }
             let sha = Sha256::digest(std::fs::read(&p).unwrap());
             let hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
             out.insert(rel, hex);

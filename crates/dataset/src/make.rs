@@ -199,11 +199,8 @@ fn generated_plant(
     let seed = params.seed;
     let plant = plantgen::generate(params);
     let ifc = dir.join(format!("{name}.ifc"));
-    io::write_atomic(&ifc, plant.ifc.as_bytes())?;
-    let survey_file = dir.join(format!("{name}.survey.toml"));
     let resolution = req.resolution.clone().unwrap_or_else(|| "1/20".into());
-    let toml = plantgen::survey_toml(&plant, &format!("{name}.ifc"), &resolution, seed);
-    io::write_atomic(&survey_file, toml.as_bytes())?;
+    let survey_file = survey::write_generated_plant(&ifc, &plant, &resolution, seed)?;
     let plan = survey::Plan::resolve(Some(&survey_file), &overrides(req, &dir.join("scans")))?;
     Ok(PlantJob {
         name,

@@ -188,6 +188,27 @@ pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
     ))
 }
 
+/// Writes a generated plant: its IFC at `ifc` and its survey (`resolution`, `seed`) beside it as
+/// `<stem>.survey.toml`, naming the IFC by file name. Returns the survey's path.
+pub fn write_generated_plant(
+    ifc: &Path,
+    plant: &plantgen::Plant,
+    resolution: &str,
+    seed: u64,
+) -> Result<std::path::PathBuf> {
+    io::write_atomic(ifc, plant.ifc.as_bytes())?;
+    let stem = ifc
+        .file_stem()
+        .map_or("plant".into(), |s| s.to_string_lossy().to_string());
+    let survey = ifc.with_file_name(format!("{stem}.survey.toml"));
+    let name = ifc
+        .file_name()
+        .map_or("plant.ifc".into(), |s| s.to_string_lossy().to_string());
+    let text = plantgen::survey_toml(plant, &name, resolution, seed);
+    io::write_atomic(&survey, text.as_bytes())?;
+    Ok(survey)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,11 +20,13 @@ pub mod helios;
 pub mod manifest;
 pub mod materials;
 pub mod mesh;
+pub mod parts;
 mod plan;
 mod run;
 
 pub use error::{Context, Result, SurveyError};
-pub use file::{parse_position, SurveyFile};
+pub use file::{parse_position, write_generated_plant, SurveyFile};
+pub use parts::{merge, SurveyCommand, TaskShare};
 pub use plan::{
     LegSettings, ModelInput, Overrides, Plan, Realism, RegistrationParams, StationPlan,
 };

@@ -155,13 +155,23 @@ pub struct Plan {
     pub crs: io::meta::Crs,
     /// The files' creation date.
     pub created: io::meta::CreationDate,
+    /// This task's share of the scans (None: every scan).
+    pub task: Option<crate::parts::TaskShare>,
+    /// Reuse the scans whose part manifests are valid.
+    pub resume: bool,
+    /// Reuse every scan, scanning none (`survey merge`): a missing or damaged scan is an error.
+    pub merge_only: bool,
+    /// The survey file and overrides it was resolved from ([`Plan::resolve`]), recorded in
+    /// `parts/plan.json` for `survey merge`.
+    pub origin: Option<crate::parts::PlanOrigin>,
 }
 
 /// Values given on the command line (or by a caller such as the Python package); each
 /// overrides the survey file's, which override the defaults.
 // The field docs are `bim2scan scan --help`, written for a terminal, not for rustdoc.
 #[allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
-#[derive(clap::Args, Debug, Default, Clone)]
+#[derive(clap::Args, Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Overrides {
     /// Model file (repeat for several files forming one scene).
     #[arg(long = "model", short = 'm')]
@@ -275,6 +285,19 @@ pub struct Overrides {
     /// scanners.xml, platforms.xml, sceneparts/*.obj) instead of scanning.
     #[arg(long)]
     pub export_helios: Option<PathBuf>,
+    /// Run only this task's share of the scans (0-based; scan i belongs to task i mod N), or
+    /// `auto`: from SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX.
+    /// Merge the tasks' outputs with `bim2scan survey merge OUT`.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Number of tasks N of --task (auto: from SLURM_ARRAY_TASK_COUNT or AWS_BATCH_JOB_ARRAY_SIZE
+    /// when not given).
+    #[arg(long)]
+    pub tasks: Option<u32>,
+    /// Skip the scans whose part manifest (parts/scan_NNN.json) and file checksum are valid;
+    /// redo the others.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// A value that must be a positive, finite number of metres when given.
@@ -291,6 +314,12 @@ impl Plan {
     /// Resolves a survey: the file at `survey` (TOML, or HELIOS++ XML by its extension; none:
     /// the overrides alone), overridden by `o`.
     pub fn resolve(survey: Option<&Path>, o: &Overrides) -> Result<Plan> {
+        let mut plan = Plan::resolve_unrecorded(survey, o)?;
+        plan.origin = Some(crate::parts::PlanOrigin::here(survey, o));
+        Ok(plan)
+    }
+
+    fn resolve_unrecorded(survey: Option<&Path>, o: &Overrides) -> Result<Plan> {
         let file = match survey {
             Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) => {
                 return crate::helios::plan(p, o);
@@ -410,6 +439,12 @@ impl Plan {
             warnings: vec![],
             crs: crs(o.crs.as_deref().or(sf.crs.as_deref()))?,
             created: creation_date(o.creation_date.as_deref().or(sf.creation_date.as_deref()))?,
+            task: crate::parts::TaskShare::resolve(o.task.as_deref(), o.tasks, |k| {
+                std::env::var(k).ok()
+            })?,
+            resume: o.resume,
+            merge_only: false,
+            origin: None,
         })
     }
 
@@ -453,6 +488,10 @@ impl Plan {
             as_built: Default::default(),
             registration: Default::default(),
             warnings: vec![],
+            task: None,
+            resume: false,
+            merge_only: false,
+            origin: None,
         }
     }
 

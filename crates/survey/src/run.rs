@@ -100,6 +100,10 @@ pub struct Summary {
 
 /// Loads and runs a plan.
 pub fn run(plan: &Plan, progress: &mut dyn Progress) -> Result<Summary> {
+    check_parted(plan)?;
+    if plan.merge_only {
+        crate::parts::check_all(plan)?;
+    }
     let model = load_model(plan, &*progress)?;
     run_on_model(plan, &model, progress)
 }
@@ -179,6 +183,13 @@ pub fn run_on_model(
     let mut scans = scan_stations(plan, &scene, &labelled, &cfg, &stations, &setups, progress)?;
     scans.warnings.splice(0..0, placement);
     io::write_json(&plan.out.join("labels.json"), &labelled.labelling)?;
+    if plan.task.is_some() {
+        // A task's share: its scans and their parts; `survey merge` writes the rest.
+        if scans.interrupted {
+            return Err(sim::SimError::Interrupted.into());
+        }
+        return Ok(summary_of(plan, &labelled, scans));
+    }
     let manifest = manifest(
         plan,
         model,
@@ -196,7 +207,12 @@ pub fn run_on_model(
         return Err(sim::SimError::Interrupted.into());
     }
     class_split_chart(plan, &scans.class_counts, progress);
-    Ok(Summary {
+    Ok(summary_of(plan, &labelled, scans))
+}
+
+/// What the run reports of its scans.
+fn summary_of(plan: &Plan, labelled: &Labelled, scans: Scans) -> Summary {
+    Summary {
         out: plan.out.clone(),
         class_points: scans
             .class_counts
@@ -221,7 +237,25 @@ pub fn run_on_model(
                 a
             }),
         scans: scans.summaries,
-    })
+    }
+}
+
+/// Tasks, resumed runs and merges reuse scans from their files, so the survey-long clouds
+/// (which need every scan's points in one run) are refused there.
+fn check_parted(plan: &Plan) -> Result<()> {
+    let parted = plan.task.is_some() || plan.resume || plan.merge_only;
+    if parted && (plan.merged || plan.split_level.is_some()) {
+        crate::error::bail!(
+            "the merged and per-class clouds (--merged, --subsample-*, --split-level) need every scan's points in one run: \
+             tasks, --resume and `survey merge` do not make them; run the survey in one process for them"
+        );
+    }
+    if parted && plan.export_helios.is_some() {
+        crate::error::bail!(
+            "--export-helios writes a survey, it scans nothing: no --task or --resume"
+        );
+    }
+    Ok(())
 }
 
 /// Every station's scanner and grid (a HELIOS++ leg's own, else the plan's).
@@ -709,13 +743,12 @@ fn scan_stations(
     let meta = std::sync::Arc::new(file_meta(plan, stations));
     let mut shared = survey_sinks(plan, limits, stations[0].position, &meta)?;
     let mut class_table = vec![0u64; 1 << 16];
+    let checksum = write_plan_file(plan)?;
     // A scan file is completed (the last LAZ chunks compressed, renamed into place) on its own
     // thread while the next scan runs; the scope waits for it even on an error or an interrupt
     // in the next scan, so no file is left half-written.
     std::thread::scope(|scope| {
-        let mut finishing: Option<
-            std::thread::ScopedJoinHandle<Result<io::SinkSummary, io::IoError>>,
-        > = None;
+        let mut finishing: Option<std::thread::ScopedJoinHandle<Result<()>>> = None;
         let mut out = Scans {
             entries: vec![],
             summaries: vec![],
@@ -728,30 +761,23 @@ fn scan_stations(
         };
         let mut time_offset = 0.0;
         for (s, setup) in stations.iter().zip(setups) {
-            let cfg = match &setup.plan.leg {
-                Some(_) => {
-                    let mut c = cfg.clone();
-                    c.spec = setup.spec.clone();
-                    c.grid = setup.grid.clone();
-                    Cow::Owned(c)
+            match station_action(plan, s, &checksum, progress)? {
+                Action::Scan => {}
+                Action::Skip => {
+                    time_offset += setup.grid.duration_s();
+                    continue;
                 }
-                None => Cow::Borrowed(cfg),
-            };
+                Action::Reuse(part) => {
+                    reuse_part(&mut out, &mut class_table, *part, &plan.out, progress);
+                    time_offset += setup.grid.duration_s();
+                    continue;
+                }
+            }
+            let counts_before = class_table.clone();
+            let cfg = station_config(cfg, setup);
             let grid = &setup.grid;
             let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
-            let header = io::SinkHeader {
-                offset: s.position.round(),
-                scale: 1e-5,
-                source_id: s.index as u16,
-                pose: Some((s.position, s.heading_deg)),
-                index_limit: grid.lines.max(grid.samples),
-                class_limit: limits.class,
-                meta: meta.clone(),
-            };
-            let mut sink = io::create_sink(plan.format, &file, &header)?;
-            if let Some(tap) = progress.scan_tap(s, &header) {
-                sink = Box::new(Tee::new(vec![sink, tap]));
-            }
+            let sink = open_scan_file(plan, s, &file, grid, limits, &meta, progress)?;
             let mut sinks = vec![sink];
             sinks.append(&mut shared);
             let mut chain = ClassCount {
@@ -769,36 +795,16 @@ fn scan_stations(
                     .sum(),
                 survey_pulses: setups.iter().map(|x| x.grid.pulses()).sum(),
             });
-            let cancel = progress.cancel_flag();
-            let on_pulses = |n| progress.pulses_done(n);
-            let stats = if plan.realism == Realism::Full {
-                let (motion, record) = registration_error(plan, s);
-                out.registration.push(record);
-                let mut moved = Transform::new(chain, motion);
-                let stats = sim::scan_station(
-                    scene,
-                    &labelled.labels,
-                    &cfg,
-                    s,
-                    time_offset,
-                    &mut moved,
-                    &on_pulses,
-                    cancel,
-                );
-                chain = moved.into_inner();
-                stats
-            } else {
-                sim::scan_station(
-                    scene,
-                    &labelled.labels,
-                    &cfg,
-                    s,
-                    time_offset,
-                    &mut chain,
-                    &on_pulses,
-                    cancel,
-                )
+            let station = StationRun {
+                plan,
+                scene,
+                labelled,
+                cfg: &cfg,
+                station: s,
+                time_offset,
             };
+            let (back, stats) = station.run(chain, &mut out, progress);
+            chain = back;
             let stats = match stats {
                 Ok(st) => st,
                 Err(e) => {
@@ -830,9 +836,22 @@ fn scan_stations(
             if let Some(h) = finishing.take() {
                 h.join().expect("finishing a scan file does not panic")?;
             }
-            finishing = Some(scope.spawn(move || sink.finish()));
-            time_offset += grid.duration_s();
+            let warnings_before = out.warnings.len();
             record_scan(&mut out, s, file, &stats, progress);
+            let part = part_of(
+                &out,
+                warnings_before,
+                &counts_before,
+                &class_table,
+                plan,
+                &checksum,
+            );
+            let dir = &plan.out;
+            finishing = Some(scope.spawn(move || {
+                sink.finish()?;
+                write_part(part, dir)
+            }));
+            time_offset += grid.duration_s();
         }
         if let Some(h) = finishing.take() {
             h.join().expect("finishing a scan file does not panic")?;
@@ -844,6 +863,208 @@ fn scan_stations(
             .collect();
         Ok(out)
     })
+}
+
+/// Writes `parts/plan.json` (when the plan was resolved from a survey and overrides);
+/// returns the plan's checksum.
+fn write_plan_file(plan: &Plan) -> Result<String> {
+    let checksum = crate::parts::plan_checksum(plan)?;
+    if let Some(origin) = &plan.origin {
+        crate::parts::PlanFile {
+            origin: origin.clone(),
+            plan_checksum: checksum.clone(),
+        }
+        .write(&plan.out)?;
+    }
+    Ok(checksum)
+}
+
+/// The scan configuration of a station: a HELIOS++ leg's own scanner and grid, else the plan's.
+fn station_config<'c>(cfg: &'c sim::ScanConfig, setup: &StationSetup) -> Cow<'c, sim::ScanConfig> {
+    match &setup.plan.leg {
+        Some(_) => {
+            let mut c = cfg.clone();
+            c.spec = setup.spec.clone();
+            c.grid = setup.grid.clone();
+            Cow::Owned(c)
+        }
+        None => Cow::Borrowed(cfg),
+    }
+}
+
+/// A station's scan file sink (tee'd with the caller's tap, if any).
+fn open_scan_file(
+    plan: &Plan,
+    s: &sim::Station,
+    file: &Path,
+    grid: &scanner::ScanGrid,
+    limits: Limits,
+    meta: &std::sync::Arc<io::meta::FileMeta>,
+    progress: &dyn Progress,
+) -> Result<Box<dyn PointSink>> {
+    let header = io::SinkHeader {
+        offset: s.position.round(),
+        scale: 1e-5,
+        source_id: s.index as u16,
+        pose: Some((s.position, s.heading_deg)),
+        index_limit: grid.lines.max(grid.samples),
+        class_limit: limits.class,
+        meta: meta.clone(),
+    };
+    let mut sink = io::create_sink(plan.format, file, &header)?;
+    if let Some(tap) = progress.scan_tap(s, &header) {
+        sink = Box::new(Tee::new(vec![sink, tap]));
+    }
+    Ok(sink)
+}
+
+/// One station's simulation.
+struct StationRun<'r> {
+    plan: &'r Plan,
+    scene: &'r scene::Scene,
+    labelled: &'r Labelled<'r>,
+    cfg: &'r sim::ScanConfig,
+    station: &'r sim::Station,
+    time_offset: f64,
+}
+
+impl StationRun<'_> {
+    /// Scans into `chain` (moved by the station's registration error with realism full, which
+    /// is recorded in `out`); gives the chain back with the result.
+    fn run<'c, S: PointSink>(
+        &self,
+        mut chain: ClassCount<'c, S>,
+        out: &mut Scans,
+        progress: &dyn Progress,
+    ) -> (
+        ClassCount<'c, S>,
+        std::result::Result<sim::ScanStats, sim::SimError>,
+    ) {
+        let cancel = progress.cancel_flag();
+        let on_pulses = |n| progress.pulses_done(n);
+        let scan = |sink: &mut dyn PointSink| {
+            sim::scan_station(
+                self.scene,
+                &self.labelled.labels,
+                self.cfg,
+                self.station,
+                self.time_offset,
+                sink,
+                &on_pulses,
+                cancel,
+            )
+        };
+        if self.plan.realism != Realism::Full {
+            let stats = scan(&mut chain);
+            return (chain, stats);
+        }
+        let (motion, record) = registration_error(self.plan, self.station);
+        out.registration.push(record);
+        let mut moved = Transform::new(chain, motion);
+        let stats = scan(&mut moved);
+        (moved.into_inner(), stats)
+    }
+}
+
+/// What to do with a station.
+enum Action {
+    /// Scan it.
+    Scan,
+    /// Another task's.
+    Skip,
+    /// Done already: its part manifest and file are valid.
+    Reuse(Box<crate::parts::PartManifest>),
+}
+
+/// Whether to scan a station: another task's is skipped; with `--resume` (or in a merge) a
+/// station whose part manifest and file checksum are valid is reused.
+fn station_action(
+    plan: &Plan,
+    s: &sim::Station,
+    checksum: &str,
+    progress: &dyn Progress,
+) -> Result<Action> {
+    if plan.task.is_some_and(|t| !t.owns(s.index)) {
+        return Ok(Action::Skip);
+    }
+    if !(plan.resume || plan.merge_only) {
+        return Ok(Action::Scan);
+    }
+    match crate::parts::PartManifest::check(&plan.out, s.index, checksum) {
+        Ok(p) => Ok(Action::Reuse(Box::new(p))),
+        Err(why) if plan.merge_only => {
+            crate::error::bail!("cannot merge: scan {} ({}): {why}", s.index, s.name)
+        }
+        Err(why) => {
+            progress.info(&format!("{}: scanning again: {why}", s.name));
+            Ok(Action::Scan)
+        }
+    }
+}
+
+/// Records a reused scan as if it had run now.
+fn reuse_part(
+    out: &mut Scans,
+    class_table: &mut [u64],
+    part: crate::parts::PartManifest,
+    dir: &Path,
+    progress: &dyn Progress,
+) {
+    for (&c, &n) in &part.class_counts {
+        class_table[c as usize] += n;
+    }
+    out.registration.extend(part.registration);
+    out.warnings.extend(part.warnings);
+    progress.info(&format!(
+        "{}: reused ({}, checksum valid)",
+        part.entry.name, part.file.name
+    ));
+    out.summaries.push(ScanSummary {
+        name: part.entry.name.clone(),
+        file: dir.join(&part.file.name),
+        points: part.entry.points,
+        pulses: part.entry.pulses,
+        seconds: 0.0,
+    });
+    out.entries.push(part.entry);
+}
+
+/// The part manifest of the scan just recorded (its file is described once complete).
+fn part_of(
+    out: &Scans,
+    warnings_before: usize,
+    counts_before: &[u64],
+    class_table: &[u64],
+    plan: &Plan,
+    checksum: &str,
+) -> crate::parts::PartManifest {
+    let entry = out.entries.last().expect("the scan was recorded").clone();
+    crate::parts::PartManifest {
+        plan_checksum: checksum.to_string(),
+        file: crate::parts::PartFile {
+            name: entry.file.clone().unwrap_or_default(),
+            bytes: 0,
+            sha256: String::new(),
+        },
+        class_counts: (0..=u16::MAX)
+            .zip(class_table.iter().zip(counts_before))
+            .filter(|&(_, (a, b))| a > b)
+            .map(|(c, (a, b))| (c, a - b))
+            .collect(),
+        registration: (plan.realism == Realism::Full)
+            .then(|| out.registration.last().cloned())
+            .flatten(),
+        warnings: out.warnings[warnings_before..].to_vec(),
+        entry,
+    }
+}
+
+/// Describes the completed scan file in its part manifest and writes it.
+fn write_part(mut part: crate::parts::PartManifest, dir: &Path) -> Result<()> {
+    let file = dir.join(&part.file.name);
+    part.file.bytes = std::fs::metadata(&file)?.len();
+    part.file.sha256 = io::sha256_file(&file)?;
+    part.write(dir)
 }
 
 /// Records a finished scan: its manifest entry, its summary (reported), a warning when it

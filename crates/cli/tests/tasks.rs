@@ -1,0 +1,219 @@
+//! A survey run as tasks (`scan --task K --tasks N`, `--task auto` from Slurm's environment)
+//! and merged (`survey merge`) is byte-identical to a local run; `--resume` redoes only missing
+//! or damaged scans; a merge names the scans that are not whole.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+fn bim2scan(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_bim2scan"))
+        .current_dir(dir)
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .unwrap();
+    out
+}
+
+fn ok(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> String {
+    let o = bim2scan(dir, args, env);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// Every file under `root`, relative path → bytes.
+fn tree(root: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![root.to_owned()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().to_string();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn assert_same(a: &Path, b: &Path) {
+    let (ta, tb) = (tree(a), tree(b));
+    assert_eq!(ta.keys().collect::<Vec<_>>(), tb.keys().collect::<Vec<_>>());
+    for (k, v) in &ta {
+        assert!(v == &tb[k], "{k} differs");
+    }
+}
+
+#[test]
+fn tasks_merge_and_resume_equal_a_local_run() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &[
+            "generate",
+            "plant",
+            "--size",
+            "small",
+            "--seed",
+            "3",
+            "--positions",
+            "6",
+            "--resolution",
+            "1/32",
+            "--out",
+            "plant.ifc",
+        ],
+        &[],
+    );
+    ok(dir, &["scan", "plant.survey.toml", "--out", "local"], &[]);
+    // Three tasks, the second from Slurm's array environment (ids 4..6).
+    ok(
+        dir,
+        &[
+            "scan",
+            "plant.survey.toml",
+            "--out",
+            "tasks",
+            "--task",
+            "0",
+            "--tasks",
+            "3",
+        ],
+        &[],
+    );
+    let slurm = [
+        ("SLURM_ARRAY_TASK_ID", "5"),
+        ("SLURM_ARRAY_TASK_MIN", "4"),
+        ("SLURM_ARRAY_TASK_COUNT", "3"),
+    ];
+    ok(
+        dir,
+        &[
+            "scan",
+            "plant.survey.toml",
+            "--out",
+            "tasks",
+            "--task",
+            "auto",
+        ],
+        &slurm,
+    );
+    // Before the last task: the merge names what is missing.
+    let o = bim2scan(dir, &["survey", "merge", "tasks"], &[]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success()
+            && e.contains("2 of 6 scans")
+            && e.contains("scan 2 (")
+            && e.contains("scan 5 ("),
+        "{e}"
+    );
+    ok(
+        dir,
+        &[
+            "scan",
+            "plant.survey.toml",
+            "--out",
+            "tasks",
+            "--task",
+            "2",
+            "--tasks",
+            "3",
+        ],
+        &[],
+    );
+    let tasks = dir.join("tasks");
+    // A task writes its scans and parts, no manifest.
+    assert!(!tasks.join("manifest.json").exists());
+    ok(dir, &["survey", "merge", "tasks"], &[]);
+    assert_same(&dir.join("local"), &tasks);
+
+    // A truncated scan: the merge names it; --resume redoes only it.
+    let f = tasks.join("scan_004.las");
+    let len = std::fs::metadata(&f).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&f)
+        .unwrap()
+        .set_len(len / 2)
+        .unwrap();
+    let o = bim2scan(dir, &["survey", "merge", "tasks"], &[]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("scan_004.las") && e.contains("truncated"),
+        "{e}"
+    );
+    let log = ok(
+        dir,
+        &[
+            "scan",
+            "plant.survey.toml",
+            "--out",
+            "tasks",
+            "--task",
+            "1",
+            "--tasks",
+            "3",
+            "--resume",
+        ],
+        &[],
+    );
+    assert!(
+        log.contains("scan_001.las, checksum valid") && log.contains("scanning again"),
+        "{log}"
+    );
+    assert_eq!(log.matches("points of").count(), 1, "{log}");
+    ok(dir, &["survey", "merge", "tasks"], &[]);
+    assert_same(&dir.join("local"), &tasks);
+
+    // A local --resume after losing a part manifest rescans that scan only.
+    std::fs::remove_file(tasks.join("parts/scan_002.json")).unwrap();
+    let log = ok(
+        dir,
+        &["scan", "plant.survey.toml", "--out", "tasks", "--resume"],
+        &[],
+    );
+    assert_eq!(log.matches("points of").count(), 1, "{log}");
+    assert_same(&dir.join("local"), &tasks);
+
+    // Another plan's parts are not reused, and merged clouds are refused in parts.
+    let log = ok(
+        dir,
+        &[
+            "scan",
+            "plant.survey.toml",
+            "--out",
+            "tasks",
+            "--resume",
+            "--seed",
+            "9",
+        ],
+        &[],
+    );
+    assert_eq!(log.matches("points of").count(), 6, "{log}");
+    let o = bim2scan(
+        dir,
+        &[
+            "scan",
+            "plant.survey.toml",
+            "--out",
+            "x",
+            "--task",
+            "0",
+            "--tasks",
+            "2",
+            "--merged",
+        ],
+        &[],
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("need every scan's points in one run"));
+}
