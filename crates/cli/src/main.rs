@@ -52,6 +52,9 @@ enum Cmd {
     /// Survey outputs: `survey merge OUT` completes a survey run as tasks (--task K --tasks N).
     #[command(subcommand)]
     Survey(survey::SurveyCommand),
+    /// Cluster recipes: `cluster slurm SURVEY` writes submit.sh (sbatch array + merge), `cluster k8s` an Indexed Job.
+    #[command(subcommand)]
+    Cluster(survey::cluster::ClusterCommand),
     /// Scan many plants into a data set (Pointcept, S3DIS or Semantic3D layout).
     Dataset(::dataset::DatasetArgs),
     /// Measure scene build and ray casting speed.
@@ -87,6 +90,9 @@ fn main() -> ExitCode {
         Cmd::Eval(a) => eval::run(a),
         Cmd::Dataset(a) => dataset::run(a),
         Cmd::Survey(c) => scan::survey(c),
+        Cmd::Cluster(c) => survey::cluster::run(&c)
+            .map(|p| println!("{}", p.display()))
+            .map_err(Into::into),
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),
         Cmd::Inspect(a) => inspect::run(a),

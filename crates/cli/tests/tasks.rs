@@ -217,3 +217,94 @@ fn tasks_merge_and_resume_equal_a_local_run() {
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("need every scan's points in one run"));
 }
+
+#[test]
+fn cluster_recipes_name_the_array_the_merge_and_resume() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &[
+            "generate",
+            "plant",
+            "--size",
+            "small",
+            "--seed",
+            "3",
+            "--positions",
+            "5",
+            "--out",
+            "plant.ifc",
+        ],
+        &[],
+    );
+    let o = bim2scan(
+        dir,
+        &[
+            "cluster",
+            "slurm",
+            "plant.survey.toml",
+            "--out",
+            "recipe",
+            "--partition",
+            "cpu",
+            "--resolution",
+            "1/32",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout)
+        .trim()
+        .ends_with("recipe/submit.sh"));
+    let s = std::fs::read_to_string(dir.join("recipe/submit.sh")).unwrap();
+    for want in [
+        "--array=0-4",
+        "--task auto --tasks 5 --resume",
+        "--dependency=afterok:$array",
+        "survey merge",
+        "--partition=cpu",
+        "--resolution 1/32",
+        "--output=",
+    ] {
+        assert!(s.contains(want), "{want} not in\n{s}");
+    }
+    // The script is valid bash.
+    assert!(Command::new("bash")
+        .arg("-n")
+        .arg(dir.join("recipe/submit.sh"))
+        .status()
+        .unwrap()
+        .success());
+    ok(
+        dir,
+        &[
+            "cluster",
+            "k8s",
+            "plant.survey.toml",
+            "--out",
+            "k8s",
+            "--tasks",
+            "2",
+        ],
+        &[],
+    );
+    let job = std::fs::read_to_string(dir.join("k8s/job.yaml")).unwrap();
+    for want in [
+        "completionMode: Indexed",
+        "completions: 2",
+        "--task auto --tasks 2 --resume",
+    ] {
+        assert!(job.contains(want), "{want} not in\n{job}");
+    }
+    assert!(std::fs::read_to_string(dir.join("k8s/merge.yaml"))
+        .unwrap()
+        .contains("survey merge"));
+    // Options the recipe sets itself are refused.
+    let o = bim2scan(
+        dir,
+        &["cluster", "slurm", "plant.survey.toml", "--task", "1"],
+        &[],
+    );
+    assert!(!o.status.success());
+}

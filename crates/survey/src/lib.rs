@@ -14,6 +14,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod cluster;
 mod error;
 pub mod file;
 pub mod helios;
