@@ -4,15 +4,9 @@ use anyhow::Result;
 
 /// Runs `dataset`.
 pub fn run(a: dataset::DatasetArgs) -> Result<()> {
-    let m = dataset::make(&a.request(), &a.out, &mut crate::scan::Terminal::new())?;
-    let per_split = dataset::Split::ALL.map(|s| format!("{} {}", m.scenes_of(s).count(), s.name()));
-    println!(
-        "{}: {} plants, {} scenes ({}), {} points; classes.json, dataset.json",
-        a.out.display(),
-        m.plants.len(),
-        m.scenes.len(),
-        per_split.join(", "),
-        m.points
-    );
+    match a.run(&mut crate::scan::Terminal::new())? {
+        (out, Some(m)) => println!("{}: {}", out.display(), m.describe()),
+        (out, None) => println!("{}: this task's plants are done", out.display()),
+    }
     Ok(())
 }

@@ -25,6 +25,7 @@ mod layout;
 mod make;
 mod manifest;
 pub mod npy;
+pub mod parts;
 mod positions;
 mod request;
 mod scene;
@@ -32,9 +33,11 @@ mod split;
 
 pub use classes::{ClassEntry, ClassMap, ClassesFile, LevelClasses, SplitCounts};
 pub use error::{DatasetError, Result};
-pub use make::make;
+pub use make::{make, make_shared, merge, Share};
 pub use manifest::{DatasetManifest, FileRecord, Generator, PlantRecord, PlantSource, SceneRecord};
 pub use positions::{automatic_positions, INSTRUMENT_HEIGHT_M};
-pub use request::{DatasetArgs, Inputs, Layout, Request, SceneKind, SplitFractions};
+pub use request::{
+    DatasetArgs, DatasetCommand, Inputs, Layout, Request, SceneKind, SplitFractions,
+};
 pub use scene::SceneData;
 pub use split::{assign_splits, Split};

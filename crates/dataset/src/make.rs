@@ -8,6 +8,7 @@ use crate::layout::Writer;
 use crate::manifest::{
     DatasetManifest, FileRecord, Generator, PlantRecord, PlantSource, SceneRecord,
 };
+use crate::parts::PlantPart;
 use crate::positions::{automatic_positions, INSTRUMENT_HEIGHT_M};
 use crate::{
     assign_splits, ClassMap, DatasetError, Inputs, Layout, Request, Result, SceneData, SceneKind,
@@ -21,11 +22,23 @@ const WORK: &str = ".bim2scan-work";
 
 /// A plant ready to scan.
 struct PlantJob {
+    /// Position in the request.
+    index: usize,
     name: String,
     source: PlantSource,
     plan: survey::Plan,
     /// A generated model to move into `models/`.
     generated_model: Option<PathBuf>,
+}
+
+/// How a run shares the plants: a task's share (None: every plant), and whether plants whose
+/// part is whole are reused.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Share {
+    /// Plant k belongs to task k mod N.
+    pub task: Option<survey::TaskShare>,
+    /// Reuse the plants whose part manifest and files are whole.
+    pub resume: bool,
 }
 
 /// Makes the data set `req` in `out` (absent or empty), reporting through `progress`.
@@ -34,54 +47,148 @@ pub fn make(
     out: &Path,
     progress: &mut dyn survey::Progress,
 ) -> Result<DatasetManifest> {
+    Ok(make_shared(req, out, Share::default(), progress)?.expect("a whole run finishes"))
+}
+
+/// Makes this run's share of the data set: a task's plants (returns None: `dataset merge`
+/// finishes), or every plant (resuming those already whole with `share.resume`).
+pub fn make_shared(
+    req: &Request,
+    out: &Path,
+    share: Share,
+    progress: &mut dyn survey::Progress,
+) -> Result<Option<DatasetManifest>> {
     req.check()?;
-    let created = prepare_out(out)?;
-    let result = make_in(req, out, progress);
+    let whole_run = share == Share::default();
+    let created = if whole_run {
+        prepare_out(out)?
+    } else {
+        std::fs::create_dir_all(out).map_err(os(out))?;
+        false
+    };
+    let result = crate::parts::claim(out, req).and_then(|()| make_in(req, out, share, progress));
     if result.is_err() {
-        remove_written(out, created);
+        if whole_run {
+            remove_written(out, created);
+        } else {
+            // The finished plants stay for --resume; this run's work files go.
+            let _ = std::fs::remove_dir_all(work_dir(out, share));
+        }
     }
     result
+}
+
+/// Completes a data set made by tasks: checks every plant's part and files, then writes the
+/// split files, `classes.json` and `dataset.json` as a whole run does.
+pub fn merge(out: &Path, progress: &mut dyn survey::Progress) -> Result<DatasetManifest> {
+    let req = crate::parts::read_request(out)?;
+    let taxonomy = taxonomy::Taxonomy::load_or_builtin(req.taxonomy.as_deref())?;
+    finish(&req, out, &taxonomy, true, progress)
 }
 
 fn make_in(
     req: &Request,
     out: &Path,
+    share: Share,
     progress: &mut dyn survey::Progress,
-) -> Result<DatasetManifest> {
-    let work = out.join(WORK);
+) -> Result<Option<DatasetManifest>> {
+    let work = work_dir(out, share);
     let taxonomy = taxonomy::Taxonomy::load_or_builtin(req.taxonomy.as_deref())?;
     let classes = ClassMap::new(&taxonomy);
-    let jobs = plan_plants(req, &work, &*progress)?;
-    let splits = assign_splits(jobs.len(), req.split, req.split_seed);
-    check_layout(req, &jobs, &splits)?;
+    let names = plant_names(req);
+    let splits = assign_splits(names.len(), req.split, req.split_seed);
+    let todo: Vec<usize> = (0..names.len())
+        .filter(|&k| share.task.is_none_or(|t| t.owns(k as u32)))
+        .filter(|&k| !(share.resume && reusable(out, k, &names[k], &*progress)))
+        .collect();
+    let jobs = plan_plants(req, &work, &names, &todo, &*progress)?;
+    if todo.len() == names.len() {
+        check_layout(req, &jobs, &splits)?;
+    }
     let mut writer = Writer::new(out, &work, req.layout, req.level, classes.clone());
-    let mut counts: [Vec<SplitCounts>; 3] =
-        std::array::from_fn(|l| vec![SplitCounts::default(); classes.len(l as u8 + 1)]);
-    let mut plants = Vec::new();
-    let mut scenes = Vec::new();
-    for (k, job) in jobs.iter().enumerate() {
+    for (n, job) in jobs.iter().enumerate() {
         progress.info(&format!(
             "plant {}/{}: {} ({} scans, {})",
-            k + 1,
+            n + 1,
             jobs.len(),
             job.name,
             job.plan.stations.len(),
-            splits[k].name()
+            splits[job.index].name()
         ));
         let ctx = PlantContext {
             req,
             out,
             classes: &classes,
-            split: splits[k],
+            split: splits[job.index],
         };
-        let (plant, mut s) = run_plant(&ctx, job, &mut writer, &mut counts, progress)?;
-        plants.push(plant);
-        scenes.append(&mut s);
+        run_plant(&ctx, job, &mut writer, progress)?.write(out)?;
     }
-    if writer.single_points > 0 {
+    if work.exists() {
+        std::fs::remove_dir_all(&work).map_err(os(&work))?;
+    }
+    if share.task.is_some() {
+        return Ok(None);
+    }
+    finish(req, out, &taxonomy, false, progress).map(Some)
+}
+
+/// The work folder of a run (one per task, so tasks sharing a folder do not collide).
+fn work_dir(out: &Path, share: Share) -> PathBuf {
+    out.join(match share.task {
+        Some(t) => format!("{WORK}-{}", t.index),
+        None => WORK.to_string(),
+    })
+}
+
+/// True (with a line of progress) when plant `k`'s part and files are whole.
+fn reusable(out: &Path, k: usize, name: &str, progress: &dyn survey::Progress) -> bool {
+    match crate::parts::PlantPart::check(out, k) {
+        Ok(_) => {
+            progress.info(&format!(
+                "{name}: reused (part manifest and checksums valid)"
+            ));
+            true
+        }
+        Err(why) => {
+            progress.info(&format!("{name}: scanning: {why}"));
+            false
+        }
+    }
+}
+
+/// The split files, `classes.json` and `dataset.json` from every plant's part (checked
+/// against its files with `verify`).
+fn finish(
+    req: &Request,
+    out: &Path,
+    taxonomy: &taxonomy::Taxonomy,
+    verify: bool,
+    progress: &dyn survey::Progress,
+) -> Result<DatasetManifest> {
+    let parts = read_parts(out, &plant_names(req), verify)?;
+    let classes = ClassMap::new(taxonomy);
+    let mut writer = Writer::new(out, &out.join(WORK), req.layout, req.level, classes.clone());
+    let mut counts: [Vec<SplitCounts>; 3] =
+        std::array::from_fn(|l| vec![SplitCounts::default(); classes.len(l as u8 + 1)]);
+    let (mut plants, mut scenes, mut single) = (vec![], vec![], 0);
+    for p in parts {
+        for s in &p.scenes {
+            writer.list(s.split, &s.path, &s.name);
+        }
+        for (l, level) in p.counts.iter().enumerate() {
+            for (c, k) in counts[l].iter_mut().zip(level) {
+                c.train += k.train;
+                c.val += k.val;
+                c.test += k.test;
+            }
+        }
+        single += p.single_points;
+        plants.push(p.plant);
+        scenes.extend(p.scenes);
+    }
+    if single > 0 {
         progress.warning(&format!(
-            "{} points of single-point objects are only in the S3DIS scene files (annotation files need ≥ 2 points)",
-            writer.single_points
+            "{single} points of single-point objects are only in the S3DIS scene files (annotation files need ≥ 2 points)"
         ));
     }
     let mut files = writer.finish()?;
@@ -99,8 +206,36 @@ fn make_in(
         files,
     };
     io::write_json(&out.join("dataset.json"), &manifest)?;
-    std::fs::remove_dir_all(&work).map_err(os(&work))?;
     Ok(manifest)
+}
+
+/// Every plant's part, in plant order; the error names each missing or damaged plant.
+fn read_parts(out: &Path, names: &[String], verify: bool) -> Result<Vec<PlantPart>> {
+    let mut parts = Vec::new();
+    let mut bad = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let got = if verify {
+            PlantPart::check(out, k)
+        } else {
+            std::fs::read_to_string(PlantPart::path(out, k))
+                .map_err(|e| e.to_string())
+                .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        };
+        match got {
+            Ok(p) => parts.push(p),
+            Err(why) => bad.push(format!("{name}: {why}")),
+        }
+    }
+    if !bad.is_empty() {
+        return Err(DatasetError::Invalid(format!(
+            "cannot finish the data set in {}: {} of {} plants are not whole:\n  {}\nrun their tasks again with --resume",
+            out.display(),
+            bad.len(),
+            names.len(),
+            bad.join("\n  ")
+        )));
+    }
+    Ok(parts)
 }
 
 /// Makes `out` if absent; refuses a folder with files in it. True when it was made.
@@ -152,39 +287,50 @@ fn overrides(req: &Request, scans: &Path) -> survey::Overrides {
     }
 }
 
-/// Every plant of the request, materialised (generated models written) and planned.
+/// The plants' names in request order: `plant_000` … or the files' stems (made unique).
+fn plant_names(req: &Request) -> Vec<String> {
+    match &req.inputs {
+        Inputs::Generated { count, .. } => (0..*count).map(|k| format!("plant_{k:03}")).collect(),
+        Inputs::Files { paths, .. } => {
+            let mut names = Vec::new();
+            for p in paths {
+                unique_name(&mut names, p);
+            }
+            names
+        }
+    }
+}
+
+/// The plants `todo` of the request, materialised (generated models written) and planned.
 fn plan_plants(
     req: &Request,
     work: &Path,
+    names: &[String],
+    todo: &[usize],
     progress: &dyn survey::Progress,
 ) -> Result<Vec<PlantJob>> {
-    match &req.inputs {
-        Inputs::Generated {
-            count,
-            size: size_name,
-            seed,
-            positions,
-        } => {
-            let size: plantgen::Size = size_name.parse().map_err(DatasetError::Invalid)?;
-            (0..*count)
-                .map(|k| {
-                    let mut params = plantgen::PlantParams::for_size(size, seed + k as u64);
-                    params.positions = positions.unwrap_or(params.positions);
-                    generated_plant(req, work, &params, size_name, k)
-                })
-                .collect()
-        }
-        Inputs::Files { paths, positions } => {
-            let mut names = Vec::new();
-            paths
-                .iter()
-                .map(|p| {
-                    let name = unique_name(&mut names, p);
-                    file_plant(req, work, p, name, *positions, progress)
-                })
-                .collect()
-        }
+    let mut jobs = Vec::with_capacity(todo.len());
+    for &k in todo {
+        let mut job = match &req.inputs {
+            Inputs::Generated {
+                size: size_name,
+                seed,
+                positions,
+                ..
+            } => {
+                let size: plantgen::Size = size_name.parse().map_err(DatasetError::Invalid)?;
+                let mut params = plantgen::PlantParams::for_size(size, seed + k as u64);
+                params.positions = positions.unwrap_or(params.positions);
+                generated_plant(req, work, &params, size_name, &names[k])?
+            }
+            Inputs::Files { paths, positions } => {
+                file_plant(req, work, &paths[k], names[k].clone(), *positions, progress)?
+            }
+        };
+        job.index = k;
+        jobs.push(job);
     }
+    Ok(jobs)
 }
 
 fn generated_plant(
@@ -192,9 +338,9 @@ fn generated_plant(
     work: &Path,
     params: &plantgen::PlantParams,
     size_name: &str,
-    k: u32,
+    name: &str,
 ) -> Result<PlantJob> {
-    let name = format!("plant_{k:03}");
+    let name = name.to_string();
     let dir = work.join(&name);
     let seed = params.seed;
     let plant = plantgen::generate(params);
@@ -210,6 +356,7 @@ fn generated_plant(
         },
         plan,
         generated_model: Some(ifc),
+        index: 0,
     })
 }
 
@@ -270,6 +417,7 @@ fn file_plant(
         },
         plan,
         generated_model: None,
+        index: 0,
     })
 }
 
@@ -343,9 +491,11 @@ fn run_plant(
     ctx: &PlantContext,
     job: &PlantJob,
     writer: &mut Writer,
-    counts: &mut [Vec<SplitCounts>; 3],
     progress: &mut dyn survey::Progress,
-) -> Result<(PlantRecord, Vec<SceneRecord>)> {
+) -> Result<PlantPart> {
+    let mut counts: [Vec<SplitCounts>; 3] =
+        std::array::from_fn(|l| vec![SplitCounts::default(); ctx.classes.len(l as u8 + 1)]);
+    writer.single_points = 0;
     let summary = survey::run(&job.plan, progress)?;
     let model = match &job.generated_model {
         Some(m) => {
@@ -382,10 +532,11 @@ fn run_plant(
             progress.warning(&format!("{}: no points; the scene is left out", scene.name));
             continue;
         }
-        count_classes(&scene, ctx.split, counts);
+        count_classes(&scene, ctx.split, &mut counts);
         let written = writer.scene(&scene, ctx.split)?;
         scenes.push(SceneRecord {
             name: scene.name.clone(),
+            path: written.path,
             split: ctx.split,
             plant: job.name.clone(),
             scan,
@@ -406,7 +557,13 @@ fn run_plant(
         scans: summary.scans.len(),
         survey_seed: job.plan.seed,
     };
-    Ok((plant, scenes))
+    Ok(PlantPart {
+        index: job.index,
+        plant,
+        scenes,
+        counts,
+        single_points: writer.single_points,
+    })
 }
 
 /// `labels/<plant>.json`: the survey's labels.json with instance sources relative to the data set.

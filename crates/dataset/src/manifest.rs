@@ -98,6 +98,8 @@ pub struct PlantRecord {
 pub struct SceneRecord {
     /// Scene name.
     pub name: String,
+    /// Its path as `splits/<split>.json` lists it.
+    pub path: String,
     /// Its split.
     pub split: Split,
     /// Its plant.
@@ -142,6 +144,17 @@ impl DatasetManifest {
         serde_json::from_str(&text).map_err(|e| {
             crate::DatasetError::Invalid(format!("{}: not a dataset.json: {e}", path.display()))
         })
+    }
+    /// One line about the data set: plants, scenes per split, points.
+    pub fn describe(&self) -> String {
+        let per_split = Split::ALL.map(|s| format!("{} {}", self.scenes_of(s).count(), s.name()));
+        format!(
+            "{} plants, {} scenes ({}), {} points; classes.json, dataset.json",
+            self.plants.len(),
+            self.scenes.len(),
+            per_split.join(", "),
+            self.points
+        )
     }
     /// The scenes of `split`.
     pub fn scenes_of(&self, split: Split) -> impl Iterator<Item = &SceneRecord> {

@@ -240,15 +240,41 @@ impl Request {
     }
 }
 
+/// `bim2scan dataset merge DIR`.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum DatasetCommand {
+    /// Check every plant a data set's tasks wrote (parts, sizes, SHA-256), then write the split
+    /// files, classes.json and dataset.json as a whole run does.
+    Merge {
+        /// The data set folder the tasks wrote.
+        dir: PathBuf,
+    },
+}
+
 /// Arguments of `bim2scan dataset`.
 #[derive(clap::Args, Debug, Clone)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct DatasetArgs {
+    /// `merge DIR`: finish a data set made by tasks.
+    #[command(subcommand)]
+    pub command: Option<DatasetCommand>,
     /// Layout: pointcept (npy per scene), s3dis (Area_k/SCENE/Annotations), semantic3d (txt + labels).
-    #[arg(long, value_enum)]
-    pub layout: Layout,
-    /// Output folder (made; must be empty or absent).
-    #[arg(long, short = 'o')]
-    pub out: PathBuf,
+    #[arg(long, value_enum, required = true)]
+    pub layout: Option<Layout>,
+    /// Output folder (made; must be empty or absent, except for tasks and --resume).
+    #[arg(long, short = 'o', required = true)]
+    pub out: Option<PathBuf>,
+    /// Make only this task's plants (plant k belongs to task k mod N), or `auto` (from
+    /// SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX); finish with
+    /// `bim2scan dataset merge DIR`.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Number of tasks N of --task.
+    #[arg(long)]
+    pub tasks: Option<u32>,
+    /// Reuse the plants whose part manifest and files are whole; make the others.
+    #[arg(long)]
+    pub resume: bool,
     /// Generated plants (plant k has seed SEED + k).
     #[arg(long, default_value_t = 3, conflicts_with = "models")]
     pub plants: u32,
@@ -297,7 +323,7 @@ impl DatasetArgs {
     /// The request these arguments say.
     pub fn request(&self) -> Request {
         Request {
-            layout: self.layout,
+            layout: self.layout.unwrap_or_default(),
             inputs: if self.models.is_empty() {
                 Inputs::Generated {
                     count: self.plants,
@@ -321,5 +347,30 @@ impl DatasetArgs {
             taxonomy: self.taxonomy.clone(),
             split_seed: self.seed,
         }
+    }
+
+    /// Runs what the arguments say (a data set, a task's share, or `merge DIR`): the folder and
+    /// the manifest (None for a task's share).
+    pub fn run(
+        &self,
+        progress: &mut dyn survey::Progress,
+    ) -> Result<(PathBuf, Option<crate::DatasetManifest>)> {
+        if let Some(DatasetCommand::Merge { dir }) = &self.command {
+            return Ok((dir.clone(), Some(crate::merge(dir, progress)?)));
+        }
+        let out = self.out.clone().unwrap_or_default();
+        let m = crate::make_shared(&self.request(), &out, self.share()?, progress)?;
+        Ok((out, m))
+    }
+
+    /// The share of the plants this run makes.
+    pub fn share(&self) -> Result<crate::Share> {
+        let task = survey::TaskShare::resolve(self.task.as_deref(), self.tasks, |k| {
+            std::env::var(k).ok()
+        })?;
+        Ok(crate::Share {
+            task,
+            resume: self.resume,
+        })
     }
 }

@@ -418,3 +418,55 @@ fn user_models_without_a_survey_get_automatic_positions() {
         m.scenes.iter().map(|s| s.points).collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn tasks_and_merge_equal_a_whole_run_and_resume_redoes_only_damaged_plants() {
+    let d = tempfile::tempdir().unwrap();
+    let req = request(Layout::Semantic3d, 3);
+    let whole = d.path().join("whole");
+    make(&req, &whole);
+    let parted = d.path().join("parted");
+    let q = &mut survey::Quiet::default();
+    for index in [1, 0] {
+        let share = dataset::Share {
+            task: Some(survey::TaskShare { index, count: 2 }),
+            resume: false,
+        };
+        assert!(dataset::make_shared(&req, &parted, share, q)
+            .unwrap()
+            .is_none());
+        if index == 1 {
+            // Before task 0: the merge names the plants that are missing.
+            let e = dataset::merge(&parted, q).unwrap_err().to_string();
+            assert!(
+                e.contains("2 of 3 plants") && e.contains("plant_000") && e.contains("plant_002"),
+                "{e}"
+            );
+        }
+    }
+    dataset::merge(&parted, q).unwrap();
+    assert_eq!(tree(&whole), tree(&parted));
+    // Damage one scene file: --resume makes that plant again, the rest is reused.
+    let m = DatasetManifest::read(&whole.join("dataset.json")).unwrap();
+    let victim = &m.scenes[0];
+    std::fs::write(parted.join(&victim.files[0].path), b"damaged").unwrap();
+    let e = dataset::merge(&parted, q).unwrap_err().to_string();
+    assert!(
+        e.contains(&victim.files[0].path) && e.contains("truncated"),
+        "{e}"
+    );
+    let share = dataset::Share {
+        task: None,
+        resume: true,
+    };
+    dataset::make_shared(&req, &parted, share, q)
+        .unwrap()
+        .unwrap();
+    assert_eq!(tree(&whole), tree(&parted));
+    // Another request is refused in that folder.
+    let other = Request { level: 1, ..req };
+    let e = dataset::make_shared(&other, &parted, share, q)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another data set"), "{e}");
+}

@@ -30,6 +30,8 @@ pub(crate) struct Writer {
 
 /// What one scene wrote.
 pub(crate) struct Written {
+    /// The scene's path as the split files list it.
+    pub(crate) path: String,
     pub(crate) files: Vec<FileRecord>,
     pub(crate) offset: [f64; 3],
 }
@@ -61,9 +63,17 @@ impl Writer {
             Layout::S3dis => s3dis::write(self, scene, split)?,
             Layout::Semantic3d => semantic3d::write(self, scene, split)?,
         };
-        self.listed[split.index()].push(listed);
-        self.names[split.index()].push(scene.name.clone());
-        Ok(written)
+        self.list(split, &listed, &scene.name);
+        Ok(Written {
+            path: listed,
+            ..written
+        })
+    }
+
+    /// Lists a written scene in its split (and S3DIS area).
+    pub(crate) fn list(&mut self, split: Split, path: &str, name: &str) {
+        self.listed[split.index()].push(path.to_string());
+        self.names[split.index()].push(name.to_string());
     }
 
     /// Writes `splits/<split>.json` (scene paths relative to the root, as Pointcept's JSON
@@ -103,6 +113,10 @@ pub(crate) fn move_into(from: &Path, to: &Path) -> Result<()> {
 fn put_in_place(from: &Path, to: &Path) -> Result<()> {
     if let Some(p) = to.parent() {
         std::fs::create_dir_all(p).map_err(os(p))?;
+    }
+    // A scene made again (--resume) replaces the damaged one.
+    if from.is_dir() && to.is_dir() {
+        std::fs::remove_dir_all(to).map_err(os(to))?;
     }
     std::fs::rename(from, to).map_err(os(to))
 }

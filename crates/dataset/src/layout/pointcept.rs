@@ -31,6 +31,7 @@ pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, 
     Ok((
         rel.clone(),
         Written {
+            path: String::new(),
             files: records_under(&w.root, &rel)?,
             offset: [0.0; 3],
         },

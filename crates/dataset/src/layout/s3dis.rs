@@ -39,6 +39,7 @@ pub(super) fn write(w: &mut Writer, s: &SceneData, split: Split) -> Result<(Stri
     Ok((
         rel.clone(),
         Written {
+            path: String::new(),
             files: records_under(&w.root, &rel)?,
             offset: [0.0; 3],
         },

@@ -29,6 +29,7 @@ pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, 
     Ok((
         txt_rel.clone(),
         Written {
+            path: String::new(),
             files: vec![
                 FileRecord::of(&w.root, &txt_rel)?,
                 FileRecord::of(&w.root, &labels_rel)?,
