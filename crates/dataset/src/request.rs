@@ -264,17 +264,9 @@ pub struct DatasetArgs {
     /// Output folder (made; must be empty or absent, except for tasks and --resume).
     #[arg(long, short = 'o', required = true)]
     pub out: Option<PathBuf>,
-    /// Make only this task's plants (plant k belongs to task k mod N), or `auto` (from
-    /// SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX); finish with
-    /// `bim2scan dataset merge DIR`.
-    #[arg(long)]
-    pub task: Option<String>,
-    /// Number of tasks N of --task.
-    #[arg(long)]
-    pub tasks: Option<u32>,
-    /// Reuse the plants whose part manifest and files are whole; make the others.
-    #[arg(long)]
-    pub resume: bool,
+    /// --task, --tasks, --resume: a task's share of the plants, reusing finished ones.
+    #[command(flatten)]
+    pub share: survey::TaskArgs,
     /// Generated plants (plant k has seed SEED + k).
     #[arg(long, default_value_t = 3, conflicts_with = "models")]
     pub plants: u32,
@@ -365,12 +357,9 @@ impl DatasetArgs {
 
     /// The share of the plants this run makes.
     pub fn share(&self) -> Result<crate::Share> {
-        let task = survey::TaskShare::resolve(self.task.as_deref(), self.tasks, |k| {
-            std::env::var(k).ok()
-        })?;
         Ok(crate::Share {
-            task,
-            resume: self.resume,
+            task: self.share.task_share()?,
+            resume: self.share.resume,
         })
     }
 }

@@ -77,7 +77,7 @@ fn quote(s: &str) -> String {
 
 impl Job {
     fn of(a: &ClusterArgs) -> Result<Job> {
-        if a.overrides.task.is_some() || a.overrides.tasks.is_some() || a.overrides.resume {
+        if a.overrides.share.any() {
             bail!("the recipe sets --task, --tasks and --resume itself; give --tasks N to `cluster` only");
         }
         let plan = Plan::resolve(Some(&a.survey), &a.overrides)?;

@@ -27,7 +27,7 @@ mod run;
 
 pub use error::{Context, Result, SurveyError};
 pub use file::{parse_position, write_generated_plant, SurveyFile};
-pub use parts::{merge, SurveyCommand, TaskShare};
+pub use parts::{merge, SurveyCommand, TaskArgs, TaskShare};
 pub use plan::{
     LegSettings, ModelInput, Overrides, Plan, Realism, RegistrationParams, StationPlan,
 };

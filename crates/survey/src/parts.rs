@@ -85,6 +85,35 @@ impl TaskShare {
     }
 }
 
+/// `--task K|auto --tasks N --resume`, for `scan` and `dataset`.
+#[derive(clap::Args, Debug, Default, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TaskArgs {
+    /// Run only this task's share (0-based; item i belongs to task i mod N), or `auto`: from
+    /// SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX. Finish with
+    /// `bim2scan survey merge OUT` (scans) or `bim2scan dataset merge DIR` (data sets).
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Number of tasks N of --task (auto: from SLURM_ARRAY_TASK_COUNT or
+    /// AWS_BATCH_JOB_ARRAY_SIZE when not given).
+    #[arg(long)]
+    pub tasks: Option<u32>,
+    /// Skip what is already done (valid part manifests and file checksums); redo the rest.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+impl TaskArgs {
+    /// The share these flags say, from the process environment for `--task auto`.
+    pub fn task_share(&self) -> Result<Option<TaskShare>> {
+        TaskShare::resolve(self.task.as_deref(), self.tasks, |k| std::env::var(k).ok())
+    }
+    /// True when any of the flags is given.
+    pub fn any(&self) -> bool {
+        self != &TaskArgs::default()
+    }
+}
+
 /// A scan file as a part manifest records it.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PartFile {
@@ -270,9 +299,7 @@ impl Overrides {
         let mut o = self.clone();
         // The output folder is where the plan file lies; `survey merge OUT` says it.
         o.out = None;
-        o.task = None;
-        o.tasks = None;
-        o.resume = false;
+        o.share = TaskArgs::default();
         o
     }
 }

@@ -285,19 +285,10 @@ pub struct Overrides {
     /// scanners.xml, platforms.xml, sceneparts/*.obj) instead of scanning.
     #[arg(long)]
     pub export_helios: Option<PathBuf>,
-    /// Run only this task's share of the scans (0-based; scan i belongs to task i mod N), or
-    /// `auto`: from SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX.
-    /// Merge the tasks' outputs with `bim2scan survey merge OUT`.
-    #[arg(long)]
-    pub task: Option<String>,
-    /// Number of tasks N of --task (auto: from SLURM_ARRAY_TASK_COUNT or AWS_BATCH_JOB_ARRAY_SIZE
-    /// when not given).
-    #[arg(long)]
-    pub tasks: Option<u32>,
-    /// Skip the scans whose part manifest (parts/scan_NNN.json) and file checksum are valid;
-    /// redo the others.
-    #[arg(long)]
-    pub resume: bool,
+    /// --task, --tasks, --resume: a task's share of the scans, reusing finished ones.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub share: crate::parts::TaskArgs,
 }
 
 /// A value that must be a positive, finite number of metres when given.
@@ -439,10 +430,8 @@ impl Plan {
             warnings: vec![],
             crs: crs(o.crs.as_deref().or(sf.crs.as_deref()))?,
             created: creation_date(o.creation_date.as_deref().or(sf.creation_date.as_deref()))?,
-            task: crate::parts::TaskShare::resolve(o.task.as_deref(), o.tasks, |k| {
-                std::env::var(k).ok()
-            })?,
-            resume: o.resume,
+            task: o.share.task_share()?,
+            resume: o.share.resume,
             merge_only: false,
             origin: None,
         })

@@ -180,6 +180,31 @@ fn push_u64(out: &mut Vec<u8>, mut v: u64) {
     out.extend_from_slice(&buf[i..]);
 }
 
+/// Writes one text line per row of `rows`, each made by `line` into the buffer.
+fn write_lines(
+    path: &Path,
+    rows: impl IntoIterator<Item = usize>,
+    mut line: impl FnMut(&mut Vec<u8>, usize),
+) -> Result<()> {
+    let mut f = text_file(path)?;
+    let mut buf = Vec::with_capacity(1 << 17);
+    for i in rows {
+        line(&mut buf, i);
+        buf.push(b'\n');
+        flush_if_full(&mut f, &mut buf, path)?;
+    }
+    f.write_all(&buf).map_err(os(path))?;
+    f.flush().map_err(os(path))
+}
+
+/// Appends `g g g` (an intensity grey as r g b), each after a space.
+fn push_grey_rgb(buf: &mut Vec<u8>, g: u8) {
+    for _ in 0..3 {
+        buf.push(b' ');
+        push_u64(buf, g as u64);
+    }
+}
+
 /// Flushes a line buffer into `w` when it is large.
 fn flush_if_full(w: &mut impl Write, buf: &mut Vec<u8>, path: &Path) -> Result<()> {
     if buf.len() >= 1 << 16 {

@@ -5,14 +5,11 @@
 //! preprocessing reads the alignment file as rows). Unlabelled points are only in
 //! `<scene>.txt`: S3DIS has no ignore class.
 
-use super::{
-    flush_if_full, push_mm, push_u64, put_in_place, records_under, text_file, Writer, Written,
-};
+use super::{push_grey_rgb, push_mm, put_in_place, records_under, write_lines, Writer, Written};
 use crate::error::os;
 use crate::scene::grey;
 use crate::{FileRecord, Result, SceneData, Split};
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
 /// The area folder of a split.
@@ -71,25 +68,16 @@ fn objects(w: &Writer, s: &SceneData) -> Vec<(String, Vec<usize>)> {
 }
 
 fn write_rows(path: &Path, s: &SceneData, rows: &[usize]) -> Result<()> {
-    let mut f = text_file(path)?;
-    let mut buf = Vec::with_capacity(1 << 17);
-    for &i in rows {
+    write_lines(path, rows.iter().copied(), |buf, i| {
         let p = s.point(i);
-        for v in p {
-            push_mm(&mut buf, v);
-            buf.push(b' ');
+        for (k, v) in p.into_iter().enumerate() {
+            if k > 0 {
+                buf.push(b' ');
+            }
+            push_mm(buf, v);
         }
-        let g = grey(s.intensity[i]) as u64;
-        push_u64(&mut buf, g);
-        buf.push(b' ');
-        push_u64(&mut buf, g);
-        buf.push(b' ');
-        push_u64(&mut buf, g);
-        buf.push(b'\n');
-        flush_if_full(&mut f, &mut buf, path)?;
-    }
-    f.write_all(&buf).map_err(os(path))?;
-    f.flush().map_err(os(path))
+        push_grey_rgb(buf, grey(s.intensity[i]));
+    })
 }
 
 /// `Area_k/Area_k_alignmentAngle.txt` for every area with scenes (angle 0: scans are in

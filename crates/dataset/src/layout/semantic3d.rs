@@ -4,11 +4,10 @@
 //! beside it as training data and one without as test data, so the test scenes' labels go to
 //! `test-labels/` (ground truth for scoring, outside the folder the loaders glob).
 
-use super::{flush_if_full, push_mm, push_u64, put_in_place, text_file, Writer, Written};
+use super::{push_grey_rgb, push_mm, push_u64, put_in_place, write_lines, Writer, Written};
 use crate::error::os;
 use crate::scene::grey;
 use crate::{FileRecord, Result, SceneData, Split};
-use std::io::Write;
 
 /// Writes `<scene>.labels` then `<scene>.txt` into place.
 pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, Written)> {
@@ -40,35 +39,19 @@ pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, 
 }
 
 fn write_labels(path: &std::path::Path, segment: &[i32]) -> Result<()> {
-    let mut f = text_file(path)?;
-    let mut buf = Vec::with_capacity(1 << 17);
-    for &c in segment {
-        push_u64(&mut buf, (c + 1).max(0) as u64);
-        buf.push(b'\n');
-        flush_if_full(&mut f, &mut buf, path)?;
-    }
-    f.write_all(&buf).map_err(os(path))?;
-    f.flush().map_err(os(path))
+    write_lines(path, 0..segment.len(), |buf, i| {
+        push_u64(buf, (segment[i] + 1).max(0) as u64)
+    })
 }
 
 fn write_points(path: &std::path::Path, s: &SceneData, offset: [f64; 3]) -> Result<()> {
-    let mut f = text_file(path)?;
-    let mut buf = Vec::with_capacity(1 << 17);
-    for i in 0..s.len() {
+    write_lines(path, 0..s.len(), |buf, i| {
         let p = s.point(i);
         for k in 0..3 {
-            push_mm(&mut buf, p[k] - offset[k]);
+            push_mm(buf, p[k] - offset[k]);
             buf.push(b' ');
         }
-        push_u64(&mut buf, (s.intensity[i] >> 5) as u64);
-        let g = grey(s.intensity[i]) as u64;
-        for _ in 0..3 {
-            buf.push(b' ');
-            push_u64(&mut buf, g);
-        }
-        buf.push(b'\n');
-        flush_if_full(&mut f, &mut buf, path)?;
-    }
-    f.write_all(&buf).map_err(os(path))?;
-    f.flush().map_err(os(path))
+        push_u64(buf, (s.intensity[i] >> 5) as u64);
+        push_grey_rgb(buf, grey(s.intensity[i]));
+    })
 }
