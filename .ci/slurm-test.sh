@@ -135,4 +135,16 @@ if "$BIN" survey merge scans > "$WORK/merge.out" 2>&1; then
 fi
 grep -q "scan_003.las" "$WORK/merge.out" || { cat "$WORK/merge.out"; exit 1; }
 echo "ok: survey merge names the truncated scan_003.las"
+
+# A data set of 3 plants as a 2-task array (one plant per item) plus `dataset merge`: the same
+# bytes as a whole local run.
+args=(--layout pointcept --plants 3 --size small --seed 2 --resolution 1/32)
+"$BIN" dataset "${args[@]}" --out data_local > /dev/null 2>&1
+"$BIN" dataset "${args[@]}" --out data --prepare > /dev/null
+"$BIN" cluster slurm data --out data_recipe --tasks 2 --cpus-per-task 1 --mem 1G --time 00:10:00 > /dev/null
+bash data_recipe/submit.sh
+wait_jobs 600
+diff -r --exclude=logs data_local data > "$WORK/diff" ||
+    { echo "data set: differs from the local run"; head -n 20 "$WORK/diff"; cat data/logs/*.out; exit 1; }
+echo "ok: data set as a 2-task array + dataset merge"
 echo "slurm test passed ($WORK)"

@@ -6,7 +6,10 @@ use anyhow::Result;
 pub fn run(a: dataset::DatasetArgs) -> Result<()> {
     match a.run(&mut crate::scan::Terminal::new())? {
         (out, Some(m)) => println!("{}: {}", out.display(), m.describe()),
-        (out, None) => println!("{}: this task's plants are done", out.display()),
+        (out, None) => println!(
+            "{}: this run's share is done (dataset merge finishes)",
+            out.display()
+        ),
     }
     Ok(())
 }

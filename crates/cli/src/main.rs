@@ -54,7 +54,7 @@ enum Cmd {
     Survey(survey::SurveyCommand),
     /// Cluster recipes: `cluster slurm SURVEY` writes submit.sh (sbatch array + merge), `cluster k8s` an Indexed Job.
     #[command(subcommand)]
-    Cluster(survey::cluster::ClusterCommand),
+    Cluster(cluster::ClusterCommand),
     /// Scan many plants into a data set (Pointcept, S3DIS or Semantic3D layout).
     Dataset(::dataset::DatasetArgs),
     /// Measure scene build and ray casting speed.
@@ -90,7 +90,7 @@ fn main() -> ExitCode {
         Cmd::Eval(a) => eval::run(a),
         Cmd::Dataset(a) => dataset::run(a),
         Cmd::Survey(c) => scan::survey(c),
-        Cmd::Cluster(c) => survey::cluster::run(&c)
+        Cmd::Cluster(c) => cluster::run(&c)
             .map(|p| println!("{}", p.display()))
             .map_err(Into::into),
         Cmd::Generate(a) => generate::run(a),

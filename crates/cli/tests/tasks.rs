@@ -300,6 +300,32 @@ fn cluster_recipes_name_the_array_the_merge_and_resume() {
     assert!(std::fs::read_to_string(dir.join("k8s/merge.yaml"))
         .unwrap()
         .contains("survey merge"));
+    // A data set prepared in a folder: one task per plant, `dataset run` and `dataset merge`.
+    ok(
+        dir,
+        &[
+            "dataset",
+            "--layout",
+            "s3dis",
+            "--plants",
+            "4",
+            "--out",
+            "data",
+            "--prepare",
+        ],
+        &[],
+    );
+    assert!(dir.join("data/parts/request.json").exists());
+    ok(dir, &["cluster", "slurm", "data", "--out", "drecipe"], &[]);
+    let s = std::fs::read_to_string(dir.join("drecipe/submit.sh")).unwrap();
+    for want in [
+        "--array=0-3",
+        "dataset run",
+        "--task auto --tasks 4 --resume",
+        "dataset merge",
+    ] {
+        assert!(s.contains(want), "{want} not in\n{s}");
+    }
     // Options the recipe sets itself are refused.
     let o = bim2scan(
         dir,

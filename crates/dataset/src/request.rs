@@ -249,6 +249,15 @@ pub enum DatasetCommand {
         /// The data set folder the tasks wrote.
         dir: PathBuf,
     },
+    /// Make (a task's share of) the data set prepared in DIR (`--prepare`), from its
+    /// parts/request.json: what the array tasks of `bim2scan cluster slurm DIR` run.
+    Run {
+        /// The data set folder.
+        dir: PathBuf,
+        /// --task, --tasks, --resume.
+        #[command(flatten)]
+        share: survey::TaskArgs,
+    },
 }
 
 /// Arguments of `bim2scan dataset`.
@@ -267,6 +276,10 @@ pub struct DatasetArgs {
     /// --task, --tasks, --resume: a task's share of the plants, reusing finished ones.
     #[command(flatten)]
     pub share: survey::TaskArgs,
+    /// Only check the request and record it in OUT/parts/request.json (for
+    /// `bim2scan cluster slurm OUT`, whose tasks run `dataset run OUT`).
+    #[arg(long)]
+    pub prepare: bool,
     /// Generated plants (plant k has seed SEED + k).
     #[arg(long, default_value_t = 3, conflicts_with = "models")]
     pub plants: u32,
@@ -347,10 +360,27 @@ impl DatasetArgs {
         &self,
         progress: &mut dyn survey::Progress,
     ) -> Result<(PathBuf, Option<crate::DatasetManifest>)> {
-        if let Some(DatasetCommand::Merge { dir }) = &self.command {
-            return Ok((dir.clone(), Some(crate::merge(dir, progress)?)));
+        match &self.command {
+            Some(DatasetCommand::Merge { dir }) => {
+                return Ok((dir.clone(), Some(crate::merge(dir, progress)?)));
+            }
+            Some(DatasetCommand::Run { dir, share }) => {
+                let req = crate::parts::read_request(dir)?;
+                let share = crate::Share {
+                    task: share.task_share()?,
+                    resume: share.resume,
+                };
+                return Ok((dir.clone(), crate::make_shared(&req, dir, share, progress)?));
+            }
+            None => {}
         }
         let out = self.out.clone().unwrap_or_default();
+        if self.prepare {
+            let req = self.request();
+            req.check()?;
+            crate::parts::claim(&out, &req)?;
+            return Ok((out, None));
+        }
         let m = crate::make_shared(&self.request(), &out, self.share()?, progress)?;
         Ok((out, m))
     }

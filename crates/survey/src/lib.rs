@@ -14,7 +14,6 @@
 //! ```
 #![deny(missing_docs)]
 
-pub mod cluster;
 mod error;
 pub mod file;
 pub mod helios;

@@ -1,16 +1,45 @@
-//! Recipes for running a survey on a cluster: a Slurm submit script (an `sbatch` array of
-//! `scan --task auto --resume` tasks plus the merge job that depends on them) and a Kubernetes
-//! Indexed Job with its merge Job. We write scripts for existing schedulers; we schedule nothing.
+//! Recipes for running a survey or a data set on a cluster: a Slurm submit script (an `sbatch`
+//! array of `--task auto --resume` tasks plus the merge job that depends on them) and a
+//! Kubernetes Indexed Job with its merge Job. We write scripts for existing schedulers; we
+//! schedule nothing.
+#![deny(missing_docs)]
 
-use crate::error::{bail, Result};
-use crate::{Overrides, Plan};
 use std::path::{Path, PathBuf};
+use survey::{Overrides, Plan};
+
+/// Errors of writing a recipe.
+#[derive(Debug, thiserror::Error)]
+pub enum ClusterError {
+    /// The survey could not be planned.
+    #[error(transparent)]
+    Survey(#[from] survey::SurveyError),
+    /// The data set's request could not be read.
+    #[error(transparent)]
+    Dataset(#[from] dataset::DatasetError),
+    /// A recipe could not be written.
+    #[error(transparent)]
+    Io(#[from] io::IoError),
+    /// A file system error.
+    #[error(transparent)]
+    Os(#[from] std::io::Error),
+    /// An invalid setting, with what to do.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Result of this crate.
+pub type Result<T, E = ClusterError> = std::result::Result<T, E>;
+
+macro_rules! bail {
+    ($($t:tt)*) => { return Err(ClusterError::Invalid(format!($($t)*))) };
+}
 
 /// `bim2scan cluster …`.
 #[derive(clap::Subcommand, Debug, Clone)]
 pub enum ClusterCommand {
-    /// Write DIR/submit.sh: `bash DIR/submit.sh` submits the survey as an sbatch array (one
-    /// task per scan, --resume on, a log per task) and the merge job (--dependency=afterok).
+    /// Write DIR/submit.sh: `bash DIR/submit.sh` submits the survey (or the data set) as an
+    /// sbatch array (one task per scan or plant, --resume on, a log per task) and the merge job
+    /// (--dependency=afterok).
     Slurm(ClusterArgs),
     /// Write DIR/job.yaml (an Indexed Job, one index per task), DIR/merge.yaml (the merge Job)
     /// and DIR/submit.sh applying them with kubectl.
@@ -20,7 +49,8 @@ pub enum ClusterCommand {
 /// What both recipes take.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ClusterArgs {
-    /// The survey file (TOML or HELIOS++ XML).
+    /// The survey file (TOML or HELIOS++ XML), or a data set folder prepared with
+    /// `bim2scan dataset … --out DIR --prepare`.
     pub survey: PathBuf,
     /// Where the recipe goes.
     #[arg(long, default_value = "cluster")]
@@ -62,6 +92,8 @@ struct Job {
     scans: usize,
     extra: Vec<String>,
     exe: String,
+    /// A data set (one item per plant) rather than a survey (one per scan).
+    dataset: bool,
 }
 
 /// A shell word in single quotes.
@@ -77,6 +109,9 @@ fn quote(s: &str) -> String {
 
 impl Job {
     fn of(a: &ClusterArgs) -> Result<Job> {
+        if a.survey.is_dir() {
+            return Job::dataset(a);
+        }
         if a.overrides.share.any() {
             bail!("the recipe sets --task, --tasks and --resume itself; give --tasks N to `cluster` only");
         }
@@ -102,17 +137,61 @@ impl Job {
             scans,
             extra: forwarded(&a.overrides),
             exe: exe.display().to_string(),
+            dataset: false,
         })
+    }
+
+    /// A data set folder with its request (`dataset --prepare`): one task per plant.
+    fn dataset(a: &ClusterArgs) -> Result<Job> {
+        let req = dataset::parts::read_request(&a.survey)?;
+        let plants = match &req.inputs {
+            dataset::Inputs::Generated { count, .. } => *count as usize,
+            dataset::Inputs::Files { paths, .. } => paths.len(),
+        };
+        let cwd = std::env::current_dir()?;
+        let exe = match &a.bim2scan {
+            Some(p) => std::path::absolute(p)?,
+            None => std::env::current_exe()?,
+        };
+        Ok(Job {
+            survey: String::new(),
+            out: std::path::absolute(&a.survey)?,
+            cwd,
+            tasks: a
+                .tasks
+                .unwrap_or(plants as u32)
+                .clamp(1, plants.max(1) as u32),
+            scans: plants,
+            extra: vec![],
+            exe: exe.display().to_string(),
+            dataset: true,
+        })
+    }
+
+    /// What the array runs: scans or plants.
+    fn items(&self) -> &'static str {
+        if self.dataset {
+            "plants"
+        } else {
+            "scans"
+        }
     }
 
     /// The task's command line (one shell line).
     fn task_command(&self, exe: &str, threads: u32) -> String {
-        let mut w = vec![
-            quote(exe),
-            "scan".into(),
-            quote(&self.survey),
-            "--out".into(),
-            quote(&self.out.display().to_string()),
+        let out = quote(&self.out.display().to_string());
+        let mut w = if self.dataset {
+            vec![quote(exe), "dataset".into(), "run".into(), out]
+        } else {
+            vec![
+                quote(exe),
+                "scan".into(),
+                quote(&self.survey),
+                "--out".into(),
+                out,
+            ]
+        };
+        w.extend([
             "--task".into(),
             "auto".into(),
             "--tasks".into(),
@@ -120,14 +199,15 @@ impl Job {
             "--resume".into(),
             "--threads".into(),
             threads.to_string(),
-        ];
+        ]);
         w.extend(self.extra.iter().map(|s| quote(s)));
         w.join(" ")
     }
 
     fn merge_command(&self, exe: &str) -> String {
+        let what = if self.dataset { "dataset" } else { "survey" };
         format!(
-            "{} survey merge {}",
+            "{} {what} merge {}",
             quote(exe),
             quote(&self.out.display().to_string())
         )
@@ -193,10 +273,10 @@ pub fn slurm(a: &ClusterArgs) -> Result<PathBuf> {
     }
     let script = format!(
         r#"#!/usr/bin/env bash
-# Written by `bim2scan cluster slurm {survey}`: the survey's {scans} scans as a Slurm array of
-# {tasks} tasks (scan i in task i mod {tasks}), each with --resume so a resubmission redoes only
-# missing or damaged scans, then `survey merge` once every task has succeeded.
-# Run it with bash (again after a failure or a preemption: finished scans are kept).
+# Written by `bim2scan cluster slurm {input}`: {scans} {items} as a Slurm array of
+# {tasks} tasks (item i in task i mod {tasks}), each with --resume so a resubmission redoes only
+# missing or damaged {items}, then the merge once every task has succeeded.
+# Run it with bash (again after a failure or a preemption: finished {items} are kept).
 set -euo pipefail
 BIM2SCAN=${{BIM2SCAN:-{exe}}}
 cd {cwd}
@@ -206,10 +286,11 @@ array=$(sbatch --parsable --job-name=bim2scan-scan --chdir={cwd} --array=0-{last
 array=${{array%%;*}}
 merge=$(sbatch --parsable --job-name=bim2scan-merge --chdir={cwd} --dependency=afterok:$array \
   --cpus-per-task=1 --time={time} --mem=2G --output={logs}/merge.out --wrap="{merge}")
-echo "submitted the scan array $array ({tasks} tasks) and the merge job $merge; logs in {logs}"
+echo "submitted the array $array ({tasks} tasks) and the merge job $merge; logs in {logs}"
 echo "$array $merge" > {logs}/jobs
 "#,
-        survey = j.survey,
+        input = a.survey.display(),
+        items = j.items(),
         scans = j.scans,
         tasks = j.tasks,
         exe = quote(&j.exe),
@@ -240,13 +321,14 @@ pub fn k8s(a: &ClusterArgs) -> Result<PathBuf> {
         )
     };
     let job = format!(
-        "# Written by `bim2scan cluster k8s`: {scans} scans as an Indexed Job of {tasks} completions;\n\
-         # each pod runs `scan --task auto` (JOB_COMPLETION_INDEX) with --resume. The survey, the\n\
+        "# Written by `bim2scan cluster k8s`: {scans} {items} as an Indexed Job of {tasks} completions;\n\
+         # each pod runs its share (--task auto: JOB_COMPLETION_INDEX) with --resume. The inputs, the\n\
          # models and the output folder {out} must be on a volume mounted at the same path.\n\
          apiVersion: batch/v1\nkind: Job\nmetadata:\n  name: bim2scan-scan\nspec:\n  completions: {tasks}\n  parallelism: {tasks}\n  completionMode: Indexed\n  backoffLimitPerIndex: 2\n  template:\n    spec:\n      restartPolicy: Never\n      containers:\n      - name: scan\n        image: {image}\n        command: {cmd}\n        resources:\n          requests: {{cpu: \"{cpus}\", memory: \"{mem}\"}}\n",
         scans = j.scans,
         tasks = j.tasks,
         out = j.out.display(),
+        items = j.items(),
         image = a.image,
         cmd = args(j.task_command("bim2scan", a.cpus_per_task)),
         cpus = a.cpus_per_task,
