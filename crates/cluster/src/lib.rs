@@ -96,6 +96,15 @@ struct Job {
     dataset: bool,
 }
 
+/// The bim2scan the jobs run: `--bim2scan`, else this one.
+fn executable(a: &ClusterArgs) -> Result<String> {
+    let p = match &a.bim2scan {
+        Some(p) => std::path::absolute(p)?,
+        None => std::env::current_exe()?,
+    };
+    Ok(p.display().to_string())
+}
+
 /// A shell word in single quotes.
 fn quote(s: &str) -> String {
     if !s.is_empty()
@@ -125,10 +134,7 @@ impl Job {
         let scans = plan.stations.len();
         let tasks = a.tasks.unwrap_or(scans as u32).clamp(1, scans as u32);
         let cwd = std::env::current_dir()?;
-        let exe = match &a.bim2scan {
-            Some(p) => std::path::absolute(p)?,
-            None => std::env::current_exe()?,
-        };
+        let exe = executable(a)?;
         Ok(Job {
             survey: a.survey.display().to_string(),
             out: cwd.join(&plan.out),
@@ -136,7 +142,7 @@ impl Job {
             tasks,
             scans,
             extra: forwarded(&a.overrides),
-            exe: exe.display().to_string(),
+            exe,
             dataset: false,
         })
     }
@@ -149,10 +155,7 @@ impl Job {
             dataset::Inputs::Files { paths, .. } => paths.len(),
         };
         let cwd = std::env::current_dir()?;
-        let exe = match &a.bim2scan {
-            Some(p) => std::path::absolute(p)?,
-            None => std::env::current_exe()?,
-        };
+        let exe = executable(a)?;
         Ok(Job {
             survey: String::new(),
             out: std::path::absolute(&a.survey)?,
@@ -163,7 +166,7 @@ impl Job {
                 .clamp(1, plants.max(1) as u32),
             scans: plants,
             extra: vec![],
-            exe: exe.display().to_string(),
+            exe,
             dataset: true,
         })
     }
