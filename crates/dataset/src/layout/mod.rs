@@ -58,16 +58,13 @@ impl Writer {
 
     /// Writes `scene` of `split`.
     pub(crate) fn scene(&mut self, scene: &SceneData, split: Split) -> Result<Written> {
-        let (listed, written) = match self.layout {
+        let written = match self.layout {
             Layout::Pointcept => pointcept::write(self, scene, split)?,
             Layout::S3dis => s3dis::write(self, scene, split)?,
             Layout::Semantic3d => semantic3d::write(self, scene, split)?,
         };
-        self.list(split, &listed, &scene.name);
-        Ok(Written {
-            path: listed,
-            ..written
-        })
+        self.list(split, &written.path, &scene.name);
+        Ok(written)
     }
 
     /// Lists a written scene in its split (and S3DIS area).
@@ -102,6 +99,16 @@ impl Writer {
         std::fs::create_dir_all(&d).map_err(os(&d))?;
         Ok(d)
     }
+}
+
+/// Renames the finished scene folder `dir` to `rel` under the root and records its files.
+fn place_scene_dir(w: &Writer, dir: &Path, rel: String) -> Result<Written> {
+    put_in_place(dir, &w.root.join(&rel))?;
+    Ok(Written {
+        files: records_under(&w.root, &rel)?,
+        path: rel,
+        offset: [0.0; 3],
+    })
 }
 
 /// Moves a finished file or folder into the data set.

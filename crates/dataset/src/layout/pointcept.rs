@@ -3,14 +3,14 @@
 //! float32 N×1, `segment`/`instance` int32 N×1 with −1 for none). Split folders hold scene
 //! folders only.
 
-use super::{put_in_place, records_under, Writer, Written};
+use super::{place_scene_dir, Writer, Written};
 use crate::error::os;
 use crate::npy;
 use crate::scene::grey;
 use crate::{Result, SceneData, Split};
 
 /// Writes one scene folder and renames it into `<split>/`.
-pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, Written)> {
+pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<Written> {
     let dir = w.work_dir(&s.name)?;
     let put = |name: &str| dir.join(format!("{name}.npy"));
     let coord: Vec<f32> = s.xyz.iter().map(|&v| v as f32).collect();
@@ -26,14 +26,5 @@ pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, 
         npy::write(&put(&name), &s.segment[l], 1).map_err(os(&put(&name)))?;
     }
     npy::write(&put("instance"), &s.instance, 1).map_err(os(&put("instance")))?;
-    let rel = format!("{}/{}", split.name(), s.name);
-    put_in_place(&dir, &w.root.join(&rel))?;
-    Ok((
-        rel.clone(),
-        Written {
-            path: String::new(),
-            files: records_under(&w.root, &rel)?,
-            offset: [0.0; 3],
-        },
-    ))
+    place_scene_dir(w, &dir, format!("{}/{}", split.name(), s.name))
 }

@@ -5,7 +5,7 @@
 //! preprocessing reads the alignment file as rows). Unlabelled points are only in
 //! `<scene>.txt`: S3DIS has no ignore class.
 
-use super::{push_grey_rgb, push_mm, put_in_place, records_under, write_lines, Writer, Written};
+use super::{place_scene_dir, push_grey_rgb, push_mm, write_lines, Writer, Written};
 use crate::error::os;
 use crate::scene::grey;
 use crate::{FileRecord, Result, SceneData, Split};
@@ -18,7 +18,7 @@ pub(crate) fn area(split: Split) -> String {
 }
 
 /// Writes one scene folder and renames it into its area.
-pub(super) fn write(w: &mut Writer, s: &SceneData, split: Split) -> Result<(String, Written)> {
+pub(super) fn write(w: &mut Writer, s: &SceneData, split: Split) -> Result<Written> {
     let dir = w.work_dir(&s.name)?;
     let all: Vec<usize> = (0..s.len()).collect();
     write_rows(&dir.join(format!("{}.txt", s.name)), s, &all)?;
@@ -31,16 +31,7 @@ pub(super) fn write(w: &mut Writer, s: &SceneData, split: Split) -> Result<(Stri
         }
         write_rows(&ann.join(format!("{file}.txt")), s, &rows)?;
     }
-    let rel = format!("{}/{}", area(split), s.name);
-    put_in_place(&dir, &w.root.join(&rel))?;
-    Ok((
-        rel.clone(),
-        Written {
-            path: String::new(),
-            files: records_under(&w.root, &rel)?,
-            offset: [0.0; 3],
-        },
-    ))
+    place_scene_dir(w, &dir, format!("{}/{}", area(split), s.name))
 }
 
 /// The labelled points grouped by object, named `<class>_<n>` (n = 1.. per class, in order

@@ -10,7 +10,7 @@ use crate::scene::grey;
 use crate::{FileRecord, Result, SceneData, Split};
 
 /// Writes `<scene>.labels` then `<scene>.txt` into place.
-pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, Written)> {
+pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<Written> {
     let dir = w.work_dir(&s.name)?;
     let offset = s.rounded_centre();
     let labels = dir.join(format!("{}.labels", s.name));
@@ -25,17 +25,14 @@ pub(super) fn write(w: &Writer, s: &SceneData, split: Split) -> Result<(String, 
     put_in_place(&labels, &w.root.join(&labels_rel))?;
     put_in_place(&txt, &w.root.join(&txt_rel))?;
     std::fs::remove_dir(&dir).map_err(os(&dir))?;
-    Ok((
-        txt_rel.clone(),
-        Written {
-            path: String::new(),
-            files: vec![
-                FileRecord::of(&w.root, &txt_rel)?,
-                FileRecord::of(&w.root, &labels_rel)?,
-            ],
-            offset,
-        },
-    ))
+    Ok(Written {
+        files: vec![
+            FileRecord::of(&w.root, &txt_rel)?,
+            FileRecord::of(&w.root, &labels_rel)?,
+        ],
+        path: txt_rel,
+        offset,
+    })
 }
 
 fn write_labels(path: &std::path::Path, segment: &[i32]) -> Result<()> {
