@@ -76,6 +76,9 @@ echo "slurm up: $(sinfo -h -o '%P %t %c cpus')"
 cd "$WORK"
 # 1/16: each scan takes seconds on one core, long enough to cancel a task while it scans.
 "$BIN" generate plant --size small --seed 4 --positions 6 --resolution 1/16 --out plant.ifc > /dev/null
+# With a voxel-subsampled merged cloud, which the merge job makes from the tasks' spools.
+sed -i 's/^out = "scans"$/out = "scans"\nsubsample_voxel = 0.05/' plant.survey.toml
+grep -q '^subsample_voxel = 0.05$' plant.survey.toml || { echo "survey file not as expected"; exit 1; }
 # The reference: a local run of the same survey from the same folder.
 "$BIN" scan plant.survey.toml --out local > /dev/null 2>&1
 
@@ -91,7 +94,9 @@ wait_jobs() {
     echo "jobs did not finish in time:"; squeue; return 1
 }
 same() {
-    diff -r --exclude=logs local scans > "$WORK/diff" ||
+    # parts/ differs by design: the tasks' part manifests also name their spools.
+    [ -f scans/merged.las ] || { echo "$1: no merged cloud"; exit 1; }
+    diff -r --exclude=logs --exclude=parts local scans > "$WORK/diff" ||
         { echo "$1: outputs differ from the local run"; head -n 20 "$WORK/diff"; exit 1; }
     echo "ok: $1"
 }

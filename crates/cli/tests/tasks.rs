@@ -185,7 +185,7 @@ fn tasks_merge_and_resume_equal_a_local_run() {
     assert_eq!(log.matches("points of").count(), 1, "{log}");
     assert_same(&dir.join("local"), &tasks);
 
-    // Another plan's parts are not reused, and merged clouds are refused in parts.
+    // Another plan's parts are not reused.
     let log = ok(
         dir,
         &[
@@ -200,22 +200,119 @@ fn tasks_merge_and_resume_equal_a_local_run() {
         &[],
     );
     assert_eq!(log.matches("points of").count(), 6, "{log}");
-    let o = bim2scan(
+}
+
+/// Every file of `a` outside `parts/` is in `b` with the same bytes, and the other way round.
+fn assert_same_outputs(a: &Path, b: &Path) {
+    let outputs = |p: &Path| {
+        let mut t = tree(p);
+        t.retain(|k, _| !k.starts_with("parts"));
+        t
+    };
+    let (ta, tb) = (outputs(a), outputs(b));
+    assert_eq!(ta.keys().collect::<Vec<_>>(), tb.keys().collect::<Vec<_>>());
+    for (k, v) in &ta {
+        assert!(v == &tb[k], "{k} differs");
+    }
+}
+
+#[test]
+fn merged_and_per_class_clouds_from_parts_equal_a_local_run() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
         dir,
         &[
-            "scan",
-            "plant.survey.toml",
+            "generate",
+            "plant",
+            "--size",
+            "small",
+            "--seed",
+            "5",
+            "--positions",
+            "4",
+            "--resolution",
+            "1/32",
             "--out",
-            "x",
-            "--task",
-            "0",
-            "--tasks",
-            "2",
-            "--merged",
+            "plant.ifc",
         ],
         &[],
     );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("need every scan's points in one run"));
+    // Voxel (pre-filtered per scan in the spools), min-distance with a per-class split, a
+    // plain merged cloud in another format.
+    let cases: [&[&str]; 3] = [
+        &["--subsample-voxel", "0.05"],
+        &[
+            "--subsample-min-distance",
+            "0.04",
+            "--split-level",
+            "2",
+            "--format",
+            "ply",
+        ],
+        &["--merged", "--format", "e57"],
+    ];
+    for (n, flags) in cases.iter().enumerate() {
+        let run = |out: &str, extra: &[&str]| {
+            let mut args = vec!["scan", "plant.survey.toml", "--out", out];
+            args.extend_from_slice(flags);
+            args.extend_from_slice(extra);
+            ok(dir, &args, &[])
+        };
+        let (local, tasks, resumed) = (format!("l{n}"), format!("t{n}"), format!("r{n}"));
+        run(&local, &[]);
+        // As two tasks and a merge.
+        for k in ["0", "1"] {
+            run(&tasks, &["--task", k, "--tasks", "2"]);
+        }
+        assert!(!dir.join(&tasks).join("manifest.json").exists());
+        ok(dir, &["survey", "merge", &tasks], &[]);
+        assert_same_outputs(&dir.join(&local), &dir.join(&tasks));
+        // Half the scans as a task, the rest by a local --resume, which makes the clouds.
+        run(&resumed, &["--task", "1", "--tasks", "2"]);
+        let log = run(&resumed, &["--resume"]);
+        assert_eq!(log.matches("points of").count(), 2, "{log}");
+        assert_same_outputs(&dir.join(&local), &dir.join(&resumed));
+    }
+    // A damaged spool is named by the merge.
+    let spool = dir.join("t0/parts/scan_002.points");
+    let len = std::fs::metadata(&spool).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&spool)
+        .unwrap()
+        .set_len(len - 70)
+        .unwrap();
+    let o = bim2scan(dir, &["survey", "merge", "t0"], &[]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("scan 2") && e.contains("scan_002.points"),
+        "{e}"
+    );
+    // A local run without --resume keeps no spools; resuming it with the clouds asked
+    // scans again the scans that have none.
+    run_plain_then_resume(dir);
+}
+
+/// A plain local run with a merged cloud, interrupted after the fact (its merged cloud and
+/// manifest removed), resumed: every scan is scanned again since none has a spool.
+fn run_plain_then_resume(dir: &Path) {
+    let args = [
+        "scan",
+        "plant.survey.toml",
+        "--out",
+        "p",
+        "--subsample-voxel",
+        "0.05",
+    ];
+    ok(dir, &args, &[]);
+    assert!(!dir.join("p/parts/scan_000.points").exists());
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    let log = ok(dir, &resume, &[]);
+    assert_eq!(log.matches("points of").count(), 4, "{log}");
+    assert!(log.contains("no spool of its points"), "{log}");
+    assert_same_outputs(&dir.join("l0"), &dir.join("p"));
 }
 
 #[test]

@@ -125,12 +125,6 @@ impl Job {
             bail!("the recipe sets --task, --tasks and --resume itself; give --tasks N to `cluster` only");
         }
         let plan = Plan::resolve(Some(&a.survey), &a.overrides)?;
-        if plan.merged || plan.split_level.is_some() {
-            bail!(
-                "{}: merged and per-class clouds need every scan's points in one run; a cluster run makes the scans, labels.json and manifest.json",
-                a.survey.display()
-            );
-        }
         let scans = plan.stations.len();
         let tasks = a.tasks.unwrap_or(scans as u32).clamp(1, scans as u32);
         let cwd = std::env::current_dir()?;

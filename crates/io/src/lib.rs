@@ -1,5 +1,5 @@
 //! Output side of bim2scan: the [`ScanPoint`] record, the [`PointSink`] trait and its writers
-//! (LAS 1.4 with Extra Bytes, binary PLY, XYZ), atomic files, JSON helpers.
+//! (LAS 1.4 with Extra Bytes, binary PLY, XYZ, the exact point spool), atomic files, JSON helpers.
 //!
 //! Writers stream: memory does not grow with the number of points. Every file is written to a
 //! temporary name beside its destination and renamed only by [`PointSink::finish`]; a sink
@@ -28,6 +28,7 @@ pub mod las;
 pub mod meta;
 pub mod ply;
 pub mod read;
+pub mod spool;
 pub mod synthetic;
 pub mod xyz;
 pub use atomic::{write_atomic, AtomicFile};

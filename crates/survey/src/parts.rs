@@ -140,6 +140,10 @@ pub struct PartManifest {
     pub registration: Option<RegistrationError>,
     /// Its warnings (an empty scan).
     pub warnings: Vec<String>,
+    /// Its point spool (`parts/scan_NNN.points`), when the plan asks for the merged or
+    /// per-class clouds and the run is in parts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spool: Option<PartFile>,
 }
 
 impl PartManifest {
@@ -161,11 +165,20 @@ impl PartManifest {
         Ok(())
     }
 
-    /// Why station `index`'s part under `out` cannot be reused (None: it is whole).
+    /// The path of station `index`'s point spool under `out` (its exact points, for the
+    /// merged and per-class clouds of a survey in parts).
+    pub fn spool_path(out: &Path, index: u32) -> PathBuf {
+        out.join(PARTS_DIR).join(format!("scan_{index:03}.points"))
+    }
+
+    /// Why station `index`'s part under `out` cannot be reused (Ok: it is whole). With
+    /// `need_spool` (the plan asks for the merged or per-class clouds), its point spool must be
+    /// whole too.
     pub fn check(
         out: &Path,
         index: u32,
         checksum: &str,
+        need_spool: bool,
     ) -> std::result::Result<PartManifest, String> {
         let path = Self::path(out, index);
         if !path.exists() {
@@ -175,25 +188,49 @@ impl PartManifest {
         if part.plan_checksum != checksum {
             return Err("made by another plan (plan checksum differs)".into());
         }
-        let file = out.join(&part.file.name);
-        let meta =
-            std::fs::metadata(&file).map_err(|_| format!("{} is missing", part.file.name))?;
-        if meta.len() != part.file.bytes {
-            return Err(format!(
-                "{} has {} bytes, its part manifest says {} (truncated or damaged)",
-                part.file.name,
-                meta.len(),
-                part.file.bytes
-            ));
-        }
-        let sha = io::sha256_file(&file).map_err(|e| e.to_string())?;
-        if sha != part.file.sha256 {
-            return Err(format!(
-                "{} does not match its SHA-256 (damaged)",
-                part.file.name
-            ));
+        check_file(out, &part.file)?;
+        match (&part.spool, need_spool) {
+            (Some(spool), true) => check_file(out, spool)?,
+            (None, true) => {
+                return Err(
+                    "no spool of its points for the merged or per-class clouds (scanned by a run without --task or --resume)"
+                        .into(),
+                )
+            }
+            (_, false) => {}
         }
         Ok(part)
+    }
+}
+
+/// Why a file a part manifest records is not whole (Ok: its size and SHA-256 match).
+fn check_file(out: &Path, f: &PartFile) -> std::result::Result<(), String> {
+    let file = out.join(&f.name);
+    let meta = std::fs::metadata(&file).map_err(|_| format!("{} is missing", f.name))?;
+    if meta.len() != f.bytes {
+        return Err(format!(
+            "{} has {} bytes, its part manifest says {} (truncated or damaged)",
+            f.name,
+            meta.len(),
+            f.bytes
+        ));
+    }
+    let sha = io::sha256_file(&file).map_err(|e| e.to_string())?;
+    if sha != f.sha256 {
+        return Err(format!("{} does not match its SHA-256 (damaged)", f.name));
+    }
+    Ok(())
+}
+
+impl PartFile {
+    /// Describes the complete file `name` under `out`.
+    pub fn of(out: &Path, name: &str) -> Result<PartFile> {
+        let file = out.join(name);
+        Ok(PartFile {
+            name: name.to_string(),
+            bytes: std::fs::metadata(&file)?.len(),
+            sha256: io::sha256_file(&file)?,
+        })
     }
 }
 
@@ -235,18 +272,21 @@ impl PlanOrigin {
     }
 }
 
-/// Checks every station's part before a merge; the error names each missing or damaged scan.
-pub fn check_all(plan: &Plan) -> Result<()> {
+/// Checks every station's part before a merge and returns them by station index; the error
+/// names each missing or damaged scan.
+pub fn check_all(plan: &Plan) -> Result<BTreeMap<u32, PartManifest>> {
     let checksum = plan_checksum(plan)?;
-    let bad: Vec<String> = plan
-        .stations
-        .iter()
-        .filter_map(|s| {
-            PartManifest::check(&plan.out, s.station.index, &checksum)
-                .err()
-                .map(|why| format!("scan {} ({}): {why}", s.station.index, s.station.name))
-        })
-        .collect();
+    let mut parts = BTreeMap::new();
+    let mut bad: Vec<String> = Vec::new();
+    for s in &plan.stations {
+        let i = s.station.index;
+        match PartManifest::check(&plan.out, i, &checksum, plan.needs_points()) {
+            Ok(p) => {
+                parts.insert(i, p);
+            }
+            Err(why) => bad.push(format!("scan {i} ({}): {why}", s.station.name)),
+        }
+    }
     if !bad.is_empty() {
         bail!(
             "cannot merge {}: {} of {} scans are not whole:\n  {}\nrun the missing tasks again with --resume",
@@ -256,7 +296,7 @@ pub fn check_all(plan: &Plan) -> Result<()> {
             bad.join("\n  ")
         );
     }
-    Ok(())
+    Ok(parts)
 }
 
 /// `parts/plan.json`: how the run was planned, so `survey merge OUT` can plan it again.
@@ -424,7 +464,8 @@ mod tests {
 #[derive(clap::Subcommand, Debug, Clone)]
 pub enum SurveyCommand {
     /// Check that every scan of a run made as tasks (`scan --task K --tasks N`) is present and
-    /// whole, then write labels.json and manifest.json as a local run does.
+    /// whole, then write labels.json, manifest.json and the merged and per-class clouds the
+    /// plan asks for (from the scans' spools) as a local run does.
     Merge {
         /// The output folder the tasks wrote.
         out: PathBuf,

@@ -493,6 +493,19 @@ impl Plan {
             self.hfov_deg,
         )?)
     }
+
+    /// True when the plan asks for the survey-long clouds (merged, per class), which need
+    /// every scan's exact points.
+    pub fn needs_points(&self) -> bool {
+        self.merged || self.split_level.is_some()
+    }
+
+    /// True when each scan keeps its exact points in a spool (`parts/scan_NNN.points`): the
+    /// plan needs them and the run is in parts (a task, or resumable), so `survey merge` or a
+    /// later `--resume` can build the survey-long clouds byte-identical to one run.
+    pub fn spools(&self) -> bool {
+        self.needs_points() && (self.task.is_some() || self.resume)
+    }
 }
 
 /// The models: the command line's files (with its options), else the survey file's entries

@@ -101,9 +101,6 @@ pub struct Summary {
 /// Loads and runs a plan.
 pub fn run(plan: &Plan, progress: &mut dyn Progress) -> Result<Summary> {
     check_parted(plan)?;
-    if plan.merge_only {
-        crate::parts::check_all(plan)?;
-    }
     let model = load_model(plan, &*progress)?;
     run_on_model(plan, &model, progress)
 }
@@ -240,16 +237,10 @@ fn summary_of(plan: &Plan, labelled: &Labelled, scans: Scans) -> Summary {
     }
 }
 
-/// Tasks, resumed runs and merges reuse scans from their files, so the survey-long clouds
-/// (which need every scan's points in one run) are refused there.
+/// Tasks, resumed runs and merges scan in parts: a HELIOS++ export, which scans nothing, is
+/// refused there.
 fn check_parted(plan: &Plan) -> Result<()> {
     let parted = plan.task.is_some() || plan.resume || plan.merge_only;
-    if parted && (plan.merged || plan.split_level.is_some()) {
-        crate::error::bail!(
-            "the merged and per-class clouds (--merged, --subsample-*, --split-level) need every scan's points in one run: \
-             tasks, --resume and `survey merge` do not make them; run the survey in one process for them"
-        );
-    }
     if parted && plan.export_helios.is_some() {
         crate::error::bail!(
             "--export-helios writes a survey, it scans nothing: no --task or --resume"
@@ -534,6 +525,7 @@ fn export_helios(
 }
 
 /// What scanning the stations produced.
+#[derive(Default)]
 struct Scans {
     entries: Vec<manifest::ScanEntry>,
     summaries: Vec<ScanSummary>,
@@ -675,7 +667,8 @@ fn survey_sinks<'a>(
 ) -> Result<Vec<Box<dyn PointSink + 'a>>> {
     let ext = plan.format.extension();
     let mut sinks: Vec<Box<dyn PointSink + 'a>> = Vec::new();
-    if plan.merged {
+    // A task's scans go to their spools; `survey merge` makes these clouds.
+    if plan.merged && plan.task.is_none() {
         let m = io::create_sink(
             plan.format,
             &plan.out.join(format!("merged.{ext}")),
@@ -687,7 +680,7 @@ fn survey_sinks<'a>(
             (None, None) => m,
         });
     }
-    if let Some(level) = plan.split_level {
+    if let Some(level) = plan.split_level.filter(|_| plan.task.is_none()) {
         let dir = plan.out.join(format!("classes_l{level}"));
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -744,30 +737,28 @@ fn scan_stations(
     let mut shared = survey_sinks(plan, limits, stations[0].position, &meta)?;
     let mut class_table = vec![0u64; 1 << 16];
     let checksum = write_plan_file(plan)?;
+    // A merge checks (hashes) every part first, so nothing is written for a survey with a
+    // missing or damaged scan, and reuses the checked parts.
+    let mut checked = match plan.merge_only {
+        true => crate::parts::check_all(plan)?,
+        false => BTreeMap::new(),
+    };
     // A scan file is completed (the last LAZ chunks compressed, renamed into place) on its own
     // thread while the next scan runs; the scope waits for it even on an error or an interrupt
     // in the next scan, so no file is left half-written.
     std::thread::scope(|scope| {
         let mut finishing: Option<std::thread::ScopedJoinHandle<Result<()>>> = None;
-        let mut out = Scans {
-            entries: vec![],
-            summaries: vec![],
-            registration: vec![],
-            merged: None,
-            split: vec![],
-            class_counts: BTreeMap::new(),
-            warnings: vec![],
-            interrupted: false,
-        };
+        let mut out = Scans::default();
         let mut time_offset = 0.0;
         for (s, setup) in stations.iter().zip(setups) {
-            match station_action(plan, s, &checksum, progress)? {
+            match station_action(plan, s, &checksum, &mut checked, progress)? {
                 Action::Scan => {}
                 Action::Skip => {
                     time_offset += setup.grid.duration_s();
                     continue;
                 }
                 Action::Reuse(part) => {
+                    shared = feed_spool(plan, &part, shared)?;
                     reuse_part(&mut out, &mut class_table, *part, &plan.out, progress);
                     time_offset += setup.grid.duration_s();
                     continue;
@@ -779,6 +770,10 @@ fn scan_stations(
             let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
             let sink = open_scan_file(plan, s, &file, grid, limits, &meta, progress)?;
             let mut sinks = vec![sink];
+            let spooled = plan.spools();
+            if spooled {
+                sinks.push(open_spool(plan, s)?);
+            }
             sinks.append(&mut shared);
             let mut chain = ClassCount {
                 table: &mut class_table,
@@ -831,7 +826,8 @@ fn scan_stations(
                 }
             };
             let mut sinks = chain.inner.into_sinks();
-            shared = sinks.split_off(1);
+            shared = sinks.split_off(1 + spooled as usize);
+            let spool = spooled.then(|| sinks.pop().expect("the spool follows the scan file"));
             let sink = sinks.pop().expect("the scan file is the tee's first sink");
             if let Some(h) = finishing.take() {
                 h.join().expect("finishing a scan file does not panic")?;
@@ -849,7 +845,11 @@ fn scan_stations(
             let dir = &plan.out;
             finishing = Some(scope.spawn(move || {
                 sink.finish()?;
-                write_part(part, dir)
+                let spooled = spool.is_some();
+                if let Some(spool) = spool {
+                    spool.finish()?;
+                }
+                write_part(part, dir, spooled)
             }));
             time_offset += grid.duration_s();
         }
@@ -976,30 +976,72 @@ enum Action {
     Reuse(Box<crate::parts::PartManifest>),
 }
 
-/// Whether to scan a station: another task's is skipped; with `--resume` (or in a merge) a
-/// station whose part manifest and file checksum are valid is reused.
+/// Whether to scan a station: another task's is skipped; with `--resume` a station whose
+/// part manifest and file checksums are valid is reused; a merge reuses the parts it checked.
 fn station_action(
     plan: &Plan,
     s: &sim::Station,
     checksum: &str,
+    checked: &mut BTreeMap<u32, crate::parts::PartManifest>,
     progress: &dyn Progress,
 ) -> Result<Action> {
     if plan.task.is_some_and(|t| !t.owns(s.index)) {
         return Ok(Action::Skip);
     }
-    if !(plan.resume || plan.merge_only) {
+    if plan.merge_only {
+        let part = checked
+            .remove(&s.index)
+            .expect("a merge checked every station's part");
+        return Ok(Action::Reuse(Box::new(part)));
+    }
+    if !plan.resume {
         return Ok(Action::Scan);
     }
-    match crate::parts::PartManifest::check(&plan.out, s.index, checksum) {
+    match crate::parts::PartManifest::check(&plan.out, s.index, checksum, plan.needs_points()) {
         Ok(p) => Ok(Action::Reuse(Box::new(p))),
-        Err(why) if plan.merge_only => {
-            crate::error::bail!("cannot merge: scan {} ({}): {why}", s.index, s.name)
-        }
         Err(why) => {
             progress.info(&format!("{}: scanning again: {why}", s.name));
             Ok(Action::Scan)
         }
     }
+}
+
+/// A station's spool: its exact points as the survey-long sinks receive them. With only the
+/// voxel-subsampled merged cloud asked, only the first point of each voxel within the scan is
+/// kept: the survey's first point per voxel (in scan order) is always one of those.
+fn open_spool(plan: &Plan, s: &sim::Station) -> Result<Box<dyn PointSink>> {
+    let spool = io::spool::SpoolWriter::create(&crate::parts::PartManifest::spool_path(
+        &plan.out, s.index,
+    ))?;
+    Ok(
+        match (
+            plan.subsample_voxel,
+            plan.subsample_min_distance,
+            plan.split_level,
+        ) {
+            (Some(v), None, None) => Box::new(VoxelSubsample::new(spool, v)),
+            _ => Box::new(spool),
+        },
+    )
+}
+
+/// Streams a reused scan's spool into the survey-long sinks (none in a task), as its scan
+/// would have; gives the sinks back.
+fn feed_spool<'a>(
+    plan: &Plan,
+    part: &crate::parts::PartManifest,
+    shared: Vec<Box<dyn PointSink + 'a>>,
+) -> Result<Vec<Box<dyn PointSink + 'a>>> {
+    if shared.is_empty() {
+        return Ok(shared);
+    }
+    let spool = part
+        .spool
+        .as_ref()
+        .expect("a reused part of a plan with survey-long clouds has a checked spool");
+    let mut tee = Tee::new(shared);
+    io::spool::SpoolReader::open(&plan.out.join(&spool.name))?.copy_to(&mut tee)?;
+    Ok(tee.into_sinks())
 }
 
 /// Records a reused scan as if it had run now.
@@ -1055,15 +1097,19 @@ fn part_of(
             .then(|| out.registration.last().cloned())
             .flatten(),
         warnings: out.warnings[warnings_before..].to_vec(),
+        spool: None,
         entry,
     }
 }
 
-/// Describes the completed scan file in its part manifest and writes it.
-fn write_part(mut part: crate::parts::PartManifest, dir: &Path) -> Result<()> {
-    let file = dir.join(&part.file.name);
-    part.file.bytes = std::fs::metadata(&file)?.len();
-    part.file.sha256 = io::sha256_file(&file)?;
+/// Describes the completed scan file (and spool) in its part manifest and writes it.
+fn write_part(mut part: crate::parts::PartManifest, dir: &Path, spooled: bool) -> Result<()> {
+    part.file = crate::parts::PartFile::of(dir, &part.file.name)?;
+    if spooled {
+        let index = part.entry.index;
+        let spool = crate::parts::PartManifest::spool_path(Path::new(""), index);
+        part.spool = Some(crate::parts::PartFile::of(dir, &spool.to_string_lossy())?);
+    }
     part.write(dir)
 }
 
@@ -1112,6 +1158,10 @@ fn finish_survey_sinks<'a>(
     shared: Vec<Box<dyn PointSink + 'a>>,
     out: &mut Scans,
 ) -> Result<()> {
+    if plan.task.is_some() {
+        // A task has none: its scans' spools are the merge's.
+        return Ok(());
+    }
     let mut shared = shared.into_iter();
     if plan.merged {
         let s = shared
