@@ -1,8 +1,7 @@
 //! `bim2scan convert`: the triangulated, labelled scene as a mesh file (PLY, OBJ or GLB).
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use std::path::PathBuf;
-use survey::mesh;
 
 /// Arguments of `convert`.
 #[derive(clap::Args)]
@@ -20,27 +19,12 @@ pub struct ConvertArgs {
 
 /// Runs `convert`.
 pub fn run(a: ConvertArgs) -> Result<()> {
-    let model = import::load(&a.model, &import::ImportOptions::default())?;
-    let tax = taxonomy::Taxonomy::load_or_builtin(a.taxonomy.as_deref())?;
-    let l = tax.classify(&model);
-    let ext = a
-        .out
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let bytes: Vec<u8> = match ext.as_str() {
-        "ply" => mesh::ply(&model, &l),
-        "obj" => mesh::obj(&model, &l, &tax).into_bytes(),
-        "glb" => mesh::glb(&model, &l),
-        _ => bail!("{}: output must end in .ply, .obj or .glb", a.out.display()),
-    };
-    io::write_atomic(&a.out, &bytes)?;
+    let c = survey::mesh::convert(&a.model, &a.out, a.taxonomy.as_deref())?;
     println!(
         "{}: {} elements, {} triangles",
         a.out.display(),
-        model.elements.len(),
-        model.triangle_count()
+        c.elements,
+        c.triangles
     );
     Ok(())
 }

@@ -72,7 +72,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     // 2. Evaluate the clouds against the model.
     let clouds: Vec<PathBuf> = s.scans.iter().map(|x| x.file.clone()).collect();
     let report = crate::eval::evaluate(&crate::eval::EvalRequest {
-        clouds,
+        clouds: clouds.clone(),
         model: Some(model),
         reference: None,
         radius: 0.05,
@@ -82,6 +82,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
         run: survey::manifest::Manifest::run_beside(&scans.join("labels.json")),
     })?;
     println!("evaluation: {}", report.display());
+    // 3. The labelled clouds and the model in the browser.
+    let view = view::run(&view::ViewArgs::new(clouds, a.out.join("viewer.html")).model(&ifc_path))?;
+    println!("viewer: {}", view.describe());
     println!(
         "done in {:.1} s. Scans: {}, labels: {}/labels.json, report: {}",
         t0.elapsed().as_secs_f64(),

@@ -57,6 +57,8 @@ enum Cmd {
     Cluster(cluster::ClusterCommand),
     /// Scan many plants into a data set (Pointcept, S3DIS or Semantic3D layout).
     Dataset(::dataset::DatasetArgs),
+    /// One self-contained HTML page showing labelled clouds (and the model) in the browser.
+    View(view::ViewArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
     /// Surface materials (reflectance, specular, transmission): the table and a model's assignment.
@@ -92,6 +94,9 @@ fn main() -> ExitCode {
         Cmd::Survey(c) => scan::survey(c),
         Cmd::Cluster(c) => cluster::run(&c)
             .map(|p| println!("{}", p.display()))
+            .map_err(Into::into),
+        Cmd::View(a) => view::run(&a)
+            .map(|s| println!("{}", s.describe()))
             .map_err(Into::into),
         Cmd::Generate(a) => generate::run(a),
         Cmd::Classify(a) => classify::run(a),

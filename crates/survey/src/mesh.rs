@@ -2,6 +2,42 @@
 //! viewers and other engines (PLY, OBJ, GLB), and the as-built model of a survey.
 
 use std::fmt::Write as _;
+use std::path::Path;
+
+/// What [`convert`] wrote.
+#[derive(Clone, Debug)]
+pub struct Converted {
+    /// Elements of the model.
+    pub elements: usize,
+    /// Triangles written.
+    pub triangles: usize,
+}
+
+/// `bim2scan convert`: the model at `model`, classified with the taxonomy file (else the
+/// built-in one), written to `out` as a labelled mesh chosen by its extension: .ply (per-face
+/// class_l1/2/3 and instance), .obj (one object per element, material = L2 class) or .glb (one
+/// node per element, extras with its classes and GlobalId).
+pub fn convert(model: &Path, out: &Path, taxonomy: Option<&Path>) -> crate::Result<Converted> {
+    let m = import::load(model, &import::ImportOptions::default())?;
+    let tax = taxonomy::Taxonomy::load_or_builtin(taxonomy)?;
+    let l = tax.classify(&m);
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let bytes: Vec<u8> = match ext.as_str() {
+        "ply" => ply(&m, &l),
+        "obj" => obj(&m, &l, &tax).into_bytes(),
+        "glb" => glb(&m, &l),
+        _ => crate::error::bail!("{}: output must end in .ply, .obj or .glb", out.display()),
+    };
+    io::write_atomic(out, &bytes)?;
+    Ok(Converted {
+        elements: m.elements.len(),
+        triangles: m.triangle_count(),
+    })
+}
 
 /// Binary PLY of a labelled model (per-face class_l1/2/3 and instance).
 pub fn ply(m: &import::Model, l: &taxonomy::Labelling) -> Vec<u8> {

@@ -1,0 +1,256 @@
+//! `bim2scan view` pages opened in a real browser: Debian's Chromium, headless, WebGL on
+//! SwiftShader (software GL). The page reports the points it uploaded, its legend lists exactly
+//! the classes present, the screenshot shows their colours, and hiding a class removes its
+//! colour. `.ci/run` installs Chromium; elsewhere a missing browser skips with a message (in CI
+//! it is a failure).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bim2scan(dir: &Path, args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_bim2scan"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// The browser, or None (outside CI) when none is installed.
+fn browser() -> Option<&'static str> {
+    let found = ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| Command::new(b).arg("--version").output().is_ok());
+    if found.is_none() {
+        assert!(
+            std::env::var("CI").is_err(),
+            "chromium must be installed in CI (see .ci/run)"
+        );
+        eprintln!("skipping: no chromium installed");
+    }
+    found
+}
+
+/// Headless Chromium on `page` with `query`: `--dump-dom` (returned) or a screenshot.
+fn chromium(exe: &str, page: &Path, query: &str, screenshot: Option<&Path>) -> String {
+    let url = format!("file://{}{query}", page.display());
+    let mut c = Command::new(exe);
+    c.args([
+        "--headless",
+        "--no-sandbox",
+        "--enable-unsafe-swiftshader",
+        "--use-angle=swiftshader",
+        "--window-size=1000,700",
+        "--virtual-time-budget=20000",
+    ]);
+    match screenshot {
+        Some(s) => c.arg(format!("--screenshot={}", s.display())),
+        None => c.arg("--dump-dom"),
+    };
+    let o = c.arg(url).output().unwrap();
+    assert!(
+        o.status.success(),
+        "chromium: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// The value of `<body NAME="…">` in a dumped DOM.
+fn body_attr(dom: &str, name: &str) -> Option<String> {
+    let body = &dom[dom.find("<body")?..];
+    let tag = &body[..body.find('>')?];
+    let at = tag.find(&format!("{name}=\""))? + name.len() + 2;
+    Some(tag[at..at + tag[at..].find('"')?].to_string())
+}
+
+/// The class ids the legend lists.
+fn legend_classes(dom: &str) -> BTreeSet<u16> {
+    dom.match_indices("<li data-class=\"")
+        .map(|(i, m)| {
+            let s = &dom[i + m.len()..];
+            s[..s.find('"').unwrap()].parse().unwrap()
+        })
+        .collect()
+}
+
+/// Pixels per exact colour in a screenshot.
+fn colours(png: &Path) -> BTreeMap<[u8; 3], usize> {
+    let img = image::open(png).unwrap().to_rgb8();
+    let mut out = BTreeMap::new();
+    for p in img.pixels() {
+        *out.entry(p.0).or_insert(0) += 1;
+    }
+    out
+}
+
+/// L2 class id → colour, from labels.json.
+fn l2_colours(labels: &Path) -> BTreeMap<u16, [u8; 3]> {
+    let l: serde_json::Value = serde_json::from_slice(&std::fs::read(labels).unwrap()).unwrap();
+    l["classes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["level"] == 2)
+        .map(|c| {
+            let h = c["color"].as_str().unwrap();
+            let byte = |k: usize| u8::from_str_radix(&h[k..k + 2], 16).unwrap();
+            (
+                c["id"].as_u64().unwrap() as u16,
+                [byte(1), byte(3), byte(5)],
+            )
+        })
+        .collect()
+}
+
+fn scanned_plant(dir: &Path) -> PathBuf {
+    bim2scan(
+        dir,
+        &[
+            "generate",
+            "plant",
+            "--size",
+            "small",
+            "--seed",
+            "3",
+            "--positions",
+            "1",
+            "--resolution",
+            "1/32",
+            "--out",
+            "plant.ifc",
+        ],
+    );
+    bim2scan(dir, &["scan", "plant.survey.toml", "--out", "scans"]);
+    dir.join("scans/scan_000.las")
+}
+
+#[test]
+fn viewer_uploads_lists_and_toggles_the_classes_present() {
+    let Some(exe) = browser() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let scan = scanned_plant(dir);
+    let cloud = io::read_points(&scan).unwrap();
+    let mut per_class: BTreeMap<u16, usize> = BTreeMap::new();
+    for &c in &cloud.class_l2 {
+        *per_class.entry(c).or_insert(0) += 1;
+    }
+
+    // Decimated: the page says how many points it uploaded.
+    let small = dir.join("small.html");
+    let line = bim2scan(
+        dir,
+        &[
+            "view",
+            "scans/scan_000.las",
+            "--max-points",
+            "40000",
+            "--out",
+            "small.html",
+        ],
+    );
+    assert!(
+        line.contains(&format!("40000 of {} points", cloud.len())),
+        "{line}"
+    );
+    let html = std::fs::read_to_string(&small).unwrap();
+    // Deterministic: the same page again; another seed keeps other points.
+    bim2scan(
+        dir,
+        &[
+            "view",
+            "scans/scan_000.las",
+            "--max-points",
+            "40000",
+            "--out",
+            "again.html",
+        ],
+    );
+    assert!(std::fs::read(dir.join("again.html")).unwrap() == html.as_bytes());
+    bim2scan(
+        dir,
+        &[
+            "view",
+            "scans/scan_000.las",
+            "--max-points",
+            "40000",
+            "--seed",
+            "1",
+            "--out",
+            "s1.html",
+        ],
+    );
+    assert!(std::fs::read(dir.join("s1.html")).unwrap() != html.as_bytes());
+    let meta = view::page::read_meta(&html).unwrap();
+    assert_eq!(
+        (meta.points, meta.total_points),
+        (40000, cloud.len() as u64)
+    );
+    assert!(
+        !html.contains("<script src") && !html.contains("<link"),
+        "the page loads nothing"
+    );
+    let dom = chromium(exe, &small, "", None);
+    assert_eq!(
+        body_attr(&dom, "data-points").as_deref(),
+        Some("40000"),
+        "{}",
+        &dom[..dom.len().min(400)]
+    );
+
+    // Whole: the legend lists exactly the L2 classes of the file.
+    let all = dir.join("all.html");
+    bim2scan(dir, &["view", "scans/scan_000.las", "--out", "all.html"]);
+    let dom = chromium(exe, &all, "?color=l2", None);
+    assert_eq!(
+        body_attr(&dom, "data-points"),
+        Some(cloud.len().to_string())
+    );
+    assert_eq!(legend_classes(&dom), per_class.keys().copied().collect());
+
+    // The screenshot shows the colours of the classes with ≥ 2 % of the points; hiding one
+    // removes its colour and keeps the others.
+    let palette = l2_colours(&dir.join("scans/labels.json"));
+    let shot = dir.join("all.png");
+    chromium(exe, &all, "?color=l2&ui=0", Some(&shot));
+    let seen = colours(&shot);
+    let big: Vec<u16> = per_class
+        .iter()
+        .filter(|&(c, &n)| n * 50 >= cloud.len() && palette.contains_key(c))
+        .map(|(&c, _)| c)
+        .collect();
+    assert!(big.len() >= 2, "{per_class:?}");
+    for c in &big {
+        assert!(
+            seen.get(&palette[c]).is_some_and(|&n| n > 20),
+            "class {c} not in the picture"
+        );
+    }
+    let hide = big[big.len() - 1];
+    let shot2 = dir.join("hidden.png");
+    chromium(
+        exe,
+        &all,
+        &format!("?color=l2&ui=0&hide={hide}"),
+        Some(&shot2),
+    );
+    let seen2 = colours(&shot2);
+    assert_eq!(
+        seen2.get(&palette[&hide]),
+        None,
+        "hidden class {hide} still drawn"
+    );
+    for c in big.iter().filter(|&&c| c != hide) {
+        assert!(
+            seen2.get(&palette[c]).is_some_and(|&n| n > 20),
+            "class {c} lost"
+        );
+    }
+}
