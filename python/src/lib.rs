@@ -473,6 +473,7 @@ fn evaluate(
         out: dir.clone(),
         labels,
         run,
+        view: None,
     };
     py.allow_threads(|| eval::evaluate(&req)).map_err(err)?;
     let text = std::fs::read_to_string(dir.join("metrics.json")).map_err(err)?;

@@ -66,7 +66,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         stations,
         scans.clone(),
     );
-    (plan.seed, plan.subrays, plan.max_returns) = (a.seed, 1, 1);
+    (plan.seed, plan.subrays, plan.max_returns, plan.pictures) = (a.seed, 1, 1, true);
     let s = survey::run_on_model(&plan, &model, &mut Terminal::new())?;
     print_summary(&s);
     // 2. Evaluate the clouds against the model.
@@ -80,6 +80,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         out: a.out.join("report"),
         labels: Some(scans.join("labels.json")),
         run: survey::manifest::Manifest::run_beside(&scans.join("labels.json")),
+        view: None,
     })?;
     println!("evaluation: {}", report.display());
     // 3. The labelled clouds and the model in the browser.

@@ -26,6 +26,10 @@ pub struct EvalArgs {
     /// labels.json of the scans (class names and colours); default: beside the first cloud.
     #[arg(long)]
     labels: Option<PathBuf>,
+    /// Viewpoint of the perspective render: EX,EY,EZ,TX,TY,TZ (eye and target, metres)
+    /// [default: a three-quarter view of the model's box].
+    #[arg(long)]
+    view: Option<eval::figures::View>,
     /// Output directory.
     #[arg(long, short = 'o')]
     out: PathBuf,
@@ -62,6 +66,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         out: a.out.clone(),
         labels,
         run: survey::manifest::Manifest::run_beside(&a.clouds[0]),
+        view: a.view,
     })?;
     let m = eval::metrics::Metrics::read(&a.out.join("metrics.json"))?;
     for c in &m.clouds {

@@ -40,8 +40,15 @@ fn browser() -> Option<&'static str> {
 /// Headless Chromium on `page` with `query`: `--dump-dom` (returned) or a screenshot.
 fn chromium(exe: &str, page: &Path, query: &str, screenshot: Option<&Path>) -> String {
     let url = format!("file://{}{query}", page.display());
+    // A fresh profile, and no background connections (this machine's network is closed).
+    let profile = tempfile::tempdir().unwrap();
     let mut c = Command::new(exe);
+    c.arg(format!("--user-data-dir={}", profile.path().display()));
     c.args([
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
         "--headless",
         "--no-sandbox",
         "--enable-unsafe-swiftshader",
@@ -253,4 +260,102 @@ fn viewer_uploads_lists_and_toggles_the_classes_present() {
             "class {c} lost"
         );
     }
+}
+
+/// Pixels of a PNG that are not black (no return).
+fn returns_drawn(png: &[u8]) -> (u32, u32, usize, BTreeSet<[u8; 3]>) {
+    let img = image::load_from_memory(png).unwrap().to_rgb8();
+    let drawn: Vec<[u8; 3]> = img
+        .pixels()
+        .map(|p| p.0)
+        .filter(|p| *p != [0, 0, 0])
+        .collect();
+    let colours = drawn.iter().copied().collect();
+    (img.width(), img.height(), drawn.len(), colours)
+}
+
+#[test]
+fn panoramas_have_the_grid_size_and_one_pixel_per_return_in_the_report() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    bim2scan(
+        dir,
+        &[
+            "generate",
+            "plant",
+            "--size",
+            "small",
+            "--seed",
+            "3",
+            "--positions",
+            "1",
+            "--resolution",
+            "1/32",
+            "--out",
+            "plant.ifc",
+        ],
+    );
+    bim2scan(
+        dir,
+        &["scan", "plant.survey.toml", "--out", "scans", "--pictures"],
+    );
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("scans/manifest.json")).unwrap()).unwrap();
+    let derived = &man["scanner"]["derived"];
+    let (cols, rows) = (
+        derived["columns"].as_u64().unwrap() as u32,
+        derived["rows"].as_u64().unwrap() as u32,
+    );
+    let cloud = io::read_points(&dir.join("scans/scan_000.las")).unwrap();
+    let first_returns = cloud.return_number.iter().filter(|&&r| r == 1).count();
+    let palette: BTreeSet<[u8; 3]> = l2_colours(&dir.join("scans/labels.json"))
+        .into_values()
+        .collect();
+    for kind in ["l1", "l2", "intensity", "range"] {
+        let png = std::fs::read(dir.join(format!("scans/scan_000.panorama_{kind}.png"))).unwrap();
+        let (w, h, n, colours) = returns_drawn(&png);
+        assert_eq!((w, h), (cols, rows), "{kind}: the grid's columns × rows");
+        assert_eq!(
+            n, first_returns,
+            "{kind}: one drawn pixel per pulse with a return"
+        );
+        if kind == "l2" {
+            assert!(colours.is_subset(&palette), "{kind}: only class colours");
+        }
+    }
+
+    // eval puts them (and the perspective render) in the report.
+    bim2scan(
+        dir,
+        &[
+            "eval",
+            "scans/scan_000.las",
+            "--model",
+            "plant.ifc",
+            "--out",
+            "report",
+        ],
+    );
+    let html = std::fs::read_to_string(dir.join("report/report.html")).unwrap();
+    for kind in ["L1 class", "L2 class", "intensity", "range"] {
+        assert!(
+            html.contains(&format!("panorama by {kind}")),
+            "{kind} missing from the report"
+        );
+    }
+    let same = std::fs::read(dir.join("report/cloud0_panorama_l2.png")).unwrap()
+        == std::fs::read(dir.join("scans/scan_000.panorama_l2.png")).unwrap();
+    assert!(same);
+    let render = image::open(dir.join("report/perspective.png"))
+        .unwrap()
+        .to_rgb8();
+    let drawn: BTreeSet<[u8; 3]> = render.pixels().map(|p| p.0).collect();
+    assert!(
+        drawn.iter().filter(|c| palette.contains(*c)).count() >= 3,
+        "class colours in the render"
+    );
+    // The report opens in the browser with its pictures.
+    let Some(exe) = browser() else { return };
+    let dom = chromium(exe, &dir.join("report/report.html"), "", None);
+    assert!(dom.matches("<img").count() >= 6 && dom.contains("panorama by L2 class"));
 }

@@ -10,6 +10,7 @@
 
 pub mod cloud;
 pub mod coverage;
+pub mod figures;
 pub mod grid;
 pub mod metrics;
 mod pipes;
@@ -143,6 +144,8 @@ pub struct EvalRequest {
     pub out: PathBuf,
     /// `labels.json` of the scans (class names, colours, instances).
     pub labels: Option<PathBuf>,
+    /// The viewpoint of the perspective render (default: automatic).
+    pub view: Option<figures::View>,
 }
 
 /// Errors of an evaluation.
@@ -204,6 +207,18 @@ impl ClassInfo {
                     format!("class {id}")
                 }
             })
+    }
+    /// (name, colour) of each class of `level` that a point of `clouds` has.
+    fn entries(&self, level: u8, clouds: &[Cloud]) -> Vec<(String, String)> {
+        let k = level as usize - 1;
+        let present: std::collections::BTreeSet<u16> = clouds
+            .iter()
+            .flat_map(|c| c.classes.iter().map(move |x| x[k]))
+            .collect();
+        present
+            .into_iter()
+            .map(|id| (self.name(level, id), self.color(level, id)))
+            .collect()
     }
     fn color(&self, level: u8, id: u16) -> String {
         self.names
@@ -273,6 +288,8 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         clouds.push(c);
     }
     let mut images: Vec<(String, String)> = vec![];
+    figures::panoramas(req, &clouds, &info, &mut images);
+    figures::perspective(req, &clouds, &info, &mut images);
     let mut cloud_json = vec![];
     let mut md_rows = vec![];
     let mut all_pipes: Vec<metrics::PipeSection> = vec![];

@@ -86,6 +86,42 @@ pub fn histogram(path: &Path, title: &str, xlabel: &str, values: &[f64], bins: u
     root.present().map_err(e)
 }
 
+/// Draws a legend (a swatch and a name per entry, colours `#rrggbb`) onto `pic` from column
+/// `x0`.
+pub fn legend_on(pic: &mut pictures::Picture, x0: u32, entries: &[(String, String)]) -> R {
+    init_font();
+    let (w, h) = (pic.width, pic.height);
+    let mut buf: Vec<u8> = pic.pixels.iter().flatten().copied().collect();
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        for (k, (name, colour)) in entries.iter().enumerate() {
+            let y = 12 + 20 * k as i32;
+            let x = x0 as i32;
+            root.draw(&Rectangle::new(
+                [(x, y), (x + 13, y + 13)],
+                hex(colour).filled(),
+            ))
+            .map_err(e)?;
+            root.draw(&Rectangle::new([(x, y), (x + 13, y + 13)], BLACK))
+                .map_err(e)?;
+            root.draw(&Text::new(name.clone(), (x + 20, y), ("sans-serif", 14)))
+                .map_err(e)?;
+        }
+        root.present().map_err(e)?;
+    }
+    for (p, c) in pic.pixels.iter_mut().zip(buf.chunks_exact(3)) {
+        *p = [c[0], c[1], c[2]];
+    }
+    Ok(())
+}
+
+/// A legend alone, as a PNG.
+pub fn legend(path: &Path, entries: &[(String, String)]) -> R {
+    let mut pic = pictures::Picture::new(260, 24 + 20 * entries.len() as u32, [255, 255, 255]);
+    legend_on(&mut pic, 10, entries)?;
+    pic.write_png(path).map_err(e)
+}
+
 /// Bar chart of named values with colours (#rrggbb).
 pub fn bars(path: &Path, title: &str, ylabel: &str, items: &[(String, f64, String)]) -> R {
     init_font();

@@ -613,6 +613,28 @@ impl ScanGrid {
             self.samples
         }
     }
+    /// The panorama pixel (column, row; row 0 at the top) of pulse `(line, sample)`, as
+    /// scanner software shows a scan: azimuth across, elevation down. A panoramic grid's lines
+    /// cover both sides of the head: the first half of a line's samples (rising to the zenith)
+    /// is column `line`, the second half (falling on the other side) column `line + lines`.
+    /// None for pulses outside the grid (and, with an odd number of samples per panoramic line,
+    /// for the zenith pulse between the halves).
+    pub fn panorama_pixel(&self, line: u32, sample: u32) -> Option<(u32, u32)> {
+        if line >= self.lines || sample >= self.samples {
+            return None;
+        }
+        if !self.panoramic {
+            return Some((line, self.samples - 1 - sample));
+        }
+        let half = self.samples / 2;
+        if sample < half {
+            Some((line, half - 1 - sample))
+        } else if sample >= self.samples - half {
+            Some((line + self.lines, sample - (self.samples - half)))
+        } else {
+            None
+        }
+    }
     /// Scan duration (s).
     pub fn duration_s(&self) -> f64 {
         self.lines as f64 * self.line_period_s
@@ -782,6 +804,31 @@ mod tests {
             None
         )
         .is_err());
+    }
+
+    #[test]
+    fn panorama_pixels_are_one_per_pulse_and_follow_the_directions() {
+        let spec = preset("faro-focus-s150").unwrap();
+        let g = ScanGrid::resolve(&spec, &Timing::Resolution("1/32".into()), None).unwrap();
+        let (w, h) = (g.panorama_columns(), g.panorama_rows());
+        let mut seen = vec![false; (w * h) as usize];
+        for line in (0..g.lines).step_by(7) {
+            for sample in 0..g.samples {
+                let (c, r) = g.panorama_pixel(line, sample).unwrap();
+                assert!(c < w && r < h);
+                assert!(!std::mem::replace(&mut seen[(r * w + c) as usize], true));
+                // Row 0 is the zenith; rows go down in elevation on both sides, and the
+                // second half of a line looks the other way.
+                let d = g.direction(line, sample, 0.0);
+                let elevation = d.z.asin();
+                let expect = std::f64::consts::FRAC_PI_2 - (r as f64 + 0.5) * g.mirror_step_rad;
+                assert!((elevation - expect).abs() < 1e-6, "{line} {sample}");
+                let az = g.head_angle(line, 0.0) + if c >= g.lines { PI } else { 0.0 };
+                let a = d.y.atan2(d.x);
+                assert!((a - az).sin().abs() < 1e-6 && (a - az).cos() > 0.0);
+            }
+        }
+        assert_eq!(g.panorama_pixel(g.lines, 0), None);
     }
 
     #[test]

@@ -91,6 +91,8 @@ pub struct SurveyFile {
     pub out: Option<String>,
     /// Also write one merged cloud of all scans.
     pub merged: Option<bool>,
+    /// Also write each scan's panoramas (PNG) beside it.
+    pub pictures: Option<bool>,
     /// Voxel size (m) subsampling the merged cloud.
     pub subsample_voxel: Option<f64>,
     /// Minimum point distance (m) subsampling the merged cloud.

@@ -119,6 +119,8 @@ pub struct Plan {
     pub out: PathBuf,
     /// Write merged cloud.
     pub merged: bool,
+    /// Write each scan's panoramas (`scan_NNN.panorama_{l1,l2,intensity,range}.png`).
+    pub pictures: bool,
     /// Voxel subsampling of the merged cloud.
     pub subsample_voxel: Option<f64>,
     /// Minimum-distance subsampling of the merged cloud.
@@ -228,6 +230,11 @@ pub struct Overrides {
     /// Also write merged.<ext> with all scans (point_source_id = scan index).
     #[arg(long)]
     pub merged: bool,
+    /// Also write each scan's panoramas beside it (scan_NNN.panorama_l1/l2/intensity/range.png:
+    /// one pixel per pulse of the grid, coloured by L1 and L2 class, intensity and range; black:
+    /// no return).
+    #[arg(long)]
+    pub pictures: bool,
     /// Realism: none (no measurement errors), scanner (default: the scanner's errors) or full
     /// (plus as-built deviation of the model and per-scan registration error).
     #[arg(long, value_enum, ignore_case = true)]
@@ -420,6 +427,7 @@ impl Plan {
                 .clone()
                 .or(sf.out.clone().map(PathBuf::from))
                 .unwrap_or_else(|| PathBuf::from("scans")),
+            pictures: o.pictures || sf.pictures.unwrap_or(false),
             merged: o.merged
                 || sf.merged.unwrap_or(false)
                 || subsample_voxel.is_some()
@@ -462,6 +470,7 @@ impl Plan {
             format: io::Format::Las,
             out,
             merged: false,
+            pictures: false,
             subsample_voxel: None,
             subsample_min_distance: None,
             realism: Realism::Scanner,

@@ -732,6 +732,9 @@ fn scan_stations(
     progress: &dyn Progress,
 ) -> Result<Scans> {
     let limits = Limits::of(&labelled.labels, setups);
+    let colours = plan
+        .pictures
+        .then(|| pictures::ClassColours::of(&labelled.labelling));
     let ext = plan.format.extension();
     let meta = std::sync::Arc::new(file_meta(plan, stations));
     let mut shared = survey_sinks(plan, limits, stations[0].position, &meta)?;
@@ -768,7 +771,12 @@ fn scan_stations(
             let cfg = station_config(cfg, setup);
             let grid = &setup.grid;
             let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
-            let sink = open_scan_file(plan, s, &file, grid, limits, &meta, progress)?;
+            let files = ScanFiles {
+                limits,
+                meta: &meta,
+                colours: colours.as_ref(),
+            };
+            let sink = open_scan_file(plan, s, &file, grid, &files, progress)?;
             let mut sinks = vec![sink];
             let spooled = plan.spools();
             if spooled {
@@ -892,16 +900,25 @@ fn station_config<'c>(cfg: &'c sim::ScanConfig, setup: &StationSetup) -> Cow<'c,
     }
 }
 
-/// A station's scan file sink (tee'd with the caller's tap, if any).
+/// What every scan file of a survey shares.
+struct ScanFiles<'a> {
+    limits: Limits,
+    meta: &'a std::sync::Arc<io::meta::FileMeta>,
+    /// The class colours of the panoramas (`--pictures`).
+    colours: Option<&'a pictures::ClassColours>,
+}
+
+/// A station's scan file sink, tee'd with its panorama (`--pictures`) and the caller's tap,
+/// if any.
 fn open_scan_file(
     plan: &Plan,
     s: &sim::Station,
     file: &Path,
     grid: &scanner::ScanGrid,
-    limits: Limits,
-    meta: &std::sync::Arc<io::meta::FileMeta>,
+    files: &ScanFiles,
     progress: &dyn Progress,
 ) -> Result<Box<dyn PointSink>> {
+    let (limits, meta) = (files.limits, files.meta);
     let header = io::SinkHeader {
         offset: s.position.round(),
         scale: 1e-5,
@@ -912,6 +929,10 @@ fn open_scan_file(
         meta: meta.clone(),
     };
     let mut sink = io::create_sink(plan.format, file, &header)?;
+    if let Some(colours) = files.colours {
+        let panorama = pictures::panorama::PanoramaSink::new(grid, colours.clone(), file);
+        sink = Box::new(Tee::new(vec![sink, Box::new(panorama)]));
+    }
     if let Some(tap) = progress.scan_tap(s, &header) {
         sink = Box::new(Tee::new(vec![sink, tap]));
     }
