@@ -540,6 +540,64 @@ fn make_dataset(
     Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
 }
 
+/// Per-point geometric features of `xyz` (N × 3, float64): the eigenvalue features at each
+/// radius, height above the local ground and, when given, intensity and range as channels.
+#[pyfunction]
+#[pyo3(signature = (xyz, radii = vec![0.1, 0.25, 0.5], ground_cell = 2.0, pyramid = 8.0, intensity = None, range = None))]
+#[pyo3(name = "features")]
+fn point_features<'py>(
+    py: Python<'py>,
+    xyz: numpy::PyReadonlyArray2<'py, f64>,
+    radii: Vec<f64>,
+    ground_cell: f64,
+    pyramid: f64,
+    intensity: Option<numpy::PyReadonlyArray1<'py, f32>>,
+    range: Option<numpy::PyReadonlyArray1<'py, f32>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let a = xyz.as_array();
+    if a.ncols() != 3 {
+        return Err(err(format!("xyz must be N × 3, got {:?}", a.shape())));
+    }
+    let points: Vec<[f64; 3]> = a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let opts = ::features::FeatureOptions {
+        radii,
+        ground_cell,
+        pyramid,
+    };
+    let f = py
+        .allow_threads(|| ::features::compute(&points, &opts))
+        .map_err(err)?;
+    let out = PyDict::new(py);
+    for (name, column) in f.names.into_iter().zip(f.columns) {
+        out.set_item(name, array(py, column))?;
+    }
+    for (name, channel) in [("intensity", intensity), ("range", range)] {
+        if let Some(c) = channel {
+            let v = c.as_array().to_vec();
+            if v.len() != points.len() {
+                return Err(err(format!(
+                    "{name} has {} values for {} points",
+                    v.len(),
+                    points.len()
+                )));
+            }
+            out.set_item(name, array(py, v))?;
+        }
+    }
+    Ok(out)
+}
+
+/// Draws a confusion matrix PNG (rows: true class, columns: predicted; `counts` n × n).
+#[pyfunction]
+fn plot_confusion(
+    path: PathBuf,
+    title: &str,
+    names: Vec<String>,
+    counts: Vec<Vec<u64>>,
+) -> PyResult<()> {
+    eval::plot::confusion(&path, title, &names, &counts).map_err(err)
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -551,5 +609,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate_plant, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(make_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(point_features, m)?)?;
+    m.add_function(wrap_pyfunction!(plot_confusion, m)?)?;
     Ok(())
 }

@@ -115,6 +115,64 @@ pub fn legend_on(pic: &mut pictures::Picture, x0: u32, entries: &[(String, Strin
     Ok(())
 }
 
+/// A confusion matrix (rows: true class, columns: predicted; each row normalised to its
+/// total, shown in a white-to-blue scale with the share in each cell).
+pub fn confusion(path: &Path, title: &str, names: &[String], counts: &[Vec<u64>]) -> R {
+    init_font();
+    let n = names.len();
+    if n == 0 || counts.len() != n || counts.iter().any(|r| r.len() != n) {
+        return Err("confusion: names and an n × n matrix of counts".into());
+    }
+    let cell = 36i32;
+    let (left, top) = (170i32, 60i32);
+    let side = cell * n as i32;
+    let size = ((left + side + 20) as u32, (top + side + 150) as u32);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    root.draw(&Text::new(title.to_string(), (10, 15), ("sans-serif", 18)))
+        .map_err(e)?;
+    for (i, row) in counts.iter().enumerate() {
+        let total = row.iter().sum::<u64>().max(1) as f64;
+        for (j, &c) in row.iter().enumerate() {
+            let share = c as f64 / total;
+            let v = (255.0 * (1.0 - share)) as u8;
+            let (x, y) = (left + cell * j as i32, top + cell * i as i32);
+            root.draw(&Rectangle::new(
+                [(x, y), (x + cell, y + cell)],
+                RGBColor(v, v, 255).filled(),
+            ))
+            .map_err(e)?;
+            if c > 0 {
+                let ink = if share > 0.6 { WHITE } else { BLACK };
+                root.draw(&Text::new(
+                    format!("{:.0}", 100.0 * share),
+                    (x + 6, y + 11),
+                    ("sans-serif", 12).into_font().color(&ink),
+                ))
+                .map_err(e)?;
+            }
+        }
+        root.draw(&Text::new(
+            names[i].clone(),
+            (8, top + cell * i as i32 + 11),
+            ("sans-serif", 12),
+        ))
+        .map_err(e)?;
+    }
+    for (j, name) in names.iter().enumerate() {
+        let style = ("sans-serif", 12)
+            .into_font()
+            .transform(FontTransform::Rotate90);
+        root.draw(&Text::new(
+            name.clone(),
+            (left + cell * j as i32 + 24, top + side + 6),
+            style,
+        ))
+        .map_err(e)?;
+    }
+    root.present().map_err(e)
+}
+
 /// A legend alone, as a PNG.
 pub fn legend(path: &Path, entries: &[(String, String)]) -> R {
     let mut pic = pictures::Picture::new(260, 24 + 20 * entries.len() as u32, [255, 255, 255]);
