@@ -116,7 +116,8 @@ fn l2_colours(labels: &Path) -> BTreeMap<u16, [u8; 3]> {
         .collect()
 }
 
-fn scanned_plant(dir: &Path) -> PathBuf {
+/// A small generated plant scanned from one position at 1/32 into `scans/` (with `extra` flags).
+fn scanned_plant(dir: &Path, extra: &[&str]) -> PathBuf {
     bim2scan(
         dir,
         &[
@@ -134,7 +135,9 @@ fn scanned_plant(dir: &Path) -> PathBuf {
             "plant.ifc",
         ],
     );
-    bim2scan(dir, &["scan", "plant.survey.toml", "--out", "scans"]);
+    let mut args = vec!["scan", "plant.survey.toml", "--out", "scans"];
+    args.extend_from_slice(extra);
+    bim2scan(dir, &args);
     dir.join("scans/scan_000.las")
 }
 
@@ -143,7 +146,7 @@ fn viewer_uploads_lists_and_toggles_the_classes_present() {
     let Some(exe) = browser() else { return };
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    let scan = scanned_plant(dir);
+    let scan = scanned_plant(dir, &[]);
     let cloud = io::read_points(&scan).unwrap();
     let mut per_class: BTreeMap<u16, usize> = BTreeMap::new();
     for &c in &cloud.class_l2 {
@@ -278,27 +281,7 @@ fn returns_drawn(png: &[u8]) -> (u32, u32, usize, BTreeSet<[u8; 3]>) {
 fn panoramas_have_the_grid_size_and_one_pixel_per_return_in_the_report() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    bim2scan(
-        dir,
-        &[
-            "generate",
-            "plant",
-            "--size",
-            "small",
-            "--seed",
-            "3",
-            "--positions",
-            "1",
-            "--resolution",
-            "1/32",
-            "--out",
-            "plant.ifc",
-        ],
-    );
-    bim2scan(
-        dir,
-        &["scan", "plant.survey.toml", "--out", "scans", "--pictures"],
-    );
+    scanned_plant(dir, &["--pictures"]);
     let man: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("scans/manifest.json")).unwrap()).unwrap();
     let derived = &man["scanner"]["derived"];

@@ -21,8 +21,6 @@
 //! result does not depend on the thread count.
 #![deny(missing_docs)]
 
-mod eigen;
-
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use kiddo::SquaredEuclidean;
 use rayon::prelude::*;
@@ -123,7 +121,8 @@ pub fn neighbourhood_features(p: &[[f64; 3]], r: f64, weight: f64) -> [f64; 10] 
             }
         }
     }
-    let (values, normal) = eigen::symmetric3(c);
+    let e = geom::eigen::symmetric3(c);
+    let (values, normal) = (e.values, e.vectors[2]);
     let sum: f64 = values.iter().sum();
     if !(sum > 0.0) {
         return out;

@@ -18,6 +18,7 @@ pub use glam::{DMat3, DMat4, DQuat, DVec3, Vec3};
 mod aabb;
 pub mod analytic;
 pub mod curved;
+pub mod eigen;
 mod mesh;
 pub mod model;
 mod ray;

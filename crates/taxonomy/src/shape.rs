@@ -30,43 +30,6 @@ pub enum ShapeGuess {
     },
 }
 
-fn jacobi3(mut a: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    for _ in 0..50 {
-        let (mut p, mut q, mut m) = (0, 1, 0.0);
-        for i in 0..3 {
-            for j in i + 1..3 {
-                if a[i][j].abs() > m {
-                    m = a[i][j].abs();
-                    p = i;
-                    q = j;
-                }
-            }
-        }
-        if m < 1e-15 {
-            break;
-        }
-        let th = 0.5 * (2.0 * a[p][q]).atan2(a[q][q] - a[p][p]);
-        let (s, c) = th.sin_cos();
-        for k in 0..3 {
-            let (akp, akq) = (a[k][p], a[k][q]);
-            a[k][p] = c * akp - s * akq;
-            a[k][q] = s * akp + c * akq;
-        }
-        for k in 0..3 {
-            let (apk, aqk) = (a[p][k], a[q][k]);
-            a[p][k] = c * apk - s * aqk;
-            a[q][k] = s * apk + c * aqk;
-        }
-        for row in v.iter_mut() {
-            let (vp, vq) = (row[p], row[q]);
-            row[p] = c * vp - s * vq;
-            row[q] = s * vp + c * vq;
-        }
-    }
-    ([a[0][0], a[1][1], a[2][2]], v)
-}
-
 /// Guesses the shape of a mesh: principal axis by area-weighted PCA, then a least-squares
 /// circle fit of the vertices projected across that axis.
 pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
@@ -84,11 +47,7 @@ pub fn shape_guess(mesh: &Mesh) -> ShapeGuess {
             }
         }
     }
-    let (ev, vecs) = jacobi3(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| ev[b].total_cmp(&ev[a]));
-    let axis =
-        DVec3::new(vecs[0][order[0]], vecs[1][order[0]], vecs[2][order[0]]).normalize_or_zero();
+    let axis = DVec3::from_array(geom::eigen::symmetric3(cov).vectors[0]).normalize_or_zero();
     let (u, v) = geom::orthonormal_basis(axis);
     let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut pts2 = Vec::with_capacity(mesh.positions.len());

@@ -1,8 +1,17 @@
 //! Eigen decomposition of a symmetric 3 × 3 matrix by cyclic Jacobi rotations (accurate to
 //! rounding for repeated eigenvalues too).
 
-/// The eigenvalues in decreasing order and the unit eigenvector of the smallest.
-pub fn symmetric3(mut a: [[f64; 3]; 3]) -> ([f64; 3], [f64; 3]) {
+/// Eigenvalues and unit eigenvectors of a symmetric 3 × 3 matrix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SymmetricEigen {
+    /// Eigenvalues, largest first.
+    pub values: [f64; 3],
+    /// The unit eigenvector of each value.
+    pub vectors: [[f64; 3]; 3],
+}
+
+/// The eigen decomposition of the symmetric matrix `a`.
+pub fn symmetric3(mut a: [[f64; 3]; 3]) -> SymmetricEigen {
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     for _sweep in 0..32 {
         let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
@@ -38,9 +47,10 @@ pub fn symmetric3(mut a: [[f64; 3]; 3]) -> ([f64; 3], [f64; 3]) {
     }
     let mut order = [0usize, 1, 2];
     order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
-    let values = order.map(|i| a[i][i]);
-    let k = order[2];
-    (values, [v[0][k], v[1][k], v[2][k]])
+    SymmetricEigen {
+        values: order.map(|i| a[i][i]),
+        vectors: order.map(|k| [v[0][k], v[1][k], v[2][k]]),
+    }
 }
 
 #[cfg(test)]
@@ -49,7 +59,8 @@ mod tests {
 
     #[test]
     fn diagonal_and_rotated_matrices() {
-        let (l, n) = symmetric3([[1.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 2.0]]);
+        let e = symmetric3([[1.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 2.0]]);
+        let (l, n) = (e.values, e.vectors[2]);
         assert_eq!(l, [3.0, 2.0, 1.0]);
         assert_eq!(n.map(f64::abs), [1.0, 0.0, 0.0]);
         // A = R diag(5, 2, 0.5) Rᵀ for a rotation about (1, 1, 1).
@@ -77,7 +88,8 @@ mod tests {
                 a[i][j] = (0..3).map(|k| r[i][k] * d[k] * r[j][k]).sum();
             }
         }
-        let (l, n) = symmetric3(a);
+        let e = symmetric3(a);
+        let (l, n) = (e.values, e.vectors[2]);
         for k in 0..3 {
             assert!((l[k] - d[k]).abs() < 1e-12, "{l:?}");
         }
