@@ -173,6 +173,9 @@ def run(args):
         forest = RandomForestClassifier(n_estimators=args.trees, min_samples_leaf=2,
                                         random_state=args.seed, n_jobs=-1)
         forest.fit(x[pick], y[pick])
+        # Prediction sums the trees' votes in whatever order the threads finish, so ties can
+        # fall either way: one thread keeps results.json the same run after run.
+        forest.n_jobs = 1
         for b in realisms:
             xt = np.concatenate([data[(b, s)][0] for s in test_seeds])
             pred = forest.predict(xt)

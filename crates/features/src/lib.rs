@@ -96,32 +96,65 @@ pub fn column_name(f: &str, r: f64) -> String {
     format!("{f}_r{r}")
 }
 
-/// The eigenvalue features of the points `p` (the neighbourhood, the point included), at
-/// radius `r`, with `weight` points (the points the neighbours stand for) for the density.
-pub fn neighbourhood_features(p: &[[f64; 3]], r: f64, weight: f64) -> [f64; 10] {
-    let density = weight / (4.0 / 3.0 * std::f64::consts::PI * r * r * r);
+/// The sums a neighbourhood's covariance comes from: its points relative to the query point.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Moments {
+    /// Points.
+    pub n: f64,
+    /// The input points they stand for (density).
+    pub weight: f64,
+    /// Σ d.
+    pub sum: [f64; 3],
+    /// Σ d dᵀ (upper triangle: xx, xy, xz, yy, yz, zz).
+    pub sum_sq: [f64; 6],
+}
+
+impl Moments {
+    /// Adds the point at `d` from the query point, standing for `weight` points.
+    #[inline]
+    pub fn add(&mut self, d: [f64; 3], weight: f64) {
+        self.n += 1.0;
+        self.weight += weight;
+        for k in 0..3 {
+            self.sum[k] += d[k];
+        }
+        let [x, y, z] = d;
+        let sq = [x * x, x * y, x * z, y * y, y * z, z * z];
+        for k in 0..6 {
+            self.sum_sq[k] += sq[k];
+        }
+    }
+    /// The covariance (divided by n).
+    fn covariance(&self) -> [[f64; 3]; 3] {
+        let m = self.sum.map(|v| v / self.n);
+        let s = self.sum_sq.map(|v| v / self.n);
+        let (xx, xy, xz) = (s[0] - m[0] * m[0], s[1] - m[0] * m[1], s[2] - m[0] * m[2]);
+        let (yy, yz, zz) = (s[3] - m[1] * m[1], s[4] - m[1] * m[2], s[5] - m[2] * m[2]);
+        [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+    }
+}
+
+/// The eigenvalue features of the points `p` (the neighbourhood, the point included) around
+/// the query point `q`, at radius `r`, with `weight` points (the points the neighbours stand
+/// for) for the density.
+pub fn neighbourhood_features(q: [f64; 3], p: &[[f64; 3]], r: f64, weight: f64) -> [f64; 10] {
+    let mut m = Moments::default();
+    for x in p {
+        m.add([x[0] - q[0], x[1] - q[1], x[2] - q[2]], 0.0);
+    }
+    m.weight = weight;
+    moment_features(&m, r)
+}
+
+/// The eigenvalue features of a neighbourhood from its [`Moments`], at radius `r`.
+pub fn moment_features(m: &Moments, r: f64) -> [f64; 10] {
+    let density = m.weight / (4.0 / 3.0 * std::f64::consts::PI * r * r * r);
     let mut out = [0.0; 10];
     out[9] = density;
-    if p.len() < 3 {
+    if m.n < 3.0 {
         return out;
     }
-    let n = p.len() as f64;
-    let mut mean = [0.0; 3];
-    for q in p {
-        for k in 0..3 {
-            mean[k] += q[k] / n;
-        }
-    }
-    let mut c = [[0.0; 3]; 3];
-    for q in p {
-        let d = [q[0] - mean[0], q[1] - mean[1], q[2] - mean[2]];
-        for i in 0..3 {
-            for j in 0..3 {
-                c[i][j] += d[i] * d[j] / n;
-            }
-        }
-    }
-    let e = geom::eigen::symmetric3(c);
+    let e = geom::eigen::symmetric3(m.covariance());
     let (values, normal) = (e.values, e.vectors[2]);
     let sum: f64 = values.iter().sum();
     if !(sum > 0.0) {
@@ -175,19 +208,7 @@ pub fn compute(xyz: &[[f64; 3]], opts: &FeatureOptions) -> Result<Features, Feat
             0.0 => Level::exact(&local),
             k => Level::subsampled(&local, r / k),
         };
-        let tree: ImmutableKdTree<f64, u64, 3, 32> = ImmutableKdTree::new_from_slice(&level.points);
-        let per_point: Vec<[f64; 10]> = local
-            .par_iter()
-            .map_init(Vec::new, |buf, q| {
-                buf.clear();
-                let mut weight = 0.0;
-                for nb in tree.within_unsorted::<SquaredEuclidean>(q, r * r) {
-                    buf.push(level.points[nb.item as usize]);
-                    weight += level.weights[nb.item as usize] as f64;
-                }
-                neighbourhood_features(buf, r, weight)
-            })
-            .collect();
+        let per_point = radius_features(&local, &level, r);
         for (k, f) in EIGEN_FEATURES.iter().enumerate() {
             out.names.push(column_name(f, r));
             out.columns
@@ -197,6 +218,100 @@ pub fn compute(xyz: &[[f64; 3]], opts: &FeatureOptions) -> Result<Features, Feat
     out.names.push("height".into());
     out.columns.push(height(xyz, opts.ground_cell));
     Ok(out)
+}
+
+/// The eigenvalue features of every point at radius `r` over `level`. The points are grouped
+/// in cells of r/2: one k-d tree query per cell (around its centre, out to r plus the cell's
+/// half diagonal) gives candidates that every point of the cell then filters to its own
+/// neighbours within r, so the result is exactly that of one query per point.
+fn radius_features(points: &[[f64; 3]], level: &Level, r: f64) -> Vec<[f64; 10]> {
+    let tree: ImmutableKdTree<f64, u64, 3, 32> = ImmutableKdTree::new_from_slice(&level.points);
+    let cell = r;
+    let key = |p: &[f64; 3]| p.map(|v| (v / cell).floor() as i64);
+    let mut order: Vec<([i64; 3], u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (key(p), i as u32))
+        .collect();
+    order.par_sort_unstable();
+    let groups: Vec<&[([i64; 3], u32)]> = order.chunk_by(|a, b| a.0 == b.0).collect();
+    let reach = r + cell * 3f64.sqrt() / 2.0;
+    let r2 = r * r;
+    let per_group: Vec<Vec<(u32, [f64; 10])>> = groups
+        .par_iter()
+        .map_init(Candidates::default, |cand, g| {
+            let centre = g[0].0.map(|v| (v as f64 + 0.5) * cell);
+            cand.clear();
+            for nb in tree.within_unsorted::<SquaredEuclidean>(&centre, reach * reach) {
+                let i = nb.item as usize;
+                cand.push(level.points[i], level.weights[i] as f64);
+            }
+            g.iter()
+                .map(|&(_, i)| (i, moment_features(&cand.within(points[i as usize], r2), r)))
+                .collect()
+        })
+        .collect();
+    let mut out = vec![[0.0; 10]; points.len()];
+    for (i, f) in per_group.into_iter().flatten() {
+        out[i as usize] = f;
+    }
+    out
+}
+
+/// A cell's candidate neighbours, column by column (so the distance test vectorises).
+#[derive(Default)]
+struct Candidates {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    w: Vec<f64>,
+}
+
+impl Candidates {
+    fn clear(&mut self) {
+        for c in [&mut self.x, &mut self.y, &mut self.z, &mut self.w] {
+            c.clear();
+        }
+    }
+    fn push(&mut self, p: [f64; 3], w: f64) {
+        self.x.push(p[0]);
+        self.y.push(p[1]);
+        self.z.push(p[2]);
+        self.w.push(w);
+    }
+    /// The moments of the candidates within √`r2` of `q` (branch-free: each candidate adds
+    /// itself times 0 or 1).
+    fn within(&self, q: [f64; 3], r2: f64) -> Moments {
+        let (mut n, mut w) = (0.0, 0.0);
+        let mut s = [0.0f64; 3];
+        let mut ss = [0.0f64; 6];
+        for j in 0..self.x.len() {
+            let (dx, dy, dz) = (self.x[j] - q[0], self.y[j] - q[1], self.z[j] - q[2]);
+            let inside = if dx * dx + dy * dy + dz * dz <= r2 {
+                1.0
+            } else {
+                0.0
+            };
+            n += inside;
+            w += inside * self.w[j];
+            let (mx, my, mz) = (inside * dx, inside * dy, inside * dz);
+            s[0] += mx;
+            s[1] += my;
+            s[2] += mz;
+            ss[0] += mx * dx;
+            ss[1] += mx * dy;
+            ss[2] += mx * dz;
+            ss[3] += my * dy;
+            ss[4] += my * dz;
+            ss[5] += mz * dz;
+        }
+        Moments {
+            n,
+            weight: w,
+            sum: s,
+            sum_sq: ss,
+        }
+    }
 }
 
 /// The points neighbourhoods are taken from at one radius, each with the number of input
