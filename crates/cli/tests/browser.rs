@@ -243,6 +243,8 @@ fn viewer_uploads_lists_and_toggles_the_classes_present() {
             "class {c} not in the picture"
         );
     }
+    check_picking(exe, dir, &all, &cloud);
+
     let hide = big[big.len() - 1];
     let shot2 = dir.join("hidden.png");
     chromium(
@@ -341,4 +343,58 @@ fn panoramas_have_the_grid_size_and_one_pixel_per_return_in_the_report() {
     let Some(exe) = browser() else { return };
     let dom = chromium(exe, &dir.join("report/report.html"), "", None);
     assert!(dom.matches("<img").count() >= 6 && dom.contains("panorama by L2 class"));
+}
+
+/// Picking: looking at a point from its scanner's side (nothing can be in front of it), the point
+/// picked at the screen centre lies near it, and the panel names its instance's element and
+/// GlobalId from labels.json.
+fn check_picking(exe: &str, dir: &Path, page: &Path, cloud: &io::PointColumns) {
+    let labels: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("scans/labels.json")).unwrap()).unwrap();
+    let guid_of = |instance: u32| {
+        labels["instances"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|i| i["id"] == instance)
+            .map(|i| i["guid"].as_str().unwrap().to_string())
+    };
+    // A point of an element, 6–20 m from the scanner.
+    let k = (0..cloud.len())
+        .find(|&k| cloud.instance[k] > 0 && (6.0..20.0).contains(&cloud.range[k]))
+        .unwrap();
+    let p: Vec<f64> = cloud.xyz[3 * k..3 * k + 3].to_vec();
+    let man: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("scans/manifest.json")).unwrap()).unwrap();
+    let s = man["scans"][0]["position"].as_array().unwrap();
+    let s: Vec<f64> = s.iter().map(|v| v.as_f64().unwrap()).collect();
+    let d = (0..3).map(|a| s[a] - p[a]).collect::<Vec<_>>();
+    let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+    // The eye 2 m back towards the scanner.
+    let eye: Vec<f64> = (0..3).map(|a| p[a] + d[a] / len * 2.0).collect();
+    let view = format!(
+        "?size=3&view={},{},{},{},{},{}&pick=500,350",
+        eye[0], eye[1], eye[2], p[0], p[1], p[2]
+    );
+    let dom = chromium(exe, page, &view, None);
+    let picked = body_attr(&dom, "data-picked").expect("a point is picked");
+    let expected = guid_of(cloud.instance[k]).unwrap();
+    assert!(
+        dom.contains("GlobalId") && dom.contains("IFC class"),
+        "the panel lists the fields"
+    );
+    // The picked point is on the element looked at, or right beside it.
+    let near: BTreeSet<String> = (0..cloud.len())
+        .filter(|&j| {
+            (0..3)
+                .map(|a| (cloud.xyz[3 * j + a] - p[a]).powi(2))
+                .sum::<f64>()
+                < 0.01
+        })
+        .filter_map(|j| guid_of(cloud.instance[j]))
+        .collect();
+    assert!(
+        picked == expected || near.contains(&picked),
+        "picked {picked}, looked at {expected}"
+    );
 }

@@ -2,7 +2,7 @@
 // The page's data: #meta (JSON) and base64 blobs #b-<name> (little-endian typed arrays).
 // URL parameters: color=l1|l2|l3|instance|intensity|scan|distance, hide=<ids at the toggle
 // level>, size=<px>, model=1, clip=x0,y0,z0,x1,y1,z1 (world), view=ex,ey,ez,tx,ty,tz (world),
-// fps=1 (renders continuously and records the frame rate in <body data-fps>), ui=0 (the canvas
+// pick=x,y (picks the point at that pixel, as a click does), fps=1 (renders continuously and records the frame rate in <body data-fps>), ui=0 (the canvas
 // alone, for pictures).
 (function () {
   "use strict";
@@ -285,7 +285,10 @@
   // Picking: the visible point nearest the camera within 6 px of the click.
   function pick(ev) {
     const rect = renderer.domElement.getBoundingClientRect();
-    const mx = ev.clientX - rect.left, my = ev.clientY - rect.top;
+    pickAt(ev.clientX - rect.left, ev.clientY - rect.top);
+  }
+  function pickAt(mx, my) {
+    const rect = renderer.domElement.getBoundingClientRect();
     const m = new THREE.Matrix4().multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse).elements;
     const w = rect.width, h = rect.height, count = geom.drawRange.count;
     let best = -1, bestZ = Infinity;
@@ -326,6 +329,7 @@
     box.appendChild(t);
     box.style.display = "block";
     box.dataset.point = i;
+    document.body.dataset.picked = e ? e.guid : "";
   }
   let down = null;
   renderer.domElement.addEventListener("pointerdown", (e) => { down = [e.clientX, e.clientY]; });
@@ -375,6 +379,8 @@
   update();
   document.body.dataset.points = n;
   document.body.dataset.mode = mode;
+  const at = (params.get("pick") || "").split(",").map(Number);
+  if (at.length === 2 && at.every(Number.isFinite)) pickAt(at[0], at[1]);
 
   // fps=1: times 20 frames, each drawn and read back (so the GPU has finished it), and
   // records the frame rate in <body data-fps> (the timing needs real time: no virtual time).
