@@ -175,8 +175,10 @@ fn tasks_merge_and_resume_equal_a_local_run() {
     ok(dir, &["survey", "merge", "tasks"], &[]);
     assert_same(&dir.join("local"), &tasks);
 
-    // A local --resume after losing a part manifest rescans that scan only.
+    // A local --resume after losing a part manifest rescans that scan only, and removes what
+    // a killed process left of it (its temporary files).
     std::fs::remove_file(tasks.join("parts/scan_002.json")).unwrap();
+    std::fs::write(tasks.join(".scan_002.las.4000000.tmp"), b"killed").unwrap();
     let log = ok(
         dir,
         &["scan", "plant.survey.toml", "--out", "tasks", "--resume"],

@@ -919,6 +919,7 @@ fn open_scan_file(
     progress: &dyn Progress,
 ) -> Result<Box<dyn PointSink>> {
     let (limits, meta) = (files.limits, files.meta);
+    remove_stale_temporaries(&plan.out, s.index);
     let header = io::SinkHeader {
         offset: s.position.round(),
         scale: 1e-5,
@@ -937,6 +938,25 @@ fn open_scan_file(
         sink = Box::new(Tee::new(vec![sink, tap]));
     }
     Ok(sink)
+}
+
+/// Removes what a killed run left of station `index`'s files (`.scan_NNN.*.tmp` beside the
+/// scans and in `parts/`, from another process): the scan is made again now, under this
+/// process's temporary names. A run stopped cleanly leaves none.
+fn remove_stale_temporaries(out: &Path, index: u32) {
+    let prefix = format!(".scan_{index:03}.");
+    let ours = format!(".{}.tmp", std::process::id());
+    for dir in [out.to_owned(), out.join(crate::parts::PARTS_DIR)] {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with(&prefix) && name.ends_with(".tmp") && !name.ends_with(&ours) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }
 
 /// One station's simulation.
