@@ -153,50 +153,24 @@ fn viewer_uploads_lists_and_toggles_the_classes_present() {
         *per_class.entry(c).or_insert(0) += 1;
     }
 
+    // `bim2scan view` of the scan into `out`, with `extra` flags.
+    let view = |out: &str, extra: &[&str]| {
+        let mut args = vec!["view", "scans/scan_000.las", "--out", out];
+        args.extend_from_slice(extra);
+        bim2scan(dir, &args)
+    };
     // Decimated: the page says how many points it uploaded.
     let small = dir.join("small.html");
-    let line = bim2scan(
-        dir,
-        &[
-            "view",
-            "scans/scan_000.las",
-            "--max-points",
-            "40000",
-            "--out",
-            "small.html",
-        ],
-    );
+    let line = view("small.html", &["--max-points", "40000"]);
     assert!(
         line.contains(&format!("40000 of {} points", cloud.len())),
         "{line}"
     );
     let html = std::fs::read_to_string(&small).unwrap();
     // Deterministic: the same page again; another seed keeps other points.
-    bim2scan(
-        dir,
-        &[
-            "view",
-            "scans/scan_000.las",
-            "--max-points",
-            "40000",
-            "--out",
-            "again.html",
-        ],
-    );
+    view("again.html", &["--max-points", "40000"]);
     assert!(std::fs::read(dir.join("again.html")).unwrap() == html.as_bytes());
-    bim2scan(
-        dir,
-        &[
-            "view",
-            "scans/scan_000.las",
-            "--max-points",
-            "40000",
-            "--seed",
-            "1",
-            "--out",
-            "s1.html",
-        ],
-    );
+    view("s1.html", &["--max-points", "40000", "--seed", "1"]);
     assert!(std::fs::read(dir.join("s1.html")).unwrap() != html.as_bytes());
     let meta = view::page::read_meta(&html).unwrap();
     assert_eq!(
@@ -217,7 +191,7 @@ fn viewer_uploads_lists_and_toggles_the_classes_present() {
 
     // Whole: the legend lists exactly the L2 classes of the file.
     let all = dir.join("all.html");
-    bim2scan(dir, &["view", "scans/scan_000.las", "--out", "all.html"]);
+    view("all.html", &[]);
     let dom = chromium(exe, &all, "?color=l2", None);
     assert_eq!(
         body_attr(&dom, "data-points"),

@@ -738,6 +738,11 @@ fn scan_stations(
     let ext = plan.format.extension();
     let meta = std::sync::Arc::new(file_meta(plan, stations));
     let mut shared = survey_sinks(plan, limits, stations[0].position, &meta)?;
+    let files = ScanFiles {
+        limits,
+        meta: &meta,
+        colours: colours.as_ref(),
+    };
     let mut class_table = vec![0u64; 1 << 16];
     let checksum = write_plan_file(plan)?;
     // A merge checks (hashes) every part first, so nothing is written for a survey with a
@@ -771,11 +776,6 @@ fn scan_stations(
             let cfg = station_config(cfg, setup);
             let grid = &setup.grid;
             let file = plan.out.join(format!("scan_{:03}.{ext}", s.index));
-            let files = ScanFiles {
-                limits,
-                meta: &meta,
-                colours: colours.as_ref(),
-            };
             let sink = open_scan_file(plan, s, &file, grid, &files, progress)?;
             let mut sinks = vec![sink];
             let spooled = plan.spools();
