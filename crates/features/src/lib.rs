@@ -21,8 +21,10 @@
 //! result does not depend on the thread count.
 #![deny(missing_docs)]
 
-use kiddo::immutable::float::kdtree::ImmutableKdTree;
-use kiddo::SquaredEuclidean;
+mod lanes;
+mod level;
+mod search;
+
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -154,8 +156,8 @@ pub fn moment_features(m: &Moments, r: f64) -> [f64; 10] {
     if m.n < 3.0 {
         return out;
     }
-    let e = geom::eigen::symmetric3(m.covariance());
-    let (values, normal) = (e.values, e.vectors[2]);
+    let e = geom::eigen::smallest3(m.covariance());
+    let (values, normal) = (e.values, e.normal);
     let sum: f64 = values.iter().sum();
     if !(sum > 0.0) {
         return out;
@@ -204,149 +206,22 @@ pub fn compute(xyz: &[[f64; 3]], opts: &FeatureOptions) -> Result<Features, Feat
     }
     let mut out = Features::default();
     for &r in &opts.radii {
-        let level = match opts.pyramid {
-            0.0 => Level::exact(&local),
-            k => Level::subsampled(&local, r / k),
-        };
-        let per_point = radius_features(&local, &level, r);
+        let level = level::Level::build(&local, r, opts.pyramid)?;
+        let values = search::radius_features(&level, r);
         for (k, f) in EIGEN_FEATURES.iter().enumerate() {
             out.names.push(column_name(f, r));
-            out.columns
-                .push(per_point.iter().map(|v| v[k] as f32).collect());
+            out.columns.push(
+                level
+                    .voxel_of
+                    .par_iter()
+                    .map(|&v| values[v as usize][k] as f32)
+                    .collect(),
+            );
         }
     }
     out.names.push("height".into());
     out.columns.push(height(xyz, opts.ground_cell));
     Ok(out)
-}
-
-/// The eigenvalue features of every point at radius `r` over `level`. The points are grouped
-/// in cells of r/2: one k-d tree query per cell (around its centre, out to r plus the cell's
-/// half diagonal) gives candidates that every point of the cell then filters to its own
-/// neighbours within r, so the result is exactly that of one query per point.
-fn radius_features(points: &[[f64; 3]], level: &Level, r: f64) -> Vec<[f64; 10]> {
-    let tree: ImmutableKdTree<f64, u64, 3, 32> = ImmutableKdTree::new_from_slice(&level.points);
-    let cell = r;
-    let key = |p: &[f64; 3]| p.map(|v| (v / cell).floor() as i64);
-    let mut order: Vec<([i64; 3], u32)> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (key(p), i as u32))
-        .collect();
-    order.par_sort_unstable();
-    let groups: Vec<&[([i64; 3], u32)]> = order.chunk_by(|a, b| a.0 == b.0).collect();
-    let reach = r + cell * 3f64.sqrt() / 2.0;
-    let r2 = r * r;
-    let per_group: Vec<Vec<(u32, [f64; 10])>> = groups
-        .par_iter()
-        .map_init(Candidates::default, |cand, g| {
-            let centre = g[0].0.map(|v| (v as f64 + 0.5) * cell);
-            cand.clear();
-            for nb in tree.within_unsorted::<SquaredEuclidean>(&centre, reach * reach) {
-                let i = nb.item as usize;
-                cand.push(level.points[i], level.weights[i] as f64);
-            }
-            g.iter()
-                .map(|&(_, i)| (i, moment_features(&cand.within(points[i as usize], r2), r)))
-                .collect()
-        })
-        .collect();
-    let mut out = vec![[0.0; 10]; points.len()];
-    for (i, f) in per_group.into_iter().flatten() {
-        out[i as usize] = f;
-    }
-    out
-}
-
-/// A cell's candidate neighbours, column by column (so the distance test vectorises).
-#[derive(Default)]
-struct Candidates {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    w: Vec<f64>,
-}
-
-impl Candidates {
-    fn clear(&mut self) {
-        for c in [&mut self.x, &mut self.y, &mut self.z, &mut self.w] {
-            c.clear();
-        }
-    }
-    fn push(&mut self, p: [f64; 3], w: f64) {
-        self.x.push(p[0]);
-        self.y.push(p[1]);
-        self.z.push(p[2]);
-        self.w.push(w);
-    }
-    /// The moments of the candidates within √`r2` of `q` (branch-free: each candidate adds
-    /// itself times 0 or 1).
-    fn within(&self, q: [f64; 3], r2: f64) -> Moments {
-        let (mut n, mut w) = (0.0, 0.0);
-        let mut s = [0.0f64; 3];
-        let mut ss = [0.0f64; 6];
-        for j in 0..self.x.len() {
-            let (dx, dy, dz) = (self.x[j] - q[0], self.y[j] - q[1], self.z[j] - q[2]);
-            let inside = if dx * dx + dy * dy + dz * dz <= r2 {
-                1.0
-            } else {
-                0.0
-            };
-            n += inside;
-            w += inside * self.w[j];
-            let (mx, my, mz) = (inside * dx, inside * dy, inside * dz);
-            s[0] += mx;
-            s[1] += my;
-            s[2] += mz;
-            ss[0] += mx * dx;
-            ss[1] += mx * dy;
-            ss[2] += mx * dz;
-            ss[3] += my * dy;
-            ss[4] += my * dz;
-            ss[5] += mz * dz;
-        }
-        Moments {
-            n,
-            weight: w,
-            sum: s,
-            sum_sq: ss,
-        }
-    }
-}
-
-/// The points neighbourhoods are taken from at one radius, each with the number of input
-/// points it stands for.
-struct Level {
-    points: Vec<[f64; 3]>,
-    weights: Vec<u32>,
-}
-
-impl Level {
-    /// Every point.
-    fn exact(p: &[[f64; 3]]) -> Level {
-        Level {
-            points: p.to_vec(),
-            weights: vec![1; p.len()],
-        }
-    }
-    /// The first point of each voxel of `size`, in input order.
-    fn subsampled(p: &[[f64; 3]], size: f64) -> Level {
-        let mut index: HashMap<[i64; 3], usize> = HashMap::new();
-        let mut level = Level {
-            points: vec![],
-            weights: vec![],
-        };
-        for q in p {
-            let key = q.map(|v| (v / size).floor() as i64);
-            let i = *index.entry(key).or_insert_with(|| {
-                level.points.push(*q);
-                level.weights.push(0);
-                level.points.len() - 1
-            });
-            level.weights[i] += 1;
-        }
-        level
-    }
 }
 
 /// Height above the lowest point of each point's cell of a 2D grid of `cell` metres.

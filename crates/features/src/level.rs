@@ -1,0 +1,173 @@
+//! The points one radius's neighbourhoods are taken from, and the grid its queries are
+//! grouped in.
+
+use crate::FeatureError;
+use rayon::prelude::*;
+
+/// Fine cells per coarse cell along each axis.
+const FINE_PER_COARSE: u64 = 4;
+
+/// The points neighbourhoods at one radius are taken from (one per voxel of the pyramid, or
+/// every input point), sorted by coarse cell, then fine cell (about r/2), then voxel. The
+/// level points are also the query points: each input point takes its voxel's features.
+pub(crate) struct Level {
+    /// Points, in cell order.
+    pub points: Vec<[f64; 3]>,
+    /// The number of input points each stands for.
+    pub weights: Vec<u32>,
+    /// Per input point, the index of the level point standing for it.
+    pub voxel_of: Vec<u32>,
+    /// The first level point of each fine cell, and `points.len()` at the end.
+    pub fine_starts: Vec<u32>,
+    /// The first fine cell of each coarse cell, and the number of fine cells at the end.
+    pub coarse_starts: Vec<u32>,
+}
+
+/// How a point's integer voxel coordinates map to its sort key.
+struct Grid {
+    /// Voxel size (m).
+    voxel: f64,
+    /// Voxels per fine cell along each axis.
+    per_fine: u64,
+    /// Bits of a voxel's place in its fine cell, per axis.
+    voxel_bits: u32,
+    /// Bits of a coarse cell's coordinate, per axis.
+    coarse_bits: u32,
+    /// The cloud's lowest corner.
+    min: [f64; 3],
+}
+
+impl Grid {
+    /// Voxels of r / `pyramid` grouped in fine cells of about r/2 (`pyramid` 0: cells of r/2,
+    /// each point its own voxel).
+    fn new(points: &[[f64; 3]], r: f64, pyramid: f64) -> Result<Grid, FeatureError> {
+        let (voxel, per_fine) = if pyramid > 0.0 {
+            (r / pyramid, (pyramid / 2.0).round().max(1.0) as u64)
+        } else {
+            (r / 2.0, 1)
+        };
+        let (min, max) = points
+            .par_iter()
+            .fold_with(
+                ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                |(lo, hi), p| {
+                    (
+                        [0, 1, 2].map(|k| lo[k].min(p[k])),
+                        [0, 1, 2].map(|k| hi[k].max(p[k])),
+                    )
+                },
+            )
+            .reduce(
+                || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                |a, b| {
+                    (
+                        [0, 1, 2].map(|k| a.0[k].min(b.0[k])),
+                        [0, 1, 2].map(|k| a.1[k].max(b.1[k])),
+                    )
+                },
+            );
+        let voxel_bits = u64::BITS - (per_fine - 1).leading_zeros();
+        let coarse_span = (0..3)
+            .map(|k| ((max[k] - min[k]) / voxel) as u64 / per_fine / FINE_PER_COARSE + 1)
+            .max()
+            .unwrap_or(1);
+        let coarse_bits = u64::BITS - coarse_span.leading_zeros();
+        if 3 * (coarse_bits + 2 + voxel_bits) > 128 {
+            return Err(FeatureError::Invalid(format!(
+                "the cloud spans {coarse_span} cells of {:.3} m at radius {r} m: use larger radii \
+                 or a smaller pyramid, or split the cloud",
+                voxel * (per_fine * FINE_PER_COARSE) as f64
+            )));
+        }
+        Ok(Grid {
+            voxel,
+            per_fine,
+            voxel_bits,
+            coarse_bits,
+            min: if points.is_empty() { [0.0; 3] } else { min },
+        })
+    }
+    /// The sort key of `p`: coarse cell, fine cell in it, voxel in that (most significant
+    /// first).
+    fn key(&self, p: &[f64; 3]) -> u128 {
+        let v = [0, 1, 2].map(|k| ((p[k] - self.min[k]) / self.voxel).max(0.0) as u64);
+        let fine = v.map(|c| c / self.per_fine);
+        let mut key = 0u128;
+        for c in fine.map(|f| f / FINE_PER_COARSE) {
+            key = key << self.coarse_bits | c as u128;
+        }
+        for f in fine.map(|f| f % FINE_PER_COARSE) {
+            key = key << 2 | f as u128;
+        }
+        for w in v.map(|c| c % self.per_fine) {
+            key = key << self.voxel_bits | w as u128;
+        }
+        key
+    }
+    /// The part of a key naming the fine cell.
+    fn fine_of(&self, key: u128) -> u128 {
+        key >> (3 * self.voxel_bits)
+    }
+    /// The part of a key naming the coarse cell.
+    fn coarse_of(&self, key: u128) -> u128 {
+        key >> (3 * self.voxel_bits + 6)
+    }
+}
+
+impl Level {
+    /// The level of `points` at radius `r`: the first point (in input order) of each voxel of
+    /// r / `pyramid`, or every point for `pyramid` 0.
+    pub fn build(points: &[[f64; 3]], r: f64, pyramid: f64) -> Result<Level, FeatureError> {
+        let grid = Grid::new(points, r, pyramid)?;
+        let mut keyed: Vec<(u128, u32)> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| (grid.key(p), i as u32))
+            .collect();
+        keyed.par_sort_unstable();
+        let voxels: Vec<&[(u128, u32)]> = if pyramid > 0.0 {
+            keyed.chunk_by(|a, b| a.0 == b.0).collect()
+        } else {
+            keyed.chunks(1).collect()
+        };
+        let mut voxel_of = vec![0u32; points.len()];
+        let (mut fine_starts, mut coarse_starts) = (vec![], vec![]);
+        for (v, members) in voxels.iter().enumerate() {
+            for &(_, i) in *members {
+                voxel_of[i as usize] = v as u32;
+            }
+            let key = members[0].0;
+            let prev = voxels[v.saturating_sub(1)][0].0;
+            if v == 0 || grid.fine_of(key) != grid.fine_of(prev) {
+                if v == 0 || grid.coarse_of(key) != grid.coarse_of(prev) {
+                    coarse_starts.push(fine_starts.len() as u32);
+                }
+                fine_starts.push(v as u32);
+            }
+        }
+        fine_starts.push(voxels.len() as u32);
+        coarse_starts.push(fine_starts.len() as u32 - 1);
+        Ok(Level {
+            points: voxels.iter().map(|g| points[g[0].1 as usize]).collect(),
+            weights: voxels.iter().map(|g| g.len() as u32).collect(),
+            voxel_of,
+            fine_starts,
+            coarse_starts,
+        })
+    }
+    /// The number of coarse cells.
+    pub fn coarse_cells(&self) -> usize {
+        self.coarse_starts.len() - 1
+    }
+    /// The fine cells of coarse cell `c`, each as the range of its level points.
+    pub fn fine_cells(&self, c: usize) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let cells = self.coarse_starts[c] as usize..self.coarse_starts[c + 1] as usize;
+        cells.map(|f| self.fine_starts[f] as usize..self.fine_starts[f + 1] as usize)
+    }
+    /// The level points of coarse cell `c`.
+    pub fn coarse_points(&self, c: usize) -> std::ops::Range<usize> {
+        let first = self.coarse_starts[c] as usize;
+        let end = self.coarse_starts[c + 1] as usize;
+        self.fine_starts[first] as usize..self.fine_starts[end] as usize
+    }
+}
