@@ -80,7 +80,7 @@ def features(
     xyz: np.ndarray,
     radii: Sequence[float] = (0.1, 0.25, 0.5),
     ground_cell: float = 2.0,
-    pyramid: float = 8.0,
+    pyramid: float = 4.0,
     intensity: Optional[np.ndarray] = None,
     range: Optional[np.ndarray] = None,
 ) -> dict:
@@ -88,8 +88,9 @@ def features(
     ``linearity_r0.1``, ``planarity_r0.1``, ``scattering``, ``omnivariance``, ``anisotropy``,
     ``eigenentropy``, ``change_of_curvature``, ``verticality``, ``normal_z``, ``density`` at
     each radius, ``height`` above the lowest point of its ``ground_cell`` grid cell, and
-    ``intensity``/``range`` when given (float32). Neighbourhoods at radius r come from the
-    cloud subsampled to r / ``pyramid`` voxels (0: every point, exact)."""
+    ``intensity``/``range`` when given (float32). Features at radius r are computed on the
+    cloud subsampled to r / ``pyramid`` voxels and shared by the points of a voxel (0: every
+    point, exact)."""
 
 def make_dataset(
     out: _Path,

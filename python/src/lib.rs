@@ -543,7 +543,7 @@ fn make_dataset(
 /// Per-point geometric features of `xyz` (N × 3, float64): the eigenvalue features at each
 /// radius, height above the local ground and, when given, intensity and range as channels.
 #[pyfunction]
-#[pyo3(signature = (xyz, radii = vec![0.1, 0.25, 0.5], ground_cell = 2.0, pyramid = 8.0, intensity = None, range = None))]
+#[pyo3(signature = (xyz, radii = vec![0.1, 0.25, 0.5], ground_cell = 2.0, pyramid = 4.0, intensity = None, range = None))]
 #[pyo3(name = "features")]
 fn point_features<'py>(
     py: Python<'py>,

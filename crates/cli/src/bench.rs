@@ -51,6 +51,16 @@ pub struct BenchArgs {
     /// Instead: read these clouds as `eval` does and compute their density (r = 0.05 m).
     #[arg(long, num_args = 1..)]
     eval: Vec<std::path::PathBuf>,
+    /// Instead: per-point features (`bim2scan.features` defaults) of this cloud subsampled
+    /// to `--voxel`, then of all of it.
+    #[arg(long)]
+    features: Option<std::path::PathBuf>,
+    /// Voxel size (m) for `--features`.
+    #[arg(long, default_value_t = 0.02)]
+    voxel: f64,
+    /// With `--features`: the neighbourhood pyramid (0: every neighbour; default: the API's).
+    #[arg(long)]
+    pyramid: Option<f64>,
 }
 
 /// Writes `n` synthetic scan points in every format and reads LAS/LAZ/PLY/E57 back.
@@ -375,27 +385,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
         return scaling(d, &a.scanner);
     }
     if !a.eval.is_empty() {
-        let mut sum = eval::CloudBench::default();
-        for p in &a.eval {
-            let b = eval::bench_cloud(p, 0.05)?;
-            println!(
-                "{}: {} points, read {:.2} s, density {:.2} s",
-                p.display(),
-                b.points,
-                b.read_s,
-                b.density_s
-            );
-            sum += b;
-        }
-        let rate = |s: f64| sum.points as f64 / s / 1e6;
-        println!(
-            "{} points: read {:.2} M points/s, density {:.2} M points/s ({:.1} s, {} threads)",
-            sum.points,
-            rate(sum.read_s),
-            rate(sum.density_s),
-            sum.density_s,
-            rayon::current_num_threads()
-        );
+        print!("{}", eval::bench::bench_clouds(&a.eval, 0.05)?);
+        return Ok(());
+    }
+    if let Some(p) = &a.features {
+        let mut opts = features::FeatureOptions::default();
+        opts.pyramid = a.pyramid.unwrap_or(opts.pyramid);
+        print!("{}", eval::bench::bench_features(p, a.voxel, &opts)?);
         return Ok(());
     }
     let threads = rayon::current_num_threads();

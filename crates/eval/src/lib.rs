@@ -8,6 +8,7 @@
 //! the side the triangle's winding faces (outside of closed solids).
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod cloud;
 pub mod coverage;
 pub mod figures;
@@ -77,39 +78,6 @@ pub fn density(c: &Cloud, r: f64) -> Vec<f64> {
         .collect()
 }
 
-/// How fast a cloud is read and its density computed ([`bench_cloud`]).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CloudBench {
-    /// Points.
-    pub points: usize,
-    /// Seconds to read the layers `eval` needs.
-    pub read_s: f64,
-    /// Seconds for the density at the radius.
-    pub density_s: f64,
-}
-
-impl std::ops::AddAssign for CloudBench {
-    fn add_assign(&mut self, o: CloudBench) {
-        self.points += o.points;
-        self.read_s += o.read_s;
-        self.density_s += o.density_s;
-    }
-}
-
-/// Reads `path` and computes its density at radius `r`, timing both (`bim2scan bench --eval`).
-pub fn bench_cloud(path: &Path, r: f64) -> Result<CloudBench, EvalError> {
-    let t = std::time::Instant::now();
-    let c = read_cloud(path)?;
-    let read_s = t.elapsed().as_secs_f64();
-    let t = std::time::Instant::now();
-    let d = density(&c, r);
-    Ok(CloudBench {
-        points: d.len(),
-        read_s,
-        density_s: t.elapsed().as_secs_f64(),
-    })
-}
-
 /// Per-point (unsigned, signed) distance to the model, searched up to `max_d`: to the exact
 /// curved surface where the nearest facet lies on one, else to the facet.
 pub fn distance_to_model(c: &Cloud, scene: &scene::Scene, max_d: f64) -> Vec<(f64, f64)> {
@@ -157,6 +125,9 @@ pub enum EvalError {
     /// Output could not be written.
     #[error(transparent)]
     Io(#[from] io::IoError),
+    /// Features could not be computed.
+    #[error(transparent)]
+    Features(#[from] features::FeatureError),
     /// Something else.
     #[error("{0}")]
     Other(String),

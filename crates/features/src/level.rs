@@ -72,7 +72,8 @@ impl Grid {
             .max()
             .unwrap_or(1);
         let coarse_bits = u64::BITS - coarse_span.leading_zeros();
-        if 3 * (coarse_bits + 2 + voxel_bits) > 128 {
+        // A key and a point's index share one u128 (a 16-byte sort).
+        if 3 * (coarse_bits + 2 + voxel_bits) > 96 {
             return Err(FeatureError::Invalid(format!(
                 "the cloud spans {coarse_span} cells of {:.3} m at radius {r} m: use larger radii \
                  or a smaller pyramid, or split the cloud",
@@ -119,27 +120,29 @@ impl Level {
     /// r / `pyramid`, or every point for `pyramid` 0.
     pub fn build(points: &[[f64; 3]], r: f64, pyramid: f64) -> Result<Level, FeatureError> {
         let grid = Grid::new(points, r, pyramid)?;
-        let mut keyed: Vec<(u128, u32)> = points
+        // The key above a point's index, sorted: by cell, then input order.
+        let mut keyed: Vec<u128> = points
             .par_iter()
             .enumerate()
-            .map(|(i, p)| (grid.key(p), i as u32))
+            .map(|(i, p)| grid.key(p) << 32 | i as u128)
             .collect();
         keyed.par_sort_unstable();
-        let voxels: Vec<&[(u128, u32)]> = if pyramid > 0.0 {
-            keyed.chunk_by(|a, b| a.0 == b.0).collect()
+        let key = |k: u128| k >> 32;
+        let index = |k: u128| (k & u32::MAX as u128) as usize;
+        let voxels: Vec<&[u128]> = if pyramid > 0.0 {
+            keyed.chunk_by(|a, b| key(*a) == key(*b)).collect()
         } else {
             keyed.chunks(1).collect()
         };
         let mut voxel_of = vec![0u32; points.len()];
         let (mut fine_starts, mut coarse_starts) = (vec![], vec![]);
         for (v, members) in voxels.iter().enumerate() {
-            for &(_, i) in *members {
-                voxel_of[i as usize] = v as u32;
+            for &k in *members {
+                voxel_of[index(k)] = v as u32;
             }
-            let key = members[0].0;
-            let prev = voxels[v.saturating_sub(1)][0].0;
-            if v == 0 || grid.fine_of(key) != grid.fine_of(prev) {
-                if v == 0 || grid.coarse_of(key) != grid.coarse_of(prev) {
+            let (this, prev) = (key(members[0]), key(voxels[v.saturating_sub(1)][0]));
+            if v == 0 || grid.fine_of(this) != grid.fine_of(prev) {
+                if v == 0 || grid.coarse_of(this) != grid.coarse_of(prev) {
                     coarse_starts.push(fine_starts.len() as u32);
                 }
                 fine_starts.push(v as u32);
@@ -148,7 +151,7 @@ impl Level {
         fine_starts.push(voxels.len() as u32);
         coarse_starts.push(fine_starts.len() as u32 - 1);
         Ok(Level {
-            points: voxels.iter().map(|g| points[g[0].1 as usize]).collect(),
+            points: voxels.iter().map(|g| points[index(g[0])]).collect(),
             weights: voxels.iter().map(|g| g.len() as u32).collect(),
             voxel_of,
             fine_starts,
@@ -169,5 +172,92 @@ impl Level {
         let first = self.coarse_starts[c] as usize;
         let end = self.coarse_starts[c + 1] as usize;
         self.fine_starts[first] as usize..self.fine_starts[end] as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud(n: usize) -> Vec<[f64; 3]> {
+        let mut s = 9u64;
+        let mut next = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| [next() * 3.0 - 7.0, next() * 2.0, next() * 0.5])
+            .collect()
+    }
+
+    /// Every cell holds points of one cube of its size; the cells partition the level.
+    fn check_cells(l: &Level, fine: f64) {
+        let extent = |pts: &[[f64; 3]]| {
+            (0..3)
+                .map(|k| {
+                    let v = pts.iter().map(|p| p[k]);
+                    v.clone().fold(f64::MIN, f64::max) - v.fold(f64::MAX, f64::min)
+                })
+                .fold(0.0, f64::max)
+        };
+        let mut seen = 0;
+        for c in 0..l.coarse_cells() {
+            let range = l.coarse_points(c);
+            assert_eq!(range.start, seen);
+            assert!(extent(&l.points[range.clone()]) < fine * FINE_PER_COARSE as f64);
+            for f in l.fine_cells(c) {
+                assert_eq!(f.start, seen);
+                assert!(!f.is_empty() && extent(&l.points[f.clone()]) < fine);
+                seen = f.end;
+            }
+            assert_eq!(seen, range.end);
+        }
+        assert_eq!(seen, l.points.len());
+    }
+
+    #[test]
+    fn without_a_pyramid_every_point_is_its_own_voxel() {
+        let p = cloud(5000);
+        let l = Level::build(&p, 0.2, 0.0).unwrap();
+        assert_eq!(l.points.len(), p.len());
+        assert!(l.weights.iter().all(|&w| w == 1));
+        for (i, &v) in l.voxel_of.iter().enumerate() {
+            assert_eq!(l.points[v as usize], p[i]);
+        }
+        check_cells(&l, 0.1);
+    }
+
+    #[test]
+    fn a_pyramid_keeps_the_first_point_of_each_voxel() {
+        let p = cloud(20000);
+        let (r, k) = (1.0, 4.0);
+        let l = Level::build(&p, r, k).unwrap();
+        assert!(l.points.len() < p.len() / 2);
+        // Each level point stands for the input points mapped to it: it is the first of
+        // them, they lie in one voxel, and its weight counts them.
+        let mut members = vec![vec![]; l.points.len()];
+        for (i, &v) in l.voxel_of.iter().enumerate() {
+            members[v as usize].push(i);
+        }
+        for (v, m) in members.iter().enumerate() {
+            assert_eq!(l.points[v], p[m[0]]);
+            assert_eq!(l.weights[v] as usize, m.len());
+            let spread = (0..3)
+                .map(|a| {
+                    let x = m.iter().map(|&i| p[i][a]);
+                    x.clone().fold(f64::MIN, f64::max) - x.fold(f64::MAX, f64::min)
+                })
+                .fold(0.0, f64::max);
+            assert!(spread < r / k);
+        }
+        check_cells(&l, r / k * 2.0);
+    }
+
+    #[test]
+    fn an_empty_cloud_has_no_cells() {
+        let l = Level::build(&[], 0.1, 4.0).unwrap();
+        assert_eq!(l.coarse_cells(), 0);
     }
 }

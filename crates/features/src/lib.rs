@@ -19,6 +19,16 @@
 //! cell of a 2D grid). A neighbourhood of fewer than three points gives 0 for every eigenvalue
 //! feature. Neighbours are searched in a k-d tree (kiddo); points run in parallel, and the
 //! result does not depend on the thread count.
+//!
+//! With the multi-scale pyramid (Hackel et al. 2016; [`FeatureOptions::pyramid`]), each radius
+//! r works on the cloud subsampled to voxels of r / `pyramid`: the neighbourhoods are taken
+//! from the voxels' first points (weighted by the points they stand for), and every point
+//! takes the features of its voxel's first point, at most one voxel diagonal away. Without it
+//! (`pyramid` 0) every point has its own exact neighbourhood.
+//!
+//! Modules: `level` (the pyramid level and its cell grid, one sort), `search` (the k-d tree
+//! query per coarse cell, the narrowing per fine cell, the two-lane filter), `lanes` (two f64
+//! lanes in SSE2).
 #![deny(missing_docs)]
 
 mod lanes;
@@ -43,10 +53,11 @@ pub struct FeatureOptions {
     pub radii: Vec<f64>,
     /// Cell size of the ground grid (m) for `height`.
     pub ground_cell: f64,
-    /// Neighbourhoods at radius r are taken from the cloud subsampled to voxels of r /
-    /// `pyramid` (the first point of each voxel, weighted by the points it stands for, in
-    /// `density`): Hackel et al. 2016's multi-scale pyramid, at most ≈ 3 `pyramid`² points per
-    /// neighbourhood on a surface. 0: every point (exact).
+    /// Features at radius r are computed on the cloud subsampled to voxels of r / `pyramid`
+    /// (the first point of each voxel, weighted by the points it stands for in `density`), and
+    /// shared by the points of a voxel: Hackel et al. 2016's multi-scale pyramid, at most
+    /// ≈ 3 `pyramid`² points per neighbourhood on a surface (about 50 at the default 4). 0:
+    /// every point, exactly.
     pub pyramid: f64,
 }
 
@@ -55,7 +66,7 @@ impl Default for FeatureOptions {
         FeatureOptions {
             radii: vec![0.1, 0.25, 0.5],
             ground_cell: 2.0,
-            pyramid: 8.0,
+            pyramid: 4.0,
         }
     }
 }
@@ -206,22 +217,27 @@ pub fn compute(xyz: &[[f64; 3]], opts: &FeatureOptions) -> Result<Features, Feat
     }
     let mut out = Features::default();
     for &r in &opts.radii {
-        let level = level::Level::build(&local, r, opts.pyramid)?;
-        let values = search::radius_features(&level, r);
-        for (k, f) in EIGEN_FEATURES.iter().enumerate() {
-            out.names.push(column_name(f, r));
-            out.columns.push(
-                level
-                    .voxel_of
-                    .par_iter()
-                    .map(|&v| values[v as usize][k] as f32)
-                    .collect(),
-            );
-        }
+        let index = search::Index::build(&local, r, opts.pyramid)?;
+        let values = search::radius_features(&index);
+        out.spread(&values, &index.level.voxel_of, r);
     }
     out.names.push("height".into());
     out.columns.push(height(xyz, opts.ground_cell));
     Ok(out)
+}
+
+impl Features {
+    /// Adds the columns of the level points' features `values` at radius `r`, spread to the
+    /// input points (`voxel_of`).
+    fn spread(&mut self, values: &[[f64; 10]], voxel_of: &[u32], r: f64) {
+        for (k, f) in EIGEN_FEATURES.iter().enumerate() {
+            // Per level point first: the spread then reads a small column, not the rows.
+            let column: Vec<f32> = values.par_iter().map(|v| v[k] as f32).collect();
+            self.names.push(column_name(f, r));
+            self.columns
+                .push(voxel_of.par_iter().map(|&v| column[v as usize]).collect());
+        }
+    }
 }
 
 /// Height above the lowest point of each point's cell of a 2D grid of `cell` metres.

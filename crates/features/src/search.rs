@@ -7,14 +7,32 @@
 
 use crate::lanes::{self, F2};
 use crate::level::Level;
-use crate::{moment_features, Moments};
+use crate::{moment_features, FeatureError, Moments};
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use kiddo::SquaredEuclidean;
 use rayon::prelude::*;
 
-/// The eigenvalue features of every point of `level` at radius `r`, in level order.
-pub(crate) fn radius_features(level: &Level, r: f64) -> Vec<[f64; 10]> {
-    let tree: ImmutableKdTree<f64, u64, 3, 32> = ImmutableKdTree::new_from_slice(&level.points);
+/// A [`Level`] with its k-d tree.
+pub(crate) struct Index {
+    /// The level.
+    pub level: Level,
+    tree: ImmutableKdTree<f64, u64, 3, 32>,
+    /// The radius (m).
+    r: f64,
+}
+
+impl Index {
+    /// The index of `points` at radius `r` ([`Level::build`]).
+    pub fn build(points: &[[f64; 3]], r: f64, pyramid: f64) -> Result<Index, FeatureError> {
+        let level = Level::build(points, r, pyramid)?;
+        let tree = ImmutableKdTree::new_from_slice(&level.points);
+        Ok(Index { level, tree, r })
+    }
+}
+
+/// The eigenvalue features of every point of the index's level at its radius, in level order.
+pub(crate) fn radius_features(index: &Index) -> Vec<[f64; 10]> {
+    let (level, tree, r) = (&index.level, &index.tree, index.r);
     let r2 = r * r;
     let per_coarse: Vec<Vec<[f64; 10]>> = (0..level.coarse_cells())
         .into_par_iter()
@@ -121,7 +139,8 @@ impl Candidates {
     }
     /// Writes into `out` the candidates within √`r2` of the box `b`.
     fn near_box(&self, b: &Bounds, r2: f64, out: &mut Candidates) {
-        let gap = |v: f64, k: usize| (b.min[k] - v).max(v - b.max[k]).max(0.0);
+        let (lo, hi) = (b.min, b.max);
+        let gap = |v: f64, k: usize| v - v.max(lo[k]).min(hi[k]);
         self.keep_if(out, |c| {
             let (gx, gy, gz) = (gap(c[0], 0), gap(c[1], 1), gap(c[2], 2));
             gx * gx + gy * gy + gz * gz <= r2
@@ -181,3 +200,41 @@ lanes::kernel! {
 
 /// Query points [`Candidates::within`] takes at once.
 const PAIR: usize = 2;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_two_lane_kernel_adds_exactly_what_a_scalar_loop_adds() {
+        let mut s = 5u64;
+        let mut next = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut cands = Candidates::default();
+        for _ in 0..333 {
+            cands.push([next(), next(), next()], (next() * 5.0).floor() + 1.0);
+        }
+        let q = [[0.4, 0.5, 0.6], [0.1, 0.9, 0.2]];
+        let r2 = 0.3 * 0.3;
+        let got = cands.within(q, r2);
+        for l in 0..2 {
+            let mut want = Moments::default();
+            for c in cands.as_slice() {
+                let d = [c[0] - q[l][0], c[1] - q[l][1], c[2] - q[l][2]];
+                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2 {
+                    want.add(d, c[3]);
+                }
+            }
+            assert!(want.n > 10.0);
+            let m = got[l];
+            assert_eq!(
+                (m.n, m.weight, m.sum, m.sum_sq),
+                (want.n, want.weight, want.sum, want.sum_sq)
+            );
+        }
+    }
+}

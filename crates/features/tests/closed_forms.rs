@@ -133,7 +133,8 @@ fn height_is_above_the_lowest_point_of_the_cell() {
 
 #[test]
 fn the_pyramid_keeps_the_features_of_smooth_surfaces() {
-    // A plane at 5 mm spacing: the pyramid (r/8 voxels) keeps planarity and density.
+    // A plane at 5 mm spacing: the pyramid (r/8 voxels) keeps planarity and density, and the
+    // points of one voxel share its features.
     let p: Vec<[f64; 3]> = (0..300)
         .flat_map(|i| (0..300).map(move |j| [i as f64 * 0.005, j as f64 * 0.005, 0.0]))
         .collect();
@@ -149,6 +150,15 @@ fn the_pyramid_keeps_the_features_of_smooth_surfaces() {
         fast.get("density_r0.25").unwrap()[centre],
     );
     assert!((a / b - 1.0).abs() < 0.05, "density {a} vs {b}");
+    // Voxels of 0.25 / 8 m: points 5 mm apart in x (same row) mostly share one.
+    let planarity = fast.get("planarity_r0.25").unwrap();
+    let shared = (0..299)
+        .filter(|&i| planarity[i * 300 + 150] == planarity[(i + 1) * 300 + 150])
+        .count();
+    assert!(
+        shared > 200,
+        "{shared} of 299 neighbours share their voxel's features"
+    );
     assert!(compute(
         &p,
         &FeatureOptions {
