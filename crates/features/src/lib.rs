@@ -216,13 +216,24 @@ pub fn compute(xyz: &[[f64; 3]], opts: &FeatureOptions) -> Result<Features, Feat
         ));
     }
     let mut out = Features::default();
-    for &r in &opts.radii {
-        let index = search::Index::build(&local, r, opts.pyramid)?;
-        let values = search::radius_features(&index);
+    // The radii's indexes at once (each one's k-d tree is built on one thread), beside the
+    // ground grid (serial too).
+    let (indexes, ground) = rayon::join(
+        || {
+            opts.radii
+                .par_iter()
+                .map(|&r| search::Index::build(&local, r, opts.pyramid))
+                .collect::<Result<Vec<_>, _>>()
+        },
+        || height(xyz, opts.ground_cell),
+    );
+    let indexes = indexes?;
+    for (index, &r) in indexes.iter().zip(&opts.radii) {
+        let values = search::radius_features(index);
         out.spread(&values, &index.level.voxel_of, r);
     }
     out.names.push("height".into());
-    out.columns.push(height(xyz, opts.ground_cell));
+    out.columns.push(ground);
     Ok(out)
 }
 
