@@ -416,3 +416,252 @@ fn a_keyhole_face_keeps_its_hole() {
     let a = e.mesh.area();
     assert!((a - 3.0).abs() < 1e-6 || (a - 6.0).abs() < 1e-6, "area {a}");
 }
+
+/// An IfcAdvancedBrep of the faces `faces` (ids), with the records `body`, as a proxy, read
+/// at a 0.2 mm chord tolerance.
+fn advanced_brep(body: &str, faces: &str) -> import::Model {
+    let text = ifc(&format!(
+        "{body}#190=IFCCLOSEDSHELL(({faces}));\n\
+#191=IFCADVANCEDBREP(#190);\n\
+#192=IFCSHAPEREPRESENTATION(#3,'Body','AdvancedBrep',(#191));\n\
+#193=IFCPRODUCTDEFINITIONSHAPE($,$,(#192));\n\
+#194=IFCSANITARYTERMINAL('9YvctVUKr0kugbFTf53O9L',$,'basin',$,$,#7,#193,$,$,$);\n"
+    ));
+    let opts = import::ImportOptions {
+        chord_tolerance: Some(0.0002),
+        ..Default::default()
+    };
+    import::formats::ifc::read_bytes(text.as_bytes(), Path::new("pattern.ifc"), &opts).unwrap()
+}
+
+/// A vertex at `(x, y, z)` as `#id` (its point `#id+1`).
+fn vertex(id: u32, p: [f64; 3]) -> String {
+    format!(
+        "#{id}=IFCVERTEXPOINT(#{});\n#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
+        id + 1,
+        id + 1,
+        p[0],
+        p[1],
+        p[2]
+    )
+}
+
+/// A straight edge `#id` from vertex `a` to `b` (points `pa`, `pb`) on an IfcPolyline.
+fn line_edge(id: u32, a: u32, b: u32) -> String {
+    format!(
+        "#{}=IFCPOLYLINE((#{},#{}));\n#{id}=IFCEDGECURVE(#{a},#{b},#{},.T.);\n",
+        id + 1,
+        a + 1,
+        b + 1,
+        id + 1
+    )
+}
+
+fn single_face(m: &import::Model) -> &geom::Element {
+    m.elements
+        .first()
+        .unwrap_or_else(|| panic!("{:?} {:?}", m.failures, m.warnings))
+}
+
+#[test]
+fn a_b_spline_face_is_trimmed_by_its_bounds() {
+    // z = x − x²/2 over [0, 2]², a quadratic Bézier in u times a line in v, trimmed to the
+    // part over [0.5, 1.5]² by four straight edges between points on it. Area ∫∫ √(1 + z'²)
+    // = ∫ from −0.5 to 0.5 of √(1 + t²) dt = 0.5 √1.25 + asinh 0.5; z from 0.375 to 0.5. The
+    // whole surface (what the kernel meshes) is 2 × 2.96 m², z from 0.
+    let z = |x: f64| x - x * x / 2.0;
+    let mut body = String::new();
+    for (i, (x, y)) in [(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5)]
+        .iter()
+        .enumerate()
+    {
+        body += &vertex(100 + 2 * i as u32, [*x, *y, z(*x)]);
+    }
+    for i in 0..4u32 {
+        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
+        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
+    }
+    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    let cp = [
+        [0.0, 0.0, 0.0],
+        [0.0, 2.0, 0.0],
+        [1.0, 0.0, 1.0],
+        [1.0, 2.0, 1.0],
+        [2.0, 0.0, 0.0],
+        [2.0, 2.0, 0.0],
+    ];
+    for (i, p) in cp.iter().enumerate() {
+        body += &format!(
+            "#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
+            130 + i,
+            p[0],
+            p[1],
+            p[2]
+        );
+    }
+    body += "#140=IFCBSPLINESURFACEWITHKNOTS(2,1,((#130,#131),(#132,#133),(#134,#135)),.UNSPECIFIED.,.F.,.F.,.F.,(3,3),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.);\n\
+#141=IFCADVANCEDFACE((#125),#140,.T.);\n";
+    let m = advanced_brep(&body, "#141");
+    let e = single_face(&m);
+    let want = 0.5 * 1.25f64.sqrt() + 0.5f64.asinh();
+    assert_close(e.mesh.area(), want, 1e-3, "area");
+    assert_bounds(e, [0.5, 0.5, 0.375], [1.5, 1.5, 0.5]);
+    assert!(
+        m.warnings.iter().any(|w| w.contains("IfcAdvancedBrep")),
+        "{:?}",
+        m.warnings
+    );
+}
+
+#[test]
+fn a_b_spline_face_keeps_its_hole() {
+    // The flat bilinear patch [0, 2]² with a circular inner bound of radius 0.5: 4 − π/4.
+    let mut body = String::new();
+    for (i, (x, y)) in [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]
+        .iter()
+        .enumerate()
+    {
+        body += &vertex(100 + 2 * i as u32, [*x, *y, 0.0]);
+    }
+    for i in 0..4u32 {
+        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
+        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
+    }
+    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    body += &vertex(150, [1.5, 1.0, 0.0]);
+    body += "#152=IFCCARTESIANPOINT((1.,1.,0.));\n#153=IFCAXIS2PLACEMENT3D(#152,$,$);\n\
+#154=IFCCIRCLE(#153,0.5);\n#155=IFCEDGECURVE(#150,#150,#154,.T.);\n\
+#156=IFCORIENTEDEDGE(*,*,#155,.F.);\n#157=IFCEDGELOOP((#156));\n#158=IFCFACEBOUND(#157,.T.);\n";
+    for (i, p) in [[0.0, 0.0], [0.0, 2.0], [2.0, 0.0], [2.0, 2.0]]
+        .iter()
+        .enumerate()
+    {
+        body += &format!(
+            "#{}=IFCCARTESIANPOINT(({:?},{:?},0.));\n",
+            130 + i,
+            p[0],
+            p[1]
+        );
+    }
+    body += "#140=IFCBSPLINESURFACEWITHKNOTS(1,1,((#130,#131),(#132,#133)),.UNSPECIFIED.,.F.,.F.,.F.,(2,2),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.);\n\
+#141=IFCADVANCEDFACE((#125,#158),#140,.T.);\n";
+    let m = advanced_brep(&body, "#141");
+    let e = single_face(&m);
+    let want = 4.0 - std::f64::consts::PI / 4.0;
+    assert_close(e.mesh.area(), want, 1e-3, "area");
+    assert_bounds(e, [0.0, 0.0, 0.0], [2.0, 2.0, 0.0]);
+}
+
+/// A surface of revolution about z of the line x = 1 from z = 0 to z = 4 (a cylinder of
+/// radius 1), records `#140..#146`; circles of radius 1 about z at heights 0, 2 (`#150`,
+/// `#152`) and 0.5, 1.5 (`#154`, `#156`).
+const CYLINDER: &str = "#140=IFCCARTESIANPOINT((1.,0.,0.));\n#141=IFCCARTESIANPOINT((1.,0.,4.));\n\
+#142=IFCPOLYLINE((#140,#141));\n#143=IFCARBITRARYOPENPROFILEDEF(.CURVE.,$,#142);\n\
+#144=IFCAXIS1PLACEMENT(#5,#8);\n#145=IFCSURFACEOFREVOLUTION(#143,$,#144);\n\
+#150=IFCAXIS2PLACEMENT3D(#5,$,$);\n#151=IFCCIRCLE(#150,1.);\n\
+#160=IFCCARTESIANPOINT((0.,0.,2.));\n#161=IFCAXIS2PLACEMENT3D(#160,$,$);\n#152=IFCCIRCLE(#161,1.);\n\
+#162=IFCCARTESIANPOINT((0.,0.,0.5));\n#163=IFCAXIS2PLACEMENT3D(#162,$,$);\n#154=IFCCIRCLE(#163,1.);\n\
+#164=IFCCARTESIANPOINT((0.,0.,1.5));\n#165=IFCAXIS2PLACEMENT3D(#164,$,$);\n#156=IFCCIRCLE(#165,1.);\n";
+
+#[test]
+fn a_surface_of_revolution_is_trimmed_in_angle_and_along_its_profile() {
+    // Half the cylinder's lower half: θ from 0 to π, z from 0 to 2: area π R h = 2π (the
+    // kernel revolves the whole profile, z to 4).
+    let mut body = String::from(CYLINDER);
+    for (i, p) in [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [-1.0, 0.0, 2.0],
+        [1.0, 0.0, 2.0],
+    ]
+    .iter()
+    .enumerate()
+    {
+        body += &vertex(100 + 2 * i as u32, *p);
+    }
+    body += "#110=IFCEDGECURVE(#100,#102,#151,.T.);\n";
+    body += &line_edge(112, 102, 104);
+    body += "#114=IFCEDGECURVE(#106,#104,#152,.T.);\n";
+    body += &line_edge(116, 106, 100);
+    body += "#120=IFCORIENTEDEDGE(*,*,#110,.T.);\n#121=IFCORIENTEDEDGE(*,*,#112,.T.);\n\
+#122=IFCORIENTEDEDGE(*,*,#114,.F.);\n#123=IFCORIENTEDEDGE(*,*,#116,.T.);\n\
+#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n\
+#126=IFCADVANCEDFACE((#125),#145,.T.);\n";
+    let m = advanced_brep(&body, "#126");
+    let e = single_face(&m);
+    assert_close(e.mesh.area(), 2.0 * std::f64::consts::PI, 2e-3, "area");
+    assert_bounds(e, [-1.0, 0.0, 0.0], [1.0, 1.0, 2.0]);
+}
+
+#[test]
+fn a_revolution_between_two_full_circles_is_the_band_between_them() {
+    // Bounds: whole circles at z = 0.5 and 1.5 (one edge each, start = end): the band of
+    // area 2π R h = 2π, z from 0.5 to 1.5.
+    let mut body = String::from(CYLINDER);
+    body += &vertex(100, [1.0, 0.0, 0.5]);
+    body += &vertex(102, [1.0, 0.0, 1.5]);
+    body += "#110=IFCEDGECURVE(#100,#100,#154,.T.);\n#111=IFCORIENTEDEDGE(*,*,#110,.T.);\n\
+#112=IFCEDGELOOP((#111));\n#113=IFCFACEOUTERBOUND(#112,.T.);\n\
+#114=IFCEDGECURVE(#102,#102,#156,.T.);\n#115=IFCORIENTEDEDGE(*,*,#114,.F.);\n\
+#116=IFCEDGELOOP((#115));\n#117=IFCFACEBOUND(#116,.T.);\n\
+#126=IFCADVANCEDFACE((#113,#117),#145,.T.);\n";
+    let m = advanced_brep(&body, "#126");
+    let e = single_face(&m);
+    assert_close(e.mesh.area(), 2.0 * std::f64::consts::PI, 2e-3, "area");
+    assert_bounds(e, [-1.0, -1.0, 0.5], [1.0, 1.0, 1.5]);
+}
+
+#[test]
+fn a_rational_b_spline_quarter_cylinder_is_trimmed_between_two_arcs() {
+    // The exact quarter cylinder x² + y² = 1, x, y ≥ 0 (weights 1, √½, 1), z from 0 to 2,
+    // trimmed to z in [0.5, 1.5] by two arcs and two lines: area π/2 · 1 = π/2.
+    let mut body = String::new();
+    let corners = [
+        [1.0, 0.0, 0.5],
+        [0.0, 1.0, 0.5],
+        [0.0, 1.0, 1.5],
+        [1.0, 0.0, 1.5],
+    ];
+    for (i, p) in corners.iter().enumerate() {
+        body += &vertex(100 + 2 * i as u32, *p);
+    }
+    body += "#160=IFCCARTESIANPOINT((0.,0.,0.5));\n#161=IFCAXIS2PLACEMENT3D(#160,$,$);\n#162=IFCCIRCLE(#161,1.);\n\
+#163=IFCCARTESIANPOINT((0.,0.,1.5));\n#164=IFCAXIS2PLACEMENT3D(#163,$,$);\n#165=IFCCIRCLE(#164,1.);\n\
+#110=IFCEDGECURVE(#100,#102,#162,.T.);\n#114=IFCEDGECURVE(#106,#104,#165,.T.);\n";
+    body += &line_edge(112, 102, 104);
+    body += &line_edge(116, 106, 100);
+    body += "#120=IFCORIENTEDEDGE(*,*,#110,.T.);\n#121=IFCORIENTEDEDGE(*,*,#112,.T.);\n\
+#122=IFCORIENTEDEDGE(*,*,#114,.F.);\n#123=IFCORIENTEDEDGE(*,*,#116,.T.);\n\
+#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    let cp = [
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, 2.0],
+        [1.0, 1.0, 0.0],
+        [1.0, 1.0, 2.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 2.0],
+    ];
+    for (i, p) in cp.iter().enumerate() {
+        body += &format!(
+            "#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
+            130 + i,
+            p[0],
+            p[1],
+            p[2]
+        );
+    }
+    let w = 0.5f64.sqrt();
+    body += &format!(
+        "#140=IFCRATIONALBSPLINESURFACEWITHKNOTS(2,1,((#130,#131),(#132,#133),(#134,#135)),.UNSPECIFIED.,.F.,.F.,.F.,(3,3),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.,((1.,1.),({w:?},{w:?}),(1.,1.)));\n\
+#141=IFCADVANCEDFACE((#125),#140,.T.);\n"
+    );
+    let m = advanced_brep(&body, "#141");
+    let e = single_face(&m);
+    // Every vertex on the cylinder.
+    for p in &e.mesh.positions {
+        let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        assert!((r - 1.0).abs() < 1e-4, "{p:?}");
+    }
+    assert_close(e.mesh.area(), std::f64::consts::FRAC_PI_2, 1e-3, "area");
+    assert_bounds(e, [0.0, 0.0, 0.5], [1.0, 1.0, 1.5]);
+}

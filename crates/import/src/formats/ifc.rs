@@ -98,6 +98,7 @@ struct Pass1 {
     rels: Relations,
     max_id: u32,
     own_sweeps: Vec<u32>,
+    advanced_breps: Vec<u32>,
     linear_placements: Vec<u32>,
     /// (extrusion, its profile).
     extrusions: Vec<(u32, u32)>,
@@ -193,6 +194,10 @@ fn pass1(content: &[u8], decoder: &mut EntityDecoder) -> Pass1 {
         let rel = match ty {
             "IFCSURFACECURVESWEPTAREASOLID" => {
                 p.own_sweeps.push(id);
+                false
+            }
+            "IFCADVANCEDBREP" => {
+                p.advanced_breps.push(id);
                 false
             }
             "IFCLINEARPLACEMENT" => {
@@ -417,6 +422,20 @@ fn rewrite_entities(
             curved_rewrites.len(),
             tolerance * 1000.0
         ));
+    }
+    if unit > 0.0 && unit.is_finite() {
+        let trimmed = p1
+            .advanced_breps
+            .iter()
+            .filter(|&&id| super::ifc_brep::rewrite(decoder, id, tolerance / unit, &mut rewrites))
+            .count();
+        if trimmed > 0 {
+            warnings.push(format!(
+                "{}: {trimmed} of {} IfcAdvancedBrep tessellated by bim2scan (curved faces trimmed by their bounds)",
+                path.display(),
+                p1.advanced_breps.len()
+            ));
+        }
     }
     let mut lp = super::ifc_alignment::LinearPlacements::default();
     let placed = p1

@@ -248,7 +248,7 @@ impl ReferenceSurface {
 /// sampled by the kernel's curve reader at its finest quality, trimmed by the sweep's
 /// parameters where the curve's parametrisation is known (composite curves); other curves
 /// with parameters are left to the kernel.
-fn curve_points(
+pub(crate) fn curve_points(
     dec: &mut EntityDecoder,
     curve: &ifc_lite_core::DecodedEntity,
     start: Option<f64>,
@@ -282,7 +282,7 @@ const BSPLINE_SAMPLES_PER_SPAN: usize = 32;
 
 /// An `IfcBSplineCurveWithKnots` (or its rational subtype) sampled uniformly in each knot
 /// span by de Boor's algorithm (the kernel's curve reader does not read them in 3D).
-fn bspline_points(
+pub(crate) fn bspline_points(
     dec: &mut EntityDecoder,
     curve: &ifc_lite_core::DecodedEntity,
 ) -> Option<Vec<DVec3>> {
@@ -341,7 +341,7 @@ fn bspline_points(
 }
 
 /// Point of a (rational) B-spline at `u` in knot span `span` (homogeneous de Boor).
-fn de_boor(p: usize, t: &[f64], c: &[DVec3], w: &[f64], span: usize, u: f64) -> DVec3 {
+pub(crate) fn de_boor(p: usize, t: &[f64], c: &[DVec3], w: &[f64], span: usize, u: f64) -> DVec3 {
     let mut d: Vec<(DVec3, f64)> = (0..=p)
         .map(|j| {
             let i = span + j - p;

@@ -4,6 +4,7 @@ pub mod fbx;
 pub mod ifc;
 mod ifc_alignment;
 mod ifc_analytic;
+mod ifc_brep;
 mod ifc_compat;
 mod ifc_representations;
 mod ifc_rewrite;
