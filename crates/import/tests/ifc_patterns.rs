@@ -665,3 +665,52 @@ fn a_rational_b_spline_quarter_cylinder_is_trimmed_between_two_arcs() {
     assert_close(e.mesh.area(), std::f64::consts::FRAC_PI_2, 1e-3, "area");
     assert_bounds(e, [0.0, 0.0, 0.5], [1.0, 1.0, 1.5]);
 }
+
+#[test]
+fn a_heavily_voided_beam_has_every_opening_cut() {
+    // A 4 × 0.2 × 0.4 m beam with eight 0.2 × 0.1 m holes through its web (IfcOpeningElement,
+    // IfcRelVoidsElement): each removes 2 × 0.02 m² of the sides and adds 0.6 × 0.2 m² of
+    // walls, so the area is 4.96 + 8 × 0.08 = 5.6 m² (IfcOpenShell left such openings uncut).
+    let mut body = String::from(
+        "#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,4.,0.2);\n\
+#11=IFCCARTESIANPOINT((2.,0.1,0.));\n#12=IFCAXIS2PLACEMENT3D(#11,$,$);\n\
+#21=IFCEXTRUDEDAREASOLID(#20,#12,#8,0.4);\n\
+#22=IFCSHAPEREPRESENTATION(#3,'Body','SweptSolid',(#21));\n\
+#23=IFCPRODUCTDEFINITIONSHAPE($,$,(#22));\n\
+#24=IFCBEAM('3ZvctVUKr0kugbFTf53O9L',$,'beam',$,$,#7,#23,$,$);\n\
+#30=IFCRECTANGLEPROFILEDEF(.AREA.,$,#10,0.2,0.1);\n\
+#31=IFCDIRECTION((0.,1.,0.));\n#32=IFCDIRECTION((1.,0.,0.));\n",
+    );
+    for k in 0..8u32 {
+        let x = 0.25 + 0.5 * k as f64;
+        let id = 100 + 10 * k;
+        body += &format!(
+            "#{id}=IFCCARTESIANPOINT(({x:?},-0.05,0.2));\n\
+#{}=IFCAXIS2PLACEMENT3D(#{id},#31,#32);\n\
+#{}=IFCEXTRUDEDAREASOLID(#30,#{},#8,0.3);\n\
+#{}=IFCSHAPEREPRESENTATION(#3,'Body','SweptSolid',(#{}));\n\
+#{}=IFCPRODUCTDEFINITIONSHAPE($,$,(#{}));\n\
+#{}=IFCOPENINGELEMENT('{}',$,'hole',$,$,#7,#{},$,$);\n\
+#{}=IFCRELVOIDSELEMENT('{}',$,$,$,#24,#{});\n",
+            id + 1,
+            id + 2,
+            id + 1,
+            id + 3,
+            id + 2,
+            id + 4,
+            id + 3,
+            id + 5,
+            format!("{k}ZvctVUKr0kugbFTf53O9M"),
+            id + 4,
+            id + 6,
+            format!("{k}ZvctVUKr0kugbFTf53O9N"),
+            id + 5
+        );
+    }
+    let m = load(&ifc(&body));
+    let e = single_face(&m);
+    // The kernel works in f32.
+    assert_close(e.mesh.area(), 5.6, 1e-4, "area");
+    assert_bounds(e, [0.0, 0.0, 0.0], [4.0, 0.2, 0.4]);
+    assert_eq!(open_edges(&e.mesh), 0, "open mesh");
+}
