@@ -180,13 +180,7 @@ mod tests {
     use super::*;
 
     fn cloud(n: usize) -> Vec<[f64; 3]> {
-        let mut s = 9u64;
-        let mut next = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_rng(9);
         (0..n)
             .map(|_| [next() * 3.0 - 7.0, next() * 2.0, next() * 0.5])
             .collect()

@@ -251,6 +251,17 @@ impl Features {
     }
 }
 
+/// A tiny deterministic generator of uniform [0, 1) values for the unit tests.
+#[cfg(test)]
+pub(crate) fn test_rng(mut s: u64) -> impl FnMut() -> f64 {
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// Height above the lowest point of each point's cell of a 2D grid of `cell` metres.
 pub fn height(xyz: &[[f64; 3]], cell: f64) -> Vec<f32> {
     let key = |p: &[f64; 3]| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);

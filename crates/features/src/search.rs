@@ -207,13 +207,7 @@ mod tests {
 
     #[test]
     fn the_two_lane_kernel_adds_exactly_what_a_scalar_loop_adds() {
-        let mut s = 5u64;
-        let mut next = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_rng(5);
         let mut cands = Candidates::default();
         for _ in 0..333 {
             cands.push([next(), next(), next()], (next() * 5.0).floor() + 1.0);

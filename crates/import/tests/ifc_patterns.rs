@@ -457,6 +457,22 @@ fn line_edge(id: u32, a: u32, b: u32) -> String {
     )
 }
 
+/// `IfcCartesianPoint`s `#first`, `#first+1`, … at `p`.
+fn points(first: u32, p: &[[f64; 3]]) -> String {
+    p.iter()
+        .enumerate()
+        .map(|(i, p)| {
+            format!(
+                "#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
+                first + i as u32,
+                p[0],
+                p[1],
+                p[2]
+            )
+        })
+        .collect()
+}
+
 fn single_face(m: &import::Model) -> &geom::Element {
     m.elements
         .first()
@@ -490,15 +506,7 @@ fn a_b_spline_face_is_trimmed_by_its_bounds() {
         [2.0, 0.0, 0.0],
         [2.0, 2.0, 0.0],
     ];
-    for (i, p) in cp.iter().enumerate() {
-        body += &format!(
-            "#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
-            130 + i,
-            p[0],
-            p[1],
-            p[2]
-        );
-    }
+    body += &points(130, &cp);
     body += "#140=IFCBSPLINESURFACEWITHKNOTS(2,1,((#130,#131),(#132,#133),(#134,#135)),.UNSPECIFIED.,.F.,.F.,.F.,(3,3),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.);\n\
 #141=IFCADVANCEDFACE((#125),#140,.T.);\n";
     let m = advanced_brep(&body, "#141");
@@ -641,15 +649,7 @@ fn a_rational_b_spline_quarter_cylinder_is_trimmed_between_two_arcs() {
         [0.0, 1.0, 0.0],
         [0.0, 1.0, 2.0],
     ];
-    for (i, p) in cp.iter().enumerate() {
-        body += &format!(
-            "#{}=IFCCARTESIANPOINT(({:?},{:?},{:?}));\n",
-            130 + i,
-            p[0],
-            p[1],
-            p[2]
-        );
-    }
+    body += &points(130, &cp);
     let w = 0.5f64.sqrt();
     body += &format!(
         "#140=IFCRATIONALBSPLINESURFACEWITHKNOTS(2,1,((#130,#131),(#132,#133),(#134,#135)),.UNSPECIFIED.,.F.,.F.,.F.,(3,3),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.,((1.,1.),({w:?},{w:?}),(1.,1.)));\n\
@@ -684,6 +684,10 @@ fn a_heavily_voided_beam_has_every_opening_cut() {
     for k in 0..8u32 {
         let x = 0.25 + 0.5 * k as f64;
         let id = 100 + 10 * k;
+        let (opening, rel) = (
+            format!("{k}ZvctVUKr0kugbFTf53O9M"),
+            format!("{k}ZvctVUKr0kugbFTf53O9N"),
+        );
         body += &format!(
             "#{id}=IFCCARTESIANPOINT(({x:?},-0.05,0.2));\n\
 #{}=IFCAXIS2PLACEMENT3D(#{id},#31,#32);\n\
@@ -700,10 +704,10 @@ fn a_heavily_voided_beam_has_every_opening_cut() {
             id + 4,
             id + 3,
             id + 5,
-            format!("{k}ZvctVUKr0kugbFTf53O9M"),
+            opening,
             id + 4,
             id + 6,
-            format!("{k}ZvctVUKr0kugbFTf53O9N"),
+            rel,
             id + 5
         );
     }
