@@ -718,3 +718,56 @@ fn a_heavily_voided_beam_has_every_opening_cut() {
     assert_bounds(e, [0.0, 0.0, 0.0], [4.0, 0.2, 0.4]);
     assert_eq!(open_edges(&e.mesh), 0, "open mesh");
 }
+
+#[test]
+fn a_twisted_b_spline_patch_is_meshed_within_the_chord_tolerance() {
+    // z = x y over [0, 1]², the bilinear patch of (0,0,0), (0,1,0), (1,0,0), (1,1,1): straight
+    // iso-lines, curved across. Its area ∫∫ √(1 + x² + y²) by a fine midpoint rule; every
+    // triangle's centroid within the 0.2 mm tolerance (and the rounding of a chord) of it.
+    let mut body = String::new();
+    for (i, p) in [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 1.0],
+        [0.0, 1.0, 0.0],
+    ]
+    .iter()
+    .enumerate()
+    {
+        body += &vertex(100 + 2 * i as u32, *p);
+    }
+    for i in 0..4u32 {
+        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
+        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
+    }
+    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    body += &points(
+        130,
+        &[
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 1.0],
+        ],
+    );
+    body += "#140=IFCBSPLINESURFACEWITHKNOTS(1,1,((#130,#131),(#132,#133)),.UNSPECIFIED.,.F.,.F.,.F.,(2,2),(2,2),(0.,1.),(0.,1.),.UNSPECIFIED.);\n\
+#141=IFCADVANCEDFACE((#125),#140,.T.);\n";
+    let m = advanced_brep(&body, "#141");
+    let e = single_face(&m);
+    let n = 2000;
+    let want: f64 = (0..n)
+        .flat_map(|i| {
+            (0..n).map(move |j| ((i as f64 + 0.5) / n as f64, (j as f64 + 0.5) / n as f64))
+        })
+        .map(|(x, y)| (1.0 + x * x + y * y).sqrt())
+        .sum::<f64>()
+        / (n * n) as f64;
+    assert_close(e.mesh.area(), want, 1e-3, "area");
+    for t in &e.mesh.indices {
+        let c = t
+            .iter()
+            .fold(geom::DVec3::ZERO, |s, &i| s + e.mesh.positions[i as usize])
+            / 3.0;
+        assert!((c.z - c.x * c.y).abs() < 5e-4, "centroid {c:?} off z = xy");
+    }
+}

@@ -128,13 +128,36 @@ impl Surface {
             ),
             Surface::BSpline(_) => {
                 let span = hi - lo;
-                DVec2::new(
-                    span.x / self.segments(lo, hi, true, tolerance) as f64,
-                    span.y / self.segments(lo, hi, false, tolerance) as f64,
-                )
+                // A twisted patch (a hyperbolic paraboloid) has straight iso-lines but curves
+                // across its cells: both directions are refined for that too.
+                let twist = self.twist_segments(lo, hi, tolerance);
+                let nu = self.segments(lo, hi, true, tolerance).max(twist);
+                let nv = self.segments(lo, hi, false, tolerance).max(twist);
+                DVec2::new(span.x / nu as f64, span.y / nv as f64)
             }
         }
     }
+    /// Segments per direction for cells whose triangles stay within `tolerance` of the
+    /// surface at their centres: the largest deviation of 8 × 8 cells, which falls with the
+    /// square of the refinement.
+    fn twist_segments(&self, lo: DVec2, hi: DVec2, tolerance: f64) -> usize {
+        let at = |a: f64, b: f64| self.eval(lo + (hi - lo) * DVec2::new(a, b));
+        let mut worst: f64 = 0.0;
+        for i in 0..8 {
+            for j in 0..8 {
+                let (a0, a1) = (i as f64 / 8.0, (i + 1) as f64 / 8.0);
+                let (b0, b1) = (j as f64 / 8.0, (j + 1) as f64 / 8.0);
+                let centre = at(0.5 * (a0 + a1), 0.5 * (b0 + b1));
+                // A cell becomes two triangles split along a diagonal: the diagonal's midpoint
+                // against the surface.
+                for (p, q) in [(at(a0, b0), at(a1, b1)), (at(a1, b0), at(a0, b1))] {
+                    worst = worst.max((centre - 0.5 * (p + q)).length());
+                }
+            }
+        }
+        ((8.0 * (worst / tolerance).sqrt()).ceil() as usize).clamp(1, 256)
+    }
+
     /// Segments along u (`along_u`) or v for chords within `tolerance`: the sagitta of 8
     /// segments, measured on three lines across the range, scaled as the square root.
     fn segments(&self, lo: DVec2, hi: DVec2, along_u: bool, tolerance: f64) -> usize {
