@@ -515,6 +515,12 @@ impl Plan {
     pub fn spools(&self) -> bool {
         self.needs_points() && (self.task.is_some() || self.resume)
     }
+
+    /// True when this run writes the survey-long clouds itself: it is not a task (a task's
+    /// scans go to their spools, and `survey merge` makes these clouds).
+    pub fn writes_survey_clouds(&self) -> bool {
+        self.task.is_none()
+    }
 }
 
 /// The models: the command line's files (with its options), else the survey file's entries

@@ -667,8 +667,10 @@ fn survey_sinks<'a>(
 ) -> Result<Vec<Box<dyn PointSink + 'a>>> {
     let ext = plan.format.extension();
     let mut sinks: Vec<Box<dyn PointSink + 'a>> = Vec::new();
-    // A task's scans go to their spools; `survey merge` makes these clouds.
-    if plan.merged && plan.task.is_none() {
+    if !plan.writes_survey_clouds() {
+        return Ok(sinks);
+    }
+    if plan.merged {
         let m = io::create_sink(
             plan.format,
             &plan.out.join(format!("merged.{ext}")),
@@ -680,7 +682,7 @@ fn survey_sinks<'a>(
             (None, None) => m,
         });
     }
-    if let Some(level) = plan.split_level.filter(|_| plan.task.is_none()) {
+    if let Some(level) = plan.split_level {
         let dir = plan.out.join(format!("classes_l{level}"));
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -1199,8 +1201,7 @@ fn finish_survey_sinks<'a>(
     shared: Vec<Box<dyn PointSink + 'a>>,
     out: &mut Scans,
 ) -> Result<()> {
-    if plan.task.is_some() {
-        // A task has none: its scans' spools are the merge's.
+    if !plan.writes_survey_clouds() {
         return Ok(());
     }
     let mut shared = shared.into_iter();
