@@ -202,6 +202,19 @@ fn tasks_merge_and_resume_equal_a_local_run() {
         &[],
     );
     assert_eq!(log.matches("points of").count(), 6, "{log}");
+    // Nor are parts made without panoramas when they are asked for.
+    let args = [
+        "scan",
+        "plant.survey.toml",
+        "--out",
+        "tasks",
+        "--resume",
+        "--seed",
+        "9",
+    ];
+    let log = ok(dir, &[&args[..], &["--pictures"]].concat(), &[]);
+    assert_eq!(log.matches("points of").count(), 6, "{log}");
+    assert!(tasks.join("scan_005.panorama_l2.png").is_file());
 }
 
 /// Every file of `a` outside `parts/` is in `b` with the same bytes, and the other way round.

@@ -394,6 +394,11 @@ pub fn plan_checksum(plan: &Plan) -> Result<String> {
         plan.materials,
     );
     h.update(settings.as_bytes());
+    // Panoramas are written beside a scan, so a part made without them cannot stand for one
+    // with them (added only when on: checksums of plans without pictures are unchanged).
+    if plan.pictures {
+        h.update(b"|pictures");
+    }
     Ok(format!("{:x}", h.finalize()))
 }
 
