@@ -50,10 +50,7 @@ fn brep(dec: &mut EntityDecoder, id: u32, tolerance: f64) -> Option<FaceSet> {
         if !is(&face, "IfcAdvancedFace") {
             return None;
         }
-        surfaces.push((
-            face.clone(),
-            Surface::read(dec, ref_at(&face, 1)?, tolerance)?,
-        ));
+        surfaces.push((face.clone(), Surface::read(dec, ref_at(&face, 1)?)?));
     }
     if !surfaces.iter().any(|(_, s)| s.is_curved()) {
         return None;
@@ -79,7 +76,7 @@ enum Surface {
 }
 
 impl Surface {
-    fn read(dec: &mut EntityDecoder, id: u32, tolerance: f64) -> Option<Surface> {
+    fn read(dec: &mut EntityDecoder, id: u32) -> Option<Surface> {
         let s = entity(dec, id)?;
         let name = s.ifc_type.name().to_ascii_uppercase();
         match name.as_str() {
@@ -87,9 +84,7 @@ impl Surface {
             "IFCBSPLINESURFACEWITHKNOTS" | "IFCRATIONALBSPLINESURFACEWITHKNOTS" => {
                 BSplineSurface::read(dec, &s).map(Surface::BSpline)
             }
-            "IFCSURFACEOFREVOLUTION" => {
-                Revolution::read(dec, &s, tolerance).map(Surface::Revolution)
-            }
+            "IFCSURFACEOFREVOLUTION" => Revolution::read(dec, &s).map(Surface::Revolution),
             _ => None,
         }
     }
@@ -370,7 +365,7 @@ struct Revolution {
 }
 
 impl Revolution {
-    fn read(dec: &mut EntityDecoder, s: &DecodedEntity, _tolerance: f64) -> Option<Revolution> {
+    fn read(dec: &mut EntityDecoder, s: &DecodedEntity) -> Option<Revolution> {
         let swept = entity(dec, ref_at(s, 0)?)?;
         let curve = if is(&swept, "IfcArbitraryOpenProfileDef") {
             entity(dec, ref_at(&swept, 2)?)?
