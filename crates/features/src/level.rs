@@ -2,6 +2,7 @@
 //! grouped in.
 
 use crate::FeatureError;
+use geom::{Aabb, DVec3};
 use rayon::prelude::*;
 
 /// Fine cells per coarse cell along each axis.
@@ -46,26 +47,14 @@ impl Grid {
         } else {
             (r / 2.0, 1)
         };
-        let (min, max) = points
+        let cloud = points
             .par_iter()
-            .fold_with(
-                ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-                |(lo, hi), p| {
-                    (
-                        [0, 1, 2].map(|k| lo[k].min(p[k])),
-                        [0, 1, 2].map(|k| hi[k].max(p[k])),
-                    )
-                },
-            )
-            .reduce(
-                || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-                |a, b| {
-                    (
-                        [0, 1, 2].map(|k| a.0[k].min(b.0[k])),
-                        [0, 1, 2].map(|k| a.1[k].max(b.1[k])),
-                    )
-                },
-            );
+            .fold(Aabb::empty, |mut b, p| {
+                b.grow(DVec3::from_array(*p));
+                b
+            })
+            .reduce(Aabb::empty, |a, b| a.union(&b));
+        let (min, max) = (cloud.min.to_array(), cloud.max.to_array());
         let voxel_bits = u64::BITS - (per_fine - 1).leading_zeros();
         let coarse_span = (0..3)
             .map(|k| ((max[k] - min[k]) / voxel) as u64 / per_fine / FINE_PER_COARSE + 1)

@@ -8,6 +8,7 @@
 use crate::lanes::{self, F2};
 use crate::level::Level;
 use crate::{moment_features, FeatureError, Moments};
+use geom::{Aabb, DVec3};
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use kiddo::SquaredEuclidean;
 use rayon::prelude::*;
@@ -38,17 +39,19 @@ pub(crate) fn radius_features(index: &Index) -> Vec<[f64; 10]> {
         .into_par_iter()
         .map_init(Scratch::default, |s, c| {
             let points = &level.points;
-            let bounds = Bounds::of(&points[level.coarse_points(c)]);
-            let reach = r + bounds.half_diagonal();
+            let reach_box = bounds(&points[level.coarse_points(c)]);
+            let reach = r + half_diagonal(&reach_box);
             s.coarse.clear();
-            for nb in tree.within_unsorted::<SquaredEuclidean>(&bounds.centre(), reach * reach) {
+            for nb in tree
+                .within_unsorted::<SquaredEuclidean>(&reach_box.center().to_array(), reach * reach)
+            {
                 let i = nb.item as usize;
                 s.coarse.push(points[i], level.weights[i] as f64);
             }
             let mut out = Vec::with_capacity(level.coarse_points(c).len());
             for cell in level.fine_cells(c) {
                 let queries = &points[cell];
-                s.coarse.near_box(&Bounds::of(queries), r2, &mut s.fine);
+                s.coarse.near_box(&bounds(queries), r2, &mut s.fine);
                 for pair in queries.chunks(PAIR) {
                     // A lone last query fills both lanes.
                     let q = [pair[0], pair[pair.len() - 1]];
@@ -63,32 +66,17 @@ pub(crate) fn radius_features(index: &Index) -> Vec<[f64; 10]> {
 }
 
 /// The bounding box of some points.
-struct Bounds {
-    min: [f64; 3],
-    max: [f64; 3],
+fn bounds(points: &[[f64; 3]]) -> Aabb {
+    let mut b = Aabb::empty();
+    for p in points {
+        b.grow(DVec3::from_array(*p));
+    }
+    b
 }
 
-impl Bounds {
-    fn of(points: &[[f64; 3]]) -> Bounds {
-        let mut b = Bounds {
-            min: [f64::INFINITY; 3],
-            max: [f64::NEG_INFINITY; 3],
-        };
-        for p in points {
-            for k in 0..3 {
-                b.min[k] = b.min[k].min(p[k]);
-                b.max[k] = b.max[k].max(p[k]);
-            }
-        }
-        b
-    }
-    fn centre(&self) -> [f64; 3] {
-        [0, 1, 2].map(|k| 0.5 * (self.min[k] + self.max[k]))
-    }
-    fn half_diagonal(&self) -> f64 {
-        let d = [0, 1, 2].map(|k| 0.5 * (self.max[k] - self.min[k]));
-        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-    }
+/// Half the diagonal of `b`.
+fn half_diagonal(b: &Aabb) -> f64 {
+    (0.5 * b.extent()).length()
 }
 
 /// Per-thread buffers of [`radius_features`].
@@ -138,7 +126,7 @@ impl Candidates {
         out.len = k;
     }
     /// Writes into `out` the candidates within √`r2` of the box `b`.
-    fn near_box(&self, b: &Bounds, r2: f64, out: &mut Candidates) {
+    fn near_box(&self, b: &Aabb, r2: f64, out: &mut Candidates) {
         let (lo, hi) = (b.min, b.max);
         let gap = |v: f64, k: usize| v - v.max(lo[k]).min(hi[k]);
         self.keep_if(out, |c| {
