@@ -17,7 +17,7 @@
 //! B-reps with any other surface or edge curve stay with the kernel.
 
 use super::ifc_rewrite::{axis2_placement, coords, entity, is, ref_at, Rewrites};
-use super::ifc_sweep::{bspline_points, curve_points, de_boor};
+use super::ifc_sweep::{bspline_points, curve_points, de_boor_homogeneous};
 use glam::{DMat4, DVec2, DVec3};
 use ifc_lite_core::{DecodedEntity, EntityDecoder};
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -281,23 +281,16 @@ impl BSplineSurface {
         let (nu, nv) = (self.control.len(), self.control[0].len());
         let su = Self::span(&self.knots[0], p, nu, uv.x);
         let sv = Self::span(&self.knots[1], q, nv, uv.y);
-        // Along v in each of the p + 1 rows that matter (homogeneous), then along u.
-        let mut rows = vec![];
-        let mut row_w = vec![];
-        for i in su - p..=su {
-            let w = &self.weights[i];
-            let pt = de_boor(q, &self.knots[1], &self.control[i], w, sv, uv.y);
-            let wt = de_boor_weight(q, &self.knots[1], w, sv, uv.y);
-            rows.push(pt);
-            row_w.push(wt);
-        }
-        let mut c = vec![DVec3::ZERO; nu];
-        let mut w = vec![1.0; nu];
-        for (k, i) in (su - p..=su).enumerate() {
-            c[i] = rows[k];
-            w[i] = row_w[k];
-        }
-        de_boor(p, &self.knots[0], &c, &w, su, uv.x)
+        // Along v in each of the p + 1 rows that matter, then along u, all homogeneous.
+        let rows: Vec<(DVec3, f64)> = (su - p..=su)
+            .map(|i| {
+                let (c, w) = (&self.control[i], &self.weights[i]);
+                de_boor_homogeneous(q, &self.knots[1], |j| (c[j] * w[j], w[j]), sv, uv.y)
+            })
+            .collect();
+        let (point, weight) =
+            de_boor_homogeneous(p, &self.knots[0], |i| rows[i + p - su], su, uv.x);
+        point / weight
     }
     fn invert(&self, p: DVec3, near: Option<DVec2>) -> DVec2 {
         let (lo, hi) = self.domain();
@@ -334,20 +327,6 @@ impl BSplineSurface {
         }
         uv
     }
-}
-
-/// The weight of a rational B-spline at `u` (de Boor on the weights alone).
-fn de_boor_weight(p: usize, t: &[f64], w: &[f64], span: usize, u: f64) -> f64 {
-    let mut d: Vec<f64> = (0..=p).map(|j| w[span + j - p]).collect();
-    for r in 1..=p {
-        for j in (r..=p).rev() {
-            let i = span + j - p;
-            let den = t[i + p + 1 - r] - t[i];
-            let a = if den > 0.0 { (u - t[i]) / den } else { 0.0 };
-            d[j] = d[j - 1] * (1.0 - a) + d[j] * a;
-        }
-    }
-    d[p]
 }
 
 /// An `IfcSurfaceOfRevolution`: its profile (a polyline in the file's frame) about an axis.

@@ -342,12 +342,20 @@ pub(crate) fn bspline_points(
 
 /// Point of a (rational) B-spline at `u` in knot span `span` (homogeneous de Boor).
 pub(crate) fn de_boor(p: usize, t: &[f64], c: &[DVec3], w: &[f64], span: usize, u: f64) -> DVec3 {
-    let mut d: Vec<(DVec3, f64)> = (0..=p)
-        .map(|j| {
-            let i = span + j - p;
-            (c[i] * w[i], w[i])
-        })
-        .collect();
+    let (point, weight) = de_boor_homogeneous(p, t, |i| (c[i] * w[i], w[i]), span, u);
+    point / weight
+}
+
+/// De Boor's algorithm on homogeneous control points (`c(i)`: the weighted point and its
+/// weight): the weighted point of the curve at `u` in knot span `span`, and its weight.
+pub(crate) fn de_boor_homogeneous(
+    p: usize,
+    t: &[f64],
+    c: impl Fn(usize) -> (DVec3, f64),
+    span: usize,
+    u: f64,
+) -> (DVec3, f64) {
+    let mut d: Vec<(DVec3, f64)> = (0..=p).map(|j| c(span + j - p)).collect();
     for r in 1..=p {
         for j in (r..=p).rev() {
             let i = span + j - p;
@@ -359,7 +367,7 @@ pub(crate) fn de_boor(p: usize, t: &[f64], c: &[DVec3], w: &[f64], span: usize, 
             );
         }
     }
-    d[p].0 / d[p].1
+    d[p]
 }
 
 /// Outer boundary of a polygonal profile in its own xy, without the closing duplicate.
