@@ -187,23 +187,9 @@ fn tasks_merge_and_resume_equal_a_local_run() {
     assert_eq!(log.matches("points of").count(), 1, "{log}");
     assert_same(&dir.join("local"), &tasks);
 
-    // Another plan's parts are not reused.
-    let log = ok(
-        dir,
-        &[
-            "scan",
-            "plant.survey.toml",
-            "--out",
-            "tasks",
-            "--resume",
-            "--seed",
-            "9",
-        ],
-        &[],
-    );
-    assert_eq!(log.matches("points of").count(), 6, "{log}");
-    // Nor are parts made without panoramas when they are asked for.
-    let args = [
+    // Another plan's parts are not reused, nor are parts made without panoramas when they
+    // are asked for.
+    let other = [
         "scan",
         "plant.survey.toml",
         "--out",
@@ -212,7 +198,9 @@ fn tasks_merge_and_resume_equal_a_local_run() {
         "--seed",
         "9",
     ];
-    let log = ok(dir, &[&args[..], &["--pictures"]].concat(), &[]);
+    let log = ok(dir, &other, &[]);
+    assert_eq!(log.matches("points of").count(), 6, "{log}");
+    let log = ok(dir, &[&other[..], &["--pictures"]].concat(), &[]);
     assert_eq!(log.matches("points of").count(), 6, "{log}");
     assert!(tasks.join("scan_005.panorama_l2.png").is_file());
 }

@@ -473,6 +473,21 @@ fn points(first: u32, p: &[[f64; 3]]) -> String {
         .collect()
 }
 
+/// A face's outer bound `#125` (loop `#124`) of four straight edges between `corners`
+/// (vertices `#100`…`#107`, edges `#110`…`#117`, oriented edges `#120`…`#123`).
+fn straight_outer_bound(corners: [[f64; 3]; 4]) -> String {
+    let mut body = String::new();
+    for (i, p) in corners.iter().enumerate() {
+        body += &vertex(100 + 2 * i as u32, *p);
+    }
+    for i in 0..4u32 {
+        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
+        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
+    }
+    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    body
+}
+
 fn single_face(m: &import::Model) -> &geom::Element {
     m.elements
         .first()
@@ -486,18 +501,8 @@ fn a_b_spline_face_is_trimmed_by_its_bounds() {
     // = ∫ from −0.5 to 0.5 of √(1 + t²) dt = 0.5 √1.25 + asinh 0.5; z from 0.375 to 0.5. The
     // whole surface (what the kernel meshes) is 2 × 2.96 m², z from 0.
     let z = |x: f64| x - x * x / 2.0;
-    let mut body = String::new();
-    for (i, (x, y)) in [(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5)]
-        .iter()
-        .enumerate()
-    {
-        body += &vertex(100 + 2 * i as u32, [*x, *y, z(*x)]);
-    }
-    for i in 0..4u32 {
-        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
-        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
-    }
-    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    let corners = [(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5)].map(|(x, y)| [x, y, z(x)]);
+    let mut body = straight_outer_bound(corners);
     let cp = [
         [0.0, 0.0, 0.0],
         [0.0, 2.0, 0.0],
@@ -524,18 +529,8 @@ fn a_b_spline_face_is_trimmed_by_its_bounds() {
 #[test]
 fn a_b_spline_face_keeps_its_hole() {
     // The flat bilinear patch [0, 2]² with a circular inner bound of radius 0.5: 4 − π/4.
-    let mut body = String::new();
-    for (i, (x, y)) in [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]
-        .iter()
-        .enumerate()
-    {
-        body += &vertex(100 + 2 * i as u32, [*x, *y, 0.0]);
-    }
-    for i in 0..4u32 {
-        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
-        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
-    }
-    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    let corners = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)].map(|(x, y)| [x, y, 0.0]);
+    let mut body = straight_outer_bound(corners);
     body += &vertex(150, [1.5, 1.0, 0.0]);
     body += "#152=IFCCARTESIANPOINT((1.,1.,0.));\n#153=IFCAXIS2PLACEMENT3D(#152,$,$);\n\
 #154=IFCCIRCLE(#153,0.5);\n#155=IFCEDGECURVE(#150,#150,#154,.T.);\n\
@@ -724,23 +719,12 @@ fn a_twisted_b_spline_patch_is_meshed_within_the_chord_tolerance() {
     // z = x y over [0, 1]², the bilinear patch of (0,0,0), (0,1,0), (1,0,0), (1,1,1): straight
     // iso-lines, curved across. Its area ∫∫ √(1 + x² + y²) by a fine midpoint rule; every
     // triangle's centroid within the 0.2 mm tolerance (and the rounding of a chord) of it.
-    let mut body = String::new();
-    for (i, p) in [
+    let mut body = straight_outer_bound([
         [0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0],
         [1.0, 1.0, 1.0],
         [0.0, 1.0, 0.0],
-    ]
-    .iter()
-    .enumerate()
-    {
-        body += &vertex(100 + 2 * i as u32, *p);
-    }
-    for i in 0..4u32 {
-        body += &line_edge(110 + 2 * i, 100 + 2 * i, 100 + 2 * ((i + 1) % 4));
-        body += &format!("#{}=IFCORIENTEDEDGE(*,*,#{},.T.);\n", 120 + i, 110 + 2 * i);
-    }
-    body += "#124=IFCEDGELOOP((#120,#121,#122,#123));\n#125=IFCFACEOUTERBOUND(#124,.T.);\n";
+    ]);
     body += &points(
         130,
         &[
