@@ -147,18 +147,6 @@ impl Moments {
     }
 }
 
-/// The eigenvalue features of the points `p` (the neighbourhood, the point included) around
-/// the query point `q`, at radius `r`, with `weight` points (the points the neighbours stand
-/// for) for the density.
-pub fn neighbourhood_features(q: [f64; 3], p: &[[f64; 3]], r: f64, weight: f64) -> [f64; 10] {
-    let mut m = Moments::default();
-    for x in p {
-        m.add([x[0] - q[0], x[1] - q[1], x[2] - q[2]], 0.0);
-    }
-    m.weight = weight;
-    moment_features(&m, r)
-}
-
 /// The eigenvalue features of a neighbourhood from its [`Moments`], at radius `r`.
 pub fn moment_features(m: &Moments, r: f64) -> [f64; 10] {
     let density = m.weight / (4.0 / 3.0 * std::f64::consts::PI * r * r * r);
