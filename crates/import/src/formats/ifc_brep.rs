@@ -17,7 +17,7 @@
 //! B-reps with any other surface or edge curve stay with the kernel.
 
 use super::ifc_rewrite::{axis2_placement, coords, entity, is, ref_at, Rewrites};
-use super::ifc_sweep::{bspline_points, curve_points, de_boor_homogeneous};
+use super::ifc_sweep::{bspline_points, curve_points, de_boor_homogeneous, knot_vector};
 use glam::{DMat4, DVec2, DVec3};
 use ifc_lite_core::{DecodedEntity, EntityDecoder};
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -200,17 +200,14 @@ impl BSplineSurface {
         let floats = |i: usize| -> Option<Vec<f64>> {
             s.get_list(i)?.iter().map(|v| v.as_float()).collect()
         };
-        let expand = |m: Vec<f64>, k: Vec<f64>| -> Vec<f64> {
-            k.iter()
-                .zip(&m)
-                .flat_map(|(k, m)| std::iter::repeat_n(*k, *m as usize))
-                .collect()
-        };
-        let knots = [
-            expand(floats(7)?, floats(9)?),
-            expand(floats(8)?, floats(10)?),
-        ];
         let (nu, nv) = (control.len(), control.first()?.len());
+        if !(degree[0] >= 1 && degree[1] >= 1 && nu > degree[0] && nv > degree[1]) {
+            return None;
+        }
+        let knots = [
+            knot_vector(&floats(7)?, &floats(9)?, nu + degree[0] + 1)?,
+            knot_vector(&floats(8)?, &floats(10)?, nv + degree[1] + 1)?,
+        ];
         let weights = if s
             .ifc_type
             .name()
@@ -230,16 +227,11 @@ impl BSplineSurface {
         } else {
             vec![vec![1.0; nv]; nu]
         };
-        let ok = degree.iter().all(|&d| d >= 1)
-            && nu > degree[0]
-            && nv > degree[1]
-            && control.iter().all(|r| r.len() == nv)
+        let ok = control.iter().all(|r| r.len() == nv)
             && weights.len() == nu
             && weights
                 .iter()
-                .all(|r| r.len() == nv && r.iter().all(|w| *w > 0.0))
-            && knots[0].len() == nu + degree[0] + 1
-            && knots[1].len() == nv + degree[1] + 1;
+                .all(|r| r.len() == nv && r.iter().all(|w| *w > 0.0));
         if !ok {
             return None;
         }

@@ -306,17 +306,10 @@ pub(crate) fn bspline_points(
     } else {
         vec![1.0; ctrl.len()]
     };
-    let mut knots = vec![];
-    for (k, m) in knots_distinct.iter().zip(&mults) {
-        knots.extend(std::iter::repeat_n(*k, *m as usize));
-    }
-    if degree == 0
-        || ctrl.len() <= degree
-        || knots.len() != ctrl.len() + degree + 1
-        || weights.len() != ctrl.len()
-    {
+    if degree == 0 || ctrl.len() <= degree || weights.len() != ctrl.len() {
         return None;
     }
+    let knots = knot_vector(&mults, &knots_distinct, ctrl.len() + degree + 1)?;
     let (u0, u1) = (knots[degree], knots[ctrl.len()]);
     let mut out = vec![];
     for span in degree..ctrl.len() {
@@ -338,6 +331,21 @@ pub(crate) fn bspline_points(
         u1.max(u0),
     ));
     (out.len() >= 2 && out.iter().all(|p| p.is_finite())).then_some(out)
+}
+
+/// The knot vector of distinct `knots` with their multiplicities `mults`, when it has `len`
+/// knots (the control points plus the degree plus one); `None` otherwise, checked before a
+/// file's multiplicities can ask for more memory than that.
+pub(crate) fn knot_vector(mults: &[f64], knots: &[f64], len: usize) -> Option<Vec<f64>> {
+    let mut out = Vec::with_capacity(len);
+    for (k, m) in knots.iter().zip(mults) {
+        let m = *m as usize;
+        if out.len() + m > len {
+            return None;
+        }
+        out.extend(std::iter::repeat_n(*k, m));
+    }
+    (out.len() == len).then_some(out)
 }
 
 /// Point of a (rational) B-spline at `u` in knot span `span` (homogeneous de Boor).
@@ -607,6 +615,17 @@ fn ear_clip(poly: &[DVec2]) -> Option<Vec<[usize; 3]>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn knot_vectors_expand_to_their_length_or_are_refused() {
+        assert_eq!(
+            knot_vector(&[3.0, 1.0, 3.0], &[0.0, 0.5, 1.0], 7),
+            Some(vec![0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0])
+        );
+        assert_eq!(knot_vector(&[3.0, 3.0], &[0.0, 1.0], 7), None);
+        // A multiplicity far beyond the length is refused before anything is allocated.
+        assert_eq!(knot_vector(&[2.0, 1e18], &[0.0, 1.0], 6), None);
+    }
 
     fn area(v: &[DVec3], t: &[[u32; 3]]) -> f64 {
         t.iter()
