@@ -40,17 +40,19 @@ class Scan:
 def scan(
     models: Sequence[_Path],
     positions: Sequence[_Position],
-    scanner: str = "faro-focus-s150",
-    resolution: str = "1/20",
-    seed: int = 0,
-    realism: str = "scanner",
+    scanner: Optional[str] = None,
+    resolution: Optional[str] = None,
+    seed: Optional[int] = None,
+    realism: Optional[str] = None,
     taxonomy: Optional[_Path] = None,
     subrays: Optional[int] = None,
     threads: Optional[int] = None,
     out: Optional[_Path] = None,
 ) -> list[Scan]:
     """Scans ``models`` from ``positions`` ("x,y,z[,heading]" or (x, y, z[, heading])); one
-    Scan per position. ``out`` keeps the files (LAS, labels.json, manifest.json)."""
+    Scan per position. ``out`` keeps the files (LAS, labels.json, manifest.json). Unset options
+    are the library's defaults, as for ``bim2scan scan``: the FARO Focus S 150 at its own default
+    resolution, seed 0, realism ``scanner``."""
 
 def run_survey(
     survey: Union[_Path, Mapping[str, Any]],
@@ -64,23 +66,27 @@ def read(path: _Path) -> Scan:
     E57 stores no return number or incidence: 0, and its range is the distance from the scan origin)."""
 
 def generate_plant(
-    size: str = "small", seed: int = 1, out: Optional[_Path] = None, resolution: str = "1/10"
+    size: Optional[str] = None,
+    seed: Optional[int] = None,
+    out: Optional[_Path] = None,
+    resolution: Optional[str] = None,
 ) -> Tuple[str, str]:
-    """Writes a generated plant (IFC4) and its survey TOML; returns both paths."""
+    """Writes a generated plant (IFC4) and its survey TOML; returns both paths. Defaults as
+    ``bim2scan generate plant``: size small, seed 1, ``plant.ifc``, the survey at 1/10."""
 
 def evaluate(
     clouds: Sequence[_Path],
     model: Optional[_Path] = None,
     out: Optional[_Path] = None,
-    radius: float = 0.05,
+    radius: Optional[float] = None,
 ) -> dict:
     """Evaluates clouds (against a model): metrics.json as a dict; the report goes to ``out``."""
 
 def features(
     xyz: np.ndarray,
-    radii: Sequence[float] = (0.1, 0.25, 0.5),
-    ground_cell: float = 2.0,
-    pyramid: float = 4.0,
+    radii: Optional[Sequence[float]] = None,
+    ground_cell: Optional[float] = None,
+    pyramid: Optional[float] = None,
     intensity: Optional[np.ndarray] = None,
     range: Optional[np.ndarray] = None,
 ) -> dict:
@@ -94,19 +100,19 @@ def features(
 
 def make_dataset(
     out: _Path,
-    layout: str = "pointcept",
-    plants: int = 3,
-    size: str = "small",
-    seed: int = 0,
+    layout: Optional[str] = None,
+    plants: Optional[int] = None,
+    size: Optional[str] = None,
+    seed: Optional[int] = None,
     models: Optional[Sequence[_Path]] = None,
     positions: Optional[int] = None,
     scanner: Optional[str] = None,
-    resolution: str = "1/20",
-    realism: str = "scanner",
-    scene: str = "scan",
+    resolution: Optional[str] = None,
+    realism: Optional[str] = None,
+    scene: Optional[str] = None,
     subsample_voxel: Optional[float] = None,
-    split: Tuple[float, float, float] = (0.7, 0.15, 0.15),
-    level: int = 2,
+    split: Optional[Tuple[float, float, float]] = None,
+    level: Optional[int] = None,
     taxonomy: Optional[_Path] = None,
     threads: Optional[int] = None,
 ) -> dict:

@@ -327,18 +327,20 @@ fn position_text(p: &Bound<'_, PyAny>) -> PyResult<String> {
         .join(","))
 }
 
-/// Scans `models` from `positions` and returns one `Scan` per position.
+/// Scans `models` from `positions` and returns one `Scan` per position. Unset options take
+/// the survey library's defaults, as `bim2scan scan` does (the default scanner at its own
+/// default resolution, seed 0, realism scanner).
 #[pyfunction]
-#[pyo3(signature = (models, positions, scanner="faro-focus-s150", resolution="1/20", seed=0, realism="scanner", taxonomy=None, subrays=None, threads=None, out=None))]
+#[pyo3(signature = (models, positions, scanner=None, resolution=None, seed=None, realism=None, taxonomy=None, subrays=None, threads=None, out=None))]
 #[allow(clippy::too_many_arguments)]
 fn scan(
     py: Python<'_>,
     models: Vec<PathBuf>,
     positions: Vec<Bound<'_, PyAny>>,
-    scanner: &str,
-    resolution: &str,
-    seed: u64,
-    realism: &str,
+    scanner: Option<String>,
+    resolution: Option<String>,
+    seed: Option<u64>,
+    realism: Option<&str>,
     taxonomy: Option<PathBuf>,
     subrays: Option<u32>,
     threads: Option<usize>,
@@ -350,10 +352,10 @@ fn scan(
     let (dir, _keep) = out_dir(out)?;
     let o = survey::Overrides {
         models,
-        scanner: Some(scanner.to_string()),
-        resolution: Some(resolution.to_string()),
-        seed: Some(seed),
-        realism: Some(realism.parse().map_err(err)?),
+        scanner,
+        resolution,
+        seed,
+        realism: realism.map(str::parse).transpose().map_err(err)?,
         taxonomy,
         subrays,
         positions: positions
@@ -426,15 +428,20 @@ fn read(py: Python<'_>, path: PathBuf) -> PyResult<Scan> {
 /// Writes a generated plant: `out` (IFC4) and `<stem>.survey.toml` beside it. Returns both
 /// paths.
 #[pyfunction]
-#[pyo3(signature = (size="small", seed=1, out=None, resolution="1/10"))]
+#[pyo3(signature = (size=None, seed=None, out=None, resolution=None))]
 fn generate_plant(
-    size: &str,
-    seed: u64,
+    size: Option<&str>,
+    seed: Option<u64>,
     out: Option<PathBuf>,
-    resolution: &str,
+    resolution: Option<&str>,
 ) -> PyResult<(PathBuf, PathBuf)> {
     let out = out.unwrap_or_else(|| PathBuf::from("plant.ifc"));
-    let size: plantgen::Size = size.parse().map_err(err)?;
+    let size: plantgen::Size = match size {
+        Some(s) => s.parse().map_err(err)?,
+        None => plantgen::Size::default(),
+    };
+    let seed = seed.unwrap_or(plantgen::DEFAULT_SEED);
+    let resolution = resolution.unwrap_or(survey::GENERATED_SURVEY_RESOLUTION);
     let plant = plantgen::generate(&plantgen::PlantParams::for_size(size, seed));
     let survey = survey::write_generated_plant(&out, &plant, resolution, seed).map_err(err)?;
     Ok((out, survey))
@@ -442,14 +449,15 @@ fn generate_plant(
 
 /// Evaluates clouds against a model; returns metrics.json as a dict (the report goes to `out`).
 #[pyfunction]
-#[pyo3(signature = (clouds, model=None, out=None, radius=0.05))]
+#[pyo3(signature = (clouds, model=None, out=None, radius=None))]
 fn evaluate(
     py: Python<'_>,
     clouds: Vec<PathBuf>,
     model: Option<PathBuf>,
     out: Option<PathBuf>,
-    radius: f64,
+    radius: Option<f64>,
 ) -> PyResult<PyObject> {
+    let radius = radius.unwrap_or(eval::DEFAULT_DENSITY_RADIUS_M);
     let (dir, _keep) = out_dir(out)?;
     let first = clouds
         .first()
@@ -483,52 +491,66 @@ fn evaluate(
 /// Makes a data set (`bim2scan dataset`): generated plants (or `models`) × their surveys in
 /// the `layout` under `out`; returns dataset.json as a dict.
 #[pyfunction]
-#[pyo3(signature = (out, layout="pointcept", plants=3, size="small", seed=0, models=None, positions=None, scanner=None, resolution="1/20", realism="scanner", scene="scan", subsample_voxel=None, split=(0.7, 0.15, 0.15), level=2, taxonomy=None, threads=None))]
+#[pyo3(signature = (out, layout=None, plants=None, size=None, seed=None, models=None, positions=None, scanner=None, resolution=None, realism=None, scene=None, subsample_voxel=None, split=None, level=None, taxonomy=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn make_dataset(
     py: Python<'_>,
     out: PathBuf,
-    layout: &str,
-    plants: u32,
-    size: &str,
-    seed: u64,
+    layout: Option<&str>,
+    plants: Option<u32>,
+    size: Option<&str>,
+    seed: Option<u64>,
     models: Option<Vec<PathBuf>>,
     positions: Option<u32>,
     scanner: Option<String>,
-    resolution: &str,
-    realism: &str,
-    scene: &str,
+    resolution: Option<String>,
+    realism: Option<&str>,
+    scene: Option<&str>,
     subsample_voxel: Option<f64>,
-    split: (f64, f64, f64),
-    level: u8,
+    split: Option<(f64, f64, f64)>,
+    level: Option<u8>,
     taxonomy: Option<PathBuf>,
     threads: Option<usize>,
 ) -> PyResult<PyObject> {
+    // Every unset option is the data set library's default (`dataset::Request::default`).
+    let d = dataset::Request::default();
+    let seed = seed.unwrap_or(dataset::DEFAULT_SEED);
     let req = dataset::Request {
-        layout: layout.parse().map_err(err)?,
+        layout: layout
+            .map(str::parse)
+            .transpose()
+            .map_err(err)?
+            .unwrap_or(d.layout),
         inputs: match models {
             Some(paths) => dataset::Inputs::Files {
                 paths,
-                positions: positions.unwrap_or(4),
+                positions: positions.unwrap_or(dataset::DEFAULT_MODEL_POSITIONS),
             },
             None => dataset::Inputs::Generated {
-                count: plants,
-                size: size.to_ascii_lowercase(),
+                count: plants.unwrap_or(dataset::DEFAULT_PLANTS),
+                size: size.unwrap_or(dataset::DEFAULT_SIZE).to_ascii_lowercase(),
                 seed,
                 positions,
             },
         },
         scanner,
-        resolution: Some(resolution.to_string()),
-        realism: realism.parse().map_err(err)?,
-        scene: scene.parse().map_err(err)?,
+        resolution: resolution.or(d.resolution),
+        realism: realism
+            .map(str::parse)
+            .transpose()
+            .map_err(err)?
+            .unwrap_or(d.realism),
+        scene: scene
+            .map(str::parse)
+            .transpose()
+            .map_err(err)?
+            .unwrap_or(d.scene),
         subsample_voxel,
-        split: dataset::SplitFractions {
-            train: split.0,
-            val: split.1,
-            test: split.2,
+        split: match split {
+            Some((train, val, test)) => dataset::SplitFractions { train, val, test },
+            None => d.split,
         },
-        level,
+        level: level.unwrap_or(d.level),
         taxonomy,
         split_seed: seed,
     };
@@ -543,14 +565,14 @@ fn make_dataset(
 /// Per-point geometric features of `xyz` (N × 3, float64): the eigenvalue features at each
 /// radius, height above the local ground and, when given, intensity and range as channels.
 #[pyfunction]
-#[pyo3(signature = (xyz, radii = vec![0.1, 0.25, 0.5], ground_cell = 2.0, pyramid = 4.0, intensity = None, range = None))]
+#[pyo3(signature = (xyz, radii = None, ground_cell = None, pyramid = None, intensity = None, range = None))]
 #[pyo3(name = "features")]
 fn point_features<'py>(
     py: Python<'py>,
     xyz: numpy::PyReadonlyArray2<'py, f64>,
-    radii: Vec<f64>,
-    ground_cell: f64,
-    pyramid: f64,
+    radii: Option<Vec<f64>>,
+    ground_cell: Option<f64>,
+    pyramid: Option<f64>,
     intensity: Option<numpy::PyReadonlyArray1<'py, f32>>,
     range: Option<numpy::PyReadonlyArray1<'py, f32>>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -559,10 +581,11 @@ fn point_features<'py>(
         return Err(err(format!("xyz must be N × 3, got {:?}", a.shape())));
     }
     let points: Vec<[f64; 3]> = a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let d = ::features::FeatureOptions::default();
     let opts = ::features::FeatureOptions {
-        radii,
-        ground_cell,
-        pyramid,
+        radii: radii.unwrap_or(d.radii),
+        ground_cell: ground_cell.unwrap_or(d.ground_cell),
+        pyramid: pyramid.unwrap_or(d.pyramid),
     };
     let f = py
         .allow_threads(|| ::features::compute(&points, &opts))
@@ -595,7 +618,7 @@ fn plot_confusion(
     names: Vec<String>,
     counts: Vec<Vec<u64>>,
 ) -> PyResult<()> {
-    eval::plot::confusion(&path, title, &names, &counts).map_err(err)
+    pictures::chart::confusion(&path, title, &names, &counts).map_err(err)
 }
 
 /// The native module.

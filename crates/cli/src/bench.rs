@@ -38,7 +38,7 @@ pub struct BenchArgs {
     #[arg(long)]
     flat_surfaces: bool,
     /// With --formats: only this format.
-    #[arg(long, value_enum, ignore_case = true)]
+    #[arg(long, value_parser = crate::args::choice::<io::Format>(), ignore_case = true)]
     format: Option<io::Format>,
     /// Also cast the identical central rays through another engine and compare: `bvh` (our
     /// BVH, one ray at a time; hits must be identical) or `embree` (Embree 3; needs the
@@ -343,7 +343,8 @@ fn scaling(dir: &std::path::Path, scanner: &str) -> Result<()> {
     }
     io::write_atomic(&dir.join("scaling.csv"), csv.as_bytes())?;
     let plot = |f: &str, t: &str, x: &str, y: &str, p: &[(f64, f64)], log: bool| {
-        eval::plot::line(&dir.join(f), t, x, y, p, log).map_err(|m| anyhow::anyhow!("{f}: {m}"))
+        pictures::chart::line(&dir.join(f), t, x, y, p, log)
+            .map_err(|m| anyhow::anyhow!("{f}: {m}"))
     };
     plot(
         "time_vs_pulses.png",

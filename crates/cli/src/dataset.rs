@@ -3,7 +3,7 @@
 use anyhow::Result;
 
 /// Runs `dataset`.
-pub fn run(a: dataset::DatasetArgs) -> Result<()> {
+pub fn run(a: crate::args::dataset::DatasetArgs) -> Result<()> {
     match a.run(&mut crate::scan::Terminal::new())? {
         (out, Some(m)) => println!("{}: {}", out.display(), m.describe()),
         (out, None) => println!(

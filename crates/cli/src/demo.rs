@@ -84,7 +84,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     })?;
     println!("evaluation: {}", report.display());
     // 3. The labelled clouds and the model in the browser.
-    let view = view::run(&view::ViewArgs::new(clouds, a.out.join("viewer.html")).model(&ifc_path))?;
+    let view =
+        view::run(&view::ViewRequest::new(clouds, a.out.join("viewer.html")).model(&ifc_path))?;
     println!("viewer: {}", view.describe());
     println!(
         "done in {:.1} s. Scans: {}, labels: {}/labels.json, report: {}",

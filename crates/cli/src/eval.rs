@@ -17,7 +17,7 @@ pub struct EvalArgs {
     #[arg(long)]
     reference: Option<PathBuf>,
     /// Density radius (m).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = eval::DEFAULT_DENSITY_RADIUS_M)]
     radius: f64,
     /// Coverage distance (m) [default: 1.5 × the point spacing of the densest cloud's median
     /// density, 5 mm – 20 cm].

@@ -12,7 +12,7 @@ pub struct GenerateArgs {
     #[arg(long, default_value = "small")]
     size: String,
     /// Seed of the layout.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = plantgen::DEFAULT_SEED)]
     seed: u64,
     /// Output IFC file; the survey goes beside it as <stem>.survey.toml.
     #[arg(long, short = 'o')]
@@ -39,7 +39,7 @@ pub struct GenerateArgs {
     #[arg(long)]
     positions: Option<u32>,
     /// Resolution written into the survey.
-    #[arg(long, default_value = "1/10")]
+    #[arg(long, default_value = survey::GENERATED_SURVEY_RESOLUTION)]
     resolution: String,
 }
 

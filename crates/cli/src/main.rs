@@ -3,6 +3,7 @@
 // Doc comments of argument structs are the terminal help text (`<stem>`, `[,HEADING]`).
 #![allow(rustdoc::invalid_html_tags, rustdoc::broken_intra_doc_links)]
 
+mod args;
 mod bench;
 mod classify;
 mod convert;
@@ -34,7 +35,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Simulate a survey: scan a model from one or more positions.
-    Scan(scan::ScanArgs),
+    Scan(args::survey::ScanArgs),
     /// List scanner presets or show one with its derived grid.
     Scanners(scanners::ScannersArgs),
     /// Run the whole job on a built-in scene (no files needed).
@@ -51,14 +52,14 @@ enum Cmd {
     Convert(convert::ConvertArgs),
     /// Survey outputs: `survey merge OUT` completes a survey run as tasks (--task K --tasks N).
     #[command(subcommand)]
-    Survey(survey::SurveyCommand),
+    Survey(args::survey::SurveyCommand),
     /// Cluster recipes: `cluster slurm SURVEY` writes submit.sh (sbatch array + merge), `cluster k8s` an Indexed Job.
     #[command(subcommand)]
-    Cluster(cluster::ClusterCommand),
+    Cluster(args::cluster::ClusterCommand),
     /// Scan many plants into a data set (Pointcept, S3DIS or Semantic3D layout).
-    Dataset(::dataset::DatasetArgs),
+    Dataset(args::dataset::DatasetArgs),
     /// One self-contained HTML page showing labelled clouds (and the model) in the browser.
-    View(view::ViewArgs),
+    View(args::view::ViewFlags),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
     /// Surface materials (reflectance, specular, transmission): the table and a model's assignment.
@@ -92,10 +93,11 @@ fn main() -> ExitCode {
         Cmd::Eval(a) => eval::run(a),
         Cmd::Dataset(a) => dataset::run(a),
         Cmd::Survey(c) => scan::survey(c),
-        Cmd::Cluster(c) => cluster::run(&c)
+        Cmd::Cluster(c) => c
+            .run()
             .map(|p| println!("{}", p.display()))
             .map_err(Into::into),
-        Cmd::View(a) => view::run(&a)
+        Cmd::View(a) => view::run(&a.request())
             .map(|s| println!("{}", s.describe()))
             .map_err(Into::into),
         Cmd::Generate(a) => generate::run(a),

@@ -3,23 +3,12 @@
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// Arguments of `scan`.
-#[derive(clap::Args, Debug, Default, Clone)]
-pub struct ScanArgs {
-    /// Survey file (TOML, or a HELIOS++ survey XML). Command-line options override its values.
-    pub survey: Option<PathBuf>,
-    /// Everything a survey file can also say.
-    #[command(flatten)]
-    pub overrides: survey::Overrides,
-}
-
 /// Runs `scan`.
-pub fn run(a: ScanArgs) -> Result<()> {
-    let plan = survey::Plan::resolve(a.survey.as_deref(), &a.overrides)?;
+pub fn run(a: crate::args::survey::ScanArgs) -> Result<()> {
+    let plan = survey::Plan::resolve(a.survey.as_deref(), &a.flags.overrides())?;
     for w in &plan.warnings {
         eprintln!("{w}");
     }
@@ -31,8 +20,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
 }
 
 /// Runs `survey merge`.
-pub fn survey(c: survey::SurveyCommand) -> Result<()> {
-    let survey::SurveyCommand::Merge { out } = c;
+pub fn survey(c: crate::args::survey::SurveyCommand) -> Result<()> {
+    let crate::args::survey::SurveyCommand::Merge { out } = c;
     print_summary(&survey::merge(&out, &mut Terminal::new())?);
     Ok(())
 }

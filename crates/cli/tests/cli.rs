@@ -882,7 +882,7 @@ fn messages_users_hit() {
     let o = run(&["scan", m.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(
-        stderr(&o).contains("is a model, not a survey: use `bim2scan scan --model"),
+        stderr(&o).contains("is a model, not a survey: give it as a model with scan positions"),
         "{}",
         stderr(&o)
     );

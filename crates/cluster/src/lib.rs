@@ -34,50 +34,30 @@ macro_rules! bail {
     ($($t:tt)*) => { return Err(ClusterError::Invalid(format!($($t)*))) };
 }
 
-/// `bim2scan cluster …`.
-#[derive(clap::Subcommand, Debug, Clone)]
-pub enum ClusterCommand {
-    /// Write DIR/submit.sh: `bash DIR/submit.sh` submits the survey (or the data set) as an
-    /// sbatch array (one task per scan or plant, --resume on, a log per task) and the merge job
-    /// (--dependency=afterok).
-    Slurm(ClusterArgs),
-    /// Write DIR/job.yaml (an Indexed Job, one index per task), DIR/merge.yaml (the merge Job)
-    /// and DIR/submit.sh applying them with kubectl.
-    K8s(ClusterArgs),
-}
-
-/// What both recipes take.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ClusterArgs {
+/// What both recipes take: the survey or prepared data set, the scheduler's settings and the
+/// overrides the tasks get.
+#[derive(Debug, Clone)]
+pub struct Recipe {
     /// The survey file (TOML or HELIOS++ XML), or a data set folder prepared with
     /// `bim2scan dataset … --out DIR --prepare`.
     pub survey: PathBuf,
     /// Where the recipe goes.
-    #[arg(long, default_value = "cluster")]
     pub out: PathBuf,
     /// Tasks (default: one per scan).
-    #[arg(long)]
     pub tasks: Option<u32>,
     /// Slurm partition.
-    #[arg(long)]
     pub partition: Option<String>,
     /// Cores per task (also the task's --threads).
-    #[arg(long, default_value_t = 4)]
     pub cpus_per_task: u32,
     /// Time limit per task (Slurm `--time`, e.g. 01:00:00).
-    #[arg(long, default_value = "01:00:00")]
     pub time: String,
     /// Memory per task (Slurm `--mem`, e.g. 8G).
-    #[arg(long, default_value = "8G")]
     pub mem: String,
     /// Container image with bim2scan on the PATH (k8s).
-    #[arg(long, default_value = "bim2scan:latest")]
     pub image: String,
     /// The bim2scan executable the jobs run (default: this one).
-    #[arg(long)]
     pub bim2scan: Option<PathBuf>,
     /// Everything a survey file can also say (the tasks get the same options).
-    #[command(flatten)]
     pub overrides: Overrides,
 }
 
@@ -97,7 +77,7 @@ struct Job {
 }
 
 /// The bim2scan the jobs run: `--bim2scan`, else this one.
-fn executable(a: &ClusterArgs) -> Result<String> {
+fn executable(a: &Recipe) -> Result<String> {
     let p = match &a.bim2scan {
         Some(p) => std::path::absolute(p)?,
         None => std::env::current_exe()?,
@@ -117,12 +97,12 @@ fn quote(s: &str) -> String {
 }
 
 impl Job {
-    fn of(a: &ClusterArgs) -> Result<Job> {
+    fn of(a: &Recipe) -> Result<Job> {
         if a.survey.is_dir() {
             return Job::dataset(a);
         }
         if a.overrides.share.any() {
-            bail!("the recipe sets --task, --tasks and --resume itself; give --tasks N to `cluster` only");
+            bail!("the recipe sets each task's share and resume itself: give only the recipe's number of tasks");
         }
         let plan = Plan::resolve(Some(&a.survey), &a.overrides)?;
         let scans = plan.stations.len();
@@ -142,7 +122,7 @@ impl Job {
     }
 
     /// A data set folder with its request (`dataset --prepare`): one task per plant.
-    fn dataset(a: &ClusterArgs) -> Result<Job> {
+    fn dataset(a: &Recipe) -> Result<Job> {
         let req = dataset::parts::read_request(&a.survey)?;
         let plants = match &req.inputs {
             dataset::Inputs::Generated { count, .. } => *count as usize,
@@ -247,16 +227,8 @@ fn forwarded(o: &Overrides) -> Vec<String> {
     v
 }
 
-/// Writes the recipe `c` asks for; returns the path of its submit script.
-pub fn run(c: &ClusterCommand) -> Result<PathBuf> {
-    match c {
-        ClusterCommand::Slurm(a) => slurm(a),
-        ClusterCommand::K8s(a) => k8s(a),
-    }
-}
-
 /// Writes the Slurm recipe; returns the script's path.
-pub fn slurm(a: &ClusterArgs) -> Result<PathBuf> {
+pub fn slurm(a: &Recipe) -> Result<PathBuf> {
     let j = Job::of(a)?;
     let logs = j.out.join("logs");
     let mut opts = format!(
@@ -305,7 +277,7 @@ echo "$array $merge" > {logs}/jobs
 }
 
 /// Writes the Kubernetes recipe; returns the submit script's path.
-pub fn k8s(a: &ClusterArgs) -> Result<PathBuf> {
+pub fn k8s(a: &Recipe) -> Result<PathBuf> {
     let j = Job::of(a)?;
     let args = |cmd: String| -> String {
         format!(

@@ -33,11 +33,12 @@ mod split;
 
 pub use classes::{ClassEntry, ClassMap, ClassesFile, LevelClasses, SplitCounts};
 pub use error::{DatasetError, Result};
-pub use make::{make, make_shared, merge, Share};
+pub use make::{make, make_prepared, make_shared, merge, prepare, Share};
 pub use manifest::{DatasetManifest, FileRecord, Generator, PlantRecord, PlantSource, SceneRecord};
 pub use positions::{automatic_positions, INSTRUMENT_HEIGHT_M};
 pub use request::{
-    DatasetArgs, DatasetCommand, Inputs, Layout, Request, SceneKind, SplitFractions,
+    Inputs, Layout, Request, SceneKind, SplitFractions, DEFAULT_LEVEL, DEFAULT_MODEL_POSITIONS,
+    DEFAULT_PLANTS, DEFAULT_RESOLUTION, DEFAULT_SEED, DEFAULT_SIZE,
 };
 pub use scene::SceneData;
 pub use split::{assign_splits, Split};

@@ -41,6 +41,33 @@ pub struct Share {
     pub resume: bool,
 }
 
+impl Share {
+    /// The share a task request says (`--task auto` from the process environment).
+    pub fn of(task: &survey::TaskRequest) -> Result<Share> {
+        Ok(Share {
+            task: task.task_share()?,
+            resume: task.resume,
+        })
+    }
+}
+
+/// Checks `req` and records it in `out/parts/request.json` without scanning, for tasks that
+/// later make it from there ([`make_prepared`]; `bim2scan cluster slurm OUT`).
+pub fn prepare(req: &Request, out: &Path) -> Result<()> {
+    req.check()?;
+    crate::parts::claim(out, req)
+}
+
+/// Makes this run's share of the data set prepared in `dir` ([`prepare`]).
+pub fn make_prepared(
+    dir: &Path,
+    share: Share,
+    progress: &mut dyn survey::Progress,
+) -> Result<Option<DatasetManifest>> {
+    let req = crate::parts::read_request(dir)?;
+    make_shared(&req, dir, share, progress)
+}
+
 /// Makes the data set `req` in `out` (absent or empty), reporting through `progress`.
 pub fn make(
     req: &Request,
@@ -228,7 +255,7 @@ fn read_parts(out: &Path, names: &[String], verify: bool) -> Result<Vec<PlantPar
     }
     if !bad.is_empty() {
         return Err(DatasetError::Invalid(format!(
-            "cannot finish the data set in {}: {} of {} plants are not whole:\n  {}\nrun their tasks again with --resume",
+            "cannot finish the data set in {}: {} of {} plants are not whole:\n  {}\nrun their tasks again, resuming",
             out.display(),
             bad.len(),
             names.len(),
@@ -468,7 +495,7 @@ fn check_layout(req: &Request, jobs: &[PlantJob], splits: &[Split]) -> Result<()
             .sum();
         if scenes == 1 {
             return Err(DatasetError::Invalid(format!(
-                "the s3dis layout needs at least 2 scenes per area, and {} ({}) would have 1: use more plants, --scene scan, or a --split without {}",
+                "the s3dis layout needs at least 2 scenes per area, and {} ({}) would have 1: use more plants, scenes of single scans, or split fractions without {}",
                 crate::layout::area_of(split),
                 split.name(),
                 split.name()
@@ -518,7 +545,7 @@ fn run_plant(
     let mut scenes = Vec::new();
     for (scan, name, file) in files {
         if progress.cancel_flag().load(Ordering::SeqCst) {
-            return Err(survey::SurveyError::Sim(sim::SimError::Interrupted).into());
+            return Err(survey::SurveyError::interrupted().into());
         }
         let cols = io::read_points(&file)?;
         let voxel = ctx

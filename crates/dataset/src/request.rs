@@ -1,12 +1,11 @@
-//! What a data set is made of: the typed [`Request`] (recorded in `dataset.json`), and the
-//! command line's [`DatasetArgs`] that builds it.
+//! What a data set is made of: the typed [`Request`] (recorded in `dataset.json`).
 
 use crate::{DatasetError, Result};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// A layout existing training code reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Layout {
     /// `DIR/<split>/<scene>/*.npy`, what Pointcept's `DefaultDataset` reads.
@@ -18,19 +17,27 @@ pub enum Layout {
     Semantic3d,
 }
 
+geom::named!(Layout {
+    Pointcept = "pointcept",
+    S3dis = "s3dis",
+    Semantic3d = "semantic3d",
+});
+
 impl std::str::FromStr for Layout {
     type Err = DatasetError;
     fn from_str(s: &str) -> Result<Self> {
-        <Layout as clap::ValueEnum>::from_str(s, true).map_err(|_| {
-            DatasetError::Invalid(format!(
-                "layout must be pointcept, s3dis or semantic3d, got '{s}'"
-            ))
-        })
+        <Layout as geom::named::Named>::from_name(s)
+            .ok_or(())
+            .map_err(|_| {
+                DatasetError::Invalid(format!(
+                    "layout must be pointcept, s3dis or semantic3d, got '{s}'"
+                ))
+            })
     }
 }
 
 /// What one scene of the data set is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum SceneKind {
     /// Every scan is a scene (in the scanner's own registration: world coordinates).
@@ -40,10 +47,13 @@ pub enum SceneKind {
     Plant,
 }
 
+geom::named!(SceneKind { Scan = "scan", Plant = "plant" });
+
 impl std::str::FromStr for SceneKind {
     type Err = DatasetError;
     fn from_str(s: &str) -> Result<Self> {
-        <SceneKind as clap::ValueEnum>::from_str(s, true)
+        <SceneKind as geom::named::Named>::from_name(s)
+            .ok_or(())
             .map_err(|_| DatasetError::Invalid(format!("scene must be scan or plant, got '{s}'")))
     }
 }
@@ -92,6 +102,13 @@ impl Default for SplitFractions {
             val: 0.15,
             test: 0.15,
         }
+    }
+}
+
+impl std::fmt::Display for SplitFractions {
+    /// `train,val,test`, as [`SplitFractions::from_str`](std::str::FromStr) reads them.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{},{},{}", self.train, self.val, self.test)
     }
 }
 
@@ -158,26 +175,39 @@ pub struct Request {
     pub split_seed: u64,
 }
 
+/// Generated plants in a data set unless asked otherwise.
+pub const DEFAULT_PLANTS: u32 = 3;
+/// Size of the generated plants unless asked otherwise.
+pub const DEFAULT_SIZE: &str = "small";
+/// Seed of the first plant and of the split unless asked otherwise.
+pub const DEFAULT_SEED: u64 = 0;
+/// Resolution of every scan unless asked otherwise.
+pub const DEFAULT_RESOLUTION: &str = "1/20";
+/// Automatic positions per user model without a survey unless asked otherwise.
+pub const DEFAULT_MODEL_POSITIONS: u32 = 4;
+/// Taxonomy level of the labels unless asked otherwise.
+pub const DEFAULT_LEVEL: u8 = 2;
+
 impl Default for Request {
     /// Three small generated plants, Pointcept layout, level 2, the default scanner at 1/20.
     fn default() -> Self {
         Request {
             layout: Layout::Pointcept,
             inputs: Inputs::Generated {
-                count: 3,
-                size: "small".into(),
-                seed: 0,
+                count: DEFAULT_PLANTS,
+                size: DEFAULT_SIZE.into(),
+                seed: DEFAULT_SEED,
                 positions: None,
             },
             scanner: None,
-            resolution: Some("1/20".into()),
+            resolution: Some(DEFAULT_RESOLUTION.into()),
             realism: survey::Realism::Scanner,
             scene: SceneKind::Scan,
             subsample_voxel: None,
             split: SplitFractions::default(),
-            level: 2,
+            level: DEFAULT_LEVEL,
             taxonomy: None,
-            split_seed: 0,
+            split_seed: DEFAULT_SEED,
         }
     }
 }
@@ -207,11 +237,13 @@ impl Request {
                 ..
             } => {
                 if *count == 0 {
-                    return Err(DatasetError::Invalid("--plants must be at least 1".into()));
+                    return Err(DatasetError::Invalid(
+                        "the number of plants must be at least 1".into(),
+                    ));
                 }
                 if positions.is_some_and(|p| !(1..=u16::MAX as u32).contains(&p)) {
                     return Err(DatasetError::Invalid(
-                        "--positions must be 1 to 65535".into(),
+                        "positions per plant must be 1 to 65535".into(),
                     ));
                 }
                 size.parse::<plantgen::Size>()
@@ -223,7 +255,7 @@ impl Request {
                 }
                 if *positions == 0 {
                     return Err(DatasetError::Invalid(
-                        "--positions must be at least 1".into(),
+                        "positions per model must be at least 1".into(),
                     ));
                 }
                 for p in paths {
@@ -237,159 +269,5 @@ impl Request {
             }
         }
         Ok(())
-    }
-}
-
-/// `bim2scan dataset merge DIR`.
-#[derive(clap::Subcommand, Debug, Clone)]
-pub enum DatasetCommand {
-    /// Check every plant a data set's tasks wrote (parts, sizes, SHA-256), then write the split
-    /// files, classes.json and dataset.json as a whole run does.
-    Merge {
-        /// The data set folder the tasks wrote.
-        dir: PathBuf,
-    },
-    /// Make (a task's share of) the data set prepared in DIR (`--prepare`), from its
-    /// parts/request.json: what the array tasks of `bim2scan cluster slurm DIR` run.
-    Run {
-        /// The data set folder.
-        dir: PathBuf,
-        /// --task, --tasks, --resume.
-        #[command(flatten)]
-        share: survey::TaskArgs,
-    },
-}
-
-/// Arguments of `bim2scan dataset`.
-#[derive(clap::Args, Debug, Clone)]
-#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
-pub struct DatasetArgs {
-    /// `merge DIR`: finish a data set made by tasks.
-    #[command(subcommand)]
-    pub command: Option<DatasetCommand>,
-    /// Layout: pointcept (npy per scene), s3dis (Area_k/SCENE/Annotations), semantic3d (txt + labels).
-    #[arg(long, value_enum, required = true)]
-    pub layout: Option<Layout>,
-    /// Output folder (made; must be empty or absent, except for tasks and --resume).
-    #[arg(long, short = 'o', required = true)]
-    pub out: Option<PathBuf>,
-    /// --task, --tasks, --resume: a task's share of the plants, reusing finished ones.
-    #[command(flatten)]
-    pub share: survey::TaskArgs,
-    /// Only check the request and record it in OUT/parts/request.json (for
-    /// `bim2scan cluster slurm OUT`, whose tasks run `dataset run OUT`).
-    #[arg(long)]
-    pub prepare: bool,
-    /// Generated plants (plant k has seed SEED + k).
-    #[arg(long, default_value_t = 3, conflicts_with = "models")]
-    pub plants: u32,
-    /// Size of the generated plants: small, medium or large.
-    #[arg(long, default_value = "small")]
-    pub size: String,
-    /// Seed of the first plant (and of the split assignment).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// The user's own models (IFC, OBJ, glTF, PLY, STL, FBX) or survey files instead of
-    /// generated plants. A model is scanned from STEM.survey.toml beside it if present,
-    /// else from --positions automatic positions.
-    #[arg(long, num_args = 1..)]
-    pub models: Vec<PathBuf>,
-    /// Scan positions per generated plant (default: the size's: small 4, medium 8, large 16),
-    /// or automatic positions per model without a survey (default 4).
-    #[arg(long)]
-    pub positions: Option<u32>,
-    /// Scanner preset or scanner file (default: the survey's, else faro-focus-s150).
-    #[arg(long)]
-    pub scanner: Option<String>,
-    /// Angular resolution of every scan (1/4 … 1/40 of the scanner's finest, or a step).
-    #[arg(long, default_value = "1/20")]
-    pub resolution: String,
-    /// Realism: none (ideal), scanner (measurement errors), full (plus as-built and registration).
-    #[arg(long, value_enum, default_value_t = survey::Realism::Scanner)]
-    pub realism: survey::Realism,
-    /// Scenes: every scan, or every plant (its scans merged).
-    #[arg(long, value_enum, default_value_t = SceneKind::Scan)]
-    pub scene: SceneKind,
-    /// Voxel subsampling of each scene (m), e.g. 0.02.
-    #[arg(long)]
-    pub subsample_voxel: Option<f64>,
-    /// Plant fractions of train, val and test.
-    #[arg(long, default_value = "0.7,0.15,0.15")]
-    pub split: SplitFractions,
-    /// Taxonomy level of the labels: 1, 2 or 3.
-    #[arg(long, default_value_t = 2)]
-    pub level: u8,
-    /// Taxonomy TOML (default: the built-in one).
-    #[arg(long)]
-    pub taxonomy: Option<PathBuf>,
-}
-
-impl DatasetArgs {
-    /// The request these arguments say.
-    pub fn request(&self) -> Request {
-        Request {
-            layout: self.layout.unwrap_or_default(),
-            inputs: if self.models.is_empty() {
-                Inputs::Generated {
-                    count: self.plants,
-                    size: self.size.to_ascii_lowercase(),
-                    seed: self.seed,
-                    positions: self.positions,
-                }
-            } else {
-                Inputs::Files {
-                    paths: self.models.clone(),
-                    positions: self.positions.unwrap_or(4),
-                }
-            },
-            scanner: self.scanner.clone(),
-            resolution: Some(self.resolution.clone()),
-            realism: self.realism,
-            scene: self.scene,
-            subsample_voxel: self.subsample_voxel,
-            split: self.split,
-            level: self.level,
-            taxonomy: self.taxonomy.clone(),
-            split_seed: self.seed,
-        }
-    }
-
-    /// Runs what the arguments say (a data set, a task's share, or `merge DIR`): the folder and
-    /// the manifest (None for a task's share).
-    pub fn run(
-        &self,
-        progress: &mut dyn survey::Progress,
-    ) -> Result<(PathBuf, Option<crate::DatasetManifest>)> {
-        match &self.command {
-            Some(DatasetCommand::Merge { dir }) => {
-                return Ok((dir.clone(), Some(crate::merge(dir, progress)?)));
-            }
-            Some(DatasetCommand::Run { dir, share }) => {
-                let req = crate::parts::read_request(dir)?;
-                let share = crate::Share {
-                    task: share.task_share()?,
-                    resume: share.resume,
-                };
-                return Ok((dir.clone(), crate::make_shared(&req, dir, share, progress)?));
-            }
-            None => {}
-        }
-        let out = self.out.clone().unwrap_or_default();
-        if self.prepare {
-            let req = self.request();
-            req.check()?;
-            crate::parts::claim(&out, &req)?;
-            return Ok((out, None));
-        }
-        let m = crate::make_shared(&self.request(), &out, self.share()?, progress)?;
-        Ok((out, m))
-    }
-
-    /// The share of the plants this run makes.
-    pub fn share(&self) -> Result<crate::Share> {
-        Ok(crate::Share {
-            task: self.share.task_share()?,
-            resume: self.share.resume,
-        })
     }
 }

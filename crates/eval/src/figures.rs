@@ -2,7 +2,7 @@
 //! beside the cloud) and a perspective render of all clouds beside the model's, in the
 //! taxonomy's L2 colours with a legend.
 
-use crate::{plot, ClassInfo, Cloud, EvalRequest};
+use crate::{ClassInfo, Cloud, EvalRequest};
 use geom::{Aabb, DVec3};
 use pictures::render::{Camera, Canvas};
 use pictures::{Picture, Rgb};
@@ -25,17 +25,17 @@ impl FromStr for View {
             .split(',')
             .map(|x| x.trim().parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| format!("--view '{s}': give six numbers EX,EY,EZ,TX,TY,TZ (metres)"))?;
+            .map_err(|_| format!("view '{s}': give six numbers EX,EY,EZ,TX,TY,TZ (metres)"))?;
         match v[..] {
             [ex, ey, ez, tx, ty, tz] if v.iter().all(|x| x.is_finite()) => {
                 let (eye, target) = (DVec3::new(ex, ey, ez), DVec3::new(tx, ty, tz));
                 if eye.distance(target) < 1e-6 {
-                    return Err(format!("--view '{s}': the eye is the target"));
+                    return Err(format!("view '{s}': the eye is the target"));
                 }
                 Ok(View { eye, target })
             }
             _ => Err(format!(
-                "--view '{s}': give six numbers EX,EY,EZ,TX,TY,TZ (metres)"
+                "view '{s}': give six numbers EX,EY,EZ,TX,TY,TZ (metres)"
             )),
         }
     }
@@ -75,7 +75,9 @@ pub(crate) fn panoramas(
         for level in [1u8, 2] {
             let name = format!("legend_l{level}.png");
             let entries = info.entries(level, clouds);
-            if plot::legend(&req.out.join(&name), &entries).is_ok() && !entries.is_empty() {
+            if pictures::chart::legend(&req.out.join(&name), &entries).is_ok()
+                && !entries.is_empty()
+            {
                 images.push((name, format!("L{level} classes of the panoramas")));
             }
         }
@@ -201,6 +203,6 @@ fn write_panels(
         }
         x0 += p.width;
     }
-    plot::legend_on(&mut all, x0 + 10, legend)?;
+    pictures::chart::legend_on(&mut all, x0 + 10, legend)?;
     all.write_png(path).map_err(|e| e.to_string())
 }

@@ -15,7 +15,6 @@ pub mod figures;
 pub mod grid;
 pub mod metrics;
 mod pipes;
-pub mod plot;
 mod report;
 
 use cloud::Cloud;
@@ -81,16 +80,11 @@ pub fn density(c: &Cloud, r: f64) -> Vec<f64> {
 /// Per-point (unsigned, signed) distance to the model, searched up to `max_d`: to the exact
 /// curved surface where the nearest facet lies on one, else to the facet.
 pub fn distance_to_model(c: &Cloud, scene: &scene::Scene, max_d: f64) -> Vec<(f64, f64)> {
-    (0..c.len())
-        .into_par_iter()
-        .map(|i| {
-            scene
-                .nearest_exact(c.world(i), max_d)
-                .map(|h| (h.distance, h.signed))
-                .unwrap_or((f64::NAN, f64::NAN))
-        })
-        .collect()
+    scene.distances_exact(c.len(), |i| c.world(i), max_d)
 }
+
+/// The density radius unless asked otherwise (m).
+pub const DEFAULT_DENSITY_RADIUS_M: f64 = 0.05;
 
 /// What to evaluate.
 pub struct EvalRequest {
@@ -392,7 +386,7 @@ fn cloud_metrics(
     );
     let mut dv = dens.clone();
     let ds = stats(&mut dv);
-    let _ = plot::histogram(
+    let _ = pictures::chart::histogram(
         &req.out.join(format!("{tag}_density_hist.png")),
         &format!("Surface density, r = {} m", req.radius),
         "points per m²",
@@ -407,11 +401,11 @@ fn cloud_metrics(
         .map(|i| (c.xyz[i][0] as f64, c.xyz[i][1] as f64))
         .collect();
     let markers = position_markers(c, req);
-    let _ = plot::map(
+    let _ = pictures::chart::map(
         &req.out.join(format!("{tag}_density_map.png")),
         &xy,
         &dens,
-        &plot::MapStyle {
+        &pictures::chart::MapStyle {
             title: "density, top view (p1–p99; +: scanner positions)",
             unit: "points/m²",
             range: None,
@@ -460,7 +454,7 @@ fn cloud_metrics(
             )
         })
         .collect();
-    let _ = plot::bars(
+    let _ = pictures::chart::bars(
         &req.out.join(format!("{tag}_class_split.png")),
         "Class split (L1)",
         "% of points",
@@ -565,7 +559,7 @@ fn distance_metrics(
         beyond_5m: d.len() - st.n,
     };
     let logd: Vec<f64> = unv.iter().map(|x| x.max(1e-9).log10()).collect();
-    let _ = plot::histogram(
+    let _ = pictures::chart::histogram(
         &req.out.join(format!("{tag}_distance_hist.png")),
         "Distance to model",
         "log10(distance / m)",
@@ -578,12 +572,12 @@ fn distance_metrics(
     ));
     let dd: Vec<f64> = d.iter().map(|x| x.0 * 1e3).collect();
     let markers = position_markers(c, req);
-    let range = plot::robust_range(&dd).map(|(_, hi)| (0.0, hi.max(1e-3)));
-    let _ = plot::map(
+    let range = pictures::chart::robust_range(&dd).map(|(_, hi)| (0.0, hi.max(1e-3)));
+    let _ = pictures::chart::map(
         &req.out.join(format!("{tag}_distance_map.png")),
         xy,
         &dd,
-        &plot::MapStyle {
+        &pictures::chart::MapStyle {
             title: "distance to model, top view (0–p99; +: scanner positions)",
             unit: "mm",
             range,

@@ -4,7 +4,7 @@
 //! (median, MAD, p95) describe the pipe's surface and one outlier cannot squash a histogram.
 
 use crate::cloud::Cloud;
-use crate::{metrics, pca_axis, plot, stats};
+use crate::{metrics, pca_axis, stats};
 use geom::DVec3;
 use std::path::Path;
 
@@ -143,7 +143,7 @@ pub(crate) fn pipe_sections(
         let s = section_points(ei, clouds, scene, (c, axis), radius);
         let mixed = mixed_pixels(&s.circle);
         let tag = format!("pipe{}", res.len());
-        let _ = plot::section(
+        let _ = pictures::chart::section(
             &out.join(format!("{tag}_section.png")),
             &format!("{} — cross-section", e.name),
             &s.plane,
@@ -163,7 +163,7 @@ pub(crate) fn pipe_sections(
             .filter(|(_, m)| !**m)
             .map(|(r, _)| r * 1e3)
             .collect();
-        let _ = plot::histogram(
+        let _ = pictures::chart::histogram(
             &out.join(format!("{tag}_residuals.png")),
             &format!("{}: radial residual vs ideal circle", e.name),
             "mm, mixed pixels left out",

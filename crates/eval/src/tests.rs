@@ -183,19 +183,6 @@ fn coverage_distance_follows_the_point_spacing() {
 }
 
 #[test]
-fn robust_ranges_ignore_outliers_and_scale_bars_are_round() {
-    let mut v: Vec<f64> = (0..1000).map(|i| i as f64 / 1000.0).collect();
-    v.push(1e6);
-    v.push(f64::NAN);
-    let (lo, hi) = plot::robust_range(&v).unwrap();
-    assert!(lo < 0.02 && (0.97..1.0).contains(&hi), "{lo} {hi}");
-    assert_eq!(plot::robust_range(&[f64::NAN]), None);
-    assert_eq!(plot::scale_bar_length(12.0), 2.0);
-    assert_eq!(plot::scale_bar_length(40.0), 10.0);
-    assert_eq!(plot::scale_bar_length(0.9), 0.2);
-}
-
-#[test]
 fn mixed_pixels_are_counted_apart_from_the_pipe_surface() {
     // 1000 residuals of ±0.1 mm noise plus 30 mixed pixels 5–20 cm behind the pipe.
     let mut r: Vec<f64> = (0..1000).map(|i| ((i % 21) as f64 - 10.0) * 1e-5).collect();

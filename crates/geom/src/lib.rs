@@ -21,6 +21,7 @@ pub mod curved;
 pub mod eigen;
 mod mesh;
 pub mod model;
+pub mod named;
 mod ray;
 mod rng;
 

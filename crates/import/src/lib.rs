@@ -58,17 +58,7 @@ pub enum ImportError {
 }
 
 /// Which axis of the file points up.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     /// Z up (bim2scan's own convention, IFC's).
@@ -78,27 +68,20 @@ pub enum UpAxis {
     Y,
 }
 
+geom::named!(UpAxis { Z = "z", Y = "y" });
+
 impl std::str::FromStr for UpAxis {
     type Err = ImportError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        <UpAxis as clap::ValueEnum>::from_str(s, true)
+        <UpAxis as geom::named::Named>::from_name(s)
+            .ok_or(())
             .map_err(|_| ImportError::Option(format!("up axis must be 'y' or 'z', got '{s}'")))
     }
 }
 
 /// Tessellation density of curved surfaces (IFC arcs, circles, B-splines). Each step doubles
 /// the segment count; `high` keeps chord errors below 1 cm on plant-sized pipes and vessels.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CurveQuality {
     /// Quarter density.
@@ -114,14 +97,24 @@ pub enum CurveQuality {
     Highest,
 }
 
+geom::named!(CurveQuality {
+    Lowest = "lowest",
+    Low = "low",
+    Medium = "medium",
+    High = "high",
+    Highest = "highest",
+});
+
 impl std::str::FromStr for CurveQuality {
     type Err = ImportError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        <CurveQuality as clap::ValueEnum>::from_str(s, true).map_err(|_| {
-            ImportError::Option(format!(
-                "curve quality must be lowest|low|medium|high|highest, got '{s}'"
-            ))
-        })
+        <CurveQuality as geom::named::Named>::from_name(s)
+            .ok_or(())
+            .map_err(|_| {
+                ImportError::Option(format!(
+                    "curve quality must be lowest|low|medium|high|highest, got '{s}'"
+                ))
+            })
     }
 }
 

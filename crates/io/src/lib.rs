@@ -28,6 +28,7 @@ pub mod las;
 pub mod meta;
 pub mod ply;
 pub mod read;
+pub mod run;
 pub mod spool;
 pub mod synthetic;
 pub mod xyz;
@@ -158,9 +159,7 @@ impl<S: PointSink + ?Sized> PointSink for Box<S> {
 }
 
 /// Output point formats.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
     /// LAS 1.4, point format 6, Extra Bytes.
@@ -170,13 +169,21 @@ pub enum Format {
     /// Binary little-endian PLY.
     Ply,
     /// ASCII `x y z intensity label instance class_l1 class_l2 class_l3`.
-    #[value(alias = "txt")]
     Xyz,
     /// E57 (one Data3D per scan, scanner frame + pose, labels as the `bim2scan` extension).
     E57,
     /// CSV with a header row naming every field (spreadsheets, pandas).
     Csv,
 }
+
+geom::named!(Format {
+    Las = "las",
+    Laz = "laz",
+    Ply = "ply",
+    Xyz = "xyz" | "txt",
+    E57 = "e57",
+    Csv = "csv",
+});
 
 impl Format {
     /// File extension.

@@ -27,8 +27,7 @@ pub enum CrsError {
     /// An EPSG code bim2scan has no definition for.
     #[error(
         "EPSG:{0} is not among the CRSs bim2scan defines itself (WGS 84 / UTM 32601–32660 and \
-         32701–32760, ETRS89 / UTM 25828–25838, WGS 84 4326); pass its WKT instead, e.g. \
-         --crs @crs.wkt with the text from https://epsg.io/{0}.wkt"
+         32701–32760, ETRS89 / UTM 25828–25838, WGS 84 4326); pass its WKT (OGC WKT 1) instead, as a string or @FILE"
     )]
     UnknownEpsg(u32),
     /// Not `EPSG:n`, `@file` or WKT.

@@ -4,6 +4,7 @@
 //! perspective (z-buffer splats, eye-dome lighting) from an automatic or given viewpoint.
 #![deny(missing_docs)]
 
+pub mod chart;
 pub mod panorama;
 pub mod render;
 

@@ -17,10 +17,14 @@ mod ifc;
 use geom::{DVec3, Rng};
 use ifc::{any_perp, r, refs, s, Writer};
 
+/// The seed of a generated plant unless asked otherwise.
+pub const DEFAULT_SEED: u64 = 1;
+
 /// Named plant sizes (triangles after tessellation, roughly).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Size {
-    /// ≈ 20 k triangles (tests).
+    /// ≈ 20 k triangles (tests; the default).
+    #[default]
     Small,
     /// ≈ 200 k triangles.
     Medium,

@@ -457,6 +457,26 @@ impl Scene {
         })
     }
 
+    /// The (unsigned, signed) distance of each of `n` points (`point(i)`, world) to the model,
+    /// searched up to `max_d` ([`Scene::nearest_exact`]; NaN beyond): the one distance search
+    /// of the evaluation and the viewer. Parallel; the result is in point order.
+    pub fn distances_exact(
+        &self,
+        n: usize,
+        point: impl Fn(usize) -> DVec3 + Sync,
+        max_d: f64,
+    ) -> Vec<(f64, f64)> {
+        use rayon::prelude::*;
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                self.nearest_exact(point(i), max_d)
+                    .map(|h| (h.distance, h.signed))
+                    .unwrap_or((f64::NAN, f64::NAN))
+            })
+            .collect()
+    }
+
     /// As [`Scene::nearest`], measured to the exact surface where the nearest facet lies on
     /// one (a cylinder, torus or surface of revolution of its element): the distance to the
     /// nearest of that element's patches, signed by the facet's side. Elsewhere the facet's.

@@ -1103,97 +1103,215 @@ pub fn scan_station(
     progress: &(dyn Fn(u64) + Sync),
     cancel: &AtomicBool,
 ) -> Result<ScanStats, SimError> {
-    use rayon::prelude::*;
     let t0 = Instant::now();
-    let g = &cfg.grid;
-    let mut brng = Rng::new(geom::mix64(cfg.seed ^ 0x5EED_B1A5) ^ station.index as u64);
-    let bias = if cfg.ideal {
-        0.0
-    } else {
-        (brng.uniform() * 2.0 - 1.0) * cfg.spec.ranging_error_m
-    };
-    let beam = BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays });
-    let beam_weight = beam.rays.iter().map(|r| r.weight).sum();
-    let reach = beam.rays.iter().map(|r| r.x.hypot(r.y)).fold(0.0, f64::max);
     // The grid's angles, once: the pulse tables and the rasteriser use the same values.
-    let heads = g.head_angles(station.heading_deg.to_radians());
-    let mirrors = g.mirror_angles();
-    let p = Pulser {
-        scene,
-        labels,
-        cfg,
-        station,
-        origin_local: scene.to_local(station.position),
-        on_hull: {
-            let mut m = vec![false; beam.rays.len()];
-            for &k in &beam.hull {
-                m[k] = true;
-            }
-            m
-        },
-        beam,
-        bias,
-        time_offset,
-        window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
-        p_min: cfg.spec.min_power(),
-        intensity_scale: 65535.0
-            / (1.0 / cfg.spec.min_range_m.max(0.1).powi(2) / cfg.spec.min_power()).ln(),
-        mirror_sc: mirrors
-            .iter()
-            .map(|m| {
-                let (sm, cm) = m.sin_cos();
-                (sm, cm, sm.asin().to_degrees())
-            })
-            .collect(),
-        beam_weight,
-        fp_angle: reach * cfg.spec.beam_divergence_rad / 2.0,
-        fp_offset: reach * cfg.spec.beam_exit_diameter_m / 2.0,
-        head_sc: heads.iter().map(|h| h.sin_cos()).collect(),
-    };
-    // Rasterise the grid, one sector of lines per job (bigger jobs: a triangle's setup is
-    // shared by the lines of a sector). Central rays: the hits themselves; footprints: also
-    // the triangles each footprint can reach.
-    let central = cfg.ideal || cfg.subrays <= 1;
-    let use_raster =
-        cfg.raster.rasterise(g.pulses(), scene.triangle_count()) && g.lines > 0 && g.samples > 0;
-    let lines_per_job = (if use_raster { 262_144 } else { 32_768 } / g.samples.max(1)).max(1);
-    let jobs = g.lines.div_ceil(lines_per_job);
-    let raster = use_raster.then(|| {
-        let t_max = trace_limit(&cfg.spec);
-        let footprint = (!central).then_some((p.fp_angle, p.fp_offset));
-        scene::ScanRaster::with_footprint(
-            scene,
-            p.origin_local,
-            &heads,
-            &mirrors,
-            t_max,
-            lines_per_job,
-            footprint,
-        )
-    });
-    let raster = raster.as_ref();
-    let batch = (rayon::current_num_threads() as u32 * 4).max(8);
+    let heads = cfg.grid.head_angles(station.heading_deg.to_radians());
+    let mirrors = cfg.grid.mirror_angles();
+    let p = Pulser::new(scene, labels, cfg, station, time_offset, &heads, &mirrors);
+    let jobs = Jobs::plan(&p, &heads, &mirrors);
     let mut stats = ScanStats {
-        pulses: g.pulses(),
+        pulses: cfg.grid.pulses(),
         ..Default::default()
     };
-    // The sink runs on its own thread, fed in job order through a bounded channel, so writing
-    // overlaps with ray casting; the order (and so the bytes written) does not change. The
-    // channel holds two batches: while the sink waits for a parallel LAZ compression, the
-    // next batch can still be handed over instead of stalling the pool.
-    // Written batches come back for reuse: fresh multi-megabyte buffers would cost the kernel
-    // a page clear each (≈ 10 % of a scan).
-    let pool: std::sync::Mutex<Vec<Vec<ScanPoint>>> = std::sync::Mutex::new(Vec::new());
+    run_jobs(&p, &jobs, sink, progress, cancel, &mut stats)?;
+    stats.seconds = t0.elapsed().as_secs_f64();
+    Ok(stats)
+}
+
+impl<'a> Pulser<'a> {
+    /// The per-station constants of the pulses: the station's range bias, the beam pattern
+    /// and footprint, the power and intensity scales, and the angle tables.
+    fn new(
+        scene: &'a Scene,
+        labels: &'a ElementLabels,
+        cfg: &'a ScanConfig,
+        station: &'a Station,
+        time_offset: f64,
+        heads: &[f64],
+        mirrors: &[f64],
+    ) -> Pulser<'a> {
+        let mut brng = Rng::new(geom::mix64(cfg.seed ^ 0x5EED_B1A5) ^ station.index as u64);
+        let bias = if cfg.ideal {
+            0.0
+        } else {
+            (brng.uniform() * 2.0 - 1.0) * cfg.spec.ranging_error_m
+        };
+        let beam = BeamPattern::new(if cfg.ideal { 1 } else { cfg.subrays });
+        let beam_weight = beam.rays.iter().map(|r| r.weight).sum();
+        let reach = beam.rays.iter().map(|r| r.x.hypot(r.y)).fold(0.0, f64::max);
+        let mut on_hull = vec![false; beam.rays.len()];
+        for &k in &beam.hull {
+            on_hull[k] = true;
+        }
+        Pulser {
+            scene,
+            labels,
+            cfg,
+            station,
+            origin_local: scene.to_local(station.position),
+            on_hull,
+            beam,
+            bias,
+            time_offset,
+            window: 0.5 * 0.299_792_458 * cfg.spec.pulse_length_ns,
+            p_min: cfg.spec.min_power(),
+            intensity_scale: 65535.0
+                / (1.0 / cfg.spec.min_range_m.max(0.1).powi(2) / cfg.spec.min_power()).ln(),
+            mirror_sc: mirrors
+                .iter()
+                .map(|m| {
+                    let (sm, cm) = m.sin_cos();
+                    (sm, cm, sm.asin().to_degrees())
+                })
+                .collect(),
+            beam_weight,
+            fp_angle: reach * cfg.spec.beam_divergence_rad / 2.0,
+            fp_offset: reach * cfg.spec.beam_exit_diameter_m / 2.0,
+            head_sc: heads.iter().map(|h| h.sin_cos()).collect(),
+        }
+    }
+}
+
+/// How a station's grid is cut into jobs of whole mirror lines, and the raster they read.
+struct Jobs<'s> {
+    /// Central rays only (the raster's hits are the points' hits).
+    central: bool,
+    lines_per_job: u32,
+    count: u32,
+    raster: Option<scene::ScanRaster<'s>>,
+}
+
+impl<'s> Jobs<'s> {
+    /// Rasterise the grid, one sector of lines per job (bigger jobs: a triangle's setup is
+    /// shared by the lines of a sector). Central rays: the hits themselves; footprints: also
+    /// the triangles each footprint can reach.
+    fn plan(p: &Pulser<'s>, heads: &[f64], mirrors: &[f64]) -> Jobs<'s> {
+        let (cfg, scene, g) = (p.cfg, p.scene, &p.cfg.grid);
+        let central = cfg.ideal || cfg.subrays <= 1;
+        let use_raster = cfg.raster.rasterise(g.pulses(), scene.triangle_count())
+            && g.lines > 0
+            && g.samples > 0;
+        let lines_per_job = (if use_raster { 262_144 } else { 32_768 } / g.samples.max(1)).max(1);
+        let raster = use_raster.then(|| {
+            let footprint = (!central).then_some((p.fp_angle, p.fp_offset));
+            scene::ScanRaster::with_footprint(
+                scene,
+                p.origin_local,
+                heads,
+                mirrors,
+                trace_limit(&cfg.spec),
+                lines_per_job,
+                footprint,
+            )
+        });
+        Jobs {
+            central,
+            lines_per_job,
+            count: g.lines.div_ceil(lines_per_job),
+            raster,
+        }
+    }
+}
+
+/// What one job made: its points, rays cast and surface hits.
+struct JobOutput {
+    points: Vec<ScanPoint>,
+    rays: u64,
+    surface_hits: SurfaceHits,
+}
+
+/// Written point buffers come back for reuse: fresh multi-megabyte buffers would cost the
+/// kernel a page clear each (≈ 10 % of a scan).
+type BufferPool = std::sync::Mutex<Vec<Vec<ScanPoint>>>;
+
+/// Fires the pulses of job `job` (its lines, line-major) into a buffer from `pool`.
+fn simulate_job(
+    p: &Pulser,
+    jobs: &Jobs,
+    job: u32,
+    pool: &BufferPool,
+    progress: &(dyn Fn(u64) + Sync),
+    cancel: &AtomicBool,
+) -> JobOutput {
+    let g = &p.cfg.grid;
+    let mut out = pool
+        .lock()
+        .ok()
+        .and_then(|mut b| b.pop())
+        .unwrap_or_default();
+    let mut rays = 0u64;
+    take_surface_hits();
+    let mut hits = Vec::with_capacity(64);
+    let mut echoes = Vec::with_capacity(4);
+    let mut slots = Vec::with_capacity(64);
+    let mut hints = vec![None; p.beam.rays.len()];
+    let l0 = job * jobs.lines_per_job;
+    let l1 = (l0 + jobs.lines_per_job).min(g.lines);
+    let (mut cells, mut cover) = (Vec::new(), Vec::new());
+    let raster = jobs.raster.as_ref();
+    if let Some(r) = raster {
+        r.cast_lines_footprint(l0, l1, &mut cells, &mut cover);
+    }
+    for line in l0..l1 {
+        if cancel.load(Ordering::Relaxed) {
+            break;
+        }
+        for s in 0..g.samples {
+            let i = (line - l0) as usize * g.samples as usize + s as usize;
+            // Central rays take their hit from the raster; footprints only need the cell's
+            // named triangles.
+            let pre = raster
+                .filter(|_| jobs.central)
+                .map(|r| r.hit(cells[i], line, s));
+            let cov = cover.get(i).copied();
+            p.pulse(
+                line,
+                s,
+                &mut rays,
+                &mut hits,
+                &mut slots,
+                &mut echoes,
+                &mut hints,
+                pre,
+                cov,
+                &mut out,
+            );
+        }
+    }
+    progress(((l1 - l0) * g.samples) as u64);
+    JobOutput {
+        points: out,
+        rays,
+        surface_hits: take_surface_hits(),
+    }
+}
+
+/// Runs the jobs on the pool in batches and hands their points to `sink` in job order. The
+/// sink runs on its own thread, fed through a bounded channel, so writing overlaps with ray
+/// casting; the order (and so the bytes written) does not change. The channel holds two
+/// batches: while the sink waits for a parallel LAZ compression, the next batch can still be
+/// handed over instead of stalling the pool.
+fn run_jobs(
+    p: &Pulser,
+    jobs: &Jobs,
+    sink: &mut dyn io::PointSink,
+    progress: &(dyn Fn(u64) + Sync),
+    cancel: &AtomicBool,
+    stats: &mut ScanStats,
+) -> Result<(), SimError> {
+    use rayon::prelude::*;
+    let batch = (rayon::current_num_threads() as u32 * 4).max(8);
+    let pool: BufferPool = std::sync::Mutex::new(Vec::new());
     let pool = &pool;
-    let outcome: Result<(), SimError> = std::thread::scope(|scope| {
+    std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ScanPoint>>(2 * batch as usize);
         let writer = scope.spawn(move || -> Result<(), io::IoError> {
             for mut pts in rx {
                 sink.write(&pts)?;
                 pts.clear();
-                if let Ok(mut p) = pool.lock() {
-                    if p.len() < 64 {
-                        p.push(pts);
+                if let Ok(mut b) = pool.lock() {
+                    if b.len() < 64 {
+                        b.push(pts);
                     }
                 }
             }
@@ -1201,75 +1319,21 @@ pub fn scan_station(
         });
         let mut j0 = 0;
         let mut res: Result<(), SimError> = Ok(());
-        while j0 < jobs {
+        while j0 < jobs.count {
             if cancel.load(Ordering::Relaxed) {
                 res = Err(SimError::Interrupted);
                 break;
             }
-            let j1 = (j0 + batch).min(jobs);
-            let results: Vec<(Vec<ScanPoint>, u64, SurfaceHits)> = (j0..j1)
+            let j1 = (j0 + batch).min(jobs.count);
+            let results: Vec<JobOutput> = (j0..j1)
                 .into_par_iter()
-                .map(|job| {
-                    let mut out = pool
-                        .lock()
-                        .ok()
-                        .and_then(|mut p| p.pop())
-                        .unwrap_or_default();
-                    let mut rays = 0u64;
-                    take_surface_hits();
-                    let mut hits = Vec::with_capacity(64);
-                    let mut echoes = Vec::with_capacity(4);
-                    let mut slots = Vec::with_capacity(64);
-                    let mut hints = vec![None; p.beam.rays.len()];
-                    let l0 = job * lines_per_job;
-                    let l1 = (l0 + lines_per_job).min(g.lines);
-                    let (mut cells, mut cover) = (Vec::new(), Vec::new());
-                    if let Some(r) = raster {
-                        r.cast_lines_footprint(l0, l1, &mut cells, &mut cover);
-                    }
-                    for line in l0..l1 {
-                        if cancel.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        for s in 0..g.samples {
-                            let i = (line - l0) as usize * g.samples as usize + s as usize;
-                            // Central rays take their hit from the raster; footprints only
-                            // need the cell's named triangles.
-                            let pre = raster.filter(|_| central).map(|r| r.hit(cells[i], line, s));
-                            let cov = cover.get(i).copied();
-                            p.pulse(
-                                line,
-                                s,
-                                &mut rays,
-                                &mut hits,
-                                &mut slots,
-                                &mut echoes,
-                                &mut hints,
-                                pre,
-                                cov,
-                                &mut out,
-                            );
-                        }
-                    }
-                    progress(((l1 - l0) * g.samples) as u64);
-                    (out, rays, take_surface_hits())
-                })
+                .map(|job| simulate_job(p, jobs, job, pool, progress, cancel))
                 .collect();
             if cancel.load(Ordering::Relaxed) {
                 res = Err(SimError::Interrupted);
                 break;
             }
-            let mut closed = false;
-            for (pts, rays, surface_hits) in results {
-                stats.points += pts.len() as u64;
-                stats.rays += rays;
-                stats.surface_hits += surface_hits;
-                if tx.send(pts).is_err() {
-                    closed = true;
-                    break;
-                }
-            }
-            if closed {
+            if !deliver(results, &tx, stats) {
                 break;
             }
             j0 = j1;
@@ -1280,10 +1344,25 @@ pub fn scan_station(
             (_, Err(e)) => Err(SimError::Sink(e)),
             (r, Ok(())) => r,
         }
-    });
-    outcome?;
-    stats.seconds = t0.elapsed().as_secs_f64();
-    Ok(stats)
+    })
+}
+
+/// Counts a batch's jobs and sends their points to the sink thread, in job order; false when
+/// the sink thread has stopped (its error is then the scan's).
+fn deliver(
+    results: Vec<JobOutput>,
+    tx: &std::sync::mpsc::SyncSender<Vec<ScanPoint>>,
+    stats: &mut ScanStats,
+) -> bool {
+    for r in results {
+        stats.points += r.points.len() as u64;
+        stats.rays += r.rays;
+        stats.surface_hits += r.surface_hits;
+        if tx.send(r.points).is_err() {
+            return false;
+        }
+    }
+    true
 }
 
 #[cfg(test)]

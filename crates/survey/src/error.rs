@@ -50,6 +50,11 @@ pub enum SurveyError {
 }
 
 impl SurveyError {
+    /// The error of a run stopped by the user, for callers that stop between scans (a data
+    /// set between its scenes) as the simulation does between pulses.
+    pub fn interrupted() -> SurveyError {
+        SurveyError::Sim(sim::SimError::Interrupted)
+    }
     /// The run was stopped by the user (Ctrl-C): unfinished files were removed.
     pub fn is_interrupted(&self) -> bool {
         match self {

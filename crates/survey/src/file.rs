@@ -190,6 +190,9 @@ pub fn parse_position(s: &str) -> Result<(DVec3, f64)> {
     ))
 }
 
+/// The resolution a generated plant's survey scans at unless asked otherwise.
+pub const GENERATED_SURVEY_RESOLUTION: &str = "1/10";
+
 /// Writes a generated plant: its IFC at `ifc` and its survey (`resolution`, `seed`) beside it as
 /// `<stem>.survey.toml`, naming the IFC by file name. Returns the survey's path.
 pub fn write_generated_plant(

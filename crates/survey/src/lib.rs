@@ -25,10 +25,12 @@ mod plan;
 mod run;
 
 pub use error::{Context, Result, SurveyError};
+pub use file::GENERATED_SURVEY_RESOLUTION;
 pub use file::{parse_position, write_generated_plant, SurveyFile};
-pub use parts::{merge, SurveyCommand, TaskArgs, TaskShare};
+pub use parts::{merge, TaskRequest, TaskShare};
 pub use plan::{
     LegSettings, ModelInput, Overrides, Plan, Realism, RegistrationParams, StationPlan,
+    DEFAULT_SCANNER,
 };
 pub use run::{
     load_model, run, run_on_model, Labelled, Progress, Quiet, ScanStart, ScanSummary, Summary,

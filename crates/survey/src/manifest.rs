@@ -262,8 +262,8 @@ impl Manifest {
         io::write_json(path, &value)
     }
 
-    /// What an evaluation report shows of this survey ([`eval::metrics::Run`]).
-    pub fn run_info(&self) -> eval::metrics::Run {
+    /// What an evaluation report shows of this survey ([`io::run::Run`]).
+    pub fn run_info(&self) -> io::run::Run {
         let timing = match &self.scanner.timing {
             scanner::Timing::Resolution(r) => format!("resolution {r}"),
             scanner::Timing::Rates {
@@ -274,7 +274,7 @@ impl Manifest {
                 "{pulse_freq_hz} Hz pulses, {scan_freq_hz} Hz mirror, {head_rotate_deg_s} °/s head"
             ),
         };
-        eval::metrics::Run {
+        io::run::Run {
             version: self.version.clone(),
             scanner: self.scanner.spec.name.clone(),
             timing,
@@ -285,7 +285,7 @@ impl Manifest {
             positions: self
                 .positions
                 .iter()
-                .map(|p| eval::metrics::RunPosition {
+                .map(|p| io::run::RunPosition {
                     name: p.name.clone(),
                     position: p.position.to_array(),
                 })
@@ -293,7 +293,7 @@ impl Manifest {
             inputs: self
                 .inputs
                 .iter()
-                .map(|i| eval::metrics::RunInput {
+                .map(|i| io::run::RunInput {
                     path: i.path.clone(),
                     bytes: i.bytes,
                     sha256: i.sha256.clone().unwrap_or_default(),
@@ -304,7 +304,7 @@ impl Manifest {
 
     /// What a report shows of the survey behind a cloud: from the `manifest.json` beside
     /// `cloud`, when there is a readable one.
-    pub fn run_beside(cloud: &std::path::Path) -> Option<eval::metrics::Run> {
+    pub fn run_beside(cloud: &std::path::Path) -> Option<io::run::Run> {
         let path = cloud.parent()?.join("manifest.json");
         Manifest::read(&path).ok().map(|m| m.run_info())
     }

@@ -39,7 +39,7 @@ impl TaskShare {
     ) -> Result<Option<TaskShare>> {
         let Some(task) = task else {
             if tasks.is_some() {
-                bail!("--tasks N needs --task K (or --task auto)");
+                bail!("a number of tasks needs the task (its 0-based index, or auto)");
             }
             return Ok(None);
         };
@@ -63,54 +63,52 @@ impl TaskShare {
                 (Some(id), tasks.or(num("AWS_BATCH_JOB_ARRAY_SIZE")?))
             } else {
                 bail!(
-                    "--task auto found no array index: none of SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX, AWS_BATCH_JOB_ARRAY_INDEX is set (give --task K --tasks N)"
+                    "task auto found no array index: none of SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX, AWS_BATCH_JOB_ARRAY_INDEX is set (give the task's index and the number of tasks)"
                 );
             }
         } else {
             let k = task.trim().parse::<u32>().map_err(|_| {
-                invalid!("--task must be a task number (0-based) or auto, got '{task}'")
+                invalid!("the task must be a task number (0-based) or auto, got '{task}'")
             })?;
             (Some(k), tasks)
         };
         let Some(count) = count else {
-            bail!("the number of tasks is unknown: give --tasks N");
+            bail!("the number of tasks is unknown: give it with the task");
         };
         let Some(index) = index.filter(|&i| i < count) else {
             bail!("task index out of range: tasks are 0..{count}");
         };
         if count == 0 {
-            bail!("--tasks must be at least 1");
+            bail!("the number of tasks must be at least 1");
         }
         Ok(Some(TaskShare { index, count }))
     }
 }
 
-/// `--task K|auto --tasks N --resume`, for `scan` and `dataset`.
-#[derive(clap::Args, Debug, Default, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// Which share of a survey's or data set's items a run makes, and whether it reuses finished
+/// ones (`--task K|auto --tasks N --resume` on the command line).
+#[derive(Debug, Default, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default)]
-pub struct TaskArgs {
+pub struct TaskRequest {
     /// Run only this task's share (0-based; item i belongs to task i mod N), or `auto`: from
     /// SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX. Finish with
     /// `bim2scan survey merge OUT` (scans) or `bim2scan dataset merge DIR` (data sets).
-    #[arg(long)]
     pub task: Option<String>,
     /// Number of tasks N of --task (auto: from SLURM_ARRAY_TASK_COUNT or
     /// AWS_BATCH_JOB_ARRAY_SIZE when not given).
-    #[arg(long)]
     pub tasks: Option<u32>,
     /// Skip what is already done (valid part manifests and file checksums); redo the rest.
-    #[arg(long)]
     pub resume: bool,
 }
 
-impl TaskArgs {
-    /// The share these flags say, from the process environment for `--task auto`.
+impl TaskRequest {
+    /// The share this request says, from the process environment for `auto`.
     pub fn task_share(&self) -> Result<Option<TaskShare>> {
         TaskShare::resolve(self.task.as_deref(), self.tasks, |k| std::env::var(k).ok())
     }
     /// True when any of the flags is given.
     pub fn any(&self) -> bool {
-        self != &TaskArgs::default()
+        self != &TaskRequest::default()
     }
 }
 
@@ -193,7 +191,7 @@ impl PartManifest {
             (Some(spool), true) => check_file(out, spool)?,
             (None, true) => {
                 return Err(
-                    "no spool of its points for the merged or per-class clouds (scanned by a run without --task or --resume)"
+                    "no spool of its points for the merged or per-class clouds (scanned by a run that was neither a task nor resumed)"
                         .into(),
                 )
             }
@@ -289,7 +287,7 @@ pub fn check_all(plan: &Plan) -> Result<BTreeMap<u32, PartManifest>> {
     }
     if !bad.is_empty() {
         bail!(
-            "cannot merge {}: {} of {} scans are not whole:\n  {}\nrun the missing tasks again with --resume",
+            "cannot merge {}: {} of {} scans are not whole:\n  {}\nrun the missing tasks again, resuming",
             plan.out.display(),
             bad.len(),
             plan.stations.len(),
@@ -339,7 +337,7 @@ impl Overrides {
         let mut o = self.clone();
         // The output folder is where the plan file lies; `survey merge OUT` says it.
         o.out = None;
-        o.share = TaskArgs::default();
+        o.share = TaskRequest::default();
         o
     }
 }
@@ -402,6 +400,25 @@ pub fn plan_checksum(plan: &Plan) -> Result<String> {
     Ok(format!("{:x}", h.finalize()))
 }
 
+/// Completes the survey whose tasks wrote `out`: plans it again from `parts/plan.json`,
+/// checks the plan's checksum and every scan's part (size, SHA-256), then writes the
+/// survey-wide outputs exactly as a local run does. Scans nothing.
+pub fn merge(out: &Path, progress: &mut dyn crate::Progress) -> Result<crate::Summary> {
+    let pf = PlanFile::read(out)?;
+    let (survey, mut o) = pf.origin.replanned();
+    o.out = Some(out.to_owned());
+    let mut plan = Plan::resolve(survey.as_deref(), &o)?;
+    plan.merge_only = true;
+    if plan_checksum(&plan)? != pf.plan_checksum {
+        bail!(
+            "cannot merge {}: the plan changed since its scans were made (a model file, the survey or a setting differs from {}); scan again",
+            out.display(),
+            PlanFile::path(out).display()
+        );
+    }
+    crate::run(&plan, progress)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -451,11 +468,11 @@ mod tests {
                 Some("auto"),
                 None,
                 &[("JOB_COMPLETION_INDEX", "2")][..],
-                "give --tasks N",
+                "the number of tasks is unknown",
             ),
             (Some("3"), Some(3), &[][..], "out of range"),
             (Some("x"), Some(3), &[][..], "task number"),
-            (None, Some(3), &[][..], "needs --task"),
+            (None, Some(3), &[][..], "needs the task"),
         ] {
             let e = TaskShare::resolve(task, tasks, env(vars))
                 .unwrap_err()
@@ -463,35 +480,4 @@ mod tests {
             assert!(e.contains(msg), "{e}");
         }
     }
-}
-
-/// `bim2scan survey …`: work on a survey's output folder.
-#[derive(clap::Subcommand, Debug, Clone)]
-pub enum SurveyCommand {
-    /// Check that every scan of a run made as tasks (`scan --task K --tasks N`) is present and
-    /// whole, then write labels.json, manifest.json and the merged and per-class clouds the
-    /// plan asks for (from the scans' spools) as a local run does.
-    Merge {
-        /// The output folder the tasks wrote.
-        out: PathBuf,
-    },
-}
-
-/// Completes the survey whose tasks wrote `out`: plans it again from `parts/plan.json`,
-/// checks the plan's checksum and every scan's part (size, SHA-256), then writes the
-/// survey-wide outputs exactly as a local run does. Scans nothing.
-pub fn merge(out: &Path, progress: &mut dyn crate::Progress) -> Result<crate::Summary> {
-    let pf = PlanFile::read(out)?;
-    let (survey, mut o) = pf.origin.replanned();
-    o.out = Some(out.to_owned());
-    let mut plan = Plan::resolve(survey.as_deref(), &o)?;
-    plan.merge_only = true;
-    if plan_checksum(&plan)? != pf.plan_checksum {
-        bail!(
-            "cannot merge {}: the plan changed since its scans were made (a model file, the survey or a setting differs from {}); scan again",
-            out.display(),
-            PlanFile::path(out).display()
-        );
-    }
-    crate::run(&plan, progress)
 }

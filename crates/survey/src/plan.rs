@@ -6,18 +6,11 @@ use crate::file::{parse_position, ModelSection, SurveyFile};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+/// The scanner of a survey that names none.
+pub const DEFAULT_SCANNER: &str = "faro-focus-s150";
+
 /// How realistic the simulation is.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Realism {
     /// No measurement errors (as `--ideal`).
@@ -30,10 +23,13 @@ pub enum Realism {
     Full,
 }
 
+geom::named!(Realism { None = "none", Scanner = "scanner", Full = "full" });
+
 impl std::str::FromStr for Realism {
     type Err = crate::SurveyError;
     fn from_str(s: &str) -> Result<Self> {
-        <Realism as clap::ValueEnum>::from_str(s, true)
+        <Realism as geom::named::Named>::from_name(s)
+            .ok_or(())
             .map_err(|_| crate::error::invalid!("realism must be none, scanner or full, got '{s}'"))
     }
 }
@@ -170,132 +166,96 @@ pub struct Plan {
 
 /// Values given on the command line (or by a caller such as the Python package); each
 /// overrides the survey file's, which override the defaults.
-// The field docs are `bim2scan scan --help`, written for a terminal, not for rustdoc.
+// The field docs are also `bim2scan scan --help` (the command line's copy), for a terminal.
 #[allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
-#[derive(clap::Args, Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct Overrides {
     /// Model file (repeat for several files forming one scene).
-    #[arg(long = "model", short = 'm')]
     pub models: Vec<PathBuf>,
     /// Up axis of the model files.
-    #[arg(long, value_enum, ignore_case = true)]
     pub up: Option<import::UpAxis>,
     /// Scale from model units to metres.
-    #[arg(long)]
     pub scale: Option<f64>,
     /// Tessellation density of curved surfaces (default: high).
-    #[arg(long, value_enum, ignore_case = true)]
     pub curve_quality: Option<import::CurveQuality>,
     /// Largest chord error (m) on circular extrusions (pipes, vessels), which bim2scan
     /// tessellates itself; default: the curve quality's density, refined to 5 mm.
-    #[arg(long, value_name = "M")]
     pub chord_tolerance: Option<f64>,
     /// Scanner preset or scanner TOML file.
-    #[arg(long)]
     pub scanner: Option<String>,
     /// Resolution setting as on the device (e.g. 1/5 for FARO).
-    #[arg(long)]
     pub resolution: Option<String>,
     /// Pulse (measurement) rate in Hz for the resolution setting.
-    #[arg(long)]
     pub pulse_rate: Option<f64>,
     /// HELIOS++-style pulse frequency (Hz); needs --scan-freq and --head-rotation.
-    #[arg(long)]
     pub pulse_freq: Option<f64>,
     /// HELIOS++-style mirror scan frequency (Hz).
-    #[arg(long)]
     pub scan_freq: Option<f64>,
     /// HELIOS++-style head rotation speed (deg/s).
-    #[arg(long)]
     pub head_rotation: Option<f64>,
     /// Horizontal field of view (degrees) if narrower than the scanner's.
-    #[arg(long)]
     pub hfov: Option<f64>,
     /// Scanner position X,Y,Z[,HEADING_DEG] (repeat for several scans).
-    #[arg(long = "position", short = 'p', allow_hyphen_values = true)]
     pub positions: Vec<String>,
     /// Random seed.
-    #[arg(long)]
     pub seed: Option<u64>,
     /// Output format.
-    #[arg(long, value_enum, ignore_case = true)]
     pub format: Option<io::Format>,
     /// Switch off every measurement error (exact first hit of the central ray).
-    #[arg(long)]
     pub ideal: bool,
     /// Sub-rays per pulse sampling the beam footprint (1 = central ray only).
-    #[arg(long)]
     pub subrays: Option<u32>,
     /// Also write merged.<ext> with all scans (point_source_id = scan index).
-    #[arg(long)]
     pub merged: bool,
     /// Also write each scan's panoramas beside it (scan_NNN.panorama_l1/l2/intensity/range.png:
     /// one pixel per pulse of the grid, coloured by L1 and L2 class, intensity and range; black:
     /// no return).
-    #[arg(long)]
     pub pictures: bool,
     /// Realism: none (no measurement errors), scanner (default: the scanner's errors) or full
     /// (plus as-built deviation of the model and per-scan registration error).
-    #[arg(long, value_enum, ignore_case = true)]
     pub realism: Option<Realism>,
     /// Voxel size (m) for uniform subsampling of the merged cloud (first point per voxel, in scan order).
-    #[arg(long)]
     pub subsample_voxel: Option<f64>,
     /// Minimum distance (m) between points of the merged cloud (Poisson-disk-like subsampling:
     /// a point is kept when no kept point lies closer; in scan order).
-    #[arg(long)]
     pub subsample_min_distance: Option<f64>,
     /// Output directory.
-    #[arg(long, short = 'o')]
     pub out: Option<PathBuf>,
     /// Taxonomy file (TOML) replacing the built-in one.
-    #[arg(long)]
     pub taxonomy: Option<PathBuf>,
     /// Taxonomy level written to LAS `classification` (1, 2 or 3).
-    #[arg(long)]
     pub label_level: Option<u8>,
     /// Also write one cloud per class of this level (1, 2 or 3) into DIR/classes_l<N>/.
-    #[arg(long)]
     pub split_level: Option<u8>,
     /// Surface material table (TOML; see `bim2scan materials --print-default`).
-    #[arg(long)]
     pub materials: Option<PathBuf>,
     /// Returns recorded per pulse (pulsed scanners; default: the scanner file's max_returns).
-    #[arg(long)]
     pub max_returns: Option<u32>,
     /// Scan the flat facets of curved elements instead of their smooth (round) surfaces.
-    #[arg(long)]
     pub flat_surfaces: bool,
     /// CRS of the model's coordinates, written into LAS (WKT VLR) and E57: EPSG:<code> (the
     /// UTM zones of WGS 84 and ETRS89, 4326), a WKT string or @<file with WKT>; default: a
     /// local engineering CRS (the model's frame in metres).
-    #[arg(long)]
     pub crs: Option<String>,
     /// Creation date written into the files (YYYY-MM-DD); default: SOURCE_DATE_EPOCH when set,
     /// else 2000-01-01, so runs stay reproducible.
-    #[arg(long, value_name = "YYYY-MM-DD")]
     pub creation_date: Option<String>,
     /// Trace every sub-ray (no footprint shortcut; slower, differs only where an object smaller
     /// than the footprint sits inside it).
-    #[arg(long)]
     pub trace_all_subrays: bool,
     /// Trace every central ray through the BVH instead of rasterising the scan grid
     /// (identical points; slower; for checking).
-    #[arg(long)]
     pub trace_rays: bool,
     /// HELIOS++ asset search directory for XML surveys (repeatable; searched after the working
     /// directory).
-    #[arg(long = "assets")]
     pub assets: Vec<PathBuf>,
     /// Write the scene and survey in HELIOS++ format into DIR (survey.xml, scene.xml,
     /// scanners.xml, platforms.xml, sceneparts/*.obj) instead of scanning.
-    #[arg(long)]
     pub export_helios: Option<PathBuf>,
     /// --task, --tasks, --resume: a task's share of the scans, reusing finished ones.
-    #[command(flatten)]
     #[serde(flatten)]
-    pub share: crate::parts::TaskArgs,
+    pub share: crate::parts::TaskRequest,
 }
 
 /// A value that must be a positive, finite number of metres when given.
@@ -323,9 +283,8 @@ impl Plan {
                 return crate::helios::plan(p, o);
             }
             Some(p) if is_model_file(p) => bail!(
-                "{} is a model, not a survey: use `bim2scan scan --model {} -p X,Y,Z` (or a \
-                 survey file naming it; `bim2scan generate plant` writes an example)",
-                p.display(),
+                "{} is a model, not a survey: give it as a model with scan positions, or name it \
+                 in a survey file's [[model]] entries",
                 p.display()
             ),
             Some(p) => SurveyFile::load(p)?,
@@ -350,7 +309,7 @@ impl Plan {
     ) -> Result<Plan> {
         let models = models(sf, o)?;
         if models.is_empty() {
-            bail!("no model given: use --model FILE or a survey file with [[model]] entries");
+            bail!("no model given: give a model file or a survey file with [[model]] entries");
         }
         let sc = &sf.scanner;
         let scanner_name = o
@@ -358,14 +317,14 @@ impl Plan {
             .clone()
             .or_else(|| sc.file.clone())
             .or_else(|| sc.preset.clone())
-            .unwrap_or_else(|| "faro-focus-s150".into());
+            .unwrap_or_else(|| DEFAULT_SCANNER.into());
         let spec = scanner::load(&scanner_name)?;
         let timing = timing(sf, o, &spec)?;
         // Checked now, before a model is loaded: a wrong resolution fails at once.
         scanner::ScanGrid::resolve(&spec, &timing, o.hfov.or(sc.hfov_deg))?;
         let subrays = o.subrays.or(sc.subrays).unwrap_or(spec.subrays);
         if subrays == 0 {
-            bail!("--subrays must be at least 1");
+            bail!("subrays must be at least 1");
         }
         let tax_path = o
             .taxonomy
@@ -379,7 +338,7 @@ impl Plan {
         let materials = sim::MaterialTable::load_or_builtin(mat_path.as_deref())?;
         let max_returns = o.max_returns.or(sf.max_returns).unwrap_or(spec.max_returns);
         if !(1..=15).contains(&max_returns) {
-            bail!("--max-returns must be 1 to 15, got {max_returns}");
+            bail!("max_returns must be 1 to 15, got {max_returns}");
         }
         let label_level = o.label_level.or(sf.label_level).unwrap_or(2);
         let split_level = o.split_level.or(sf.split_level);
@@ -392,13 +351,11 @@ impl Plan {
             }
         }
         let realism = o.realism.or(sf.realism).unwrap_or(Realism::Scanner);
-        let subsample_voxel = positive_m(
-            o.subsample_voxel.or(sf.subsample_voxel),
-            "--subsample-voxel",
-        )?;
+        let subsample_voxel =
+            positive_m(o.subsample_voxel.or(sf.subsample_voxel), "subsample_voxel")?;
         let subsample_min_distance = positive_m(
             o.subsample_min_distance.or(sf.subsample_min_distance),
-            "--subsample-min-distance",
+            "subsample_min_distance",
         )?;
         Ok(Plan {
             trace_all_subrays: o.trace_all_subrays,
@@ -571,8 +528,8 @@ fn timing(sf: &SurveyFile, o: &Overrides, spec: &scanner::ScannerSpec) -> Result
         (Some(r), None, None, None) => scanner::Timing::Resolution(r),
         (None, Some(p), Some(s), Some(h)) => scanner::Timing::Rates { pulse_freq_hz: p, scan_freq_hz: s, head_rotate_deg_s: h },
         (None, None, None, None) => scanner::Timing::Resolution(spec.default_resolution.clone()),
-        (Some(_), _, _, _) => bail!("give either --resolution or the rates --pulse-freq/--scan-freq/--head-rotation, not both"),
-        _ => bail!("HELIOS-style timing needs all three of --pulse-freq, --scan-freq and --head-rotation"),
+        (Some(_), _, _, _) => bail!("give either a resolution or the rates pulse_freq, scan_freq and head_rotation, not both"),
+        _ => bail!("HELIOS-style timing needs all three of pulse_freq, scan_freq and head_rotation"),
     })
 }
 
@@ -608,7 +565,7 @@ fn stations(sf: &SurveyFile, o: &Overrides) -> Result<Vec<StationPlan>> {
             .collect::<Result<_>>()?
     };
     if stations.is_empty() {
-        bail!("no scan position given: use --position X,Y,Z or [[position]] entries in the survey file");
+        bail!("no scan position given: give positions X,Y,Z or [[position]] entries in the survey file");
     }
     if stations.len() > u16::MAX as usize {
         bail!("at most {} positions per survey", u16::MAX);
@@ -620,7 +577,7 @@ fn stations(sf: &SurveyFile, o: &Overrides) -> Result<Vec<StationPlan>> {
 fn crs(s: Option<&str>) -> Result<io::meta::Crs> {
     match s {
         None => Ok(io::meta::Crs::Local),
-        Some(s) => io::meta::Crs::parse(s).map_err(|e| invalid!("--crs: {e}")),
+        Some(s) => io::meta::Crs::parse(s).map_err(|e| invalid!("crs: {e}")),
     }
 }
 
@@ -628,7 +585,7 @@ fn crs(s: Option<&str>) -> Result<io::meta::Crs> {
 fn creation_date(s: Option<&str>) -> Result<io::meta::CreationDate> {
     if let Some(s) = s {
         return io::meta::CreationDate::parse(s)
-            .ok_or_else(|| invalid!("--creation-date '{s}' is not a date: use YYYY-MM-DD"));
+            .ok_or_else(|| invalid!("creation date '{s}' is not a date: use YYYY-MM-DD"));
     }
     match std::env::var("SOURCE_DATE_EPOCH") {
         Ok(v) => v

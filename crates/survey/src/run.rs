@@ -243,7 +243,7 @@ fn check_parted(plan: &Plan) -> Result<()> {
     let parted = plan.task.is_some() || plan.resume || plan.merge_only;
     if parted && plan.export_helios.is_some() {
         crate::error::bail!(
-            "--export-helios writes a survey, it scans nothing: no --task or --resume"
+            "a HELIOS++ export writes a survey and scans nothing: it cannot be a task's share or resume"
         );
     }
     Ok(())
@@ -1348,7 +1348,7 @@ fn class_split_chart(plan: &Plan, counts: &BTreeMap<u16, u64>, progress: &dyn Pr
             )
         })
         .collect();
-    if let Err(e) = eval::plot::bars(
+    if let Err(e) = pictures::chart::bars(
         &plan.out.join("class_split_l1.png"),
         "Class split of the scans (L1 craft)",
         "% of points",

@@ -35,54 +35,51 @@ pub enum ViewError {
     Invalid(String),
 }
 
-/// Arguments of `bim2scan view`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ViewArgs {
+/// Most points in a page unless asked otherwise.
+pub const DEFAULT_MAX_POINTS: usize = 2_000_000;
+/// How far distances to the model are searched unless asked otherwise (m).
+pub const DEFAULT_MAX_DISTANCE_M: f64 = 0.25;
+
+/// What `bim2scan view` (and the demo) asks for: the clouds, the model and the page.
+#[derive(Debug, Clone)]
+pub struct ViewRequest {
     /// Clouds (LAS, LAZ, PLY, E57, XYZ): scans, merged or per-class clouds.
-    #[arg(required = true)]
     pub clouds: Vec<PathBuf>,
     /// Model (IFC or mesh) shown as a labelled mesh (toggleable); the points' distances to it
     /// become a colour mode.
-    #[arg(long)]
     pub model: Option<PathBuf>,
     /// The page to write.
-    #[arg(long, short = 'o', default_value = "viewer.html")]
     pub out: PathBuf,
     /// Most points in the page: larger clouds are decimated to exactly this many (a seeded
     /// random subset, the same for the same inputs and seed).
-    #[arg(long, default_value_t = 2_000_000)]
     pub max_points: usize,
     /// Seed of the decimation.
-    #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// labels.json with the class names, colours and instances (default: the one beside the
     /// first cloud that has one, else the model's classes).
-    #[arg(long)]
     pub labels: Option<PathBuf>,
     /// Taxonomy file (TOML) replacing the built-in one, for the model's classes.
-    #[arg(long)]
     pub taxonomy: Option<PathBuf>,
     /// Distances to the model are searched up to this far (m).
-    #[arg(long, default_value_t = 0.25)]
     pub max_distance: f64,
 }
 
-impl ViewArgs {
-    /// The defaults of the command line for `clouds` into `out`.
-    pub fn new(clouds: Vec<PathBuf>, out: PathBuf) -> ViewArgs {
-        ViewArgs {
+impl ViewRequest {
+    /// The default settings for `clouds` into `out`.
+    pub fn new(clouds: Vec<PathBuf>, out: PathBuf) -> ViewRequest {
+        ViewRequest {
             clouds,
             model: None,
             out,
-            max_points: 2_000_000,
+            max_points: DEFAULT_MAX_POINTS,
             seed: 0,
             labels: None,
             taxonomy: None,
-            max_distance: 0.25,
+            max_distance: DEFAULT_MAX_DISTANCE_M,
         }
     }
     /// With the model at `path`.
-    pub fn model(mut self, path: &std::path::Path) -> ViewArgs {
+    pub fn model(mut self, path: &std::path::Path) -> ViewRequest {
         self.model = Some(path.to_owned());
         self
     }
@@ -121,12 +118,12 @@ impl ViewSummary {
 }
 
 /// Writes the viewer page.
-pub fn run(a: &ViewArgs) -> Result<ViewSummary, ViewError> {
+pub fn run(a: &ViewRequest) -> Result<ViewSummary, ViewError> {
     if a.max_points == 0 {
-        return Err(ViewError::Invalid("--max-points must be at least 1".into()));
+        return Err(ViewError::Invalid("max_points must be at least 1".into()));
     }
     if !(a.max_distance > 0.0) {
-        return Err(ViewError::Invalid("--max-distance must be positive".into()));
+        return Err(ViewError::Invalid("max_distance must be positive".into()));
     }
     let labels = page::find_labels(a.labels.as_deref(), &a.clouds)?;
     let kept = points::select(&a.clouds, a.max_points, a.seed)?;

@@ -47,16 +47,13 @@ impl ViewModel {
     pub fn distances(&self, kept: &Kept, max_d: f64) -> Vec<f32> {
         let scene = scene::Scene::build(&self.model);
         let origin = kept.bounds().center();
-        let cloud = io::Cloud {
-            origin,
-            xyz: kept
-                .points
-                .iter()
-                .map(|p| (p.position - origin).as_vec3().to_array())
-                .collect(),
-            ..io::Cloud::default()
+        // Each point as the evaluation reads it: f32 offsets from the kept points' centre.
+        let world = |i: usize| {
+            let p: geom::DVec3 = kept.points[i].position;
+            origin + (p - origin).as_vec3().as_dvec3()
         };
-        eval::distance_to_model(&cloud, &scene, max_d)
+        scene
+            .distances_exact(kept.points.len(), world, max_d)
             .into_iter()
             .map(|(d, _)| d as f32)
             .collect()

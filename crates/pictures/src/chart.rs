@@ -1,4 +1,6 @@
-//! PNG plots (plotters with an embedded font; no system fonts needed).
+//! Charts as PNG (plotters with an embedded font; no system fonts needed): histograms, bars,
+//! maps, sections, lines and legends, for the evaluation report, the survey's class split and
+//! the benchmarks. The one home of drawing besides [`crate::panorama`] and [`crate::render`].
 
 use plotters::prelude::*;
 use std::path::Path;
@@ -88,7 +90,7 @@ pub fn histogram(path: &Path, title: &str, xlabel: &str, values: &[f64], bins: u
 
 /// Draws a legend (a swatch and a name per entry, colours `#rrggbb`) onto `pic` from column
 /// `x0`.
-pub fn legend_on(pic: &mut pictures::Picture, x0: u32, entries: &[(String, String)]) -> R {
+pub fn legend_on(pic: &mut crate::Picture, x0: u32, entries: &[(String, String)]) -> R {
     init_font();
     let (w, h) = (pic.width, pic.height);
     let mut buf: Vec<u8> = pic.pixels.iter().flatten().copied().collect();
@@ -175,7 +177,7 @@ pub fn confusion(path: &Path, title: &str, names: &[String], counts: &[Vec<u64>]
 
 /// A legend alone, as a PNG.
 pub fn legend(path: &Path, entries: &[(String, String)]) -> R {
-    let mut pic = pictures::Picture::new(260, 24 + 20 * entries.len() as u32, [255, 255, 255]);
+    let mut pic = crate::Picture::new(260, 24 + 20 * entries.len() as u32, [255, 255, 255]);
     legend_on(&mut pic, 10, entries)?;
     pic.write_png(path).map_err(e)
 }
@@ -552,4 +554,22 @@ pub fn line(
         draw_points_line(&mut ch, &pts)?;
     }
     root.present().map_err(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn robust_ranges_ignore_outliers_and_scale_bars_are_round() {
+        let mut v: Vec<f64> = (0..1000).map(|i| i as f64 / 1000.0).collect();
+        v.push(1e6);
+        v.push(f64::NAN);
+        let (lo, hi) = robust_range(&v).unwrap();
+        assert!(lo < 0.02 && (0.97..1.0).contains(&hi), "{lo} {hi}");
+        assert_eq!(robust_range(&[f64::NAN]), None);
+        assert_eq!(scale_bar_length(12.0), 2.0);
+        assert_eq!(scale_bar_length(40.0), 10.0);
+        assert_eq!(scale_bar_length(0.9), 0.2);
+    }
 }
