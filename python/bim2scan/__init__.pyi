@@ -1,10 +1,25 @@
 """Type stubs of bim2scan."""
 
 from os import PathLike
-from typing import Any, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Mapping, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
+
+from . import data as data
+
+__all__ = [
+    "data",
+    "Bim2ScanError",
+    "Scan",
+    "evaluate",
+    "features",
+    "generate_plant",
+    "make_dataset",
+    "read",
+    "run_survey",
+    "scan",
+]
 
 _Path = Union[str, PathLike]
 _Position = Union[str, Sequence[float]]
@@ -12,6 +27,7 @@ _Position = Union[str, Sequence[float]]
 class Bim2ScanError(Exception):
     """An error of bim2scan (bad input, unreadable file …), with the library's message."""
 
+@final
 class Scan:
     """One scan's points and labels, one row per point."""
 

@@ -6,6 +6,8 @@ from typing import List, NamedTuple, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["BlockDataset", "Block", "Scene", "FEATURES"]
+
 FEATURES: dict
 
 class Scene(NamedTuple):
@@ -17,7 +19,7 @@ class Scene(NamedTuple):
 
 class Block(NamedTuple):
     scene: int
-    index: npt.NDArray[np.int64]
+    index: npt.NDArray[np.int64]  # type: ignore[assignment]  # a field, shadowing tuple.index
     centre: Tuple[float, float]
 
 class BlockDataset:

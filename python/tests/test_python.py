@@ -59,6 +59,27 @@ def test_python_scan_equals_the_cli_point_for_point(plant, tmp_path):
     np.testing.assert_allclose(s.pose[0, :2], [np.cos(np.radians(30)), -np.sin(np.radians(30))])
 
 
+@pytest.mark.skipif(not BIN.exists(), reason="needs the bim2scan binary (cargo build --release)")
+def test_unset_options_are_the_cli_defaults_for_any_scanner(plant, tmp_path):
+    # A scanner whose resolutions are not FARO's (a Leica P50 file with a coarse default):
+    # the Python call without a resolution scans at the scanner's own default, as the CLI
+    # does, instead of a Python-side "1/20" the scanner does not have.
+    ifc, _ = plant
+    spec = (ROOT / "crates/scanner/presets/leica-p50.toml").read_text()
+    spec = spec.replace('name = "leica-p50"', 'name = "coarse-p50"', 1)
+    spec = spec.replace('default_resolution = "6.3mm"', 'default_resolution = "100mm"', 1)
+    spec = spec.replace("resolutions = [", 'resolutions = [\n  { name = "100mm", points_per_360 = 628 },', 1)
+    scanner = tmp_path / "coarse-p50.toml"
+    scanner.write_text(spec)
+    pos = "1.0,2.0,1.6"
+    cli = tmp_path / "cli"
+    subprocess.run([str(BIN), "scan", "--model", str(ifc), "-p", pos, "--scanner", str(scanner),
+                    "--format", "las", "--out", str(cli)], check=True, capture_output=True)
+    (s,) = bim2scan.scan([str(ifc)], [pos], scanner=str(scanner), out=str(tmp_path / "py"))
+    assert len(s) > 1000
+    assert (tmp_path / "py" / "scan_000.las").read_bytes() == (cli / "scan_000.las").read_bytes()
+
+
 def test_scan_arrays_labels_and_read_back(plant, tmp_path):
     ifc, _ = plant
     scans = bim2scan.scan([str(ifc)], [(0.0, 0.0, 1.6), "3,1,1.6"], resolution="1/32", seed=1,

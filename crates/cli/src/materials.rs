@@ -44,7 +44,7 @@ pub fn run(a: MaterialsArgs) -> Result<()> {
     let model = import::load(model_path, &import::ImportOptions::default())?;
     let tax = taxonomy::Taxonomy::load_or_builtin(a.taxonomy.as_deref())?;
     let labelling = tax.classify(&model);
-    let idx = survey::materials::assign(&model, &labelling, &tax, &table);
+    let idx = table.assign_all(&labelling.material_descriptions(&model, &tax));
     let mut count: BTreeMap<&str, (usize, f64)> = BTreeMap::new();
     for (e, i) in model.elements.iter().zip(&idx) {
         let c = count

@@ -205,6 +205,63 @@ fn tasks_merge_and_resume_equal_a_local_run() {
     assert!(tasks.join("scan_005.panorama_l2.png").is_file());
 }
 
+#[test]
+fn an_edited_taxonomy_or_material_table_between_tasks_is_scanned_again() {
+    // The resume checksum is the serialized plan plus the models' contents: the taxonomy
+    // and the material table enter it by content, not by path.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let gen = ["generate", "plant", "--size", "small", "--positions", "2"];
+    ok(
+        dir,
+        &[&gen[..], &["--resolution", "1/32", "--out", "plant.ifc"]].concat(),
+        &[],
+    );
+    let tax = bim2scan(dir, &["classify", "--print-default", "plant.ifc"], &[]);
+    assert!(tax.status.success());
+    std::fs::write(dir.join("tax.toml"), &tax.stdout).unwrap();
+    let mat = bim2scan(dir, &["materials", "--print-default"], &[]);
+    assert!(mat.status.success());
+    std::fs::write(dir.join("mat.toml"), &mat.stdout).unwrap();
+    let task = |k: &str, resume: bool| {
+        let mut a = vec!["scan", "plant.survey.toml", "--out", "out", "--task", k];
+        a.extend([
+            "--tasks",
+            "2",
+            "--taxonomy",
+            "tax.toml",
+            "--materials",
+            "mat.toml",
+        ]);
+        if resume {
+            a.push("--resume");
+        }
+        ok(dir, &a, &[]).matches("points of").count()
+    };
+    assert_eq!(task("0", false), 1);
+    assert_eq!(task("0", true), 0, "an unchanged plan reuses the scan");
+    // A class colour edited in place (same path): the plan is another one.
+    let text = String::from_utf8(tax.stdout).unwrap();
+    let edited = text.replacen("color = \"#9e9e9e\"", "color = \"#123456\"", 1);
+    assert_ne!(
+        edited, text,
+        "the default taxonomy has the colour this test edits"
+    );
+    std::fs::write(dir.join("tax.toml"), edited).unwrap();
+    assert_eq!(task("0", true), 1, "an edited taxonomy rescans");
+    assert_eq!(task("0", true), 0);
+    // The same for a material's reflectance.
+    let text = String::from_utf8(mat.stdout).unwrap();
+    let edited = text.replacen("reflectance = 0.8", "reflectance = 0.7", 1);
+    assert_ne!(edited, text);
+    std::fs::write(dir.join("mat.toml"), edited).unwrap();
+    assert_eq!(task("0", true), 1, "an edited material table rescans");
+    // The other task, then the merge, with the edited files: consistent.
+    assert_eq!(task("1", false), 1);
+    ok(dir, &["survey", "merge", "out"], &[]);
+    assert!(dir.join("out/manifest.json").is_file());
+}
+
 /// Every file of `a` outside `parts/` is in `b` with the same bytes, and the other way round.
 fn assert_same_outputs(a: &Path, b: &Path) {
     let outputs = |p: &Path| {

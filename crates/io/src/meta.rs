@@ -5,7 +5,7 @@
 use sha2::{Digest, Sha256};
 
 /// The coordinate reference system of the written coordinates.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub enum Crs {
     /// The model's own Cartesian frame (metres, Z up): a local engineering CRS.
     #[default]
@@ -125,7 +125,7 @@ pub fn epsg_wkt(code: u32) -> Option<String> {
 }
 
 /// A file's creation date (UTC).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct CreationDate {
     /// Year.
     pub year: u16,

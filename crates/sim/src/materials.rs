@@ -80,13 +80,23 @@ struct TableFile {
     rule: Vec<RuleFile>,
 }
 
-/// Materials plus the rules assigning them to elements.
-#[derive(Clone, Debug)]
+/// Materials plus the rules assigning them to elements. Serialized (for a plan's checksum)
+/// as its materials, the default's index and the rules' patterns with their materials.
+#[derive(Clone, Debug, Serialize)]
 pub struct MaterialTable {
     /// The materials.
     pub materials: Vec<SurfaceMaterial>,
     default: usize,
+    #[serde(serialize_with = "rule_patterns")]
     rules: Vec<(regex::Regex, usize)>,
+}
+
+/// The rules as (pattern, material index) pairs.
+fn rule_patterns<S: serde::Serializer>(
+    rules: &[(regex::Regex, usize)],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    s.collect_seq(rules.iter().map(|(re, m)| (re.as_str(), m)))
 }
 
 /// The built-in table as TOML.
@@ -177,6 +187,12 @@ impl MaterialTable {
             .iter()
             .find(|(re, _)| re.is_match(text))
             .map_or(self.default, |r| r.1) as u16
+    }
+
+    /// The material index of each element from its description (as
+    /// `taxonomy::Labelling::material_descriptions` writes them).
+    pub fn assign_all(&self, descriptions: &[String]) -> Vec<u16> {
+        descriptions.iter().map(|d| self.assign(d)).collect()
     }
 }
 

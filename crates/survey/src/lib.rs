@@ -18,7 +18,6 @@ mod error;
 pub mod file;
 pub mod helios;
 pub mod manifest;
-pub mod materials;
 pub mod mesh;
 pub mod parts;
 mod plan;

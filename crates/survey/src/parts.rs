@@ -342,61 +342,19 @@ impl Overrides {
     }
 }
 
-/// SHA-256 of what decides a plan's scans: the model files' bytes, the scanner, the timing,
-/// the stations, the seed and every setting of the simulation and the outputs.
+/// SHA-256 of what decides a plan's scans: the serialized [`Plan`] (every setting, the
+/// scanner, the taxonomy's classes and rules, the material table, the stations; only what
+/// says where or how the run goes is skipped there) and the content of every model file.
+/// An edited taxonomy, material table or scanner file between tasks changes it, so
+/// `--resume` rescans.
 pub fn plan_checksum(plan: &Plan) -> Result<String> {
     let mut h = Sha256::new();
     for m in &plan.models {
         h.update(io::sha256_file(&m.path)?.as_bytes());
-        h.update(format!("{:?}{:?}", m.opts, m.transform).as_bytes());
     }
-    let stations: Vec<String> = plan
-        .stations
-        .iter()
-        .map(|s| {
-            format!(
-                "{:?}|{:?}|{:?}",
-                s.station,
-                s.ground_snap,
-                s.leg
-                    .as_ref()
-                    .map(|l| (&l.timing, l.hfov_deg, &l.spec.name))
-            )
-        })
-        .collect();
-    let settings = format!(
-        "{:?}|{:?}|{:?}|{:?}|{}|{}|{}|{:?}|{:?}|{:?}|{:?}|{:?}|{}|{:?}|{}|{}|{}|{}|{:?}|{:?}|{:?}|{:?}|{}|{:?}",
-        plan.spec,
-        plan.timing,
-        plan.pulse_rate_hz,
-        plan.hfov_deg,
-        plan.subrays,
-        plan.ideal,
-        plan.seed,
-        plan.format,
-        plan.subsample_voxel,
-        plan.subsample_min_distance,
-        plan.realism,
-        stations,
-        plan.taxonomy.source,
-        plan.split_level,
-        plan.label_level,
-        plan.max_returns,
-        plan.round_surfaces,
-        plan.trace_all_subrays,
-        plan.as_built,
-        plan.registration,
-        plan.crs,
-        plan.created,
-        plan.merged,
-        plan.materials,
-    );
-    h.update(settings.as_bytes());
-    // Panoramas are written beside a scan, so a part made without them cannot stand for one
-    // with them (added only when on: checksums of plans without pictures are unchanged).
-    if plan.pictures {
-        h.update(b"|pictures");
-    }
+    let settings =
+        serde_json::to_vec(plan).map_err(|e| invalid!("the plan does not serialise: {e}"))?;
+    h.update(&settings);
     Ok(format!("{:x}", h.finalize()))
 }
 

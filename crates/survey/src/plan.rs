@@ -56,10 +56,12 @@ impl Default for RegistrationParams {
     }
 }
 
-/// A model input of a plan.
-#[derive(Debug, Clone)]
+/// A model input of a plan. Serialized without its path: the plan's checksum takes the
+/// file's content instead ([`crate::parts::plan_checksum`]).
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct ModelInput {
     /// File.
+    #[serde(skip)]
     pub path: PathBuf,
     /// Import options.
     pub opts: import::ImportOptions,
@@ -68,7 +70,7 @@ pub struct ModelInput {
 }
 
 /// Scanner settings of one station when they differ from the plan's (HELIOS++ legs).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct LegSettings {
     /// Scanner of the leg.
     pub spec: scanner::ScannerSpec,
@@ -79,7 +81,7 @@ pub struct LegSettings {
 }
 
 /// One scan of a plan: the pose, its own scanner settings if any, and ground snapping.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct StationPlan {
     /// Index, name and pose.
     pub station: sim::Station,
@@ -90,8 +92,10 @@ pub struct StationPlan {
     pub ground_snap: Option<f64>,
 }
 
-/// A fully resolved survey.
-#[derive(Debug, Clone)]
+/// A fully resolved survey. Serialized, it is what decides the scans' bytes (the resume
+/// checksum hashes it with the models' contents): every field counts unless it is marked
+/// `skip` with the reason, so a new setting cannot be forgotten.
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct Plan {
     /// Model files.
     pub models: Vec<ModelInput>,
@@ -111,7 +115,8 @@ pub struct Plan {
     pub seed: u64,
     /// Output format.
     pub format: io::Format,
-    /// Output directory.
+    /// Output directory (where, not what).
+    #[serde(skip)]
     pub out: PathBuf,
     /// Write merged cloud.
     pub merged: bool,
@@ -139,28 +144,35 @@ pub struct Plan {
     pub round_surfaces: bool,
     /// Trace every sub-ray (no footprint shortcut).
     pub trace_all_subrays: bool,
-    /// Trace central rays through the BVH (no angular rasterisation).
+    /// Trace central rays through the BVH (no angular rasterisation; identical points).
+    #[serde(skip)]
     pub trace_rays: bool,
-    /// Write a HELIOS++ export here instead of scanning.
+    /// Write a HELIOS++ export here instead of scanning (never in parts).
+    #[serde(skip)]
     pub export_helios: Option<PathBuf>,
     /// As-built deviation (realism full).
     pub as_built: taxonomy::asbuilt::AsBuiltParams,
     /// Registration error (realism full).
     pub registration: RegistrationParams,
     /// What resolving the survey could not reproduce (HELIOS++ features), for the caller to show.
+    #[serde(skip)]
     pub warnings: Vec<String>,
     /// The CRS written into the files (LAS WKT VLR, E57 coordinate metadata).
     pub crs: io::meta::Crs,
     /// The files' creation date.
     pub created: io::meta::CreationDate,
-    /// This task's share of the scans (None: every scan).
+    /// This task's share of the scans (None: every scan; which scans, not how).
+    #[serde(skip)]
     pub task: Option<crate::parts::TaskShare>,
     /// Reuse the scans whose part manifests are valid.
+    #[serde(skip)]
     pub resume: bool,
     /// Reuse every scan, scanning none (`survey merge`): a missing or damaged scan is an error.
+    #[serde(skip)]
     pub merge_only: bool,
     /// The survey file and overrides it was resolved from ([`Plan::resolve`]), recorded in
-    /// `parts/plan.json` for `survey merge`.
+    /// `parts/plan.json` for `survey merge` (how it was said, not what).
+    #[serde(skip)]
     pub origin: Option<crate::parts::PlanOrigin>,
 }
 

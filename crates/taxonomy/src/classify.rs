@@ -81,6 +81,33 @@ pub struct Labelling {
 }
 
 impl Labelling {
+    /// The text each element's surface material is matched against (`sim::MaterialTable`'s
+    /// rules): its material names, name, object type, IFC class, label source and taxonomy
+    /// class names, joined by ` | `.
+    pub fn material_descriptions(&self, model: &geom::Model, tax: &Taxonomy) -> Vec<String> {
+        model
+            .elements
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let mut parts: Vec<String> = e.materials.clone();
+                parts.push(e.name.clone());
+                for k in ["object_type", "ifc_class"] {
+                    if let Some(v) = e.attributes.get(k) {
+                        parts.push(v.clone());
+                    }
+                }
+                parts.push(e.label_source.clone());
+                for (l, id) in self.element_classes(i).iter().enumerate() {
+                    if let Some(n) = tax.class_name(l as u8 + 1, *id) {
+                        parts.push(n.to_string());
+                    }
+                }
+                parts.join(" | ")
+            })
+            .collect()
+    }
+
     /// Reads a `labels.json` written by a survey (the same type is its writer's).
     pub fn read(path: &std::path::Path) -> Result<Labelling, crate::TaxonomyError> {
         let text = std::fs::read_to_string(path).map_err(|e| crate::TaxonomyError::Io {

@@ -77,8 +77,8 @@ struct FileToml {
     rule: Vec<RuleToml>,
 }
 
-/// A compiled rule.
-#[derive(Clone, Debug)]
+/// A compiled rule. Serialized (for a plan's checksum) with its regexes as their patterns.
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct Rule {
     /// Rule id (shown by `classify --explain`).
     pub id: String,
@@ -89,12 +89,16 @@ pub struct Rule {
     /// PredefinedType values (upper case).
     pub predefined: Option<Vec<String>>,
     /// Name regex.
+    #[serde(serialize_with = "pattern")]
     pub name: Option<Regex>,
     /// System regex.
+    #[serde(serialize_with = "pattern")]
     pub system: Option<Regex>,
     /// Material regex.
+    #[serde(serialize_with = "pattern")]
     pub material: Option<Regex>,
     /// Profile regex.
+    #[serde(serialize_with = "pattern")]
     pub profile: Option<Regex>,
     /// Minimum nominal diameter (m).
     pub diameter_min_m: Option<f64>,
@@ -104,15 +108,23 @@ pub struct Rule {
     pub target: (u8, usize),
 }
 
-/// Classes and rules.
-#[derive(Clone, Debug)]
+/// A regex as its pattern.
+fn pattern<S: serde::Serializer>(re: &Option<Regex>, s: S) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&re.as_ref().map(Regex::as_str), s)
+}
+
+/// Classes and rules. Serialized (for a plan's checksum) as its classes and rules: what
+/// decides every label, wherever the file came from.
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct Taxonomy {
     /// Classes per level (index 0 = L1).
     pub levels: [Vec<Class>; 3],
     /// Rules in priority order.
     pub rules: Vec<Rule>,
     /// Where it came from.
+    #[serde(skip)]
     pub source: String,
+    #[serde(skip)]
     pub(crate) parent_idx: [Vec<Option<usize>>; 3],
 }
 

@@ -9,5 +9,6 @@ mod ifc_compat;
 mod ifc_representations;
 mod ifc_rewrite;
 mod ifc_sweep;
+pub mod labelled;
 pub mod mesh;
 pub mod obj;
