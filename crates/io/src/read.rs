@@ -58,6 +58,32 @@ pub(crate) fn bad(path: &Path, m: impl std::fmt::Display) -> CloudError {
     }
 }
 
+/// One scan as its scanner saw it ([`crate::e57::reader::read_scans`]): the pose (world from
+/// scanner: `world = rotation · local + origin`) and per point its position in the scanner's
+/// frame, the intensity as stored and its grid cell (row: along a mirror line, column: the
+/// line) where the file records one.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ScannerScan {
+    /// The scan's name in its file.
+    pub name: String,
+    /// Optical centre (world).
+    pub origin: DVec3,
+    /// Orientation (world from scanner).
+    pub rotation: geom::DQuat,
+    /// Positions in the scanner's frame (m).
+    pub local: Vec<[f64; 3]>,
+    /// Intensity as stored (E57: 0–1 of the file's intensity limits).
+    pub intensity: Vec<f32>,
+    /// Row index (0 without a grid).
+    pub row: Vec<i64>,
+    /// Column index (0 without a grid).
+    pub column: Vec<i64>,
+    /// Whether the file records the grid.
+    pub has_grid: bool,
+    /// Whether the file records intensity.
+    pub has_intensity: bool,
+}
+
 /// Every field of a point cloud, column by column ([`read_points`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PointColumns {

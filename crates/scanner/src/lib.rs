@@ -52,8 +52,13 @@ pub enum ScannerError {
 pub struct Resolution {
     /// Setting name as on the device (`1/5`, `6mm`, `high` …).
     pub name: String,
-    /// Pulses per full 360° of mirror (and head) rotation.
+    /// Pulses per full 360° of head rotation, and of mirror rotation unless
+    /// `mirror_points_per_360` says otherwise.
     pub points_per_360: u32,
+    /// Pulses per full 360° of mirror rotation when the vertical step differs from the
+    /// horizontal one (real scanners' settings often do; `bim2scan calibrate` writes it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mirror_points_per_360: Option<u32>,
 }
 
 fn d_ref_range() -> f64 {
@@ -324,7 +329,7 @@ impl ScannerSpec {
             return Err("at least one entry in 'resolutions' is needed".into());
         }
         for r in &self.resolutions {
-            if r.points_per_360 < 8 {
+            if r.points_per_360 < 8 || r.mirror_points_per_360.is_some_and(|m| m < 8) {
                 return Err(format!(
                     "resolution '{}' has too few points_per_360 ({})",
                     r.name, r.points_per_360
@@ -521,22 +526,24 @@ impl ScanGrid {
                     )));
                 }
                 let n = r.points_per_360 as f64;
-                let step = TAU / n;
+                // The mirror's pulses per turn (the vertical step), the head's (horizontal).
+                let nm = r.mirror_points_per_360.unwrap_or(r.points_per_360) as f64;
+                let step = TAU / nm;
                 let samples = if pan {
-                    2 * (n * (vfov / 2.0) / TAU).round() as u32
+                    2 * (nm * (vfov / 2.0) / TAU).round() as u32
                 } else {
-                    (n * vfov / TAU).round() as u32
+                    (nm * vfov / TAU).round() as u32
                 };
                 let lines = (n * head_turn / TAU).round().max(1.0) as u32;
                 Ok(ScanGrid {
                     lines,
                     samples,
                     head_start_rad: 0.0,
-                    head_step_rad: step,
+                    head_step_rad: TAU / n,
                     mirror_start_rad: center - (samples as f64 - 1.0) / 2.0 * step,
                     mirror_step_rad: step,
                     pulse_rate_hz: rate,
-                    line_period_s: n / rate,
+                    line_period_s: nm / rate,
                     panoramic: pan,
                     setting: name.clone(),
                 })
@@ -730,6 +737,25 @@ mod tests {
         assert!(e.contains("did you mean 'faro-focus-s150'"), "{e}");
         let e = preset("zzz").unwrap_err().to_string();
         assert!(!e.contains("did you mean"), "{e}");
+    }
+
+    #[test]
+    fn a_resolution_may_step_the_mirror_finer_than_the_head() {
+        // 0.25° between lines, 0.0625° along a line (1440 and 5760 pulses per turn).
+        let mut s = preset("faro-focus-s150").unwrap();
+        s.resolutions.push(Resolution {
+            name: "uneven".into(),
+            points_per_360: 1440,
+            mirror_points_per_360: Some(5760),
+        });
+        let g = ScanGrid::resolve(&s, &Timing::Resolution("uneven".into()), None).unwrap();
+        assert!((g.head_step_rad.to_degrees() - 0.25).abs() < 1e-12);
+        assert!((g.mirror_step_rad.to_degrees() - 0.0625).abs() < 1e-12);
+        // Panoramic: the head turns half the 360° field, the mirror line spans the 300° one.
+        assert_eq!(g.lines, 720);
+        assert_eq!(g.samples, 2 * (5760.0_f64 * 150.0 / 360.0).round() as u32);
+        // A mirror turn takes 5760 pulses.
+        assert!((g.line_period_s - 5760.0 / g.pulse_rate_hz).abs() < 1e-15);
     }
 
     #[test]

@@ -25,6 +25,7 @@ struct Fields {
     row: Option<usize>,
     column: Option<usize>,
     time: Option<usize>,
+    invalid: Option<usize>,
     /// class_l1, class_l2, class_l3, instance of the `bim2scan` extension.
     ext: [Option<usize>; 4],
 }
@@ -50,6 +51,7 @@ impl Fields {
             row: idx(e57::RecordName::RowIndex),
             column: idx(e57::RecordName::ColumnIndex),
             time: idx(e57::RecordName::TimeStamp),
+            invalid: idx(e57::RecordName::CartesianInvalidState),
             ext: [
                 ext("class_l1"),
                 ext("class_l2"),
@@ -119,6 +121,48 @@ fn for_each_point(path: &Path, mut each: impl FnMut(&E57Point)) -> Result<bool, 
         }
     }
     Ok(has_taxonomy)
+}
+
+/// Reads every Data3D of an E57 file as the scanner saw it: its pose, and per point the
+/// position in the scanner's own frame, the intensity as stored (0–1) and the grid indices
+/// where the file has them. Points whose `cartesianInvalidState` is not 0 are left out.
+pub fn read_scans(path: &Path) -> Result<Vec<crate::read::ScannerScan>, CloudError> {
+    let mut r = e57::E57Reader::from_file(path).map_err(|e| bad(path, e))?;
+    let mut out = Vec::new();
+    for (k, pc) in r.pointclouds().into_iter().enumerate() {
+        let f = Fields::of(path, &pc.prototype)?;
+        let (rotation, origin) = match &pc.transform {
+            Some(t) => (
+                geom::DQuat::from_xyzw(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w),
+                DVec3::new(t.translation.x, t.translation.y, t.translation.z),
+            ),
+            None => (geom::DQuat::IDENTITY, DVec3::ZERO),
+        };
+        let mut scan = crate::read::ScannerScan {
+            name: pc.name.clone().unwrap_or_else(|| format!("scan {k}")),
+            origin,
+            rotation,
+            has_grid: f.row.is_some() && f.column.is_some(),
+            has_intensity: f.intensity.is_some(),
+            ..Default::default()
+        };
+        let proto = pc.prototype.clone();
+        let rd = r.pointcloud_raw(&pc).map_err(|e| bad(path, e))?;
+        for p in rd {
+            let p = p.map_err(|e| bad(path, e))?;
+            let g = |i: Option<usize>| i.map_or(0.0, |i| num(&p[i], &proto[i]));
+            if g(f.invalid) != 0.0 {
+                continue;
+            }
+            scan.local
+                .push([g(Some(f.xyz[0])), g(Some(f.xyz[1])), g(Some(f.xyz[2]))]);
+            scan.intensity.push(g(f.intensity) as f32);
+            scan.row.push(g(f.row) as i64);
+            scan.column.push(g(f.column) as i64);
+        }
+        out.push(scan);
+    }
+    Ok(out)
 }
 
 /// Reads every Data3D of an E57 file in world coordinates (each scan's pose applied), with

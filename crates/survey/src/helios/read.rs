@@ -323,6 +323,7 @@ fn scanner_spec(
         resolutions: vec![scanner::Resolution {
             name: "helios".into(),
             points_per_360: 3600,
+            mirror_points_per_360: None,
         }],
     };
     Ok((spec, scan_angle_max, beam_z))
