@@ -12,8 +12,10 @@ __all__ = [
     "data",
     "Bim2ScanError",
     "Scan",
+    "calibrate",
     "evaluate",
     "features",
+    "fingerprint",
     "generate_plant",
     "make_dataset",
     "read",
@@ -89,6 +91,28 @@ def generate_plant(
 ) -> Tuple[str, str]:
     """Writes a generated plant (IFC4) and its survey TOML; returns both paths. Defaults as
     ``bim2scan generate plant``: size small, seed 1, ``plant.ifc``, the survey at 1/10."""
+
+def calibrate(
+    scans: Sequence[_Path],
+    position: Optional[Tuple[float, float, float]] = None,
+    base: Optional[str] = None,
+) -> dict:
+    """Calibrates a scanner from real scans as ``bim2scan calibrate`` does: every scan's
+    estimates (``steps``: ``horizontal_step_deg``, ``vertical_step_deg`` …; ``noise``:
+    ``sigma_m``, ``against_range`` …; ``intensity``; ``dropouts``; ``mixed_pixels``), each
+    with its standard error, and the scanner file as text under ``scanner_toml``. ``position``
+    (world x, y, z) for LAS/LAZ/PLY files, which record no pose; ``base``: the preset or
+    scanner file for what a scan cannot tell."""
+
+def fingerprint(
+    synthetic: _Path,
+    real: _Path,
+    position: Optional[Tuple[float, float, float]] = None,
+    real_position: Optional[Tuple[float, float, float]] = None,
+) -> dict:
+    """The realism fingerprint of a synthetic scan against a real one, as ``eval --reference``
+    shows it: ``rows`` of ``quantity``, ``unit``, ``synthetic``, ``real`` and ``ratio``
+    (synthetic / real), and ``missing``. Positions for files that record no pose."""
 
 def evaluate(
     clouds: Sequence[_Path],

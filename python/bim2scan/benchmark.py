@@ -2,6 +2,8 @@
 
     python -m bim2scan.benchmark --plants 3 --size small --seed 0 --resolution 1/32 --out bench/
     python -m bim2scan.benchmark --matrix --out bench/          # train × test realism, 3 × 3
+    python -m bim2scan.benchmark --out bench/ --save-model model.pkl [--no-intensity]
+    python -m bim2scan.benchmark predict --model model.pkl REAL.e57 --out pred.npy
 
 Generates plants by seed (``seed``, ``seed + 1``, …), scans each from its survey's positions,
 subsamples each plant's scans to ``--voxel`` (first point per voxel), computes per-point
@@ -11,10 +13,22 @@ the training plants and predicts the held-out plants (the last third, at least o
 per-class IoU, mean IoU and overall accuracy at L1 and L2 (L1 from the predicted L2 class's
 parent when ``--level 2``), a confusion-matrix PNG per run and ``results.json``. The same
 arguments give the same ``results.json`` (timings are printed, not stored).
+
+``--save-model FILE`` keeps the forest trained on ``--realism`` (a pickle with the feature
+settings and the class tables); ``predict`` applies it to any cloud ``bim2scan.read`` reads
+(a real scan's E57, LAS, LAZ, PLY): the cloud is subsampled to the model's voxel, the same
+features are computed from the cloud alone (xyz, and intensity only when the model was trained
+with it: train with ``--no-intensity`` for scanners whose intensity means something else), and
+every point takes its voxel's prediction. ``PRED.npy`` is an int64 array of N × 2 class ids
+(L1, L2; L2 is 0 for a model trained on L1), in the cloud's point order, ids as in
+``classes.json`` (the taxonomy's).
 """
+
+import pickle
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -47,6 +61,9 @@ def parse_args(argv):
     p.add_argument("--trees", type=int, default=40, help="trees of the random forest")
     p.add_argument("--per-class", type=int, default=4000, help="training points per class (at most)")
     p.add_argument("--out", required=True, help="output folder (results.json, confusion PNGs)")
+    p.add_argument("--save-model", help="keep the forest trained on --realism in this file (pickle)")
+    p.add_argument("--no-intensity", action="store_true",
+                   help="features from xyz alone (for clouds whose intensity means something else)")
     a = p.parse_args(argv)
     if a.plants < 2:
         p.error("--plants must be at least 2 (one to train on, one to test)")
@@ -81,8 +98,8 @@ def plant_cloud(ifc, survey, args, realism):
     }
 
 
-def feature_matrix(cloud, radii):
-    f = features(cloud["xyz"], radii=radii, intensity=cloud["intensity"])
+def feature_matrix(cloud, radii, intensity=True):
+    f = features(cloud["xyz"], radii=radii, intensity=cloud["intensity"] if intensity else None)
     names = list(f.keys())
     return np.column_stack([f[n] for n in names]).astype(np.float32), names
 
@@ -158,7 +175,7 @@ def run(args):
     for r in realisms:
         for s in seeds:
             cloud = plant_cloud(*plants[s], args, r)
-            x, feature_names = feature_matrix(cloud, args.radii)
+            x, feature_names = feature_matrix(cloud, args.radii, not args.no_intensity)
             data[(r, s)] = (x, cloud)
         print(f"realism {r}: {sum(len(data[(r, s)][0]) for s in seeds)} points, features done "
               f"({time.time() - t0:.0f} s)", file=sys.stderr)
@@ -176,6 +193,8 @@ def run(args):
         # Prediction sums the trees' votes in whatever order the threads finish, so ties can
         # fall either way: one thread keeps results.json the same run after run.
         forest.n_jobs = 1
+        if args.save_model and a == args.realism:
+            save_model(args, forest, feature_names, labels)
         for b in realisms:
             xt = np.concatenate([data[(b, s)][0] for s in test_seeds])
             pred = forest.predict(xt)
@@ -220,6 +239,78 @@ def run(args):
     return results
 
 
+MODEL_FORMAT = "bim2scan.benchmark model 1"
+
+
+def save_model(args, forest, feature_names, labels):
+    """The forest with what ``predict`` needs to compute the same features."""
+    model = {
+        "format": MODEL_FORMAT,
+        "forest": forest,
+        "level": args.level,
+        "voxel": args.voxel,
+        "radii": args.radii,
+        "intensity": not args.no_intensity,
+        "features": feature_names,
+        "labels": labels,
+        "realism": args.realism,
+        "scanner": "faro-focus-s150",
+    }
+    Path(args.save_model).write_bytes(pickle.dumps(model))
+
+
+def voxels(xyz, size):
+    """Each point's voxel (as an index into the voxels) and each voxel's first point."""
+    k = np.floor((xyz - xyz.min(axis=0)) / size).astype(np.int64)
+    if k.max(initial=0) >= 1 << 21:
+        raise SystemExit(f"the cloud spans more than {(1 << 21) * size:.0f} m at a {size} m voxel")
+    key = (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    return inverse.reshape(-1), first
+
+
+def predict(model_path, cloud_path, out):
+    """Class ids (L1, L2) for every point of ``cloud_path`` from the model at ``model_path``."""
+    from . import read
+
+    model = pickle.loads(Path(model_path).read_bytes())
+    if not isinstance(model, dict) or model.get("format") != MODEL_FORMAT:
+        raise SystemExit(f"{model_path}: not a model written by --save-model")
+    cloud = read(str(cloud_path))
+    if len(cloud) == 0:
+        raise SystemExit(f"{cloud_path}: no points")
+    xyz = np.asarray(cloud.xyz, dtype=np.float64)
+    inverse, first = voxels(xyz, model["voxel"])
+    sub = {"xyz": xyz[first], "intensity": np.asarray(cloud.intensity)[first].astype(np.float32)}
+    x, names = feature_matrix(sub, model["radii"], model["intensity"])
+    if names != model["features"]:
+        raise SystemExit(f"{model_path}: its features {model['features']} are not these {names}")
+    forest = model["forest"]
+    forest.n_jobs = 1
+    pred = forest.predict(x).astype(np.int64)[inverse]
+    _, parent = class_tables(model["labels"])
+    if model["level"] == 2:
+        ids = np.column_stack([np.array([parent.get(int(c), 0) for c in range(pred.max() + 1)])[pred], pred])
+    else:
+        ids = np.column_stack([pred, np.zeros_like(pred)])
+    # Written beside the destination and renamed: never a half-written file.
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        np.save(f, ids.astype(np.int64))
+    os.replace(tmp, out)
+    return ids
+
+
+def parse_predict(argv):
+    p = argparse.ArgumentParser(prog="python -m bim2scan.benchmark predict",
+                                description="Predict every point's class of a cloud with a saved model.")
+    p.add_argument("--model", required=True, help="a model written by --save-model")
+    p.add_argument("cloud", help="the cloud (E57, LAS, LAZ, PLY)")
+    p.add_argument("--out", required=True, help="the N × 2 int64 array (L1, L2) to write (.npy)")
+    return p.parse_args(argv)
+
+
 def focus(runs, key):
     """Per-class IoU of piping (pipes, fittings, valves) against steel (columns, beams,
     members) in the runs trained and tested at the same realism."""
@@ -235,7 +326,15 @@ def focus(runs, key):
 
 
 def main(argv=None):
-    return run(parse_args(sys.argv[1:] if argv is None else argv))
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["predict"]:
+        a = parse_predict(argv[1:])
+        t0 = time.time()
+        ids = predict(a.model, a.cloud, a.out)
+        print(f"{a.out}: {len(ids)} points ({len(ids) / max(time.time() - t0, 1e-9) / 1e6:.2f} M points/s)",
+              file=sys.stderr)
+        return ids
+    return run(parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -610,6 +610,58 @@ fn point_features<'py>(
     Ok(out)
 }
 
+/// Calibrates a scanner from real scans (`bim2scan calibrate`): the estimates of every scan
+/// (calibration.json's structure: keys name each quantity and its unit) as a dict, with the
+/// scanner file `scan` accepts as text under `scanner_toml`.
+#[pyfunction]
+#[pyo3(signature = (scans, position=None, base=None))]
+fn calibrate(
+    py: Python<'_>,
+    scans: Vec<PathBuf>,
+    position: Option<(f64, f64, f64)>,
+    base: Option<String>,
+) -> PyResult<PyObject> {
+    let req = calib::CalibrationRequest {
+        scans,
+        position: position.map(|(x, y, z)| [x, y, z]),
+        base,
+    };
+    let (cal, toml) = py
+        .allow_threads(|| {
+            let cal = calib::calibrate(&req)?;
+            let toml = calib::scanner_file::write(&cal, "calibrated")?;
+            Ok::<_, calib::CalibError>((cal, toml))
+        })
+        .map_err(err)?;
+    let mut value = serde_json::to_value(&cal).map_err(err)?;
+    value["scanner_toml"] = serde_json::Value::String(toml);
+    let text = serde_json::to_string(&value).map_err(err)?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
+/// The realism fingerprint of a synthetic scan against a real one (as `eval --reference`):
+/// the calibration's statistics of both, side by side with their ratio, as a dict.
+#[pyfunction]
+#[pyo3(signature = (synthetic, real, position=None, real_position=None))]
+fn fingerprint(
+    py: Python<'_>,
+    synthetic: PathBuf,
+    real: PathBuf,
+    position: Option<(f64, f64, f64)>,
+    real_position: Option<(f64, f64, f64)>,
+) -> PyResult<PyObject> {
+    let p = |q: Option<(f64, f64, f64)>| q.map(|(x, y, z)| [x, y, z]);
+    let f = py
+        .allow_threads(|| {
+            let s = calib::calibrate_first(&synthetic, p(position))?;
+            let r = calib::calibrate_first(&real, p(real_position))?;
+            Ok::<_, calib::CalibError>(calib::fingerprint::compare(&s, &r))
+        })
+        .map_err(err)?;
+    let text = serde_json::to_string(&f).map_err(err)?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
 /// Draws a confusion matrix PNG (rows: true class, columns: predicted; `counts` n × n).
 #[pyfunction]
 fn plot_confusion(
@@ -629,6 +681,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scan, m)?)?;
     m.add_function(wrap_pyfunction!(run_survey, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(fingerprint, m)?)?;
     m.add_function(wrap_pyfunction!(generate_plant, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(make_dataset, m)?)?;

@@ -95,3 +95,26 @@ def test_benchmark_runs_end_to_end_and_repeats_itself(tmp_path):
     benchmark.main(TINY + ["--out", str(tmp_path / "b")])
     same = [json.loads((tmp_path / x / "results.json").read_text()) for x in ("a", "b")]
     assert same[0] == same[1]
+
+
+def test_a_saved_model_predicts_every_point_of_another_cloud_in_order(tmp_path):
+    model = tmp_path / "model.pkl"
+    benchmark.main(TINY + ["--out", str(tmp_path / "b"), "--save-model", str(model), "--no-intensity"])
+    ifc, _ = bim2scan.generate_plant("small", seed=7, out=str(tmp_path / "other.ifc"))
+    (s,) = bim2scan.scan([ifc], [(2.0, 1.0, 1.6)], resolution="1/32", seed=3, out=str(tmp_path / "s"))
+    cloud = tmp_path / "s" / "scan_000.las"
+    pred = benchmark.main(["predict", "--model", str(model), str(cloud), "--out", str(tmp_path / "p.npy")])
+    saved = np.load(tmp_path / "p.npy")
+    assert saved.shape == (len(s), 2) and saved.dtype == np.int64
+    np.testing.assert_array_equal(saved, pred)
+    again = benchmark.main(["predict", "--model", str(model), str(cloud), "--out", str(tmp_path / "q.npy")])
+    np.testing.assert_array_equal(again, saved)
+    # Ids are the taxonomy's, L1 the parent of L2; better than chance on an unseen plant.
+    classes = {(c["level"], c["id"]): c for c in s.labels["classes"]}
+    for l1, l2 in set(map(tuple, saved.tolist())):
+        assert classes[(2, l2)]["parent"] == l1 and (1, l1) in classes
+    assert np.mean(saved[:, 0] == s.class_l1) > 0.5
+    with pytest.raises(SystemExit, match="not a model"):
+        (tmp_path / "bad.pkl").write_bytes(b"\x80\x04N.")
+        benchmark.main(["predict", "--model", str(tmp_path / "bad.pkl"), str(cloud), "--out", str(tmp_path / "r.npy")])
+    assert not (tmp_path / "r.npy").exists()

@@ -172,3 +172,31 @@ def test_read_gives_the_same_fields_as_from_las(plant, tmp_path, other):
     for f in fields:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
     np.testing.assert_allclose(a.range, b.range, atol=1e-4)
+
+
+@pytest.mark.skipif(not BIN.exists(), reason="needs the bim2scan binary (cargo build --release)")
+def test_calibrate_gives_the_cli_estimates_as_a_dict(plant, tmp_path):
+    ifc, _ = plant
+    subprocess.run([str(BIN), "scan", "--model", str(ifc), "-p", "0,0,1.6", "--resolution", "1/32",
+                    "--hfov", "60", "--format", "e57", "--out", str(tmp_path / "s")],
+                   check=True, capture_output=True)
+    e57 = tmp_path / "s" / "scan_000.e57"
+    subprocess.run([str(BIN), "calibrate", str(e57), "--out", str(tmp_path / "c.toml"),
+                    "--report", str(tmp_path / "rep")], check=True, capture_output=True)
+    cli = json.loads((tmp_path / "rep" / "calibration.json").read_text())
+    got = bim2scan.calibrate([str(e57)])
+    steps = got["scans"][0]["steps"]
+    # FARO 1/32: 1280 pulses per turn, 0.28125° both ways.
+    assert abs(steps["horizontal_step_deg"]["value"] - 0.28125) < 1e-3
+    assert abs(steps["vertical_step_deg"]["value"] - 0.28125) < 1e-3
+    assert got["scans"] == cli["scans"]
+    assert "points_per_360 = 1280" in got["scanner_toml"]
+    subprocess.run([str(BIN), "scan", "--model", str(ifc), "-p", "0,0,1.6", "--resolution", "1/32",
+                    "--hfov", "60", "--out", str(tmp_path / "l")], check=True, capture_output=True)
+    las = str(tmp_path / "l" / "scan_000.las")
+    with pytest.raises(bim2scan.Bim2ScanError, match="records no scan position"):
+        bim2scan.calibrate([las])
+    same = bim2scan.fingerprint(str(e57), str(e57))
+    assert same["rows"] and all(r["ratio"] == 1.0 for r in same["rows"])
+    with_position = bim2scan.calibrate([las], position=(0.0, 0.0, 1.6))
+    assert abs(with_position["scans"][0]["steps"]["vertical_step_deg"]["value"] - 0.28125) < 1e-3

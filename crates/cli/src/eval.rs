@@ -2,41 +2,9 @@
 
 use anyhow::Result;
 pub use eval::{evaluate, EvalRequest};
-use std::path::PathBuf;
-
-/// Arguments of `eval`.
-#[derive(clap::Args)]
-pub struct EvalArgs {
-    /// Point clouds (LAS/LAZ, PLY, XYZ, E57).
-    #[arg(required = true)]
-    clouds: Vec<PathBuf>,
-    /// The model the clouds were scanned from (distance to model, coverage, pipe sections).
-    #[arg(long)]
-    model: Option<PathBuf>,
-    /// A real scan of the same plant to compare with.
-    #[arg(long)]
-    reference: Option<PathBuf>,
-    /// Density radius (m).
-    #[arg(long, default_value_t = eval::DEFAULT_DENSITY_RADIUS_M)]
-    radius: f64,
-    /// Coverage distance (m) [default: 1.5 × the point spacing of the densest cloud's median
-    /// density, 5 mm – 20 cm].
-    #[arg(long)]
-    coverage_distance: Option<f64>,
-    /// labels.json of the scans (class names and colours); default: beside the first cloud.
-    #[arg(long)]
-    labels: Option<PathBuf>,
-    /// Viewpoint of the perspective render: EX,EY,EZ,TX,TY,TZ (eye and target, metres)
-    /// [default: a three-quarter view of the model's box].
-    #[arg(long)]
-    view: Option<eval::figures::View>,
-    /// Output directory.
-    #[arg(long, short = 'o')]
-    out: PathBuf,
-}
 
 /// Runs `eval`.
-pub fn run(a: EvalArgs) -> Result<()> {
+pub fn run(a: crate::args::eval::EvalArgs) -> Result<()> {
     let distance_ok = a.coverage_distance.is_none_or(|d| d > 0.0 && d.is_finite());
     if !(a.radius > 0.0 && a.radius.is_finite() && distance_ok) {
         anyhow::bail!("--radius and --coverage-distance must be positive");

@@ -1,47 +1,8 @@
 //! `bim2scan generate plant`.
 
 use anyhow::Result;
-use std::path::PathBuf;
 
-/// Arguments of `generate`.
-#[derive(clap::Args)]
-pub struct GenerateArgs {
-    /// What to generate (only `plant`).
-    what: String,
-    /// small (~20 k triangles), medium (~200 k), large (~1.4 M) or paper (large, 28 positions).
-    #[arg(long, default_value = "small")]
-    size: String,
-    /// Seed of the layout.
-    #[arg(long, default_value_t = plantgen::DEFAULT_SEED)]
-    seed: u64,
-    /// Output IFC file; the survey goes beside it as <stem>.survey.toml.
-    #[arg(long, short = 'o')]
-    out: PathBuf,
-    /// Override: parallel pipe racks.
-    #[arg(long)]
-    racks: Option<u32>,
-    /// Override: 6 m bays per rack.
-    #[arg(long)]
-    bays: Option<u32>,
-    /// Override: pipe tiers per rack.
-    #[arg(long)]
-    tiers: Option<u32>,
-    /// Override: pipe runs per tier.
-    #[arg(long)]
-    pipes_per_tier: Option<u32>,
-    /// Override: equipment items per rack side.
-    #[arg(long)]
-    equipment: Option<u32>,
-    /// Override: rack sides with equipment (1 or 2).
-    #[arg(long)]
-    sides: Option<u32>,
-    /// Override: scan positions.
-    #[arg(long)]
-    positions: Option<u32>,
-    /// Resolution written into the survey.
-    #[arg(long, default_value = survey::GENERATED_SURVEY_RESOLUTION)]
-    resolution: String,
-}
+use crate::args::generate::GenerateArgs;
 
 /// Builds the parameters from a size and overrides.
 pub fn params(size: &str, seed: u64, a: Option<&GenerateArgs>) -> Result<plantgen::PlantParams> {

@@ -5,6 +5,7 @@
 
 mod args;
 mod bench;
+mod calibrate;
 mod classify;
 mod convert;
 mod dataset;
@@ -45,9 +46,9 @@ enum Cmd {
     /// Classify a model's elements with the taxonomy (counts, unmatched patterns, --explain GUID).
     Classify(classify::ClassifyArgs),
     /// Generate a synthetic process plant (IFC4) and its survey: `generate plant --size small --out plant.ifc`.
-    Generate(generate::GenerateArgs),
+    Generate(args::generate::GenerateArgs),
     /// Evaluate clouds: density, distance to model, coverage, class split, pipe sections; report.html.
-    Eval(eval::EvalArgs),
+    Eval(args::eval::EvalArgs),
     /// Write the triangulated, labelled scene as a mesh (.ply, .obj, .glb).
     Convert(convert::ConvertArgs),
     /// Survey outputs: `survey merge OUT` completes a survey run as tasks (--task K --tasks N).
@@ -60,6 +61,8 @@ enum Cmd {
     Dataset(args::dataset::DatasetArgs),
     /// One self-contained HTML page showing labelled clouds (and the model) in the browser.
     View(args::view::ViewFlags),
+    /// Calibrate a scanner from real scans: steps, noise, intensity, dropouts, mixed pixels → a scanner file.
+    Calibrate(args::calibrate::CalibrateArgs),
     /// Measure scene build and ray casting speed.
     Bench(bench::BenchArgs),
     /// Surface materials (reflectance, specular, transmission): the table and a model's assignment.
@@ -89,6 +92,7 @@ fn main() -> ExitCode {
         Cmd::Scanners(a) => scanners::run(a),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Calibrate(a) => calibrate::run(a),
         Cmd::Convert(a) => convert::run(a),
         Cmd::Eval(a) => eval::run(a),
         Cmd::Dataset(a) => dataset::run(a),

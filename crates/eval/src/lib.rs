@@ -86,6 +86,20 @@ pub fn distance_to_model(c: &Cloud, scene: &scene::Scene, max_d: f64) -> Vec<(f6
 /// The density radius unless asked otherwise (m).
 pub const DEFAULT_DENSITY_RADIUS_M: f64 = 0.05;
 
+/// The realism fingerprint of `cloud` against the real scan `reference`: both calibrated on
+/// their grids by the same functions (`calib`). The synthetic cloud's scan position is the
+/// survey's first (from its run record) when its file records no pose.
+fn fingerprint(
+    cloud: &std::path::Path,
+    reference: &std::path::Path,
+    run: Option<&metrics::Run>,
+) -> Result<calib::fingerprint::Fingerprint, String> {
+    let position = run.and_then(|r| r.positions.first()).map(|p| p.position);
+    let s = calib::calibrate_first(cloud, position).map_err(|e| e.to_string())?;
+    let r = calib::calibrate_first(reference, None).map_err(|e| e.to_string())?;
+    Ok(calib::fingerprint::compare(&s, &r))
+}
+
 /// What to evaluate.
 pub struct EvalRequest {
     /// Cloud files.
@@ -289,10 +303,19 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
         } else {
             (Stats::default(), Stats::default())
         };
+        let (fingerprint, fingerprint_note) = match req.clouds.first() {
+            Some(c0) => match fingerprint(c0, rp, req.run.as_ref()) {
+                Ok(f) => (Some(f), None),
+                Err(e) => (None, Some(e)),
+            },
+            None => (None, None),
+        };
         reference_json = Some(metrics::Reference {
             metrics: rm,
             cloud_to_reference: ab,
             reference_to_cloud: ba,
+            fingerprint,
+            fingerprint_note,
         });
     }
     let metrics = metrics::Metrics {

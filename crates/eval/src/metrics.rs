@@ -278,6 +278,12 @@ pub struct Reference {
     pub cloud_to_reference: Stats,
     /// Distances from the reference to the synthetic cloud.
     pub reference_to_cloud: Stats,
+    /// The realism fingerprint of the first cloud against the reference (both on their grids).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<calib::fingerprint::Fingerprint>,
+    /// Why there is no fingerprint (a cloud without a grid or a position …).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint_note: Option<String>,
 }
 
 impl Metrics {

@@ -100,6 +100,12 @@ pub(crate) fn write_reports(
             mm(Some(r.cloud_to_reference.median)),
             mm(Some(r.reference_to_cloud.median))
         ));
+        if let Some(f) = &r.fingerprint {
+            md.push_str(&f.markdown());
+        }
+        if let Some(n) = &r.fingerprint_note {
+            md.push_str(&format!("\nNo realism fingerprint: {n}\n"));
+        }
     }
     if let Some(c) = &m.coverage {
         md.push_str(&coverage_section(c));

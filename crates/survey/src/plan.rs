@@ -333,7 +333,12 @@ impl Plan {
         let spec = scanner::load(&scanner_name)?;
         let timing = timing(sf, o, &spec)?;
         // Checked now, before a model is loaded: a wrong resolution fails at once.
-        scanner::ScanGrid::resolve(&spec, &timing, o.hfov.or(sc.hfov_deg))?;
+        scanner::ScanGrid::resolve_fov(
+            &spec,
+            &timing,
+            o.pulse_rate.or(sc.pulse_rate_hz),
+            o.hfov.or(sc.hfov_deg),
+        )?;
         let subrays = o.subrays.or(sc.subrays).unwrap_or(spec.subrays);
         if subrays == 0 {
             bail!("subrays must be at least 1");

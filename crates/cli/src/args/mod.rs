@@ -1,10 +1,15 @@
 //! The command line's argument structs for the library requests (ripgrep's split of flags and
 //! the typed arguments the searcher takes): each `*Flags` derives clap and converts into the
 //! library's own request (`survey::Overrides`, `dataset::Request`, `cluster::Recipe`,
-//! `view::ViewRequest`). Libraries never see clap; only this module knows flag syntax.
+//! `view::ViewRequest`, `calib::CalibrationRequest`; `eval` and `generate` flags become an
+//! `eval::EvalRequest` and `plantgen::PlantParams` in their commands). Libraries never see
+//! clap; only the binary knows flag syntax.
 
+pub mod calibrate;
 pub mod cluster;
 pub mod dataset;
+pub mod eval;
+pub mod generate;
 pub mod survey;
 pub mod view;
 

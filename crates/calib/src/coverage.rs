@@ -1,0 +1,263 @@
+//! No-returns and dropouts, and mixed pixels at depth edges, from the grid.
+//!
+//! Dropouts. A cell lies inside the scanned region when its row and its column both hold
+//! points on either side of it: a cropped scan's empty margins are then outside, not dropouts.
+//! Inside, an empty cell whose eight neighbours all hold points is a dropout on a surface
+//! (a larger hole is sky, a surface out of range or an occlusion: a no-return, counted apart).
+//! Each surface cell takes the incidence, range and intensity of the nearest flat patch within
+//! four cells; the dropout rate is the share of such cells that are empty, per bin.
+//!
+//! Mixed pixels. Along every mirror line and every row, a depth edge is a step between two
+//! stable runs (neighbours within 2 cm + 1 % of range) whose ranges differ by more than
+//! 10 cm + 5 %, at most five cells apart with every cell between holding a point. The points
+//! between whose range lies between the two sides (by more than the stability margin) are
+//! mixed pixels; the share of edges with any, and their count per such edge, are reported.
+
+use crate::grid::Grid;
+use crate::patches::Patch;
+use serde::{Deserialize, Serialize};
+
+/// One bin of a rate against a quantity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RateBin {
+    /// Lowest x in the bin.
+    pub x_min: f64,
+    /// Highest x in the bin.
+    pub x_max: f64,
+    /// Cells in the bin.
+    pub cells: usize,
+    /// Share of them that are empty.
+    pub rate: f64,
+}
+
+/// No-returns and dropouts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Dropouts {
+    /// Cells inside the scanned region.
+    pub inside_cells: usize,
+    /// Share of the grid's cells outside it (cropping).
+    pub cropped_share: f64,
+    /// Share of inside cells without a point (dropouts and no-returns).
+    pub no_return_share: f64,
+    /// Share of surface cells (all eight neighbours hold points) without a point.
+    pub dropout_rate: f64,
+    /// Dropout rate against incidence (degrees).
+    pub against_incidence: Vec<RateBin>,
+    /// Dropout rate against range (m).
+    pub against_range: Vec<RateBin>,
+    /// Dropout rate against intensity (as stored).
+    pub against_intensity: Vec<RateBin>,
+}
+
+/// Mixed pixels at depth edges.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MixedPixels {
+    /// Depth edges crossed.
+    pub edges: usize,
+    /// Share of edges with at least one point between the two surfaces.
+    pub mixed_share: f64,
+    /// Mean points between the surfaces at an edge that has any.
+    pub per_mixed_edge: f64,
+    /// Edges with 0, 1, 2, 3 and 4 points between.
+    pub histogram: [usize; 5],
+}
+
+/// Per cell: whether its row and its column hold points on both sides.
+fn inside(g: &Grid) -> Vec<bool> {
+    let filled = |r: usize, c: usize| g.cell[c * g.rows + r] != crate::grid::EMPTY;
+    let span = |n: usize, f: &dyn Fn(usize) -> bool| {
+        let first = (0..n).find(|&k| f(k));
+        let last = (0..n).rev().find(|&k| f(k));
+        first.zip(last)
+    };
+    let col_span: Vec<_> = (0..g.cols)
+        .map(|c| span(g.rows, &|r| filled(r, c)))
+        .collect();
+    let row_span: Vec<_> = (0..g.rows)
+        .map(|r| span(g.cols, &|c| filled(r, c)))
+        .collect();
+    let mut out = vec![false; g.cell.len()];
+    for c in 0..g.cols {
+        for r in 0..g.rows {
+            let within = |s: Option<(usize, usize)>, k| s.is_some_and(|(a, b)| a <= k && k <= b);
+            out[c * g.rows + r] = within(col_span[c], r) && within(row_span[r], c);
+        }
+    }
+    out
+}
+
+/// The dropout statistics of `g` with its `patches`.
+pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
+    let inside = inside(g);
+    let filled = |r: usize, c: usize| g.cell[c * g.rows + r] != crate::grid::EMPTY;
+    let near = nearest_patch(g, patches);
+    let inside_cells = inside.iter().filter(|&&x| x).count();
+    let empty_inside = (0..g.cell.len())
+        .filter(|&k| inside[k] && g.cell[k] == crate::grid::EMPTY)
+        .count();
+    let mut cells: Vec<(&Patch, bool)> = Vec::new();
+    let (mut surface, mut dropped) = (0usize, 0usize);
+    for c in 1..g.cols.saturating_sub(1) {
+        for r in 1..g.rows.saturating_sub(1) {
+            let ring = (c - 1..=c + 1)
+                .flat_map(|cc| (r - 1..=r + 1).map(move |rr| (rr, cc)))
+                .filter(|&(rr, cc)| (rr, cc) != (r, c))
+                .all(|(rr, cc)| filled(rr, cc));
+            if !ring {
+                continue;
+            }
+            let empty = !filled(r, c);
+            surface += 1;
+            dropped += empty as usize;
+            if let Some(p) = near(r, c) {
+                cells.push((p, empty));
+            }
+        }
+    }
+    let by =
+        |f: &dyn Fn(&Patch) -> f64| rate_bins(cells.iter().map(|(p, e)| (f(p), *e)).collect(), 6);
+    Dropouts {
+        inside_cells,
+        cropped_share: 1.0 - inside_cells as f64 / g.cell.len().max(1) as f64,
+        no_return_share: empty_inside as f64 / inside_cells.max(1) as f64,
+        dropout_rate: dropped as f64 / surface.max(1) as f64,
+        against_incidence: by(&|p| p.cos_incidence.acos().to_degrees()),
+        against_range: by(&|p| p.range),
+        against_intensity: by(&|p| p.intensity),
+    }
+}
+
+/// The patch whose centre is nearest to a cell, within four cells.
+fn nearest_patch<'p>(g: &Grid, patches: &'p [Patch]) -> impl Fn(usize, usize) -> Option<&'p Patch> {
+    // Patch centres lie on every third cell: a coarse grid of them.
+    let (rows, cols) = (g.rows / 3 + 1, g.cols / 3 + 1);
+    let mut at = vec![u32::MAX; rows * cols];
+    for (k, p) in patches.iter().enumerate() {
+        at[(p.col / 3) * rows + p.row / 3] = k as u32;
+    }
+    move |r: usize, c: usize| {
+        let (r3, c3) = (r / 3, c / 3);
+        let mut best: Option<(usize, &Patch)> = None;
+        for cc in c3.saturating_sub(1)..=(c3 + 1).min(cols - 1) {
+            for rr in r3.saturating_sub(1)..=(r3 + 1).min(rows - 1) {
+                let k = at[cc * rows + rr];
+                if k == u32::MAX {
+                    continue;
+                }
+                let p = &patches[k as usize];
+                let d = p.row.abs_diff(r).max(p.col.abs_diff(c));
+                if d <= 4 && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, p));
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+}
+
+/// `(x, empty)` in up to `n` bins of equal counts: the empty share per bin.
+fn rate_bins(mut v: Vec<(f64, bool)>, n: usize) -> Vec<RateBin> {
+    v.retain(|p| p.0.is_finite());
+    v.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let n = n.min(v.len() / 50).max(1);
+    if v.len() < 50 {
+        return vec![];
+    }
+    (0..n)
+        .map(|b| {
+            let s = &v[b * v.len() / n..(b + 1) * v.len() / n];
+            RateBin {
+                x_min: s[0].0,
+                x_max: s[s.len() - 1].0,
+                cells: s.len(),
+                rate: s.iter().filter(|p| p.1).count() as f64 / s.len() as f64,
+            }
+        })
+        .collect()
+}
+
+/// Mixed pixels at the depth edges of `g`, along its lines and its rows.
+pub fn mixed_pixels(g: &Grid) -> MixedPixels {
+    let mut histogram = [0usize; 5];
+    let range = |r: usize, c: usize| g.at(r, c).map(|s| s.range);
+    for c in 0..g.cols {
+        let seq: Vec<Option<f64>> = (0..g.rows).map(|r| range(r, c)).collect();
+        edges_of(&seq, &mut histogram);
+    }
+    for r in 0..g.rows {
+        let seq: Vec<Option<f64>> = (0..g.cols).map(|c| range(r, c)).collect();
+        edges_of(&seq, &mut histogram);
+    }
+    let edges: usize = histogram.iter().sum();
+    let mixed: usize = histogram[1..].iter().sum();
+    let between: usize = histogram.iter().enumerate().map(|(k, n)| k * n).sum();
+    MixedPixels {
+        edges,
+        mixed_share: mixed as f64 / edges.max(1) as f64,
+        per_mixed_edge: between as f64 / mixed.max(1) as f64,
+        histogram,
+    }
+}
+
+/// Counts the depth edges of one sequence of ranges by the points between their sides.
+fn edges_of(seq: &[Option<f64>], histogram: &mut [usize; 5]) {
+    let stable = |a: f64, b: f64| (a - b).abs() < 0.02 + 0.01 * a.min(b);
+    let pair = |i: usize| Some((seq.get(i).copied()??, seq.get(i + 1).copied()??));
+    let mut i = 0;
+    while i + 2 < seq.len() {
+        // Near side: cells i−1, i stable; far side: the first stable pair j, j+1 after it.
+        let Some((a0, a)) = pair(i) else {
+            i += 1;
+            continue;
+        };
+        if !stable(a0, a) {
+            i += 1;
+            continue;
+        }
+        let near = i + 1;
+        let mut found = None;
+        for j in near + 1..(near + 6).min(seq.len() - 1) {
+            let Some((b, b1)) = pair(j) else { break };
+            if stable(b, b1) {
+                if (b - a).abs() > 0.1 + 0.05 * a.min(b) {
+                    found = Some((j, b));
+                }
+                break;
+            }
+        }
+        let Some((j, b)) = found else {
+            i += 1;
+            continue;
+        };
+        let (lo, hi) = (a.min(b), a.max(b));
+        let margin = 0.02 + 0.01 * lo;
+        let between = (near + 1..j)
+            .filter(|&k| seq[k].is_some_and(|x| x > lo + margin && x < hi - margin))
+            .count();
+        if (near + 1..j).all(|k| seq[k].is_some()) {
+            histogram[between.min(4)] += 1;
+        }
+        i = j;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edges_count_the_points_between_two_surfaces() {
+        let s = |v: &[f64]| v.iter().map(|&x| Some(x)).collect::<Vec<_>>();
+        let mut h = [0; 5];
+        // A clean step from 2 m to 5 m, then one with two points in between.
+        edges_of(&s(&[2.0, 2.0, 2.0, 5.0, 5.0, 5.0]), &mut h);
+        assert_eq!(h, [1, 0, 0, 0, 0]);
+        edges_of(&s(&[2.0, 2.0, 2.0, 3.0, 4.0, 5.0, 5.0, 5.0]), &mut h);
+        assert_eq!(h, [1, 0, 1, 0, 0]);
+        // No edge on a smooth slope or a small step.
+        let mut h = [0; 5];
+        edges_of(&s(&[2.0, 2.01, 2.02, 2.03, 2.04, 2.05]), &mut h);
+        edges_of(&s(&[2.0, 2.0, 2.0, 2.05, 2.05, 2.05]), &mut h);
+        assert_eq!(h, [0; 5]);
+    }
+}

@@ -1,0 +1,133 @@
+//! The realism fingerprint: the calibration's statistics of a synthetic scan beside a real
+//! one's, measured by the same functions, with the ratio synthetic / real.
+
+use crate::ScanCalibration;
+use serde::{Deserialize, Serialize};
+
+/// One statistic of both scans.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// What is measured.
+    pub quantity: String,
+    /// Its unit.
+    pub unit: String,
+    /// The synthetic scan's value.
+    pub synthetic: f64,
+    /// The real scan's value.
+    pub real: f64,
+    /// synthetic / real (NaN where the real value is 0 and the synthetic one is not).
+    pub ratio: f64,
+}
+
+/// The fingerprint of a synthetic scan against a real one.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Fingerprint {
+    /// The statistics, in a fixed order.
+    pub rows: Vec<Row>,
+    /// What could not be compared (a scan without intensity or flat patches …).
+    pub missing: Vec<String>,
+}
+
+/// The statistics both scans have, side by side.
+pub fn compare(synthetic: &ScanCalibration, real: &ScanCalibration) -> Fingerprint {
+    let mut f = Fingerprint::default();
+    for (quantity, unit, get) in statistics() {
+        match (get(synthetic), get(real)) {
+            (Some(s), Some(r)) => f.rows.push(Row {
+                quantity: quantity.into(),
+                unit: unit.into(),
+                synthetic: s,
+                real: r,
+                ratio: if r != 0.0 {
+                    s / r
+                } else if s == 0.0 {
+                    1.0
+                } else {
+                    f64::NAN
+                },
+            }),
+            _ => f.missing.push(quantity.into()),
+        }
+    }
+    f
+}
+
+type Statistic = (
+    &'static str,
+    &'static str,
+    fn(&ScanCalibration) -> Option<f64>,
+);
+
+/// Every compared statistic: name, unit and how to read it from a calibration.
+fn statistics() -> Vec<Statistic> {
+    vec![
+        ("horizontal step", "°", |s| {
+            Some(s.steps.horizontal_step_deg.value)
+        }),
+        ("vertical step", "°", |s| {
+            Some(s.steps.vertical_step_deg.value)
+        }),
+        ("point spacing at the median patch range", "mm", |s| {
+            let r = s.noise.as_ref()?.reference_range_m;
+            let step = s
+                .steps
+                .horizontal_step_deg
+                .value
+                .max(s.steps.vertical_step_deg.value);
+            Some(1e3 * r * step.to_radians())
+        }),
+        ("range noise σ on flat patches", "mm", |s| {
+            Some(1e3 * s.noise.as_ref()?.sigma_m.value)
+        }),
+        ("range noise growth σ ∝ R^α", "α", |s| {
+            Some(s.noise.as_ref()?.range_exponent)
+        }),
+        ("surface share of the 5 × 5 variance", "", |s| {
+            Some(s.noise.as_ref()?.roughness_share)
+        }),
+        ("intensity range exponent", "b", |s| {
+            Some(s.intensity.as_ref()?.range_exponent)
+        }),
+        ("intensity incidence exponent", "c", |s| {
+            Some(s.intensity.as_ref()?.incidence_exponent)
+        }),
+        ("intensity p95 / p5", "", |s| {
+            let q = s.intensity.as_ref()?.quantiles;
+            (q[1] > 0.0).then(|| q[5] / q[1])
+        }),
+        ("depth edges with mixed pixels", "share", |s| {
+            Some(s.mixed_pixels.mixed_share)
+        }),
+        ("mixed pixels per such edge", "points", |s| {
+            Some(s.mixed_pixels.per_mixed_edge)
+        }),
+        ("dropouts on surfaces", "share", |s| {
+            Some(s.dropouts.dropout_rate)
+        }),
+        ("no-returns inside the scanned region", "share", |s| {
+            Some(s.dropouts.no_return_share)
+        }),
+    ]
+}
+
+impl Fingerprint {
+    /// A Markdown table of the rows.
+    pub fn markdown(&self) -> String {
+        let mut md = String::from(
+            "\n## Realism fingerprint (synthetic beside real)\n\n| statistic | unit | synthetic | real | synthetic / real |\n|---|---|---|---|---|\n",
+        );
+        for r in &self.rows {
+            md.push_str(&format!(
+                "| {} | {} | {:.4} | {:.4} | {:.2} |\n",
+                r.quantity, r.unit, r.synthetic, r.real, r.ratio
+            ));
+        }
+        if !self.missing.is_empty() {
+            md.push_str(&format!(
+                "\nNot compared (one scan lacks them): {}.\n",
+                self.missing.join(", ")
+            ));
+        }
+        md
+    }
+}

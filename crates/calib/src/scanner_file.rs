@@ -1,0 +1,182 @@
+//! The calibrated scanner file: the base scanner with what the scans measured, each value
+//! preceded by a comment saying where it came from.
+
+use crate::{Calibration, Result};
+use scanner::{Resolution, ScannerSpec};
+
+/// The base scanner when none is given.
+pub const DEFAULT_BASE: &str = "faro-focus-s150";
+
+/// A grid whose cells are filled at least this much is taken as uncropped: its extent is the
+/// scanner's field of view.
+const UNCROPPED_FILL: f64 = 0.9;
+
+/// The calibrated values and where each came from.
+struct Calibrated {
+    spec: ScannerSpec,
+    /// (key, comment) for the values the scans set.
+    notes: Vec<(&'static str, String)>,
+}
+
+/// The scanner file (TOML text with comments) for `cal`, from its first scan's estimates.
+pub fn write(cal: &Calibration, name: &str) -> Result<String> {
+    let c = calibrated(cal, name)?;
+    let body = toml::to_string(&c.spec).map_err(|e| crate::CalibError::Input(e.to_string()))?;
+    let mut out = format!(
+        "# Scanner file written by `bim2scan calibrate` ({} {}) from {}.\n# Values without a \
+         comment are the base scanner's ({}); the report (calibration.md) shows every fit.\n",
+        cal.tool,
+        cal.version,
+        cal.scans
+            .iter()
+            .map(|s| format!("{} ({})", s.file, s.scan))
+            .collect::<Vec<_>>()
+            .join(", "),
+        cal.base
+    );
+    for line in body.lines() {
+        let key = line.split(['=', ' ']).next().unwrap_or("");
+        for (k, note) in &c.notes {
+            if *k == key || (line.starts_with("[[resolutions]]") && *k == "resolutions") {
+                out.push_str(&format!("# {note}\n"));
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    // The file must be one `scan --scanner` accepts.
+    ScannerSpec::from_toml(&out, name)?;
+    Ok(out)
+}
+
+fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
+    let mut spec = scanner::load(&cal.base)?;
+    let s = cal
+        .scans
+        .first()
+        .ok_or_else(|| crate::CalibError::Input("no scan was calibrated".into()))?;
+    let mut notes = Vec::new();
+    spec.name = name.to_string();
+    spec.description = format!("calibrated from {} ({})", s.file, s.scan);
+    spec.source = format!(
+        "bim2scan calibrate from {}; values it could not measure from {}",
+        s.file, cal.base
+    );
+    let (h, v) = (&s.steps.horizontal_step_deg, &s.steps.vertical_step_deg);
+    let per_turn = |step: f64| (360.0 / step).round() as u32;
+    let mirror = (per_turn(v.value) != per_turn(h.value)).then(|| per_turn(v.value));
+    spec.resolutions = vec![Resolution {
+        name: "calibrated".into(),
+        points_per_360: per_turn(h.value),
+        mirror_points_per_360: mirror,
+    }];
+    spec.default_resolution = "calibrated".into();
+    notes.push((
+        "resolutions",
+        format!(
+            "steps measured on the grid: horizontal {:.5}° ± {:.1e}°, vertical {:.5}° ± {:.1e}° \
+             (median neighbour angles, {} and {} pairs)",
+            h.value, h.std_error, v.value, v.std_error, h.samples, v.samples
+        ),
+    ));
+    notes.push(("default_resolution", "the measured grid".into()));
+    field_of_view(&mut spec, &mut notes, s);
+    noise(&mut spec, &mut notes, s);
+    dropouts(&mut spec, &mut notes, s);
+    Ok(Calibrated { spec, notes })
+}
+
+fn field_of_view(
+    spec: &mut ScannerSpec,
+    notes: &mut Vec<(&'static str, String)>,
+    s: &crate::ScanCalibration,
+) {
+    let st = &s.steps;
+    if st.fill >= UNCROPPED_FILL {
+        spec.horizontal_fov_deg = (st.horizontal_fov_deg * 10.0).round() / 10.0;
+        spec.vertical_fov_deg = (st.vertical_fov_deg * 10.0).round() / 10.0;
+        notes.push((
+            "horizontal_fov_deg",
+            "the grid's extent (uncropped scan)".into(),
+        ));
+        notes.push((
+            "vertical_fov_deg",
+            "the grid's extent (uncropped scan)".into(),
+        ));
+    } else {
+        notes.push((
+            "horizontal_fov_deg",
+            format!(
+                "the base's: the scan is cropped ({:.0} % of its {:.1}° × {:.1}° grid filled)",
+                100.0 * st.fill,
+                st.horizontal_fov_deg,
+                st.vertical_fov_deg
+            ),
+        ));
+    }
+}
+
+fn noise(
+    spec: &mut ScannerSpec,
+    notes: &mut Vec<(&'static str, String)>,
+    s: &crate::ScanCalibration,
+) {
+    let Some(n) = &s.noise else { return };
+    spec.range_noise_m = n.sigma_m.value;
+    spec.range_noise_ref_range_m = n.reference_range_m;
+    notes.push((
+        "range_noise_m",
+        format!(
+            "instrument range noise on {} flat patches: {:.2} mm ± {:.2} mm (roughness removed: \
+             {:.0} % of the 5 × 5 variance was the surfaces')",
+            n.patches,
+            1e3 * n.sigma_m.value,
+            1e3 * n.sigma_m.std_error,
+            100.0 * n.roughness_share
+        ),
+    ));
+    let flat = n.range_exponent < 0.5;
+    notes.push((
+        "range_noise_ref_range_m",
+        if flat {
+            "the farthest measured range: the noise holds flat up to it".to_string()
+        } else {
+            "the patches' median range".to_string()
+        },
+    ));
+    if flat {
+        // Flat over the measured ranges: the floor keeps σ at σ_ref below the reference range,
+        // set to the farthest measured bin so it holds across them.
+        if let Some(far) = n.against_range.last() {
+            spec.range_noise_ref_range_m = far.x_max;
+        }
+        spec.range_noise_floor = 1.0;
+        notes.push((
+            "range_noise_floor",
+            format!(
+                "noise flat over the measured ranges (σ ∝ R^{:.2}): floored at σ_ref",
+                n.range_exponent
+            ),
+        ));
+    }
+}
+
+fn dropouts(
+    spec: &mut ScannerSpec,
+    notes: &mut Vec<(&'static str, String)>,
+    s: &crate::ScanCalibration,
+) {
+    let d = &s.dropouts;
+    if let Some(b) = d.against_incidence.iter().find(|b| b.rate > 0.05) {
+        spec.grazing_dropout_start_deg = b.x_min.clamp(0.0, 89.0);
+        notes.push((
+            "grazing_dropout_start_deg",
+            format!(
+                "dropouts exceed 5 % from {:.1}° of incidence ({:.1} % of {} surface cells there)",
+                b.x_min,
+                100.0 * b.rate,
+                b.cells
+            ),
+        ));
+    }
+}

@@ -1,0 +1,372 @@
+//! `bim2scan calibrate` against scans whose parameters are known: steps set in a scanner file
+//! and the noise the simulation actually added (a noisy scan minus the same grid scanned
+//! ideally, pulse by pulse); the written scanner file is one `scan` accepts; bad input is
+//! named and nothing is written. The shared real scan runs end to end (ignored without it).
+
+use std::path::Path;
+use std::process::Command;
+
+fn bim2scan(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bim2scan"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let o = bim2scan(dir, args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// A FARO-like scanner with 0.05° between lines, 0.2° along a line, no angular noise, the
+/// central ray of a beam without width (no footprint spread on slanted surfaces), and 2 mm
+/// range noise held by the floor (the reference, a 1 % target at
+/// 100 m, is weaker than any return here: the noise is flat).
+fn known_scanner(dir: &Path) {
+    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
+    assert!(o.status.success());
+    let mut t = String::from_utf8(o.stdout).unwrap();
+    // Replaces a top-level key, or adds it after the name.
+    let set = |t: &mut String, key: &str, value: &str| match t
+        .lines()
+        .find(|l| l.starts_with(&format!("{key} =")))
+    {
+        Some(line) => *t = t.replacen(&line.to_string(), &format!("{key} = {value}"), 1),
+        None => *t = t.replacen("\nname =", &format!("\n{key} = {value}\nname ="), 1),
+    };
+    set(&mut t, "name", "\"known\"");
+    set(&mut t, "range_noise_m", "0.002");
+    set(&mut t, "range_noise_ref_range_m", "100.0");
+    set(&mut t, "range_noise_ref_reflectance", "0.01");
+    set(&mut t, "angular_accuracy_rad", "0.0");
+    set(&mut t, "subrays", "1");
+    set(&mut t, "beam_divergence_rad", "1e-9");
+    set(&mut t, "beam_exit_diameter_m", "1e-9");
+    set(&mut t, "range_noise_floor", "1.0");
+    set(&mut t, "default_resolution", "\"known\"");
+    let t = t.replacen(
+        "resolutions = [",
+        "resolutions = [\n  { name = \"known\", points_per_360 = 7200, mirror_points_per_360 = 1800 },",
+        1,
+    );
+    assert!(
+        t.contains("range_noise_floor = 1.0") && t.contains("mirror_points_per_360"),
+        "{t}"
+    );
+    std::fs::write(dir.join("known.toml"), t).unwrap();
+}
+
+/// Range from the scan position of every (line, sample) of a LAS scan seen under 60° of
+/// incidence or less (the footprint's own range spread grows with the incidence's tangent;
+/// flat patches are found on such surfaces).
+fn ranges(path: &Path, origin: [f64; 3]) -> std::collections::HashMap<(u32, u32), f64> {
+    let c = io::read_points(path).unwrap();
+    (0..c.len())
+        .filter(|&k| c.incidence[k] <= 60.0)
+        .map(|k| {
+            let d: f64 = (0..3).map(|a| (c.xyz[3 * k + a] - origin[a]).powi(2)).sum();
+            ((c.line[k], c.sample[k]), d.sqrt())
+        })
+        .collect()
+}
+
+#[test]
+fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    known_scanner(dir);
+    let scan = |extra: &[&str], out: &str| {
+        let mut a = vec!["scan", "--model", "plant.ifc", "-p", "0,0,1.6", "--scanner"];
+        a.extend(["known.toml", "--hfov", "40", "--out", out]);
+        a.extend(extra);
+        ok(dir, &a);
+    };
+    scan(&["--format", "e57"], "e57");
+    scan(&["--format", "las"], "las");
+    scan(&["--format", "las", "--ideal"], "ideal");
+    ok(
+        dir,
+        &[
+            "calibrate",
+            "e57/scan_000.e57",
+            "--out",
+            "cal.toml",
+            "--report",
+            "rep",
+        ],
+    );
+    let cal: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("rep/calibration.json")).unwrap()).unwrap();
+    let s = &cal["scans"][0];
+    let h = s["steps"]["horizontal_step_deg"]["value"].as_f64().unwrap();
+    let v = s["steps"]["vertical_step_deg"]["value"].as_f64().unwrap();
+    assert!(
+        (h / 0.05 - 1.0).abs() < 0.01 && (v / 0.2 - 1.0).abs() < 0.01,
+        "{h} {v}"
+    );
+    // The noise the simulation added, per range bin of the calibration: noisy − ideal range
+    // of the same pulse (beyond 5 cm the two saw different surfaces).
+    let (noisy, ideal) = (
+        ranges(&dir.join("las/scan_000.las"), [0.0, 0.0, 1.6]),
+        ranges(&dir.join("ideal/scan_000.las"), [0.0, 0.0, 1.6]),
+    );
+    let sigma = s["noise"]["sigma_m"]["value"].as_f64().unwrap();
+    assert!((sigma / 0.002 - 1.0).abs() < 0.15, "{sigma}");
+    let bins = s["noise"]["against_range"].as_array().unwrap();
+    assert!(bins.len() >= 4, "{bins:?}");
+    for b in bins {
+        let (lo, hi) = (b["x_min"].as_f64().unwrap(), b["x_max"].as_f64().unwrap());
+        let d: Vec<f64> = ideal
+            .iter()
+            .filter(|(_, &r)| r >= lo && r <= hi)
+            .filter_map(|(k, r)| noisy.get(k).map(|n| n - r))
+            .filter(|e| e.abs() < 0.05)
+            .collect();
+        let truth = (d.iter().map(|e| e * e).sum::<f64>() / d.len() as f64).sqrt();
+        let got = b["y"]["value"].as_f64().unwrap();
+        assert!(
+            (got / truth - 1.0).abs() < 0.15,
+            "{lo}–{hi} m: {got} against {truth}"
+        );
+    }
+    // The scanner file: its grid is the measured one, and `scan` takes it.
+    let text = std::fs::read_to_string(dir.join("cal.toml")).unwrap();
+    assert!(
+        text.contains("points_per_360 = 7200") && text.contains("mirror_points_per_360 = 1800"),
+        "{text}"
+    );
+    assert!(text.contains("# instrument range noise on"), "{text}");
+    ok(
+        dir,
+        &[
+            "scan",
+            "--model",
+            "plant.ifc",
+            "-p",
+            "0,0,1.6",
+            "--scanner",
+            "cal.toml",
+            "--hfov",
+            "10",
+            "--out",
+            "again",
+        ],
+    );
+    assert!(dir.join("again/scan_000.las").is_file());
+    // LAS with the scan position gives the same steps.
+    ok(
+        dir,
+        &[
+            "calibrate",
+            "las/scan_000.las",
+            "--position",
+            "0,0,1.6",
+            "--out",
+            "las.toml",
+        ],
+    );
+    assert!(std::fs::read_to_string(dir.join("las.toml"))
+        .unwrap()
+        .contains("points_per_360 = 7200"));
+}
+
+#[test]
+fn calibrate_names_what_is_missing_and_writes_nothing() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    ok(
+        dir,
+        &[
+            "scan",
+            "--model",
+            "plant.ifc",
+            "-p",
+            "0,0,1.6",
+            "--resolution",
+            "1/32",
+            "--hfov",
+            "5",
+            "--out",
+            "s",
+        ],
+    );
+    let fail = |args: &[&str], msg: &str| {
+        let o = bim2scan(dir, args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && e.contains(msg), "{args:?}: {e}");
+        assert!(!dir.join("out.toml").exists());
+    };
+    fail(
+        &["calibrate", "s/scan_000.las", "--out", "out.toml"],
+        "records no scan position",
+    );
+    std::fs::write(dir.join("notes.txt"), "not a scan").unwrap();
+    fail(
+        &["calibrate", "notes.txt", "--out", "out.toml"],
+        "notes.txt",
+    );
+    fail(
+        &["calibrate", "plant.ifc", "--out", "out.toml"],
+        "plant.ifc",
+    );
+    fail(
+        &[
+            "calibrate",
+            "s/scan_000.las",
+            "--position",
+            "0,0,1.6",
+            "--base",
+            "nope",
+            "--out",
+            "out.toml",
+        ],
+        "nope",
+    );
+}
+
+#[test]
+#[ignore = "needs ../shared/data (the real plant-room scan); run by .ci/run"]
+fn calibrate_the_shared_real_scan_end_to_end() {
+    let real = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/realscans/pumpAVisualReferenceImage.e57");
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let log = ok(
+        dir,
+        &[
+            "calibrate",
+            real.to_str().unwrap(),
+            "--out",
+            "real.toml",
+            "--report",
+            "rep",
+        ],
+    );
+    assert!(log.contains("points"), "{log}");
+    let cal: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("rep/calibration.json")).unwrap()).unwrap();
+    let s = &cal["scans"][0];
+    // The file's grid: 345 lines 0.25° apart, 1074 cells along each, 0.0676° apart.
+    let h = s["steps"]["horizontal_step_deg"]["value"].as_f64().unwrap();
+    let v = s["steps"]["vertical_step_deg"]["value"].as_f64().unwrap();
+    assert!(
+        (h - 0.25).abs() < 0.005 && (v - 0.0676).abs() < 0.002,
+        "{h} {v}"
+    );
+    assert!(
+        s["dropouts"]["cropped_share"].as_f64().unwrap() > 0.2,
+        "a cropped scan"
+    );
+    let noise = s["noise"]["sigma_m"]["value"].as_f64().unwrap();
+    assert!(noise > 2e-4 && noise < 1e-2, "{noise}");
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    ok(
+        dir,
+        &[
+            "scan",
+            "--model",
+            "plant.ifc",
+            "-p",
+            "0,0,1.6",
+            "--scanner",
+            "real.toml",
+            "--hfov",
+            "10",
+            "--out",
+            "synthetic",
+        ],
+    );
+    assert!(dir.join("synthetic/scan_000.las").is_file());
+}
+
+#[test]
+fn the_fingerprint_of_a_scan_against_itself_is_one_everywhere() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    let scan = [
+        "scan",
+        "--model",
+        "plant.ifc",
+        "-p",
+        "0,0,1.6",
+        "--hfov",
+        "90",
+        "--format",
+        "e57",
+    ];
+    ok(
+        dir,
+        &[&scan[..], &["--resolution", "1/32", "--out", "s"]].concat(),
+    );
+    ok(
+        dir,
+        &[
+            "eval",
+            "s/scan_000.e57",
+            "--reference",
+            "s/scan_000.e57",
+            "--out",
+            "ev",
+        ],
+    );
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("ev/metrics.json")).unwrap()).unwrap();
+    let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
+    assert!(rows.len() >= 10, "{rows:?}");
+    for r in rows {
+        assert_eq!(r["ratio"].as_f64(), Some(1.0), "{r}");
+    }
+    let report = std::fs::read_to_string(dir.join("ev/report.md")).unwrap();
+    assert!(report.contains("Realism fingerprint"), "{report}");
+    // Against another scanner's settings (a finer grid, no noise) the ratios move.
+    ok(
+        dir,
+        &[
+            &scan[..],
+            &["--ideal", "--resolution", "1/20", "--out", "i"],
+        ]
+        .concat(),
+    );
+    ok(
+        dir,
+        &[
+            "eval",
+            "i/scan_000.e57",
+            "--reference",
+            "s/scan_000.e57",
+            "--out",
+            "ev2",
+        ],
+    );
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("ev2/metrics.json")).unwrap()).unwrap();
+    let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
+    let ratio = |q: &str| {
+        rows.iter().find(|r| r["quantity"] == q).unwrap()["ratio"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((ratio("horizontal step") - 1280.0 / 2048.0).abs() < 0.01);
+    assert!(ratio("range noise σ on flat patches") < 0.2);
+}
