@@ -234,12 +234,18 @@ pub fn noise(patches: &[Patch]) -> Option<Noise> {
 /// How intensity depends on range and incidence on flat patches, and its distribution.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Intensity {
-    /// Exponent b of I ∝ R^b (raw received power: about −2; vendor-normalised: about 0).
+    /// Exponent b of I ∝ R^b (linear raw received power: about −2; vendor-normalised: about
+    /// 0), from the patches seen within 30° of normal incidence.
     pub range_exponent: f64,
     /// Exponent c of I ∝ cos(incidence)^c (Lambertian raw power: about 1).
     pub incidence_exponent: f64,
-    /// Whether the file's intensity looks vendor-normalised (|b| < 0.5): a raw received
-    /// power falls with range squared.
+    /// Relative change of intensity per doubling of range on the same kind of surface
+    /// (2^b − 1): about −75 % for linear raw power, −20 to −30 % for bim2scan's log-scale raw
+    /// intensity, about 0 for vendor-normalised intensity.
+    pub change_per_range_doubling: f64,
+    /// Whether the intensity looks vendor-normalised: it changes by less than 15 % per
+    /// doubling of range (bim2scan's own log-scale raw intensity changes by 20–30 %, a
+    /// normalised one by 0–10 % where materials differ with range).
     pub normalised: bool,
     /// Quantiles 1, 5, 25, 50, 75, 95, 99 % of every point's intensity (as stored).
     pub quantiles: [f64; 7],
@@ -249,25 +255,49 @@ pub struct Intensity {
     pub against_incidence: Vec<Bin>,
 }
 
+/// Largest change of intensity per doubling of range for intensity taken as normalised.
+const NORMALISED_CHANGE: f64 = 0.15;
+
+/// The exponents (b, c) of I ∝ R^b · cos(incidence)^c. Range and incidence go together on a
+/// floor seen from a tripod (cos α = h / R), so b comes from the patches seen within 30° of
+/// normal incidence alone (when there are 50), and c from all of them with b fixed.
+fn intensity_exponents(ok: &[&Patch]) -> Option<(f64, f64)> {
+    let normal: Vec<&&Patch> = ok.iter().filter(|p| p.cos_incidence > 0.866).collect();
+    let b = if normal.len() >= 50 {
+        let xs: Vec<Vec<f64>> = normal.iter().map(|p| vec![p.range.ln()]).collect();
+        let ys: Vec<f64> = normal.iter().map(|p| p.intensity.ln()).collect();
+        linear_fit(&xs, &ys)?[1]
+    } else {
+        let xs: Vec<Vec<f64>> = ok
+            .iter()
+            .map(|p| vec![p.range.ln(), p.cos_incidence.ln()])
+            .collect();
+        let ys: Vec<f64> = ok.iter().map(|p| p.intensity.ln()).collect();
+        linear_fit(&xs, &ys)?[1]
+    };
+    let xs: Vec<Vec<f64>> = ok.iter().map(|p| vec![p.cos_incidence.ln()]).collect();
+    let ys: Vec<f64> = ok
+        .iter()
+        .map(|p| p.intensity.ln() - b * p.range.ln())
+        .collect();
+    Some((b, linear_fit(&xs, &ys)?[1]))
+}
+
 /// The intensity model of `g` from its `patches`; None without intensity or patches.
 pub fn intensity(g: &Grid, patches: &[Patch]) -> Option<Intensity> {
     if !g.has_intensity {
         return None;
     }
     let ok: Vec<&Patch> = patches.iter().filter(|p| p.intensity > 0.0).collect();
-    let xs: Vec<Vec<f64>> = ok
-        .iter()
-        .map(|p| vec![p.range.ln(), p.cos_incidence.ln()])
-        .collect();
-    let ys: Vec<f64> = ok.iter().map(|p| p.intensity.ln()).collect();
-    let c = linear_fit(&xs, &ys)?;
+    let (b, c) = intensity_exponents(&ok)?;
     let mut all: Vec<f64> = g.samples.iter().map(|s| s.intensity).collect();
     all.sort_unstable_by(f64::total_cmp);
     let q = [0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99].map(|q| quantile(&all, q));
     Some(Intensity {
-        range_exponent: c[1],
-        incidence_exponent: c[2],
-        normalised: c[1].abs() < 0.5,
+        range_exponent: b,
+        incidence_exponent: c,
+        change_per_range_doubling: 2f64.powf(b) - 1.0,
+        normalised: (2f64.powf(b) - 1.0).abs() < NORMALISED_CHANGE,
         quantiles: q,
         against_range: bins(ok.iter().map(|p| (p.range, p.intensity)).collect(), 8, 20),
         against_incidence: bins(

@@ -69,7 +69,11 @@ fn scan_section(md: &mut String, s: &ScanCalibration) {
             "| intensity ∝ range^b | b = {:.2} | | {} |\n| intensity ∝ cos(incidence)^c | c = {:.2} | | |\n\
              | intensity median (p5–p95) | {:.3} ({:.3}–{:.3}) | | every point |\n",
             i.range_exponent,
-            if i.normalised { "vendor-normalised (|b| < 0.5)" } else { "raw received power" },
+            if i.normalised {
+                "vendor-normalised (under 15 % change per doubling of range)"
+            } else {
+                "raw received power (falls with range)"
+            },
             i.incidence_exponent,
             i.quantiles[3],
             i.quantiles[1],

@@ -11,6 +11,10 @@ pub const DEFAULT_BASE: &str = "faro-focus-s150";
 /// scanner's field of view.
 const UNCROPPED_FILL: f64 = 0.9;
 
+/// The reference reflectance written for a flat noise: returns from surfaces brighter than this
+/// at the reference range stay at the floor.
+const FLAT_REFERENCE_REFLECTANCE: f64 = 0.05;
+
 /// The calibrated values and where each came from.
 struct Calibrated {
     spec: ScannerSpec,
@@ -83,6 +87,20 @@ fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
     field_of_view(&mut spec, &mut notes, s);
     noise(&mut spec, &mut notes, s);
     dropouts(&mut spec, &mut notes, s);
+    if let Some(i) = &s.intensity {
+        spec.intensity = if i.normalised {
+            scanner::IntensityMode::Normalised
+        } else {
+            scanner::IntensityMode::Raw
+        };
+        notes.push((
+            "intensity",
+            format!(
+                "intensity changes by {:+.0} % per doubling of range on flat patches",
+                100.0 * i.change_per_range_doubling
+            ),
+        ));
+    }
     Ok(Calibrated { spec, notes })
 }
 
@@ -151,6 +169,15 @@ fn noise(
             spec.range_noise_ref_range_m = far.x_max;
         }
         spec.range_noise_floor = 1.0;
+        // σ = σ_ref·√(P_ref/P) above the floor: a dark reference keeps weaker returns at the
+        // floor too, so the noise stays flat over the measured ranges and surfaces.
+        spec.range_noise_ref_reflectance = FLAT_REFERENCE_REFLECTANCE;
+        notes.push((
+            "range_noise_ref_reflectance",
+            format!(
+                "{FLAT_REFERENCE_REFLECTANCE}: the flat noise holds down to dark surfaces at the farthest range"
+            ),
+        ));
         notes.push((
             "range_noise_floor",
             format!(

@@ -277,23 +277,50 @@ fn calibrate_the_shared_real_scan_end_to_end() {
         dir,
         &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
     );
+    let text = std::fs::read_to_string(dir.join("real.toml")).unwrap();
+    assert!(text.contains("intensity = \"normalised\""), "{text}");
+    // A scan made with it, from a few metres off a plant's surfaces as in the pump room: its
+    // range noise on flat patches within 25 % of the real scan's, by the fingerprint.
+    let scan = [
+        "scan",
+        "--model",
+        "plant.ifc",
+        "-p",
+        "2,1,1.6",
+        "--scanner",
+        "real.toml",
+    ];
     ok(
         dir,
         &[
-            "scan",
-            "--model",
-            "plant.ifc",
-            "-p",
-            "0,0,1.6",
-            "--scanner",
-            "real.toml",
-            "--hfov",
-            "10",
+            &scan[..],
+            &["--hfov", "90", "--format", "e57", "--out", "synthetic"],
+        ]
+        .concat(),
+    );
+    let real = real.to_str().unwrap();
+    ok(
+        dir,
+        &[
+            "eval",
+            "synthetic/scan_000.e57",
+            "--reference",
+            real,
             "--out",
-            "synthetic",
+            "ev",
         ],
     );
-    assert!(dir.join("synthetic/scan_000.las").is_file());
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("ev/metrics.json")).unwrap()).unwrap();
+    let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
+    let ratio = |q: &str| {
+        rows.iter().find(|r| r["quantity"] == q).unwrap()["ratio"]
+            .as_f64()
+            .unwrap()
+    };
+    let noise = ratio("range noise σ on flat patches");
+    assert!((0.75..1.25).contains(&noise), "noise ratio {noise}");
+    assert!((ratio("vertical step") - 1.0).abs() < 0.01);
 }
 
 #[test]
@@ -369,4 +396,66 @@ fn the_fingerprint_of_a_scan_against_itself_is_one_everywhere() {
     };
     assert!((ratio("horizontal step") - 1280.0 / 2048.0).abs() < 0.01);
     assert!(ratio("range noise σ on flat patches") < 0.2);
+}
+
+#[test]
+fn calibrate_tells_normalised_intensity_from_raw_power() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
+    let raw = String::from_utf8(o.stdout).unwrap();
+    let normalised = raw.replacen("\nname =", "\nintensity = \"normalised\"\nname =", 1);
+    std::fs::write(dir.join("normalised.toml"), normalised).unwrap();
+    let scan = [
+        "scan",
+        "--model",
+        "plant.ifc",
+        "-p",
+        "0,0,1.6",
+        "--resolution",
+        "1/20",
+        "--hfov",
+        "90",
+        "--format",
+        "e57",
+    ];
+    ok(dir, &[&scan[..], &["--out", "raw"]].concat());
+    ok(
+        dir,
+        &[
+            &scan[..],
+            &["--scanner", "normalised.toml", "--out", "norm"],
+        ]
+        .concat(),
+    );
+    let intensity = |what: &str| {
+        ok(
+            dir,
+            &[
+                "calibrate",
+                &format!("{what}/scan_000.e57"),
+                "--out",
+                &format!("{what}.toml"),
+                "--report",
+                what,
+            ],
+        );
+        let cal: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.join(what).join("calibration.json")).unwrap(),
+        )
+        .unwrap();
+        let i = cal["scans"][0]["intensity"].clone();
+        (
+            i["normalised"].as_bool().unwrap(),
+            std::fs::read_to_string(dir.join(format!("{what}.toml"))).unwrap(),
+        )
+    };
+    let (n, text) = intensity("raw");
+    assert!(!n && !text.contains("intensity = \"normalised\""));
+    let (n, text) = intensity("norm");
+    assert!(n && text.contains("intensity = \"normalised\""), "{text}");
 }

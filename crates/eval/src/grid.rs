@@ -73,43 +73,6 @@ impl<'a> Grid<'a> {
         self.for_each_within(q, r, |_, _| n += 1);
         n
     }
-
-    /// Distance to the nearest point within `max` (searching rings of cells), if any.
-    pub fn nearest(&self, q: [f32; 3], max: f32) -> Option<f32> {
-        let c = self.cell;
-        let k = (
-            (q[0] / c).floor() as i32,
-            (q[1] / c).floor() as i32,
-            (q[2] / c).floor() as i32,
-        );
-        let rings = (max / c).ceil() as i32 + 1;
-        let mut best = f32::INFINITY;
-        for ring in 0..=rings {
-            if best.sqrt() < (ring as f32 - 1.0).max(0.0) * c {
-                break;
-            }
-            for dx in -ring..=ring {
-                for dy in -ring..=ring {
-                    for dz in -ring..=ring {
-                        if dx.abs() != ring && dy.abs() != ring && dz.abs() != ring {
-                            continue;
-                        }
-                        if let Some(&(s, n)) = self.cells.get(&(k.0 + dx, k.1 + dy, k.2 + dz)) {
-                            for &i in &self.order[s as usize..(s + n) as usize] {
-                                let p = self.pts[i as usize];
-                                let d2 = (p[0] - q[0]).powi(2)
-                                    + (p[1] - q[1]).powi(2)
-                                    + (p[2] - q[2]).powi(2);
-                                best = best.min(d2);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        let d = best.sqrt();
-        (d <= max).then_some(d)
-    }
 }
 
 /// Every point's cell key and index, sorted by key then index (keys computed once per point,

@@ -368,26 +368,28 @@ fn survey_coverage(
     coverage::coverage_metrics(model, clouds, sight, &settings, info)
 }
 
+/// Cloud-to-cloud distance statistics: each point of `a` to its nearest point of `b`, within
+/// 2 m (a k-d tree, kiddo: the distance is the same f32 sum of squares a grid search gives,
+/// without the grid's cost for far neighbours).
 fn c2c(a: &Cloud, b: &Cloud) -> Stats {
-    let off = a.origin - b.origin;
-    let g = grid::Grid::new(&b.xyz, 0.1);
-    let mut d: Vec<f64> = a
-        .xyz
-        .par_iter()
-        .map(|p| {
-            g.nearest(
-                [
-                    p[0] + off.x as f32,
-                    p[1] + off.y as f32,
-                    p[2] + off.z as f32,
-                ],
-                2.0,
-            )
-            .map(|x| x as f64)
-            .unwrap_or(f64::NAN)
-        })
-        .filter(|x| x.is_finite())
-        .collect();
+    use kiddo::immutable::float::kdtree::ImmutableKdTree;
+    use kiddo::SquaredEuclidean;
+    const MAX: f32 = 2.0;
+    let mut d: Vec<f64> = Vec::new();
+    if !b.xyz.is_empty() {
+        let off = a.origin - b.origin;
+        let tree: ImmutableKdTree<f32, u64, 3, 32> = ImmutableKdTree::new_from_slice(&b.xyz);
+        d = a
+            .xyz
+            .par_iter()
+            .filter_map(|p| {
+                let q = [p[0] + off.x as f32, p[1] + off.y as f32, p[2] + off.z as f32];
+                let n = tree.nearest_one::<SquaredEuclidean>(&q);
+                let dist = n.distance.sqrt();
+                (dist <= MAX).then_some(dist as f64)
+            })
+            .collect();
+    }
     stats(&mut d)
 }
 

@@ -341,3 +341,34 @@ fn neighbour_counts_equal_brute_force_on_dense_and_sparse_surfaces() {
         assert_eq!(got[i], want, "point {i} {p:?}");
     }
 }
+
+#[test]
+fn cloud_to_cloud_distances_are_the_brute_force_ones() {
+    // Two clouds that overlap in part: some points have a neighbour within 2 m, some not.
+    let mut rng = geom::Rng::new(7);
+    let mut cloud = |n: usize, shift: f64| {
+        cloud_of(
+            (0..n)
+                .map(|_| {
+                    DVec3::new(rng.uniform() * 6.0 + shift, rng.uniform() * 3.0, rng.uniform())
+                })
+                .collect(),
+        )
+    };
+    let (a, b) = (cloud(3000, 0.0), cloud(2000, 4.0));
+    let mut brute: Vec<f64> = a
+        .xyz
+        .iter()
+        .filter_map(|p| {
+            let d2 = b
+                .xyz
+                .iter()
+                .map(|q| (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2))
+                .fold(f32::INFINITY, f32::min);
+            let d = d2.sqrt();
+            (d <= 2.0).then_some(d as f64)
+        })
+        .collect();
+    assert!(brute.len() > 500 && brute.len() < 3000, "{}", brute.len());
+    assert_eq!(c2c(&a, &b), stats(&mut brute));
+}

@@ -83,6 +83,26 @@ fn d_floor() -> f64 {
     0.1
 }
 
+/// What the intensity of a point measures.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum IntensityMode {
+    /// The received power, in log scale between the weakest detectable and the strongest
+    /// return: it falls with range (design/domain-notes.md §3.4).
+    #[default]
+    Raw,
+    /// Vendor-normalised, as most scanners deliver it: the received power with the range
+    /// dependence removed (P·R², the surface's reflectance times its BRDF at the incidence),
+    /// linear, 1 = a white Lambertian target at normal incidence.
+    Normalised,
+}
+
+impl IntensityMode {
+    fn is_raw(&self) -> bool {
+        *self == IntensityMode::Raw
+    }
+}
+
 /// How the scanner turns the returned light into one range.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -159,6 +179,10 @@ pub struct ScannerSpec {
     /// quadratically to 1 at 90° (design/domain-notes.md §3.4).
     #[serde(default = "d_grazing")]
     pub grazing_dropout_start_deg: f64,
+    /// What intensity measures (default raw received power; `bim2scan calibrate` sets
+    /// `normalised` for scanners whose intensity does not fall with range).
+    #[serde(default, skip_serializing_if = "IntensityMode::is_raw")]
+    pub intensity: IntensityMode,
     /// Noise floor as a share of `range_noise_m` (strong returns are never quieter).
     #[serde(default = "d_floor")]
     pub range_noise_floor: f64,

@@ -906,7 +906,14 @@ impl Pulser<'_> {
             let ei = e.element as usize;
             out.push(ScanPoint {
                 position: self.station.position + mdir * measured,
-                intensity: intensity(e.power, self.p_min, self.intensity_scale),
+                intensity: match spec.intensity {
+                    scanner::IntensityMode::Raw => {
+                        intensity(e.power, self.p_min, self.intensity_scale)
+                    }
+                    scanner::IntensityMode::Normalised => {
+                        normalised_intensity(e.power, e.range, self.beam_weight)
+                    }
+                },
                 gps_time: self.time_offset + g.pulse_time(beam.line, beam.sample),
                 label: self.labels.label.get(ei).copied().unwrap_or(0),
                 instance: self.labels.instance.get(ei).copied().unwrap_or(0),
@@ -984,6 +991,16 @@ fn noisy_range(range: f64, bias: f64, sigma_ranging: f64, sigma_footprint: f64, 
 fn intensity(power: f64, p_min: f64, scale: f64) -> u16 {
     let p = power.max(1e-15);
     ((p / p_min).ln() * scale).clamp(0.0, 65535.0).round() as u16
+}
+
+/// Vendor-normalised intensity 0–65535: the received power with its range dependence removed,
+/// P·R² over the beam's whole weight (ρ times the BRDF at the incidence; a white Lambertian
+/// target at normal incidence gives 65535), linear and clamped.
+#[inline]
+fn normalised_intensity(power: f64, range: f64, beam_weight: f64) -> u16 {
+    (power * range * range / beam_weight.max(1e-12) * 65535.0)
+        .clamp(0.0, 65535.0)
+        .round() as u16
 }
 
 /// One pulse: its grid cell, id, central direction and angles.
@@ -1069,6 +1086,17 @@ mod error_model_tests {
         assert_eq!(noisy_range(10.0, 0.001, 0.0, 0.0, 3.0), 10.001);
         // σ = hypot(0.003, 0.004) = 0.005.
         assert!((noisy_range(10.0, 0.0, 0.003, 0.004, -2.0) - 9.99).abs() < 1e-15);
+    }
+
+    #[test]
+    fn normalised_intensity_is_the_reflected_share_whatever_the_range() {
+        // A 25 % Lambertian target at normal incidence, the whole beam on it: P = 0.25 / R².
+        for r in [1.0, 7.0, 40.0] {
+            assert_eq!(normalised_intensity(0.25 / (r * r), r, 1.0), 16384);
+        }
+        // Half the beam on it (weights sum to 2 for a two-ray pattern with one ray hitting).
+        assert_eq!(normalised_intensity(0.5 / 4.0, 2.0, 2.0), 16384);
+        assert_eq!(normalised_intensity(10.0, 1.0, 1.0), 65535, "clamped");
     }
 
     #[test]
