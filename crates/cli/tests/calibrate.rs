@@ -24,6 +24,30 @@ fn ok(dir: &Path, args: &[&str]) -> String {
     String::from_utf8_lossy(&o.stderr).to_string()
 }
 
+/// A JSON file the run wrote.
+fn json(dir: &Path, file: &str) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join(file)).unwrap()).unwrap()
+}
+
+/// `eval CLOUD --reference REFERENCE --out OUT` and its fingerprint's ratio per quantity.
+fn fingerprint(dir: &Path, cloud: &str, reference: &str, out: &str) -> impl Fn(&str) -> f64 {
+    ok(
+        dir,
+        &["eval", cloud, "--reference", reference, "--out", out],
+    );
+    let m = json(dir, &format!("{out}/metrics.json"));
+    let rows = m["reference"]["fingerprint"]["rows"]
+        .as_array()
+        .unwrap()
+        .clone();
+    move |q: &str| {
+        let r = rows.iter().find(|r| r["quantity"] == q);
+        r.unwrap_or_else(|| panic!("no {q}"))["ratio"]
+            .as_f64()
+            .unwrap()
+    }
+}
+
 /// A FARO-like scanner with 0.05° between lines, 0.2° along a line, no angular noise, the
 /// central ray of a beam without width (no footprint spread on slanted surfaces), and 2 mm
 /// range noise held by the floor (the reference, a 1 % target at
@@ -105,8 +129,7 @@ fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
             "rep",
         ],
     );
-    let cal: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("rep/calibration.json")).unwrap()).unwrap();
+    let cal = json(dir, "rep/calibration.json");
     let s = &cal["scans"][0];
     let h = s["steps"]["horizontal_step_deg"]["value"].as_f64().unwrap();
     let v = s["steps"]["vertical_step_deg"]["value"].as_f64().unwrap();
@@ -257,8 +280,7 @@ fn calibrate_the_shared_real_scan_end_to_end() {
         ],
     );
     assert!(log.contains("points"), "{log}");
-    let cal: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("rep/calibration.json")).unwrap()).unwrap();
+    let cal = json(dir, "rep/calibration.json");
     let s = &cal["scans"][0];
     // The file's grid: 345 lines 0.25° apart, 1074 cells along each, 0.0676° apart.
     let h = s["steps"]["horizontal_step_deg"]["value"].as_f64().unwrap();
@@ -298,26 +320,7 @@ fn calibrate_the_shared_real_scan_end_to_end() {
         ]
         .concat(),
     );
-    let real = real.to_str().unwrap();
-    ok(
-        dir,
-        &[
-            "eval",
-            "synthetic/scan_000.e57",
-            "--reference",
-            real,
-            "--out",
-            "ev",
-        ],
-    );
-    let m: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("ev/metrics.json")).unwrap()).unwrap();
-    let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
-    let ratio = |q: &str| {
-        rows.iter().find(|r| r["quantity"] == q).unwrap()["ratio"]
-            .as_f64()
-            .unwrap()
-    };
+    let ratio = fingerprint(dir, "synthetic/scan_000.e57", real.to_str().unwrap(), "ev");
     let noise = ratio("range noise σ on flat patches");
     assert!((0.75..1.25).contains(&noise), "noise ratio {noise}");
     assert!((ratio("vertical step") - 1.0).abs() < 0.01);
@@ -357,8 +360,7 @@ fn the_fingerprint_of_a_scan_against_itself_is_one_everywhere() {
             "ev",
         ],
     );
-    let m: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("ev/metrics.json")).unwrap()).unwrap();
+    let m = json(dir, "ev/metrics.json");
     let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
     assert!(rows.len() >= 10, "{rows:?}");
     for r in rows {
@@ -375,25 +377,7 @@ fn the_fingerprint_of_a_scan_against_itself_is_one_everywhere() {
         ]
         .concat(),
     );
-    ok(
-        dir,
-        &[
-            "eval",
-            "i/scan_000.e57",
-            "--reference",
-            "s/scan_000.e57",
-            "--out",
-            "ev2",
-        ],
-    );
-    let m: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("ev2/metrics.json")).unwrap()).unwrap();
-    let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
-    let ratio = |q: &str| {
-        rows.iter().find(|r| r["quantity"] == q).unwrap()["ratio"]
-            .as_f64()
-            .unwrap()
-    };
+    let ratio = fingerprint(dir, "i/scan_000.e57", "s/scan_000.e57", "ev2");
     assert!((ratio("horizontal step") - 1280.0 / 2048.0).abs() < 0.01);
     assert!(ratio("range noise σ on flat patches") < 0.2);
 }
@@ -444,10 +428,7 @@ fn calibrate_tells_normalised_intensity_from_raw_power() {
                 what,
             ],
         );
-        let cal: serde_json::Value = serde_json::from_slice(
-            &std::fs::read(dir.join(what).join("calibration.json")).unwrap(),
-        )
-        .unwrap();
+        let cal = json(dir, &format!("{what}/calibration.json"));
         let i = cal["scans"][0]["intensity"].clone();
         (
             i["normalised"].as_bool().unwrap(),

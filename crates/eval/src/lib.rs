@@ -383,7 +383,11 @@ fn c2c(a: &Cloud, b: &Cloud) -> Stats {
             .xyz
             .par_iter()
             .filter_map(|p| {
-                let q = [p[0] + off.x as f32, p[1] + off.y as f32, p[2] + off.z as f32];
+                let q = [
+                    p[0] + off.x as f32,
+                    p[1] + off.y as f32,
+                    p[2] + off.z as f32,
+                ];
                 let n = tree.nearest_one::<SquaredEuclidean>(&q);
                 let dist = n.distance.sqrt();
                 (dist <= MAX).then_some(dist as f64)

@@ -350,7 +350,11 @@ fn cloud_to_cloud_distances_are_the_brute_force_ones() {
         cloud_of(
             (0..n)
                 .map(|_| {
-                    DVec3::new(rng.uniform() * 6.0 + shift, rng.uniform() * 3.0, rng.uniform())
+                    DVec3::new(
+                        rng.uniform() * 6.0 + shift,
+                        rng.uniform() * 3.0,
+                        rng.uniform(),
+                    )
                 })
                 .collect(),
         )
