@@ -1,7 +1,8 @@
 //! Scanner calibration from real scans (`bim2scan calibrate`).
 //!
 //! [`calibrate`] reads real scans (E57 with their row/column grid, several Data3D per file;
-//! LAS/LAZ/PLY with bim2scan's line/sample and a given position) and estimates, each with its
+//! LAS/LAZ/PLY with a given position, their grid from bim2scan's line/sample or rebuilt from
+//! the angles, [`rebuild`]) and estimates, each with its
 //! method (module docs) and uncertainty: the horizontal and vertical angular steps and the
 //! field of view ([`steps`]); range noise against range and intensity on flat patches found
 //! automatically, roughness apart from instrument noise, and the intensity model
@@ -17,6 +18,7 @@ pub mod coverage;
 pub mod fingerprint;
 pub mod grid;
 pub mod patches;
+pub mod rebuild;
 pub mod report;
 pub mod scanner_file;
 pub mod stats;
@@ -121,6 +123,13 @@ pub fn calibrate(req: &CalibrationRequest) -> Result<Calibration> {
 
 /// The estimates of one scan.
 pub fn calibrate_scan(s: &io::read::ScannerScan, file: &str) -> Result<ScanCalibration> {
+    let rebuilt;
+    let s = if s.has_grid {
+        s
+    } else {
+        rebuilt = rebuild::rebuild(s, file)?;
+        &rebuilt
+    };
     let g = grid::Grid::of(s, file)?;
     let steps = steps::estimate(&g).ok_or_else(|| {
         CalibError::Input(format!(

@@ -201,6 +201,65 @@ fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
     assert!(std::fs::read_to_string(dir.join("las.toml"))
         .unwrap()
         .contains("points_per_360 = 7200"));
+    // The same points in a plain LAS another tool wrote (no line/sample): the grid is rebuilt
+    // from the angles, with the same steps.
+    plain_las(&dir.join("las/scan_000.las"), &dir.join("plain.las"));
+    ok(
+        dir,
+        &[
+            "calibrate",
+            "plain.las",
+            "--position",
+            "0,0,1.6",
+            "--out",
+            "plain.toml",
+        ],
+    );
+    let text = std::fs::read_to_string(dir.join("plain.toml")).unwrap();
+    let value = |key: &str| -> f64 {
+        let line = text.lines().find(|l| l.starts_with(key)).unwrap();
+        line.split('=').nth(1).unwrap().trim().parse().unwrap()
+    };
+    let (h, v) = (value("points_per_360 ="), value("mirror_points_per_360 ="));
+    assert!(
+        (h / 7200.0 - 1.0).abs() < 0.01 && (v / 1800.0 - 1.0).abs() < 0.01,
+        "{text}"
+    );
+}
+
+/// The points of `from` in a LAS 1.4 of point format 6 with nothing but x, y, z and intensity.
+fn plain_las(from: &Path, to: &Path) {
+    use las::Writer;
+    let c = io::read_points(from).unwrap();
+    let mut b = las::Builder::from((1, 4));
+    b.point_format = las::point::Format::new(6).unwrap();
+    b.transforms = las::Vector {
+        x: las::Transform {
+            scale: 1e-4,
+            offset: 0.0,
+        },
+        y: las::Transform {
+            scale: 1e-4,
+            offset: 0.0,
+        },
+        z: las::Transform {
+            scale: 1e-4,
+            offset: 0.0,
+        },
+    };
+    let mut w = Writer::from_path(to, b.into_header().unwrap()).unwrap();
+    for k in 0..c.len() {
+        w.write_point(las::Point {
+            x: c.xyz[3 * k],
+            y: c.xyz[3 * k + 1],
+            z: c.xyz[3 * k + 2],
+            intensity: c.intensity[k],
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
 }
 
 #[test]
