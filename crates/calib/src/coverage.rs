@@ -159,19 +159,12 @@ fn nearest_patch<'p>(g: &Grid, patches: &'p [Patch]) -> impl Fn(usize, usize) ->
 fn rate_bins(mut v: Vec<(f64, bool)>, n: usize) -> Vec<RateBin> {
     v.retain(|p| p.0.is_finite());
     v.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let n = n.min(v.len() / 50).max(1);
-    if v.len() < 50 {
-        return vec![];
-    }
-    (0..n)
-        .map(|b| {
-            let s = &v[b * v.len() / n..(b + 1) * v.len() / n];
-            RateBin {
-                x_min: s[0].0,
-                x_max: s[s.len() - 1].0,
-                cells: s.len(),
-                rate: s.iter().filter(|p| p.1).count() as f64 / s.len() as f64,
-            }
+    crate::stats::equal_count_runs(&v, n, 50)
+        .map(|s| RateBin {
+            x_min: s[0].0,
+            x_max: s[s.len() - 1].0,
+            cells: s.len(),
+            rate: s.iter().filter(|p| p.1).count() as f64 / s.len() as f64,
         })
         .collect()
 }

@@ -173,10 +173,8 @@ pub struct Noise {
 fn pooled_bins(patches: &[Patch], key: &dyn Fn(&Patch) -> f64, n: usize, min: usize) -> Vec<Bin> {
     let mut ps: Vec<&Patch> = patches.iter().filter(|p| key(p).is_finite()).collect();
     ps.sort_unstable_by(|a, b| key(a).total_cmp(&key(b)));
-    let n = n.min(ps.len() / min.max(1));
-    (0..n)
-        .filter_map(|b| {
-            let s = &ps[b * ps.len() / n..(b + 1) * ps.len() / n];
+    crate::stats::equal_count_runs(&ps, n, min)
+        .filter_map(|s| {
             let (sigma, _) = pooled(s)?;
             // The standard error of a median-based σ: about 1.25 σ / √(2 · dof · n).
             let se = 1.2533 * sigma / (2.0 * 6.0 * s.len() as f64).sqrt();

@@ -111,17 +111,24 @@ pub struct Bin {
     pub y: Estimate,
 }
 
+/// `sorted` cut into up to `n` runs of equal counts, each of at least `min` items (none when
+/// there are fewer than `min`): the bins of every curve the calibration reports.
+pub fn equal_count_runs<T>(sorted: &[T], n: usize, min: usize) -> impl Iterator<Item = &[T]> {
+    let (len, min) = (sorted.len(), min.max(1));
+    let k = if len < min {
+        0
+    } else {
+        n.min(len / min).max(1)
+    };
+    (0..k).map(move |b| &sorted[b * len / k..(b + 1) * len / k])
+}
+
 /// `(x, y)` pairs in up to `n` bins of equal counts (at least `min_count` each), by x.
 pub fn bins(mut pairs: Vec<(f64, f64)>, n: usize, min_count: usize) -> Vec<Bin> {
     pairs.retain(|p| p.0.is_finite() && p.1.is_finite());
     pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let n = n.min(pairs.len() / min_count.max(1)).max(1);
-    if pairs.len() < min_count {
-        return vec![];
-    }
-    (0..n)
-        .filter_map(|b| {
-            let s = &pairs[b * pairs.len() / n..(b + 1) * pairs.len() / n];
+    equal_count_runs(&pairs, n, min_count)
+        .filter_map(|s| {
             let mut xs: Vec<f64> = s.iter().map(|p| p.0).collect();
             let x = median(&mut xs)?;
             Some(Bin {

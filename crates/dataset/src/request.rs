@@ -26,13 +26,11 @@ geom::named!(Layout {
 impl std::str::FromStr for Layout {
     type Err = DatasetError;
     fn from_str(s: &str) -> Result<Self> {
-        <Layout as geom::named::Named>::from_name(s)
-            .ok_or(())
-            .map_err(|_| {
-                DatasetError::Invalid(format!(
-                    "layout must be pointcept, s3dis or semantic3d, got '{s}'"
-                ))
-            })
+        <Layout as geom::named::Named>::from_name(s).ok_or_else(|| {
+            DatasetError::Invalid(format!(
+                "layout must be pointcept, s3dis or semantic3d, got '{s}'"
+            ))
+        })
     }
 }
 
@@ -53,8 +51,7 @@ impl std::str::FromStr for SceneKind {
     type Err = DatasetError;
     fn from_str(s: &str) -> Result<Self> {
         <SceneKind as geom::named::Named>::from_name(s)
-            .ok_or(())
-            .map_err(|_| DatasetError::Invalid(format!("scene must be scan or plant, got '{s}'")))
+            .ok_or_else(|| DatasetError::Invalid(format!("scene must be scan or plant, got '{s}'")))
     }
 }
 

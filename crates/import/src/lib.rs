@@ -74,8 +74,7 @@ impl std::str::FromStr for UpAxis {
     type Err = ImportError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         <UpAxis as geom::named::Named>::from_name(s)
-            .ok_or(())
-            .map_err(|_| ImportError::Option(format!("up axis must be 'y' or 'z', got '{s}'")))
+            .ok_or_else(|| ImportError::Option(format!("up axis must be 'y' or 'z', got '{s}'")))
     }
 }
 
@@ -108,13 +107,11 @@ geom::named!(CurveQuality {
 impl std::str::FromStr for CurveQuality {
     type Err = ImportError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        <CurveQuality as geom::named::Named>::from_name(s)
-            .ok_or(())
-            .map_err(|_| {
-                ImportError::Option(format!(
-                    "curve quality must be lowest|low|medium|high|highest, got '{s}'"
-                ))
-            })
+        <CurveQuality as geom::named::Named>::from_name(s).ok_or_else(|| {
+            ImportError::Option(format!(
+                "curve quality must be lowest|low|medium|high|highest, got '{s}'"
+            ))
+        })
     }
 }
 

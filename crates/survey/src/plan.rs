@@ -28,9 +28,9 @@ geom::named!(Realism { None = "none", Scanner = "scanner", Full = "full" });
 impl std::str::FromStr for Realism {
     type Err = crate::SurveyError;
     fn from_str(s: &str) -> Result<Self> {
-        <Realism as geom::named::Named>::from_name(s)
-            .ok_or(())
-            .map_err(|_| crate::error::invalid!("realism must be none, scanner or full, got '{s}'"))
+        <Realism as geom::named::Named>::from_name(s).ok_or_else(|| {
+            crate::error::invalid!("realism must be none, scanner or full, got '{s}'")
+        })
     }
 }
 
