@@ -98,6 +98,19 @@ fn statistics() -> Vec<Statistic> {
         ("depth edges with mixed pixels", "share", |s| {
             Some(s.mixed_pixels.mixed_share)
         }),
+        (
+            "depth edges along mirror lines with mixed pixels",
+            "share",
+            |s| (s.mixed_pixels.along_line_edges > 0).then_some(s.mixed_pixels.along_line_share),
+        ),
+        (
+            "beam footprint fitted to the mixed pixels (1/e diameter at 5 m)",
+            "mm",
+            |s| {
+                let b = s.beam.as_ref()?;
+                Some(1e3 * (b.exit_diameter_m + b.divergence_rad * 5.0))
+            },
+        ),
         ("mixed pixels per such edge", "points", |s| {
             Some(s.mixed_pixels.per_mixed_edge)
         }),

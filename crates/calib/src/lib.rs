@@ -14,6 +14,7 @@
 //! scan's statistics beside a real one's (`eval --reference`).
 #![deny(missing_docs)]
 
+pub mod beam;
 pub mod coverage;
 pub mod fingerprint;
 pub mod grid;
@@ -79,6 +80,10 @@ pub struct ScanCalibration {
     pub dropouts: coverage::Dropouts,
     /// Mixed pixels at depth edges.
     pub mixed_pixels: coverage::MixedPixels,
+    /// The beam fitted to the mixed pixels (None: pulse ranging, too few edges, or a
+    /// fingerprint, which does not fit one).
+    #[serde(default)]
+    pub beam: Option<beam::BeamFit>,
 }
 
 /// `calibration.json`: every scan's estimates.
@@ -110,7 +115,7 @@ pub fn calibrate(req: &CalibrationRequest) -> Result<Calibration> {
     for path in &req.scans {
         let file = path.display().to_string();
         for s in read_scans(path, req.position)? {
-            scans.push(calibrate_scan(&s, &file)?);
+            scans.push(calibrate_scan_with_beam(&s, &file, &base)?);
         }
     }
     Ok(Calibration {
@@ -121,8 +126,37 @@ pub fn calibrate(req: &CalibrationRequest) -> Result<Calibration> {
     })
 }
 
-/// The estimates of one scan.
+/// The estimates of one scan (without a beam fit).
 pub fn calibrate_scan(s: &io::read::ScannerScan, file: &str) -> Result<ScanCalibration> {
+    Ok(measure(s, file)?.cal)
+}
+
+/// The estimates of one scan with its beam fitted on the scanner `base` (its footprint's
+/// shape; the scan's own steps and noise).
+pub fn calibrate_scan_with_beam(
+    s: &io::read::ScannerScan,
+    file: &str,
+    base: &str,
+) -> Result<ScanCalibration> {
+    let mut m = measure(s, file)?;
+    let spec = scanner_file::measured_spec(base, &m.cal, "beam fit")?;
+    let steps = beam::CrossingSteps {
+        along_line_rad: m.cal.steps.vertical_step_deg.value.to_radians(),
+        across_lines_rad: m.cal.steps.horizontal_step_deg.value.to_radians(),
+    };
+    m.cal.beam = beam::fit(&spec, &m.edges, steps, &m.patches);
+    Ok(m.cal)
+}
+
+/// A scan's estimates with the grid and the flat patches they came from.
+struct Measured {
+    cal: ScanCalibration,
+    edges: Vec<coverage::Edge>,
+    patches: Vec<patches::Patch>,
+}
+
+/// The estimates of one scan.
+fn measure(s: &io::read::ScannerScan, file: &str) -> Result<Measured> {
     let rebuilt;
     let s = if s.has_grid {
         s
@@ -138,7 +172,8 @@ pub fn calibrate_scan(s: &io::read::ScannerScan, file: &str) -> Result<ScanCalib
         ))
     })?;
     let found = patches::find(&g);
-    Ok(ScanCalibration {
+    let (mixed_pixels, edges) = coverage::depth_edges(&g);
+    let cal = ScanCalibration {
         file: file.to_string(),
         scan: g.name.clone(),
         points: g.samples.len(),
@@ -146,20 +181,27 @@ pub fn calibrate_scan(s: &io::read::ScannerScan, file: &str) -> Result<ScanCalib
         noise: patches::noise(&found),
         intensity: patches::intensity(&g, &found),
         dropouts: coverage::dropouts(&g, &found),
-        mixed_pixels: coverage::mixed_pixels(&g),
+        mixed_pixels,
+        beam: None,
         steps,
+    };
+    Ok(Measured {
+        cal,
+        edges,
+        patches: found,
     })
 }
 
-/// The first scan of a file calibrated (for a fingerprint: `position` for files without a
-/// pose).
+/// The first scan of a file calibrated, its beam fitted on the default base scanner (for a
+/// fingerprint, where both clouds' footprints are then scales of the same beam: `position`
+/// for files without a pose).
 pub fn calibrate_first(path: &Path, position: Option<[f64; 3]>) -> Result<ScanCalibration> {
     let file = path.display().to_string();
     let scans = read_scans(path, position)?;
     let first = scans
         .first()
         .ok_or_else(|| CalibError::Input(format!("{file}: no scan in the file")))?;
-    calibrate_scan(first, &file)
+    calibrate_scan_with_beam(first, &file, scanner_file::DEFAULT_BASE)
 }
 
 /// The scans of a file in their scanners' frames: E57 by its poses, other formats by

@@ -96,6 +96,25 @@ fn scan_section(md: &mut String, s: &ScanCalibration) {
         m.edges,
         m.per_mixed_edge,
     );
+    let _ = writeln!(
+        md,
+        "| … along mirror lines | {:.1} % | | of {} edges (the footprint's signature) |",
+        100.0 * m.along_line_share,
+        m.along_line_edges
+    );
+    if let Some(b) = &s.beam {
+        let _ = writeln!(
+            md,
+            "| beam footprint (1/e) | {:.2} mm + {:.3} mrad · R | ± {:.0} % | the base's × {:.2}, \
+             fitted to the mixed pixels of {} edges (straight-step model: {:.1} %) |",
+            1e3 * b.exit_diameter_m,
+            1e3 * b.divergence_rad,
+            100.0 * b.scale.std_error / b.scale.value,
+            b.scale.value,
+            b.edges_modelled,
+            100.0 * b.modelled_share
+        );
+    }
     if let Some(n) = &s.noise {
         md.push_str("\nRange noise against range:\n\n| range (m) | σ (mm) | ± | patches |\n|---|---|---|---|\n");
         for b in &n.against_range {

@@ -1,7 +1,7 @@
 //! The calibrated scanner file: the base scanner with what the scans measured, each value
 //! preceded by a comment saying where it came from.
 
-use crate::{Calibration, Result};
+use crate::{Calibration, Result, ScanCalibration};
 use scanner::{Resolution, ScannerSpec};
 
 /// The base scanner when none is given.
@@ -53,18 +53,27 @@ pub fn write(cal: &Calibration, name: &str) -> Result<String> {
     Ok(out)
 }
 
+/// The base scanner `base` with what scan `s` measured (its beam included where fitted).
+pub fn measured_spec(base: &str, s: &ScanCalibration, name: &str) -> Result<ScannerSpec> {
+    Ok(scan_calibrated(base, s, name)?.spec)
+}
+
 fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
-    let mut spec = scanner::load(&cal.base)?;
     let s = cal
         .scans
         .first()
         .ok_or_else(|| crate::CalibError::Input("no scan was calibrated".into()))?;
+    scan_calibrated(&cal.base, s, name)
+}
+
+fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibrated> {
+    let mut spec = scanner::load(base)?;
     let mut notes = Vec::new();
     spec.name = name.to_string();
     spec.description = format!("calibrated from {} ({})", s.file, s.scan);
     spec.source = format!(
         "bim2scan calibrate from {}; values it could not measure from {}",
-        s.file, cal.base
+        s.file, base
     );
     let (h, v) = (&s.steps.horizontal_step_deg, &s.steps.vertical_step_deg);
     let per_turn = |step: f64| (360.0 / step).round() as u32;
@@ -86,6 +95,7 @@ fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
     notes.push(("default_resolution", "the measured grid".into()));
     field_of_view(&mut spec, &mut notes, s);
     noise(&mut spec, &mut notes, s);
+    beam(&mut spec, &mut notes, s);
     dropouts(&mut spec, &mut notes, s);
     if let Some(i) = &s.intensity {
         spec.intensity = if i.normalised {
@@ -186,6 +196,42 @@ fn noise(
             ),
         ));
     }
+}
+
+/// The fitted beam footprint, and the instrument noise without the footprint's spread the
+/// simulation adds on slanted surfaces.
+fn beam(spec: &mut ScannerSpec, notes: &mut Vec<(&'static str, String)>, s: &ScanCalibration) {
+    let Some(b) = &s.beam else { return };
+    spec.beam_divergence_rad = b.divergence_rad;
+    spec.beam_exit_diameter_m = b.exit_diameter_m;
+    let why = format!(
+        "the base's footprint × {:.2} ± {:.2}, fitted to the mixed pixels: {:.0} % of {} depth \
+         edges, {:.0} % by the straight-step model of {} of them",
+        b.scale.value,
+        b.scale.std_error,
+        100.0 * s.mixed_pixels.mixed_share,
+        s.mixed_pixels.edges,
+        100.0 * b.modelled_share,
+        b.edges_modelled,
+    );
+    notes.push(("beam_divergence_rad", why.clone()));
+    notes.push(("beam_exit_diameter_m", why));
+    let Some(n) = &s.noise else { return };
+    let measured = n.sigma_m.value;
+    // The footprint's spread never takes more than three quarters of the variance.
+    let instrument = (measured.powi(2) - b.footprint_sigma_m.powi(2))
+        .max(0.25 * measured.powi(2))
+        .sqrt();
+    spec.range_noise_m = instrument;
+    notes.push((
+        "range_noise_m",
+        format!(
+            "the footprint's median spread on the patches at the fitted beam ({:.2} mm) taken \
+             out in quadrature: {:.2} mm",
+            1e3 * b.footprint_sigma_m,
+            1e3 * instrument
+        ),
+    ));
 }
 
 fn dropouts(

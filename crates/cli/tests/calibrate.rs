@@ -320,6 +320,54 @@ fn calibrate_names_what_is_missing_and_writes_nothing() {
     );
 }
 
+/// A plant room as OBJ: an 11 m × 9 m × 4 m room with 40 boxes (0.2–0.8 m) at 1.2–4 m from
+/// the origin, placed by a fixed linear congruential sequence.
+fn room_obj() -> String {
+    let mut seed = 12345u64;
+    let mut u = |lo: f64, hi: f64| {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let mut boxes = vec![([-5.0, -4.0, -1.5], [6.0, 5.0, 2.5])];
+    for _ in 0..40 {
+        let (r, a) = (u(1.2, 4.0), u(0.0, std::f64::consts::TAU));
+        let c = [r * a.cos(), r * a.sin(), u(-1.2, 1.5)];
+        let h = [u(0.1, 0.4), u(0.1, 0.4), u(0.1, 0.5)];
+        let lo = [c[0] - h[0], c[1] - h[1], c[2] - h[2]];
+        boxes.push((lo, [c[0] + h[0], c[1] + h[1], c[2] + h[2]]));
+    }
+    let mut obj = String::new();
+    for (k, (lo, hi)) in boxes.iter().enumerate() {
+        obj.push_str(&format!("o box{k}\n"));
+        for i in 0..8 {
+            let p = |axis: usize| {
+                if i >> axis & 1 == 1 {
+                    hi[axis]
+                } else {
+                    lo[axis]
+                }
+            };
+            obj.push_str(&format!("v {} {} {}\n", p(0), p(1), p(2)));
+        }
+        let b = 8 * k + 1;
+        let faces = [
+            [0, 1, 3, 2],
+            [4, 6, 7, 5],
+            [0, 4, 5, 1],
+            [2, 3, 7, 6],
+            [0, 2, 6, 4],
+            [1, 5, 7, 3],
+        ];
+        for q in faces {
+            let (a, c, d, e) = (b + q[0], b + q[1], b + q[2], b + q[3]);
+            obj.push_str(&format!("f {a} {c} {d}\nf {a} {d} {e}\n"));
+        }
+    }
+    obj
+}
+
 #[test]
 #[ignore = "needs ../shared/data (the real plant-room scan); run by .ci/run"]
 fn calibrate_the_shared_real_scan_end_to_end() {
@@ -354,34 +402,41 @@ fn calibrate_the_shared_real_scan_end_to_end() {
     );
     let noise = s["noise"]["sigma_m"]["value"].as_f64().unwrap();
     assert!(noise > 2e-4 && noise < 1e-2, "{noise}");
-    ok(
-        dir,
-        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
-    );
     let text = std::fs::read_to_string(dir.join("real.toml")).unwrap();
     assert!(text.contains("intensity = \"normalised\""), "{text}");
-    // A scan made with it, from a few metres off a plant's surfaces as in the pump room: its
-    // range noise on flat patches within 25 % of the real scan's, by the fingerprint.
-    let scan = [
-        "scan",
-        "--model",
-        "plant.ifc",
-        "-p",
-        "2,1,1.6",
-        "--scanner",
-        "real.toml",
-    ];
+    assert!(text.contains("fitted to the mixed pixels"), "{text}");
+    // A scan made with it of a room with surfaces at the pump room's ranges (boxes and walls
+    // from 1 to 6 m): its range noise on flat patches and its mixed pixels within 25 % of the
+    // real scan's, by the fingerprint. The share of edges with mixed pixels depends on the
+    // scene's edges (their depth steps, here larger than the pump room's); the footprint
+    // fitted to them does not.
+    std::fs::write(dir.join("room.obj"), room_obj()).unwrap();
     ok(
         dir,
         &[
-            &scan[..],
-            &["--hfov", "90", "--format", "e57", "--out", "synthetic"],
-        ]
-        .concat(),
+            "scan",
+            "--model",
+            "room.obj",
+            "-p",
+            "0,0,0.1",
+            "--scanner",
+            "real.toml",
+            "--hfov",
+            "120",
+            "--format",
+            "e57",
+            "--out",
+            "synthetic",
+        ],
     );
     let ratio = fingerprint(dir, "synthetic/scan_000.e57", real.to_str().unwrap(), "ev");
     let noise = ratio("range noise σ on flat patches");
     assert!((0.75..1.25).contains(&noise), "noise ratio {noise}");
+    let mixed = ratio("beam footprint fitted to the mixed pixels (1/e diameter at 5 m)");
+    assert!(
+        (0.75..1.25).contains(&mixed),
+        "mixed-pixel footprint ratio {mixed}"
+    );
     assert!((ratio("vertical step") - 1.0).abs() < 0.01);
 }
 
