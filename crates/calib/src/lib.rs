@@ -51,7 +51,7 @@ pub type Result<T, E = CalibError> = std::result::Result<T, E>;
 /// What to calibrate from.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationRequest {
-    /// Real scans (E57, LAS, LAZ, PLY).
+    /// Real scans (E57, PTX, LAS, LAZ, PLY).
     pub scans: Vec<PathBuf>,
     /// The scan position (world) for files that record no pose (LAS/LAZ/PLY).
     pub position: Option<[f64; 3]>,
@@ -204,8 +204,8 @@ pub fn calibrate_first(path: &Path, position: Option<[f64; 3]>) -> Result<ScanCa
     calibrate_scan_with_beam(first, &file, scanner_file::DEFAULT_BASE)
 }
 
-/// The scans of a file in their scanners' frames: E57 by its poses, other formats by
-/// `position` (one scan per point source id).
+/// The scans of a file in their scanners' frames: E57 and PTX by their poses, other formats
+/// by `position` (one scan per point source id).
 pub fn read_scans(path: &Path, position: Option<[f64; 3]>) -> Result<Vec<io::read::ScannerScan>> {
     let ext = path
         .extension()
@@ -213,6 +213,9 @@ pub fn read_scans(path: &Path, position: Option<[f64; 3]>) -> Result<Vec<io::rea
         .unwrap_or_default();
     if ext == "e57" {
         return Ok(io::e57::reader::read_scans(path)?);
+    }
+    if ext == "ptx" {
+        return Ok(io::ptx::read_scans(path)?);
     }
     let cols = io::read_points(path)?;
     let Some(origin) = position else {

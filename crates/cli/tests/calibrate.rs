@@ -225,6 +225,48 @@ fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
         (h / 7200.0 - 1.0).abs() < 0.01 && (v / 1800.0 - 1.0).abs() < 0.01,
         "{text}"
     );
+    // The same scan as Leica PTX (its grid and registration, no-returns as 0 0 0): the same
+    // grid.
+    ptx_from_las(
+        &dir.join("las/scan_000.las"),
+        &dir.join("scan.ptx"),
+        [0.0, 0.0, 1.6],
+    );
+    ok(dir, &["calibrate", "scan.ptx", "--out", "ptx.toml"]);
+    let text = std::fs::read_to_string(dir.join("ptx.toml")).unwrap();
+    assert!(
+        text.contains("points_per_360 = 7200") && text.contains("mirror_points_per_360 = 1800"),
+        "{text}"
+    );
+}
+
+/// The points of a bim2scan LAS scan as one PTX scan: columns its lines, rows its samples,
+/// coordinates in the scanner's frame, the registration the translation to `origin`.
+fn ptx_from_las(from: &Path, to: &Path, origin: [f64; 3]) {
+    let c = io::read_points(from).unwrap();
+    let (l0, l1) = (c.line.iter().min().unwrap(), c.line.iter().max().unwrap());
+    let (s0, s1) = (
+        c.sample.iter().min().unwrap(),
+        c.sample.iter().max().unwrap(),
+    );
+    let (cols, rows) = ((l1 - l0 + 1) as usize, (s1 - s0 + 1) as usize);
+    let mut cells = vec![None; cols * rows];
+    for k in 0..c.len() {
+        let cell = (c.line[k] - l0) as usize * rows + (c.sample[k] - s0) as usize;
+        let p: Vec<f64> = (0..3).map(|a| c.xyz[3 * k + a] - origin[a]).collect();
+        cells[cell] = Some((p, c.intensity[k] as f64 / 65535.0));
+    }
+    let [x, y, z] = origin;
+    let mut text = format!(
+        "{cols}\n{rows}\n{x} {y} {z}\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n{x} {y} {z} 1\n"
+    );
+    for cell in cells {
+        match cell {
+            Some((p, i)) => text.push_str(&format!("{} {} {} {i}\n", p[0], p[1], p[2])),
+            None => text.push_str("0 0 0 0.5\n"),
+        }
+    }
+    std::fs::write(to, text).unwrap();
 }
 
 /// The points of `from` in a LAS 1.4 of point format 6 with nothing but x, y, z and intensity.

@@ -27,6 +27,7 @@ pub mod filters;
 pub mod las;
 pub mod meta;
 pub mod ply;
+pub mod ptx;
 pub mod read;
 pub mod run;
 pub mod spool;

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 /// Arguments of `calibrate`.
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
-    /// Real scans: E57 (its row/column grid and poses; several Data3D per file), or LAS/LAZ/PLY
-    /// with bim2scan's line/sample and --position.
+    /// Real scans: E57 (its row/column grid and poses; several Data3D per file), PTX (its grid
+    /// and registration; several scans per file), or LAS/LAZ/PLY with --position (the grid
+    /// from bim2scan's line/sample, else rebuilt from the angles).
     #[arg(required = true)]
     pub scans: Vec<PathBuf>,
     /// The scanner file to write (TOML, for `scan --scanner`).
