@@ -393,16 +393,8 @@ fn room_obj() -> String {
             };
             obj.push_str(&format!("v {} {} {}\n", p(0), p(1), p(2)));
         }
-        let b = 8 * k + 1;
-        let faces = [
-            [0, 1, 3, 2],
-            [4, 6, 7, 5],
-            [0, 4, 5, 1],
-            [2, 3, 7, 6],
-            [0, 2, 6, 4],
-            [1, 5, 7, 3],
-        ];
-        for q in faces {
+        let b = 8 * k as u32 + 1;
+        for q in geom::BOX_FACES {
             let (a, c, d, e) = (b + q[0], b + q[1], b + q[2], b + q[3]);
             obj.push_str(&format!("f {a} {c} {d}\nf {a} {d} {e}\n"));
         }
