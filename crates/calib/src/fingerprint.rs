@@ -26,6 +26,127 @@ pub struct Fingerprint {
     pub rows: Vec<Row>,
     /// What could not be compared (a scan without intensity or flat patches …).
     pub missing: Vec<String>,
+    /// The curves both scans have (noise, intensity, dropouts and point spacing against range
+    /// or incidence), to plot on one axis.
+    #[serde(default)]
+    pub curves: Vec<Curve>,
+}
+
+/// One statistic against another for both scans, bin by bin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Curve {
+    /// What is plotted (also the picture's file stem, see [`Curve::file_name`]).
+    pub quantity: String,
+    /// The x axis, with its unit.
+    pub x_label: String,
+    /// The y axis, with its unit.
+    pub y_label: String,
+    /// The synthetic scan's (x, y) per bin.
+    pub synthetic: Vec<(f64, f64)>,
+    /// The real scan's (x, y) per bin.
+    pub real: Vec<(f64, f64)>,
+}
+
+impl Curve {
+    /// `fingerprint_<quantity in snake case>.png`.
+    pub fn file_name(&self) -> String {
+        let stem: String = self
+            .quantity
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
+        format!("fingerprint_{stem}.png")
+    }
+}
+
+type CurveOf = fn(&ScanCalibration) -> Option<Vec<(f64, f64)>>;
+
+/// Every compared curve: name, axes and how to read it from a calibration.
+fn curve_kinds() -> Vec<(&'static str, &'static str, &'static str, CurveOf)> {
+    vec![
+        ("range noise against range", "range (m)", "σ (mm)", |s| {
+            let n = s.noise.as_ref()?;
+            Some(
+                n.against_range
+                    .iter()
+                    .map(|b| (b.x, 1e3 * b.y.value))
+                    .collect(),
+            )
+        }),
+        (
+            "point spacing against range",
+            "range (m)",
+            "spacing (mm)",
+            |s| {
+                let n = s.noise.as_ref()?;
+                let step = s
+                    .steps
+                    .horizontal_step_deg
+                    .value
+                    .max(s.steps.vertical_step_deg.value)
+                    .to_radians();
+                Some(
+                    n.against_range
+                        .iter()
+                        .map(|b| (b.x, 1e3 * b.x * step))
+                        .collect(),
+                )
+            },
+        ),
+        (
+            "intensity against range",
+            "range (m)",
+            "intensity (as stored)",
+            |s| {
+                let i = s.intensity.as_ref()?;
+                Some(i.against_range.iter().map(|b| (b.x, b.y.value)).collect())
+            },
+        ),
+        (
+            "intensity against incidence",
+            "incidence (°)",
+            "intensity (as stored)",
+            |s| {
+                let i = s.intensity.as_ref()?;
+                Some(
+                    i.against_incidence
+                        .iter()
+                        .map(|b| (b.x, b.y.value))
+                        .collect(),
+                )
+            },
+        ),
+        (
+            "dropouts against incidence",
+            "incidence (°)",
+            "dropout rate",
+            |s| {
+                let d = &s.dropouts.against_incidence;
+                Some(
+                    d.iter()
+                        .map(|b| (0.5 * (b.x_min + b.x_max), b.rate))
+                        .collect(),
+                )
+            },
+        ),
+    ]
+}
+
+/// The curves both scans have.
+fn curves(synthetic: &ScanCalibration, real: &ScanCalibration) -> Vec<Curve> {
+    curve_kinds()
+        .into_iter()
+        .filter_map(|(quantity, x_label, y_label, get)| {
+            let (s, r) = (get(synthetic)?, get(real)?);
+            (!s.is_empty() && !r.is_empty()).then(|| Curve {
+                quantity: quantity.into(),
+                x_label: x_label.into(),
+                y_label: y_label.into(),
+                synthetic: s,
+                real: r,
+            })
+        })
+        .collect()
 }
 
 /// The statistics both scans have, side by side.
@@ -49,6 +170,7 @@ pub fn compare(synthetic: &ScanCalibration, real: &ScanCalibration) -> Fingerpri
             _ => f.missing.push(quantity.into()),
         }
     }
+    f.curves = curves(synthetic, real);
     f
 }
 

@@ -516,6 +516,21 @@ fn the_fingerprint_of_a_scan_against_itself_is_one_everywhere() {
     }
     let report = std::fs::read_to_string(dir.join("ev/report.md")).unwrap();
     assert!(report.contains("Realism fingerprint"), "{report}");
+    // Its curves: both scans' the same, each plotted on one axis and shown in the report.
+    let curves = m["reference"]["fingerprint"]["curves"].as_array().unwrap();
+    assert!(curves.len() >= 4, "{curves:?}");
+    for c in curves {
+        assert_eq!(c["synthetic"], c["real"], "{c}");
+        assert!(!c["real"].as_array().unwrap().is_empty());
+    }
+    for name in [
+        "fingerprint_range_noise_against_range.png",
+        "fingerprint_intensity_against_incidence.png",
+        "fingerprint_dropouts_against_incidence.png",
+    ] {
+        assert!(dir.join("ev").join(name).is_file(), "{name}");
+        assert!(report.contains(name), "{name} not in the report");
+    }
     // Against another scanner's settings (a finer grid, no noise) the ratios move.
     ok(
         dir,

@@ -100,6 +100,34 @@ fn fingerprint(
     Ok(calib::fingerprint::compare(&s, &r))
 }
 
+/// The fingerprint's curves, synthetic and real on one axis, one picture each.
+fn fingerprint_plots(
+    f: &calib::fingerprint::Fingerprint,
+    out: &std::path::Path,
+    images: &mut Vec<(String, String)>,
+) {
+    for c in &f.curves {
+        let series = [
+            pictures::chart::Series {
+                name: "synthetic",
+                colour: "#1f77b4",
+                points: &c.synthetic,
+            },
+            pictures::chart::Series {
+                name: "real",
+                colour: "#d62728",
+                points: &c.real,
+            },
+        ];
+        let name = c.file_name();
+        let title = format!("Realism: {}", c.quantity);
+        if pictures::chart::lines(&out.join(&name), &title, &c.x_label, &c.y_label, &series).is_ok()
+        {
+            images.push((name, title));
+        }
+    }
+}
+
 /// What to evaluate.
 pub struct EvalRequest {
     /// Cloud files.
@@ -310,6 +338,9 @@ pub fn evaluate(req: &EvalRequest) -> Result<PathBuf, EvalError> {
             },
             None => (None, None),
         };
+        if let Some(f) = &fingerprint {
+            fingerprint_plots(f, &req.out, &mut images);
+        }
         reference_json = Some(metrics::Reference {
             metrics: rm,
             cloud_to_reference: ab,

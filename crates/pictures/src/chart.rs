@@ -556,6 +556,79 @@ pub fn line(
     root.present().map_err(e)
 }
 
+/// One named curve of [`lines`].
+pub struct Series<'a> {
+    /// Legend entry.
+    pub name: &'a str,
+    /// Colour (hex `#rrggbb`).
+    pub colour: &'a str,
+    /// The points.
+    pub points: &'a [(f64, f64)],
+}
+
+/// Several curves on one axis with markers and a legend (e.g. a synthetic scan's statistic
+/// beside a real one's); the y axis starts at 0 unless a value is negative.
+pub fn lines(path: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> R {
+    init_font();
+    let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().filter(finite).copied())
+        .collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let fold = |f: fn(f64, f64) -> f64, init: f64, g: fn(&(f64, f64)) -> f64| {
+        all.iter().map(g).fold(init, f)
+    };
+    let (x0, x1) = (
+        fold(f64::min, f64::INFINITY, |p| p.0),
+        fold(f64::max, f64::NEG_INFINITY, |p| p.0),
+    );
+    let (y0, y1) = (fold(f64::min, 0.0, |p| p.1), fold(f64::max, 0.0, |p| p.1));
+    let pad = if x1 > x0 {
+        (x1 - x0) * 0.05
+    } else {
+        0.5 * x0.abs().max(1.0)
+    };
+    let ypad = if y1 > y0 { (y1 - y0) * 0.1 } else { 1.0 };
+    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let mut ch = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            x0 - pad..x1 + pad,
+            (y0 - if y0 < 0.0 { ypad } else { 0.0 })..y1 + ypad,
+        )
+        .map_err(e)?;
+    ch.configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
+    for s in series {
+        let c = hex(s.colour);
+        let pts: Vec<(f64, f64)> = s.points.iter().filter(finite).copied().collect();
+        ch.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+            .map_err(e)?
+            .label(s.name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
+            .map_err(e)?;
+    }
+    ch.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -571,5 +644,35 @@ mod tests {
         assert_eq!(scale_bar_length(12.0), 2.0);
         assert_eq!(scale_bar_length(40.0), 10.0);
         assert_eq!(scale_bar_length(0.9), 0.2);
+    }
+
+    #[test]
+    fn two_curves_are_drawn_on_one_axis_in_their_colours() {
+        let d = tempfile::tempdir().unwrap();
+        let path = d.path().join("two.png");
+        let (a, b) = (
+            [(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)],
+            [(1.0, 3.0), (3.0, 1.0)],
+        );
+        let series = [
+            Series {
+                name: "synthetic",
+                colour: "#1f77b4",
+                points: &a,
+            },
+            Series {
+                name: "real",
+                colour: "#d62728",
+                points: &b,
+            },
+        ];
+        lines(&path, "t", "x", "y", &series).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        let count = |c: [u8; 3]| img.pixels().filter(|p| p.0 == c).count();
+        assert!(count([0x1f, 0x77, 0xb4]) > 200 && count([0xd6, 0x27, 0x28]) > 200);
+        // Nothing to draw: no file.
+        let none = d.path().join("none.png");
+        lines(&none, "t", "x", "y", &[]).unwrap();
+        assert!(!none.exists());
     }
 }
