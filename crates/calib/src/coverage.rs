@@ -5,7 +5,10 @@
 //! Inside, an empty cell whose eight neighbours all hold points is a dropout on a surface
 //! (a larger hole is sky, a surface out of range or an occlusion: a no-return, counted apart).
 //! Each surface cell takes the incidence, range and intensity of the nearest flat patch within
-//! four cells; the dropout rate is the share of such cells that are empty, per bin.
+//! four cells; the dropout rate is the share of such cells that are empty, per bin. Against
+//! log10(intensity / range²), the received power's log up to a constant for vendor-normalised
+//! intensity (for weak-return dropouts, which can empty most of a surface), a cell counts when
+//! five of its eight neighbours hold points of one surface, and takes their mean.
 //!
 //! Mixed pixels. Along every mirror line and every row, a depth edge is a step between two
 //! stable runs (neighbours within 2 cm + 1 % of range) whose ranges differ by more than
@@ -47,6 +50,10 @@ pub struct Dropouts {
     pub against_range: Vec<RateBin>,
     /// Dropout rate against intensity (as stored).
     pub against_intensity: Vec<RateBin>,
+    /// Dropout rate against log10(intensity / range²): the log of the received power, up to a
+    /// constant, for vendor-normalised intensity.
+    #[serde(default)]
+    pub against_power: Vec<RateBin>,
 }
 
 /// Mixed pixels at depth edges.
@@ -137,7 +144,40 @@ pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
         against_incidence: by(&|p| p.cos_incidence.acos().to_degrees()),
         against_range: by(&|p| p.range),
         against_intensity: by(&|p| p.intensity),
+        against_power: rate_bins(weak_cells(g), 6),
     }
+}
+
+/// Cells on a surface for the weak-return dropouts, which can be too many for a full ring or
+/// a flat patch: a cell at least five of whose eight neighbours hold points of one surface
+/// (ranges stable), with log10(intensity / range²) averaged over them. Dropouts independent
+/// from pulse to pulse leave the rate unbiased by that choice of cells.
+fn weak_cells(g: &Grid) -> Vec<(f64, bool)> {
+    let mut out = Vec::new();
+    for c in 1..g.cols.saturating_sub(1) {
+        for r in 1..g.rows.saturating_sub(1) {
+            let ring: Vec<&crate::grid::Sample> = (c - 1..=c + 1)
+                .flat_map(|cc| (r - 1..=r + 1).map(move |rr| (rr, cc)))
+                .filter(|&(rr, cc)| (rr, cc) != (r, c))
+                .filter_map(|(rr, cc)| g.at(rr, cc))
+                .collect();
+            if ring.len() < 5 {
+                continue;
+            }
+            let lo = ring.iter().map(|s| s.range).fold(f64::INFINITY, f64::min);
+            let hi = ring.iter().map(|s| s.range).fold(0.0, f64::max);
+            if hi - lo >= stability_margin(lo) {
+                continue;
+            }
+            let power = ring
+                .iter()
+                .map(|s| (s.intensity.max(1e-9) / (s.range * s.range)).log10())
+                .sum::<f64>()
+                / ring.len() as f64;
+            out.push((power, g.at(r, c).is_none()));
+        }
+    }
+    out
 }
 
 /// The patch whose centre is nearest to a cell, within four cells.

@@ -82,6 +82,9 @@ fn d_grazing() -> f64 {
 fn d_floor() -> f64 {
     0.1
 }
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
 
 /// What the intensity of a point measures.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
@@ -179,6 +182,13 @@ pub struct ScannerSpec {
     /// quadratically to 1 at 90° (design/domain-notes.md §3.4).
     #[serde(default = "d_grazing")]
     pub grazing_dropout_start_deg: f64,
+    /// Weak returns drop out too: within this many decades of the detection power
+    /// ([`ScannerSpec::min_power`]) a return is lost with a probability falling linearly in
+    /// log power from 1 at the detection power to 0 this many decades above it (0 = only the
+    /// hard detection limit; `bim2scan calibrate` fits it where a scan shows dropouts rising
+    /// as returns weaken).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub weak_dropout_decades: f64,
     /// What intensity measures (default raw received power; `bim2scan calibrate` sets
     /// `normalised` for scanners whose intensity does not fall with range).
     #[serde(default, skip_serializing_if = "IntensityMode::is_raw")]
@@ -342,6 +352,12 @@ impl ScannerSpec {
                 self.max_returns
             ));
         }
+        if !(self.weak_dropout_decades >= 0.0 && self.weak_dropout_decades <= 20.0) {
+            return Err(format!(
+                "'weak_dropout_decades' must be within 0..=20, got {}",
+                self.weak_dropout_decades
+            ));
+        }
         if !(self.grazing_dropout_start_deg >= 0.0 && self.grazing_dropout_start_deg <= 90.0) {
             return Err(format!(
                 "'grazing_dropout_start_deg' must be within 0..=90, got {}",
@@ -422,6 +438,24 @@ impl ScannerSpec {
     pub fn footprint_sigma(&self, range: f64, cos_inc: f64) -> f64 {
         let c = cos_inc.clamp(0.087, 1.0);
         self.footprint_m(range) / 4.0 * (1.0 - c * c).sqrt() / c
+    }
+
+    /// Probability that a return of relative power `power` (see [`ScannerSpec::min_power`])
+    /// at incidence angle `inc_deg` drops out: grazing and weak-return dropouts are
+    /// independent, 1 − (1 − p_grazing)(1 − p_weak).
+    pub fn dropout_probability(&self, inc_deg: f64, power: f64) -> f64 {
+        1.0 - (1.0 - self.grazing_dropout(inc_deg)) * (1.0 - self.weak_dropout(power))
+    }
+
+    /// Probability that a return of relative power `power` drops out for being weak:
+    /// 1 − log10(P / P_min) / `weak_dropout_decades`, within 0..=1 (0 when the decades are 0).
+    pub fn weak_dropout(&self, power: f64) -> f64 {
+        let d = self.weak_dropout_decades;
+        if d <= 0.0 {
+            return 0.0;
+        }
+        let decades = (power.max(1e-300) / self.min_power()).log10();
+        (1.0 - decades / d).clamp(0.0, 1.0)
     }
 
     /// Probability that a return at incidence angle `inc_deg` drops out.

@@ -884,9 +884,9 @@ impl Pulser<'_> {
         }
         let mut rng = Rng::for_pulse(cfg.seed, self.station.index, beam.id);
         if !cfg.ideal {
-            // Grazing-incidence dropouts.
+            // Grazing-incidence and weak-return dropouts.
             echoes.retain(|e| {
-                let p = spec.grazing_dropout(e.incidence_deg);
+                let p = spec.dropout_probability(e.incidence_deg, e.power);
                 !(p > 0.0 && rng.uniform() < p)
             });
         }

@@ -234,6 +234,32 @@ fn dark_specular_and_transparent_surfaces() {
 }
 
 #[test]
+fn weak_returns_drop_out_by_their_distance_to_the_detection_power() {
+    // A 90 % Lambertian wall at normal incidence is detected up to the maximum range (150 m),
+    // so at 15 m its returns are 100× (two decades) above the detection power: with
+    // `weak_dropout_decades` d, a share 1 − 2/d of them is lost (0 for d ≤ 2).
+    let scene = scene_of(vec![(wall(15.0, 1.0), false)]);
+    let count = |decades: f64| {
+        let mut c = cfg("faro-focus-s150", "1/16", Some(20.0));
+        c.materials = vec![SurfaceMaterial::lambert("white", 0.9)];
+        c.spec.weak_dropout_decades = decades;
+        run(&scene, &c).len() as f64
+    };
+    let all = count(0.0);
+    assert!(all > 1000.0, "{all}");
+    // (Off the axis the wall is a little farther and more oblique, and at its rim part of a
+    // footprint misses it: those returns sit just under two decades.)
+    assert!(
+        count(2.0) / all > 0.99,
+        "two decades above the floor: next to nothing lost"
+    );
+    for (d, lost) in [(4.0, 0.5), (8.0, 0.75)] {
+        let kept = count(d) / all;
+        assert!((kept - (1.0 - lost)).abs() < 0.04, "d = {d}: kept {kept}");
+    }
+}
+
+#[test]
 fn intensity_follows_the_radar_equation() {
     let mut means = vec![];
     for (d, rho) in [(5.0, 0.8), (5.0, 0.1), (20.0, 0.8)] {

@@ -314,6 +314,7 @@ fn scanner_spec(
         ranging: scanner::Ranging::Pulse,
         max_returns: if nor == 0 { 4 } else { nor.min(15) },
         grazing_dropout_start_deg: 90.0,
+        weak_dropout_decades: 0.0,
         intensity: scanner::IntensityMode::Raw,
         range_noise_floor: 1.0,
         pulse_rates_hz: vec![],
