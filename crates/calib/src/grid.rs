@@ -36,8 +36,11 @@ pub struct Grid {
     pub cell: Vec<u32>,
     /// The points.
     pub samples: Vec<Sample>,
-    /// Cells that held more than one point (later returns: the first in file order is kept).
+    /// Cells that held more than one point (later returns: the first return is kept, by its
+    /// return number where the file records one, else the first in file order).
     pub multiple: usize,
+    /// Most points in one cell.
+    pub max_per_cell: usize,
     /// Whether the file recorded intensity.
     pub has_intensity: bool,
 }
@@ -76,22 +79,24 @@ impl Grid {
             )));
         }
         let mut cell = vec![EMPTY; rows * cols];
-        let mut multiple = 0;
+        let mut count = vec![0u8; rows * cols];
         let samples: Vec<Sample> = scan
             .local
             .iter()
             .zip(&scan.intensity)
             .map(|(p, &i)| sample(DVec3::from_array(*p), i as f64))
             .collect();
+        let ret = |k: usize| scan.return_number.get(k).copied().unwrap_or(1).max(1);
         for k in 0..samples.len() {
-            let (r, c) = ((a[k] - r0) as usize, (b[k] - c0) as usize);
-            let slot = &mut cell[c * rows + r];
-            if *slot == EMPTY {
+            let i = ((b[k] - c0) as usize) * rows + (a[k] - r0) as usize;
+            count[i] = count[i].saturating_add(1);
+            let slot = &mut cell[i];
+            if *slot == EMPTY || ret(k) < ret(*slot as usize) {
                 *slot = k as u32;
-            } else {
-                multiple += 1;
             }
         }
+        let multiple = count.iter().filter(|&&n| n > 1).count();
+        let max_per_cell = count.iter().copied().max().unwrap_or(0) as usize;
         Ok(Grid {
             name: scan.name.clone(),
             rows,
@@ -99,6 +104,7 @@ impl Grid {
             cell,
             samples,
             multiple,
+            max_per_cell,
             has_intensity: scan.has_intensity,
         })
     }
@@ -164,5 +170,39 @@ pub fn wrap(a: f64) -> f64 {
         a - t
     } else {
         a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cell_keeps_its_first_return_whatever_the_file_order() {
+        // A 40 × 30 grid of directions at 5 m; cell (3, 4) also holds a later return at 7 m,
+        // listed before its first return.
+        let mut scan = io::read::ScannerScan {
+            name: "s".into(),
+            has_grid: true,
+            ..Default::default()
+        };
+        let mut push = |r: i64, c: i64, range: f64, ret: u8| {
+            let (az, el) = (0.01 * c as f64, 0.01 * r as f64);
+            let d = geom::direction_from_angles(az, el) * range;
+            scan.local.push(d.to_array());
+            scan.intensity.push(0.5);
+            scan.row.push(r);
+            scan.column.push(c);
+            scan.return_number.push(ret);
+        };
+        push(3, 4, 7.0, 2);
+        for c in 0..30 {
+            for r in 0..40 {
+                push(r, c, 5.0, 1);
+            }
+        }
+        let g = Grid::of(&scan, "test").unwrap();
+        assert_eq!((g.rows, g.cols, g.multiple, g.max_per_cell), (40, 30, 1, 2));
+        assert!((g.at(3, 4).unwrap().range - 5.0).abs() < 1e-9);
     }
 }

@@ -70,6 +70,9 @@ pub struct ScanCalibration {
     pub points: usize,
     /// Cells holding more than one point (later returns).
     pub multiple_returns: usize,
+    /// Most points in one cell (returns of one pulse; 1 without later returns).
+    #[serde(default)]
+    pub max_returns_per_pulse: usize,
     /// Angular steps and field of view.
     pub steps: steps::Steps,
     /// Range noise (None: no flat patch).
@@ -178,6 +181,7 @@ fn measure(s: &io::read::ScannerScan, file: &str) -> Result<Measured> {
         scan: g.name.clone(),
         points: g.samples.len(),
         multiple_returns: g.multiple,
+        max_returns_per_pulse: g.max_per_cell,
         noise: patches::noise(&found),
         intensity: patches::intensity(&g, &found),
         dropouts: coverage::dropouts(&g, &found),
@@ -243,6 +247,7 @@ pub fn read_scans(path: &Path, position: Option<[f64; 3]>) -> Result<Vec<io::rea
         s.intensity.push(cols.intensity[k] as f32 / 65535.0);
         s.row.push(cols.sample[k] as i64);
         s.column.push(cols.line[k] as i64);
+        s.return_number.push(cols.return_number[k]);
     }
     Ok(by_scan.into_values().collect())
 }

@@ -4,6 +4,11 @@
 use crate::{Calibration, Result, ScanCalibration};
 use scanner::{Resolution, ScannerSpec};
 
+/// Pulses with several returns from which a scan is taken as a pulsed scanner's (a phase
+/// scanner records one range per pulse; a few cells can share a point after a registration
+/// or merge, hence a floor).
+const MULTIPLE_RETURNS_MIN: usize = 10;
+
 /// The base scanner when none is given.
 pub const DEFAULT_BASE: &str = "faro-focus-s150";
 
@@ -94,6 +99,7 @@ fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibr
     ));
     notes.push(("default_resolution", "the measured grid".into()));
     field_of_view(&mut spec, &mut notes, s);
+    returns(&mut spec, &mut notes, s);
     noise(&mut spec, &mut notes, s);
     beam(&mut spec, &mut notes, s);
     dropouts(&mut spec, &mut notes, s);
@@ -196,6 +202,25 @@ fn noise(
             ),
         ));
     }
+}
+
+/// Several returns per pulse: a pulsed (waveform) scanner recording up to the most seen.
+fn returns(spec: &mut ScannerSpec, notes: &mut Vec<(&'static str, String)>, s: &ScanCalibration) {
+    let share = s.multiple_returns as f64 / s.points.max(1) as f64;
+    if s.multiple_returns < MULTIPLE_RETURNS_MIN || s.max_returns_per_pulse < 2 {
+        return;
+    }
+    spec.ranging = scanner::Ranging::Pulse;
+    spec.max_returns = (s.max_returns_per_pulse as u32).min(15);
+    let why = format!(
+        "{} pulses ({:.3} % of the points) recorded several returns, up to {}: pulsed ranging \
+         (echoes apart by more than half the base's pulse length)",
+        s.multiple_returns,
+        100.0 * share,
+        s.max_returns_per_pulse
+    );
+    notes.push(("ranging", why.clone()));
+    notes.push(("max_returns", why));
 }
 
 /// The fitted beam footprint, and the instrument noise without the footprint's spread the

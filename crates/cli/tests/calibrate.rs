@@ -269,6 +269,69 @@ fn ptx_from_las(from: &Path, to: &Path, origin: [f64; 3]) {
     std::fs::write(to, text).unwrap();
 }
 
+#[test]
+fn several_returns_per_pulse_make_a_pulsed_scanner() {
+    // A waveform scanner's scan with up to three returns per pulse, as LAS (return numbers)
+    // and as E57 (several points in one cell): the calibrated file ranges by pulses and
+    // records as many returns as the scan shows; a phase scanner's scan stays phase.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    let scan = |scanner: &str, format: &str, out: &str| {
+        let mut a = vec![
+            "scan",
+            "--model",
+            "plant.ifc",
+            "-p",
+            "0,0,1.6",
+            "--hfov",
+            "60",
+        ];
+        a.extend(["--scanner", scanner, "--format", format, "--out", out]);
+        if scanner == "leica-p50" {
+            a.extend(["--resolution", "25mm", "--max-returns", "3"]);
+        } else {
+            a.extend(["--resolution", "1/20"]);
+        }
+        ok(dir, &a);
+    };
+    scan("leica-p50", "las", "las");
+    scan("leica-p50", "e57", "e57");
+    scan("faro-focus-s150", "e57", "faro");
+    let c = io::read_points(&dir.join("las/scan_000.las")).unwrap();
+    let most = *c.return_number.iter().max().unwrap() as usize;
+    assert!(most >= 2, "the scan has later returns");
+    ok(
+        dir,
+        &[
+            "calibrate",
+            "las/scan_000.las",
+            "--position",
+            "0,0,1.6",
+            "--out",
+            "las.toml",
+        ],
+    );
+    ok(dir, &["calibrate", "e57/scan_000.e57", "--out", "e57.toml"]);
+    ok(
+        dir,
+        &["calibrate", "faro/scan_000.e57", "--out", "faro.toml"],
+    );
+    for f in ["las.toml", "e57.toml"] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(text.contains("ranging = \"pulse\""), "{f}: {text}");
+        assert!(
+            text.contains(&format!("max_returns = {most}")),
+            "{f}: {text}"
+        );
+    }
+    let text = std::fs::read_to_string(dir.join("faro.toml")).unwrap();
+    assert!(text.contains("ranging = \"phase\"") && text.contains("max_returns = 1"));
+}
+
 /// The points of `from` in a LAS 1.4 of point format 6 with nothing but x, y, z and intensity.
 fn plain_las(from: &Path, to: &Path) {
     use las::Writer;

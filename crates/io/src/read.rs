@@ -78,6 +78,8 @@ pub struct ScannerScan {
     pub row: Vec<i64>,
     /// Column index (0 without a grid).
     pub column: Vec<i64>,
+    /// Return number of each point (1 = first; empty when the file records none).
+    pub return_number: Vec<u8>,
     /// Whether the file records the grid.
     pub has_grid: bool,
     /// Whether the file records intensity.
