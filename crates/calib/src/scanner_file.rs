@@ -27,7 +27,8 @@ struct Calibrated {
     notes: Vec<(&'static str, String)>,
 }
 
-/// The scanner file (TOML text with comments) for `cal`, from its first scan's estimates.
+/// The scanner file (TOML text with comments) for `cal`, from its scans' estimates pooled
+/// ([`pooled`]).
 pub fn write(cal: &Calibration, name: &str) -> Result<String> {
     let c = calibrated(cal, name)?;
     let body = toml::to_string(&c.spec).map_err(|e| crate::CalibError::Input(e.to_string()))?;
@@ -64,11 +65,77 @@ pub fn measured_spec(base: &str, s: &ScanCalibration, name: &str) -> Result<Scan
 }
 
 fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
-    let s = cal
-        .scans
-        .first()
-        .ok_or_else(|| crate::CalibError::Input("no scan was calibrated".into()))?;
-    scan_calibrated(&cal.base, s, name)
+    if cal.scans.is_empty() {
+        return Err(crate::CalibError::Input("no scan was calibrated".into()));
+    }
+    let s = pooled(&cal.scans);
+    let mut c = scan_calibrated(&cal.base, &s, name)?;
+    if cal.scans.len() > 1 {
+        c.spec.description = format!("calibrated from {} scans", cal.scans.len());
+        c.notes.push((
+            "description",
+            format!(
+                "pooled over {} scans: the steps, field of view, intensity and dropouts of the \
+                 largest ({}, {}); the range noise over every scan's flat patches; the beam over \
+                 every scan's modelled edges; the returns of all",
+                cal.scans.len(),
+                s.file,
+                s.scan
+            ),
+        ));
+    }
+    Ok(c)
+}
+
+/// The estimates of several scans of one scanner as one: the largest scan's, with the range
+/// noise pooled over every scan's patches (σ² weighted by patches), the footprint scale over
+/// every scan's modelled edges (weighted by them), and the returns of all scans.
+pub fn pooled(scans: &[ScanCalibration]) -> ScanCalibration {
+    let mut out = scans
+        .iter()
+        .max_by_key(|s| s.points)
+        .cloned()
+        .expect("at least one scan");
+    if scans.len() < 2 {
+        return out;
+    }
+    let noisy: Vec<&crate::patches::Noise> =
+        scans.iter().filter_map(|s| s.noise.as_ref()).collect();
+    if let Some(n) = out.noise.as_mut() {
+        let patches: usize = noisy.iter().map(|n| n.patches).sum();
+        let var = noisy
+            .iter()
+            .map(|n| n.patches as f64 * n.sigma_m.value.powi(2))
+            .sum::<f64>()
+            / patches.max(1) as f64;
+        n.sigma_m.value = var.sqrt();
+        n.sigma_m.samples = patches;
+        n.patches = patches;
+    }
+    let fits: Vec<&crate::beam::BeamFit> = scans.iter().filter_map(|s| s.beam.as_ref()).collect();
+    if let Some(b) = out.beam.as_mut() {
+        let edges: usize = fits.iter().map(|f| f.edges_modelled).sum();
+        let k = fits
+            .iter()
+            .map(|f| f.edges_modelled as f64 * f.scale.value)
+            .sum::<f64>()
+            / edges.max(1) as f64;
+        let ratio = k / b.scale.value;
+        b.scale.value = k;
+        b.scale.samples = edges;
+        b.exit_diameter_m *= ratio;
+        b.divergence_rad *= ratio;
+        b.footprint_sigma_m *= ratio;
+        b.edges_modelled = edges;
+    }
+    out.multiple_returns = scans.iter().map(|s| s.multiple_returns).sum();
+    out.max_returns_per_pulse = scans
+        .iter()
+        .map(|s| s.max_returns_per_pulse)
+        .max()
+        .unwrap_or(0);
+    out.points = scans.iter().map(|s| s.points).sum();
+    out
 }
 
 fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibrated> {

@@ -225,6 +225,39 @@ fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
         (h / 7200.0 - 1.0).abs() < 0.01 && (v / 1800.0 - 1.0).abs() < 0.01,
         "{text}"
     );
+    // Two scans of the same scanner pool into one file: the steps of either, the noise over
+    // both scans' patches.
+    let mut a = vec![
+        "scan",
+        "--model",
+        "plant.ifc",
+        "-p",
+        "4,3,1.6",
+        "--scanner",
+        "known.toml",
+    ];
+    a.extend(["--hfov", "40", "--format", "e57", "--out", "e57b"]);
+    ok(dir, &a);
+    ok(
+        dir,
+        &[
+            "calibrate",
+            "e57/scan_000.e57",
+            "e57b/scan_000.e57",
+            "--out",
+            "both.toml",
+        ],
+    );
+    let text = std::fs::read_to_string(dir.join("both.toml")).unwrap();
+    assert!(text.contains("pooled over 2 scans"), "{text}");
+    assert!(text.contains("points_per_360 = 7200"), "{text}");
+    let noise: f64 = text
+        .lines()
+        .find(|l| l.starts_with("range_noise_m ="))
+        .and_then(|l| l.split('=').nth(1))
+        .map(|v| v.trim().parse().unwrap())
+        .unwrap();
+    assert!((noise / 0.002 - 1.0).abs() < 0.15, "{noise}");
     // The same scan as Leica PTX (its grid and registration, no-returns as 0 0 0): the same
     // grid.
     ptx_from_las(
