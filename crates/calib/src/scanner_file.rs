@@ -183,6 +183,14 @@ fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibr
                 100.0 * i.change_per_range_doubling
             ),
         ));
+        if i.normalised {
+            let c = (i.incidence_exponent * 100.0).round() / 100.0;
+            spec.intensity_incidence_exponent = Some(c.clamp(0.0, 5.0));
+            notes.push((
+                "intensity_incidence_exponent",
+                format!("intensity ∝ cos(incidence)^{c:.2} on flat patches (log-linear fit)"),
+            ));
+        }
     }
     Ok(Calibrated { spec, notes })
 }

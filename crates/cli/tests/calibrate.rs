@@ -562,6 +562,21 @@ fn calibrate_the_shared_real_scan_end_to_end() {
     let ratio = fingerprint(dir, "synthetic/scan_000.e57", real.to_str().unwrap(), "ev");
     let noise = ratio("range noise σ on flat patches");
     assert!((0.75..1.25).contains(&noise), "noise ratio {noise}");
+    let m = json(dir, "ev/metrics.json");
+    let row = |q: &str| {
+        let rows = m["reference"]["fingerprint"]["rows"].as_array().unwrap();
+        let r = rows.iter().find(|r| r["quantity"] == q).unwrap();
+        (
+            r["synthetic"].as_f64().unwrap(),
+            r["real"].as_f64().unwrap(),
+        )
+    };
+    // The intensity's incidence dependence is the real one's (the real scan's is flat).
+    let (syn, real) = row("intensity incidence exponent");
+    assert!(
+        (syn - real).abs() < 0.25,
+        "incidence exponent {syn} against {real}"
+    );
     let mixed = ratio("beam footprint fitted to the mixed pixels (1/e diameter at 5 m)");
     assert!(
         (0.75..1.25).contains(&mixed),

@@ -193,6 +193,12 @@ pub struct ScannerSpec {
     /// `normalised` for scanners whose intensity does not fall with range).
     #[serde(default, skip_serializing_if = "IntensityMode::is_raw")]
     pub intensity: IntensityMode,
+    /// Normalised intensity only: its incidence dependence c, intensity = P·R² · cos(α)^(c−1),
+    /// so that a Lambertian surface gives ρ·cos(α)^c (0: the vendor removes the incidence as
+    /// well; unset: the physical BRDF, c = 1 for Lambertian surfaces). `bim2scan calibrate`
+    /// fits it on flat patches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intensity_incidence_exponent: Option<f64>,
     /// Noise floor as a share of `range_noise_m` (strong returns are never quieter).
     #[serde(default = "d_floor")]
     pub range_noise_floor: f64,
@@ -351,6 +357,13 @@ impl ScannerSpec {
                 "'max_returns' must be 1 to 15 (LAS limit), got {}",
                 self.max_returns
             ));
+        }
+        if let Some(c) = self.intensity_incidence_exponent {
+            if !(0.0..=5.0).contains(&c) {
+                return Err(format!(
+                    "'intensity_incidence_exponent' must be within 0..=5, got {c}"
+                ));
+            }
         }
         if !(self.weak_dropout_decades >= 0.0 && self.weak_dropout_decades <= 20.0) {
             return Err(format!(

@@ -910,9 +910,11 @@ impl Pulser<'_> {
                     scanner::IntensityMode::Raw => {
                         intensity(e.power, self.p_min, self.intensity_scale)
                     }
-                    scanner::IntensityMode::Normalised => {
-                        normalised_intensity(e.power, e.range, self.beam_weight)
-                    }
+                    scanner::IntensityMode::Normalised => normalised_intensity(
+                        e.power * incidence_factor(spec.intensity_incidence_exponent, e.cos_inc),
+                        e.range,
+                        self.beam_weight,
+                    ),
                 },
                 gps_time: self.time_offset + g.pulse_time(beam.line, beam.sample),
                 label: self.labels.label.get(ei).copied().unwrap_or(0),
@@ -1001,6 +1003,16 @@ fn normalised_intensity(power: f64, range: f64, beam_weight: f64) -> u16 {
     (power * range * range / beam_weight.max(1e-12) * 65535.0)
         .clamp(0.0, 65535.0)
         .round() as u16
+}
+
+/// The factor cos(α)^(c−1) that gives normalised intensity the incidence dependence
+/// cos(α)^c on Lambertian surfaces (1 without an exponent: the physical BRDF).
+#[inline]
+fn incidence_factor(exponent: Option<f64>, cos_inc: f64) -> f64 {
+    match exponent {
+        Some(c) => cos_inc.clamp(0.05, 1.0).powf(c - 1.0),
+        None => 1.0,
+    }
 }
 
 /// One pulse: its grid cell, id, central direction and angles.

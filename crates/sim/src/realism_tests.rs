@@ -260,6 +260,37 @@ fn weak_returns_drop_out_by_their_distance_to_the_detection_power() {
 }
 
 #[test]
+fn normalised_intensity_has_the_incidence_exponent_of_the_scanner_file() {
+    // An 80 % Lambertian plane turned 60° from facing the scanner's +x: every point's
+    // normalised intensity is 0.8·cos(α)^c of full scale (c = 1 by the BRDF when unset).
+    let n = DVec3::new(0.5, 0.75f64.sqrt(), 0.0);
+    let (u, v) = (DVec3::new(-n.y, n.x, 0.0), DVec3::Z);
+    let c0 = DVec3::new(10.0, 0.0, 0.0);
+    let q = |a: f64, b: f64| c0 + u * a + v * b;
+    let mut plane = Mesh::default();
+    plane.push_triangle([q(-8.0, -4.0), q(8.0, -4.0), q(8.0, 4.0)]);
+    plane.push_triangle([q(-8.0, -4.0), q(8.0, 4.0), q(-8.0, 4.0)]);
+    let scene = scene_of(vec![(plane, false)]);
+    for exponent in [None, Some(0.0), Some(2.0)] {
+        let mut c = cfg("faro-focus-s150", "1/16", Some(20.0));
+        c.materials = vec![SurfaceMaterial::lambert("m", 0.8)];
+        c.spec.intensity = scanner::IntensityMode::Normalised;
+        c.spec.intensity_incidence_exponent = exponent;
+        let ratios: Vec<f64> = run(&scene, &c)
+            .iter()
+            .filter(|p| p.incidence_deg < 70.0)
+            .map(|p| {
+                let cos = p.incidence_deg.to_radians().cos() as f64;
+                p.intensity as f64 / 65535.0 / (0.8 * cos.powf(exponent.unwrap_or(1.0)))
+            })
+            .collect();
+        assert!(ratios.len() > 500, "{}", ratios.len());
+        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        assert!((mean - 1.0).abs() < 0.03, "{exponent:?}: {mean}");
+    }
+}
+
+#[test]
 fn intensity_follows_the_radar_equation() {
     let mut means = vec![];
     for (d, rho) in [(5.0, 0.8), (5.0, 0.1), (20.0, 0.8)] {

@@ -316,6 +316,7 @@ fn scanner_spec(
         grazing_dropout_start_deg: 90.0,
         weak_dropout_decades: 0.0,
         intensity: scanner::IntensityMode::Raw,
+        intensity_incidence_exponent: None,
         range_noise_floor: 1.0,
         pulse_rates_hz: vec![],
         default_pulse_rate_hz: rates.first().copied().unwrap_or(100_000.0),
