@@ -54,6 +54,10 @@ pub struct Dropouts {
     /// constant, for vendor-normalised intensity.
     #[serde(default)]
     pub against_power: Vec<RateBin>,
+    /// The incidence (degrees) from which returns drop out at grazing angles, by the
+    /// simulation's model (see [`grazing_start`]); None where the scan shows no such rise.
+    #[serde(default)]
+    pub grazing_start_deg: Option<crate::stats::Estimate>,
 }
 
 /// Mixed pixels at depth edges.
@@ -145,7 +149,64 @@ pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
         against_range: by(&|p| p.range),
         against_intensity: by(&|p| p.intensity),
         against_power: rate_bins(weak_cells(g), 6),
+        grazing_start_deg: grazing_start(
+            &cells
+                .iter()
+                .map(|(p, e)| (p.cos_incidence.acos().to_degrees(), *e))
+                .collect::<Vec<_>>(),
+        ),
     }
+}
+
+/// Fewer log-likelihood units than this over "no grazing dropouts" is no evidence of them.
+const GRAZING_EVIDENCE: f64 = 5.0;
+
+/// The start angle a₀ of grazing dropouts by maximum likelihood over surface cells
+/// (incidence, empty): the simulation's model p(α) = ((α − a₀) / (90° − a₀))² above a₀, on top
+/// of the rate seen under 45° (dropouts of any other cause), searched in 0.25° steps from
+/// 30° to 89.75°. Its standard error is half the width of the interval where the
+/// log-likelihood stays within ½ of its maximum. None when the best a₀ explains the empty
+/// cells less than [`GRAZING_EVIDENCE`] log-likelihood units better than no grazing dropouts.
+pub fn grazing_start(cells: &[(f64, bool)]) -> Option<crate::stats::Estimate> {
+    let low: Vec<&(f64, bool)> = cells.iter().filter(|c| c.0 < 45.0).collect();
+    let base = (low.iter().filter(|c| c.1).count() as f64 / low.len().max(1) as f64).max(1e-4);
+    let steep: Vec<(f64, bool)> = cells.iter().filter(|c| c.0 >= 30.0).copied().collect();
+    let log_l = |a0: f64| -> f64 {
+        steep
+            .iter()
+            .map(|&(a, empty)| {
+                let g = if a > a0 {
+                    ((a - a0) / (90.0 - a0)).min(1.0).powi(2)
+                } else {
+                    0.0
+                };
+                let p = (1.0 - (1.0 - g) * (1.0 - base)).clamp(1e-9, 1.0 - 1e-9);
+                if empty {
+                    p.ln()
+                } else {
+                    (1.0 - p).ln()
+                }
+            })
+            .sum()
+    };
+    let grid: Vec<f64> = (0..240).map(|i| 30.0 + 0.25 * i as f64).collect();
+    let ls: Vec<f64> = grid.iter().map(|&a| log_l(a)).collect();
+    let (best, &lmax) = ls.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    if lmax - log_l(90.0) < GRAZING_EVIDENCE {
+        return None;
+    }
+    let within: Vec<f64> = grid
+        .iter()
+        .zip(&ls)
+        .filter(|(_, &l)| l >= lmax - 0.5)
+        .map(|(&a, _)| a)
+        .collect();
+    let (lo, hi) = (within[0], within[within.len() - 1]);
+    Some(crate::stats::Estimate {
+        value: grid[best],
+        std_error: (0.5 * (hi - lo)).max(0.125),
+        samples: steep.len(),
+    })
 }
 
 /// Cells on a surface for the weak-return dropouts, which can be too many for a full ring or
@@ -339,6 +400,35 @@ fn edges_of(seq: &[Option<f64>], along_line: bool, edges: &mut Edges) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_grazing_start_is_found_where_the_model_put_it() {
+        // Cells evenly over 0–75° of incidence, emptied by the model from 62° (and 0.1 %
+        // anywhere), by a fixed sequence.
+        let mut seed = 7u64;
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cells: Vec<(f64, bool)> = (0..200_000)
+            .map(|i| {
+                let a = 75.0 * (i as f64 + 0.5) / 200_000.0;
+                let g = if a > 62.0 {
+                    ((a - 62.0) / 28.0).powi(2)
+                } else {
+                    0.0
+                };
+                (a, u() < 1.0 - (1.0 - g) * 0.999)
+            })
+            .collect();
+        let e = grazing_start(&cells).unwrap();
+        assert!((e.value - 62.0).abs() < 1.0 && e.std_error < 1.0, "{e:?}");
+        // No rise: no start angle.
+        let flat: Vec<(f64, bool)> = cells.iter().map(|c| (c.0, u() < 0.001)).collect();
+        assert!(grazing_start(&flat).is_none());
+    }
 
     #[test]
     fn edges_count_the_points_between_two_surfaces() {

@@ -339,16 +339,14 @@ fn dropouts(
     notes: &mut Vec<(&'static str, String)>,
     s: &crate::ScanCalibration,
 ) {
-    let d = &s.dropouts;
-    if let Some(b) = d.against_incidence.iter().find(|b| b.rate > 0.05) {
-        spec.grazing_dropout_start_deg = b.x_min.clamp(0.0, 89.0);
+    if let Some(a) = &s.dropouts.grazing_start_deg {
+        spec.grazing_dropout_start_deg = a.value.clamp(0.0, 89.0);
         notes.push((
             "grazing_dropout_start_deg",
             format!(
-                "dropouts exceed 5 % from {:.1}° of incidence ({:.1} % of {} surface cells there)",
-                b.x_min,
-                100.0 * b.rate,
-                b.cells
+                "grazing dropouts from {:.1}° ± {:.1}° of incidence (maximum likelihood over {} \
+                 surface cells past 30°)",
+                a.value, a.std_error, a.samples
             ),
         ));
     }

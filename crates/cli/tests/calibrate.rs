@@ -303,6 +303,57 @@ fn ptx_from_las(from: &Path, to: &Path, origin: [f64; 3]) {
 }
 
 #[test]
+fn calibrate_recovers_where_grazing_dropouts_start() {
+    // The FARO preset with grazing dropouts from 65° instead of 75°: the plant's floor and
+    // walls seen obliquely from a tripod show them, and the calibrated file starts them within
+    // 2° of 65°.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
+    let text = String::from_utf8(o.stdout).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("grazing_dropout_start_deg"))
+        .unwrap();
+    let text = text.replace(line, "grazing_dropout_start_deg = 65.0");
+    std::fs::write(dir.join("g65.toml"), text).unwrap();
+    let mut a = vec![
+        "scan",
+        "--model",
+        "plant.ifc",
+        "-p",
+        "0,0,1.6",
+        "--scanner",
+        "g65.toml",
+    ];
+    a.extend([
+        "--hfov",
+        "90",
+        "--resolution",
+        "1/10",
+        "--format",
+        "e57",
+        "--out",
+        "s",
+    ]);
+    ok(dir, &a);
+    ok(dir, &["calibrate", "s/scan_000.e57", "--out", "g.toml"]);
+    let text = std::fs::read_to_string(dir.join("g.toml")).unwrap();
+    let start: f64 = text
+        .lines()
+        .find(|l| l.starts_with("grazing_dropout_start_deg ="))
+        .and_then(|l| l.split('=').nth(1))
+        .map(|v| v.trim().parse().unwrap())
+        .unwrap();
+    assert!((start - 65.0).abs() < 2.0, "{start}: {text}");
+    assert!(text.contains("grazing dropouts from"), "{text}");
+}
+
+#[test]
 fn several_returns_per_pulse_make_a_pulsed_scanner() {
     // A waveform scanner's scan with up to three returns per pulse, as LAS (return numbers)
     // and as E57 (several points in one cell): the calibrated file ranges by pulses and
