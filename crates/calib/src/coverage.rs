@@ -18,6 +18,7 @@
 
 use crate::grid::Grid;
 use crate::patches::Patch;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// One bin of a rate against a quantity.
@@ -54,6 +55,10 @@ pub struct Dropouts {
     /// constant, for vendor-normalised intensity.
     #[serde(default)]
     pub against_power: Vec<RateBin>,
+    /// Weak-return dropouts: the decades above the detection floor over which the dropout
+    /// probability falls from 1 to 0 (see [`weak_decades`]); None where the scan shows none.
+    #[serde(default)]
+    pub weak_decades: Option<crate::stats::Estimate>,
     /// The incidence (degrees) from which returns drop out at grazing angles, by the
     /// simulation's model (see [`grazing_start`]); None where the scan shows no such rise.
     #[serde(default)]
@@ -140,6 +145,7 @@ pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
     }
     let by =
         |f: &dyn Fn(&Patch) -> f64| rate_bins(cells.iter().map(|(p, e)| (f(p), *e)).collect(), 6);
+    let weak = weak_cells(g);
     Dropouts {
         inside_cells,
         cropped_share: 1.0 - inside_cells as f64 / g.cell.len().max(1) as f64,
@@ -148,7 +154,8 @@ pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
         against_incidence: by(&|p| p.cos_incidence.acos().to_degrees()),
         against_range: by(&|p| p.range),
         against_intensity: by(&|p| p.intensity),
-        against_power: rate_bins(weak_cells(g), 6),
+        against_power: rate_bins(weak.clone(), 6),
+        weak_decades: weak_decades(&weak),
         grazing_start_deg: grazing_start(
             &cells
                 .iter()
@@ -156,6 +163,102 @@ pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
                 .collect::<Vec<_>>(),
         ),
     }
+}
+
+/// Least weak-return dropout probability, at the weakest tenth of the cells, worth a model.
+const WEAK_RISE: f64 = 0.05;
+
+/// The simulation's weak-return model p = 1 − (x − x₀)/d (within 0..1) over cells
+/// (x = log10 power up to a constant, empty) by maximum likelihood: the cells histogrammed in
+/// 0.01-decade bins, x₀ searched in 0.02 steps over the cells' span, d over 0.1–10 decades in
+/// 2 % steps, on top of a rate of other dropouts ε searched too (1e-4 to 0.3, 12 steps). Its
+/// standard error (statistical only) is half the width of d's interval within ½ of the
+/// maximum at the best x₀ and ε. None without [`GRAZING_EVIDENCE`] log-likelihood units over
+/// no weak-return dropouts, or when the model loses less than [`WEAK_RISE`] of the weakest
+/// tenth of the cells' returns.
+pub fn weak_decades(cells: &[(f64, bool)]) -> Option<crate::stats::Estimate> {
+    let xs: Vec<f64> = cells
+        .iter()
+        .map(|c| c.0)
+        .filter(|x| x.is_finite())
+        .collect();
+    let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !(hi > lo) || xs.len() < 1000 {
+        return None;
+    }
+    let n = ((hi - lo) / 0.01).ceil() as usize + 1;
+    let (mut total, mut empty) = (vec![0f64; n], vec![0f64; n]);
+    for &(x, e) in cells.iter().filter(|c| c.0.is_finite()) {
+        let i = ((x - lo) / 0.01) as usize;
+        total[i] += 1.0;
+        empty[i] += e as u8 as f64;
+    }
+    let log_l = |x0: f64, d: f64, base: f64| -> f64 {
+        (0..n)
+            .filter(|&i| total[i] > 0.0)
+            .map(|i| {
+                let x = lo + 0.01 * (i as f64 + 0.5);
+                let w = if d > 0.0 {
+                    (1.0 - (x - x0) / d).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let p = (1.0 - (1.0 - w) * (1.0 - base)).clamp(1e-9, 1.0 - 1e-9);
+                empty[i] * p.ln() + (total[i] - empty[i]) * (1.0 - p).ln()
+            })
+            .sum()
+    };
+    let bases: Vec<f64> = (0..12)
+        .map(|k| 1e-4 * (3000f64).powf(k as f64 / 11.0))
+        .collect();
+    let none = bases
+        .iter()
+        .map(|&b| log_l(lo, 0.0, b))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let ds: Vec<f64> = (0..=233).map(|k| 0.1 * 1.02f64.powi(k)).collect();
+    let x0s: Vec<f64> = (0..=((hi - lo) / 0.02) as usize)
+        .map(|k| lo - 1.0 + 0.02 * k as f64)
+        .collect();
+    let mut params: Vec<(f64, f64, f64)> = Vec::new();
+    for &b in &bases {
+        for &x0 in &x0s {
+            params.extend(ds.iter().map(|&d| (x0, d, b)));
+        }
+    }
+    // The first of the best in `params`' order, whatever the threads.
+    let best = params
+        .par_iter()
+        .enumerate()
+        .map(|(k, &(x0, d, b))| (log_l(x0, d, b), k))
+        .reduce(
+            || (f64::NEG_INFINITY, usize::MAX),
+            |a, b| {
+                if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+                    b
+                } else {
+                    a
+                }
+            },
+        );
+    let best = (best.0, params[best.1].0, params[best.1].1, params[best.1].2);
+    // Evidence, and a rise that matters: 5 % or more of the weakest tenth's returns lost.
+    let mut sorted = xs.clone();
+    sorted.sort_unstable_by(f64::total_cmp);
+    let weakest = crate::stats::quantile(&sorted, 0.1);
+    if best.0 - none < GRAZING_EVIDENCE || 1.0 - (weakest - best.1) / best.2 < WEAK_RISE {
+        return None;
+    }
+    let within: Vec<f64> = ds
+        .iter()
+        .copied()
+        .filter(|&d| log_l(best.1, d, best.3) >= best.0 - 0.5)
+        .collect();
+    Some(crate::stats::Estimate {
+        value: best.2,
+        std_error: 0.5 * (within[within.len() - 1] - within[0]).max(0.02 * best.2),
+        samples: xs.len(),
+    })
 }
 
 /// Fewer log-likelihood units than this over "no grazing dropouts" is no evidence of them.
@@ -400,6 +503,30 @@ fn edges_of(seq: &[Option<f64>], along_line: bool, edges: &mut Edges) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn weak_return_decades_are_found_where_the_model_put_them() {
+        // Cells from −4 to −1 in log power, emptied by p = 1 − (x + 3.5)/1.2 (and 0.2 %
+        // anywhere), by a fixed sequence.
+        let mut seed = 3u64;
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cells: Vec<(f64, bool)> = (0..100_000)
+            .map(|i| {
+                let x = -4.0 + 3.0 * (i as f64 + 0.5) / 100_000.0;
+                let w = (1.0 - (x + 3.5) / 1.2).clamp(0.0, 1.0);
+                (x, u() < 1.0 - (1.0 - w) * 0.998)
+            })
+            .collect();
+        let e = weak_decades(&cells).unwrap();
+        assert!((e.value / 1.2 - 1.0).abs() < 0.05, "{e:?}");
+        let flat: Vec<(f64, bool)> = cells.iter().map(|c| (c.0, u() < 0.002)).collect();
+        assert!(weak_decades(&flat).is_none());
+    }
 
     #[test]
     fn the_grazing_start_is_found_where_the_model_put_it() {

@@ -183,6 +183,18 @@ fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibr
                 100.0 * i.change_per_range_doubling
             ),
         ));
+        if let (true, Some(w)) = (i.normalised, &s.dropouts.weak_decades) {
+            spec.weak_dropout_decades = w.value.clamp(0.0, 20.0);
+            notes.push((
+                "weak_dropout_decades",
+                format!(
+                    "dropouts rise as returns weaken: from none to all over {:.2} ± {:.2} \
+                     decades of normalised intensity / range² (maximum likelihood over {} \
+                     surface cells; the floor itself stays the base's maximum range)",
+                    w.value, w.std_error, w.samples
+                ),
+            ));
+        }
         if i.normalised {
             let c = (i.incidence_exponent * 100.0).round() / 100.0;
             spec.intensity_incidence_exponent = Some(c.clamp(0.0, 5.0));

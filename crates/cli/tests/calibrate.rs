@@ -354,6 +354,77 @@ fn calibrate_recovers_where_grazing_dropouts_start() {
 }
 
 #[test]
+fn calibrate_recovers_weak_return_dropouts() {
+    // A FARO with normalised intensity, its detection floor at 40 m (60 m) and weak returns
+    // dropping out over 1.5 (2) decades above it: the plant's far and dark surfaces are
+    // thinned; the calibrated file's decades are within 15 % of each.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
+    let base = String::from_utf8(o.stdout).unwrap();
+    let line = |key: &str| {
+        base.lines()
+            .find(|l| l.starts_with(key))
+            .unwrap()
+            .to_string()
+    };
+    for (range, decades) in [(40.0, 1.5), (60.0, 2.0)] {
+        let text = base
+            .replace(&line("max_range_m"), &format!("max_range_m = {range}"))
+            .replace(
+                &line("pulse_rates_hz"),
+                &format!(
+                    "intensity = \"normalised\"\nweak_dropout_decades = {decades}\n{}",
+                    line("pulse_rates_hz")
+                ),
+            );
+        std::fs::write(dir.join("weak.toml"), text).unwrap();
+        let out = format!("s{decades}");
+        let mut a = vec![
+            "scan",
+            "--model",
+            "plant.ifc",
+            "-p",
+            "0,0,1.6",
+            "--scanner",
+            "weak.toml",
+        ];
+        a.extend([
+            "--hfov",
+            "60",
+            "--resolution",
+            "1/10",
+            "--format",
+            "e57",
+            "--out",
+            &out,
+        ]);
+        ok(dir, &a);
+        ok(
+            dir,
+            &[
+                "calibrate",
+                &format!("{out}/scan_000.e57"),
+                "--out",
+                "w.toml",
+            ],
+        );
+        let text = std::fs::read_to_string(dir.join("w.toml")).unwrap();
+        let got: f64 = text
+            .lines()
+            .find(|l| l.starts_with("weak_dropout_decades ="))
+            .and_then(|l| l.split('=').nth(1))
+            .map(|v| v.trim().parse().unwrap())
+            .unwrap_or_else(|| panic!("no weak_dropout_decades: {text}"));
+        assert!((got / decades - 1.0).abs() < 0.15, "{decades}: {got}");
+    }
+}
+
+#[test]
 fn several_returns_per_pulse_make_a_pulsed_scanner() {
     // A waveform scanner's scan with up to three returns per pulse, as LAS (return numbers)
     // and as E57 (several points in one cell): the calibrated file ranges by pulses and
