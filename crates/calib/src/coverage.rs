@@ -166,7 +166,7 @@ pub fn dropouts(g: &Grid, patches: &[Patch]) -> Dropouts {
 }
 
 /// Least weak-return dropout probability, at the weakest tenth of the cells, worth a model.
-const WEAK_RISE: f64 = 0.05;
+pub const WEAK_RISE: f64 = 0.05;
 
 /// The simulation's weak-return model p = 1 − (x − x₀)/d (within 0..1) over cells
 /// (x = log10 power up to a constant, empty) by maximum likelihood: the cells histogrammed in
@@ -262,7 +262,7 @@ pub fn weak_decades(cells: &[(f64, bool)]) -> Option<crate::stats::Estimate> {
 }
 
 /// Fewer log-likelihood units than this over "no grazing dropouts" is no evidence of them.
-const GRAZING_EVIDENCE: f64 = 5.0;
+pub const GRAZING_EVIDENCE: f64 = 5.0;
 
 /// The start angle a₀ of grazing dropouts by maximum likelihood over surface cells
 /// (incidence, empty): the simulation's model p(α) = ((α − a₀) / (90° − a₀))² above a₀, on top
