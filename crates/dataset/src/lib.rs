@@ -20,6 +20,7 @@
 #![deny(missing_docs)]
 
 mod classes;
+pub mod diversity;
 mod error;
 mod layout;
 mod make;

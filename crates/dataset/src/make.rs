@@ -198,6 +198,11 @@ fn finish(
     let mut counts: [Vec<SplitCounts>; 3] =
         std::array::from_fn(|l| vec![SplitCounts::default(); classes.len(l as u8 + 1)]);
     let (mut plants, mut scenes, mut single) = (vec![], vec![], 0);
+    let samples: Vec<(crate::Split, PathBuf)> = parts
+        .iter()
+        .filter_map(|p| Some((p.plant.split, out.join(&p.sample.as_ref()?.path))))
+        .collect();
+    let diversity = crate::diversity::measure(&samples)?;
     for p in parts {
         for s in &p.scenes {
             writer.list(s.split, &s.path, &s.name);
@@ -231,6 +236,7 @@ fn finish(
         plants,
         scenes,
         files,
+        diversity,
     };
     io::write_json(&out.join("dataset.json"), &manifest)?;
     Ok(manifest)
@@ -543,6 +549,7 @@ fn run_plant(
         SceneKind::Plant => vec![(None, job.name.clone(), job.plan.out.join("merged.las"))],
     };
     let mut scenes = Vec::new();
+    let mut samples = Vec::new();
     for (scan, name, file) in files {
         if progress.cancel_flag().load(Ordering::SeqCst) {
             return Err(survey::SurveyError::interrupted().into());
@@ -560,6 +567,7 @@ fn run_plant(
             continue;
         }
         count_classes(&scene, ctx.split, &mut counts);
+        samples.extend(crate::diversity::sample_scene(&scene));
         let written = writer.scene(&scene, ctx.split)?;
         scenes.push(SceneRecord {
             name: scene.name.clone(),
@@ -572,6 +580,7 @@ fn run_plant(
             files: written.files,
         });
     }
+    let sample = crate::diversity::write_samples(ctx.out, job.index, &samples)?;
     let dir = job.plan.out.parent().unwrap_or(&job.plan.out).to_owned();
     std::fs::remove_dir_all(&dir).map_err(os(&dir))?;
     let plant = PlantRecord {
@@ -590,6 +599,7 @@ fn run_plant(
         scenes,
         counts,
         single_points: writer.single_points,
+        sample: Some(sample),
     })
 }
 

@@ -135,6 +135,9 @@ pub struct DatasetManifest {
     pub points: u64,
     /// `classes.json`, `splits/*.json` and the layout's shared files.
     pub files: Vec<FileRecord>,
+    /// How different the test plants are from the training plants (None without both).
+    #[serde(default)]
+    pub diversity: Option<crate::diversity::Diversity>,
 }
 
 impl DatasetManifest {
@@ -148,8 +151,14 @@ impl DatasetManifest {
     /// One line about the data set: plants, scenes per split, points.
     pub fn describe(&self) -> String {
         let per_split = Split::ALL.map(|s| format!("{} {}", self.scenes_of(s).count(), s.name()));
+        let diversity = self.diversity.as_ref().map_or(String::new(), |d| {
+            format!(
+                "; nearest-training-point label transfer scores L2 mIoU {:.2} on the test split",
+                d.nearest_transfer_l2_miou
+            )
+        });
         format!(
-            "{} plants, {} scenes ({}), {} points; classes.json, dataset.json",
+            "{} plants, {} scenes ({}), {} points; classes.json, dataset.json{diversity}",
             self.plants.len(),
             self.scenes.len(),
             per_split.join(", "),

@@ -24,6 +24,9 @@ pub struct PlantPart {
     pub counts: [Vec<SplitCounts>; 3],
     /// Points of single-point objects left out of S3DIS annotation files.
     pub single_points: u64,
+    /// Its points sampled for the diversity measure ([`crate::diversity`]).
+    #[serde(default)]
+    pub sample: Option<FileRecord>,
 }
 
 impl PlantPart {
@@ -48,6 +51,7 @@ impl PlantPart {
             .iter()
             .flat_map(|s| &s.files)
             .chain(part.plant.model.iter())
+            .chain(part.sample.iter())
             .chain(std::iter::once(&part.plant.labels));
         for f in files {
             check_file(out, f)?;

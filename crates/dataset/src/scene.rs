@@ -92,7 +92,7 @@ pub fn grey(intensity: u16) -> u8 {
 }
 
 /// Indices of the first point in each `v`-sized voxel, in file order.
-fn first_per_voxel(xyz: &[f64], v: f64) -> Vec<usize> {
+pub(crate) fn first_per_voxel(xyz: &[f64], v: f64) -> Vec<usize> {
     let mut seen: HashSet<[i64; 3]> = HashSet::with_capacity(xyz.len() / 6);
     let mut keep = Vec::new();
     for (i, p) in xyz.chunks_exact(3).enumerate() {

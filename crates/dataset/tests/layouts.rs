@@ -470,3 +470,41 @@ fn tasks_and_merge_equal_a_whole_run_and_resume_redoes_only_damaged_plants() {
         .to_string();
     assert!(e.contains("another data set"), "{e}");
 }
+
+#[test]
+fn the_diversity_measure_is_one_for_a_copied_plant_and_reported_for_generated_ones() {
+    // The same model as the training and the test plant: nearest-point label transfer copies
+    // every label (the scans of one survey of one model are identical).
+    let d = tempfile::tempdir().unwrap();
+    let p = plantgen::generate(&plantgen::PlantParams::for_size(plantgen::Size::Small, 2));
+    let model = d.path().join("copy.ifc");
+    std::fs::write(&model, &p.ifc).unwrap();
+    let req = Request {
+        inputs: Inputs::Files {
+            paths: vec![model.clone(), model],
+            positions: 2,
+        },
+        split: dataset::SplitFractions {
+            train: 0.5,
+            val: 0.0,
+            test: 0.5,
+        },
+        resolution: Some("1/32".into()),
+        ..Default::default()
+    };
+    let m = make(&req, &d.path().join("copy"));
+    let splits: BTreeSet<Split> = m.plants.iter().map(|p| p.split).collect();
+    assert_eq!(splits, BTreeSet::from([Split::Train, Split::Test]));
+    let div = m.diversity.as_ref().expect("a train and a test plant");
+    assert!(div.test_points > 1000 && div.train_points > 1000, "{div:?}");
+    assert!(div.nearest_transfer_l2_miou > 0.97, "{div:?}");
+    // Generated plants of other seeds: measured, below a copy's, and the same for the same
+    // request.
+    let m = make(&request(Layout::Pointcept, 3), &d.path().join("gen"));
+    let div = m.diversity.as_ref().unwrap();
+    assert!(
+        div.nearest_transfer_l2_miou > 0.0 && div.nearest_transfer_l2_miou < 1.0,
+        "{div:?}"
+    );
+    assert!(m.describe().contains("label transfer"), "{}", m.describe());
+}
