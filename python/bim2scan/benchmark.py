@@ -11,7 +11,10 @@ features in Rust (``bim2scan.features``: eigenvalue features at ``--radii``, hei
 the ground, intensity), trains a random forest (scikit-learn) on a class-balanced sample of
 the training plants and predicts the held-out plants (the last third, at least one). Reports
 per-class IoU, mean IoU and overall accuracy at L1 and L2 (L1 from the predicted L2 class's
-parent when ``--level 2``), a confusion-matrix PNG per run and ``results.json``. The same
+parent when ``--level 2``) beside two baselines scored the same way (``baselines``: the
+majority training class everywhere, and the label of the nearest training point, which needs
+no learning and scores high where test plants repeat the training plants' layout), a
+confusion-matrix PNG per run and ``results.json``. The same
 arguments give the same ``results.json`` (timings are printed, not stored).
 
 ``--save-model FILE`` keeps the forest trained on ``--realism`` (a pickle with the feature
@@ -40,7 +43,7 @@ from . import _native, features, generate_plant, scan
 try:  # Python 3.11+
     import tomllib
 except ImportError:  # pragma: no cover
-    tomllib = None
+    import tomli as tomllib  # the package's dependency below Python 3.11
 
 REALISMS = ("none", "scanner", "full")
 PIPING = ("pipe", "pipe_fitting", "valve")
@@ -67,8 +70,6 @@ def parse_args(argv):
     a = p.parse_args(argv)
     if a.plants < 2:
         p.error("--plants must be at least 2 (one to train on, one to test)")
-    if tomllib is None:
-        p.error("needs Python 3.11 (tomllib) to read the generated surveys")
     a.radii = [float(r) for r in a.radii.split(",") if r.strip()]
     return a
 
@@ -134,6 +135,21 @@ def scores(y_true, y_pred, names):
         "mean_iou": round(float(np.mean(present)), 6) if present else 0.0,
         "overall_accuracy": round(float(np.mean(y_true == y_pred)), 6),
         "points": int(len(y_true)),
+    }
+
+
+def baselines(train_xyz, train_y, test_xyz, test_y, names):
+    """The trivial baselines a model must beat, scored like the model: the majority training
+    class everywhere, and the label of the nearest training point (no learning; plants that
+    repeat each other's layout score high here)."""
+    from scipy.spatial import cKDTree
+
+    values, counts = np.unique(train_y, return_counts=True)
+    majority = np.full(len(test_y), values[np.argmax(counts)], dtype=train_y.dtype)
+    _, nearest = cKDTree(train_xyz).query(test_xyz, k=1)
+    return {
+        "majority": scores(test_y, majority, names),
+        "nearest_training_point": scores(test_y, train_y[nearest], names),
     }
 
 
@@ -206,6 +222,11 @@ def run(args):
                 entry["l1"] = scores(truth["l1"], pred_l1, names[1])
             else:
                 entry["l1"] = scores(truth["l1"], pred, names[1])
+            entry["baselines"] = baselines(
+                np.concatenate([data[(a, s)][1]["xyz"] for s in train_seeds]),
+                np.concatenate([data[(a, s)][1][key] for s in train_seeds]),
+                np.concatenate([data[(b, s)][1]["xyz"] for s in test_seeds]),
+                truth[key], names[args.level])
             if a == b:
                 ids = sorted(int(c) for c in np.unique(truth[key]))
                 png = out / f"confusion_{a}_{key}.png"
@@ -214,7 +235,10 @@ def run(args):
                                        confusion(truth[key], pred, ids))
                 entry["confusion_png"] = png.name
             runs.append(entry)
-            print(f"train {a} → test {b}: mean IoU {key.upper()} {entry[key]['mean_iou']:.3f}", file=sys.stderr)
+            base = entry["baselines"]
+            print(f"train {a} → test {b}: mean IoU {key.upper()} {entry[key]['mean_iou']:.3f} "
+                  f"(nearest training point {base['nearest_training_point']['mean_iou']:.3f}, "
+                  f"majority {base['majority']['mean_iou']:.3f})", file=sys.stderr)
     results = {
         "tool": "python -m bim2scan.benchmark",
         "settings": {k: getattr(args, k) for k in

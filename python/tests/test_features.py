@@ -91,6 +91,13 @@ def test_benchmark_runs_end_to_end_and_repeats_itself(tmp_path):
         assert all(0 <= c["iou"] <= 1 for c in s["per_class"].values())
     # Learnable: far better than chance on the held-out plant.
     assert run["l1"]["overall_accuracy"] > 0.6
+    # The baselines beside it, scored the same way: the majority class is one class right
+    # and every other wrong; nearest-point transfer is a real labelling of every point.
+    base = run["baselines"]
+    majority = base["majority"]
+    right = [c for c in majority["per_class"].values() if c["iou"] > 0]
+    assert len(right) == 1 and majority["points"] == run["l2"]["points"]
+    assert 0 < base["nearest_training_point"]["mean_iou"] <= 1
     assert (tmp_path / "a" / run["confusion_png"]).stat().st_size > 1000
     benchmark.main(TINY + ["--out", str(tmp_path / "b")])
     same = [json.loads((tmp_path / x / "results.json").read_text()) for x in ("a", "b")]
