@@ -155,8 +155,10 @@ def make_dataset(
     level: Optional[int] = None,
     taxonomy: Optional[_Path] = None,
     threads: Optional[int] = None,
+    split_seed: Optional[int] = None,
 ) -> dict:
-    """Makes a data set as ``bim2scan dataset`` does: ``plants`` generated plants (seeds
+    """Makes a data set as ``bim2scan dataset`` does (``split_seed``: the seed of the plants'
+    assignment to splits, default ``seed``): ``plants`` generated plants (seeds
     ``seed``…, ``positions`` scans each, default the size's) or ``models`` (with the survey
     beside each, else ``positions`` automatic positions, default 4) × their surveys, in the ``layout`` pointcept, s3dis or semantic3d under ``out``
     (absent or empty). Returns dataset.json as a dict."""

@@ -491,7 +491,7 @@ fn evaluate(
 /// Makes a data set (`bim2scan dataset`): generated plants (or `models`) × their surveys in
 /// the `layout` under `out`; returns dataset.json as a dict.
 #[pyfunction]
-#[pyo3(signature = (out, layout=None, plants=None, size=None, seed=None, models=None, positions=None, scanner=None, resolution=None, realism=None, scene=None, subsample_voxel=None, split=None, level=None, taxonomy=None, threads=None))]
+#[pyo3(signature = (out, layout=None, plants=None, size=None, seed=None, models=None, positions=None, scanner=None, resolution=None, realism=None, scene=None, subsample_voxel=None, split=None, level=None, taxonomy=None, threads=None, split_seed=None))]
 #[allow(clippy::too_many_arguments)]
 fn make_dataset(
     py: Python<'_>,
@@ -511,6 +511,7 @@ fn make_dataset(
     level: Option<u8>,
     taxonomy: Option<PathBuf>,
     threads: Option<usize>,
+    split_seed: Option<u64>,
 ) -> PyResult<PyObject> {
     // Every unset option is the data set library's default (`dataset::Request::default`).
     let d = dataset::Request::default();
@@ -552,7 +553,7 @@ fn make_dataset(
         },
         level: level.unwrap_or(d.level),
         taxonomy,
-        split_seed: seed,
+        split_seed: split_seed.unwrap_or(seed),
     };
     let dir = out.clone();
     run_cancellable(py, threads, move |p| {

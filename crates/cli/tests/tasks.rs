@@ -473,6 +473,30 @@ fn cluster_recipes_name_the_array_the_merge_and_resume() {
         &[],
     );
     assert!(dir.join("data/parts/request.json").exists());
+    // The split seed is its own: the same plants (seeds from --seed) split another way.
+    ok(
+        dir,
+        &[
+            "dataset",
+            "--layout",
+            "s3dis",
+            "--plants",
+            "4",
+            "--seed",
+            "3",
+            "--split-seed",
+            "8",
+            "--out",
+            "data2",
+            "--prepare",
+        ],
+        &[],
+    );
+    let req: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("data2/parts/request.json")).unwrap())
+            .unwrap();
+    assert_eq!(req["split_seed"], 8, "{req}");
+    assert_eq!(req["inputs"]["generated"]["seed"], 3, "{req}");
     ok(dir, &["cluster", "slurm", "data", "--out", "drecipe"], &[]);
     let s = std::fs::read_to_string(dir.join("drecipe/submit.sh")).unwrap();
     for want in [

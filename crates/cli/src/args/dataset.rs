@@ -66,7 +66,8 @@ pub struct DatasetArgs {
     /// Scanner preset or scanner file (default: the survey's, else faro-focus-s150).
     #[arg(long)]
     pub scanner: Option<String>,
-    /// Angular resolution of every scan (1/4 … 1/40 of the scanner's finest, or a step).
+    /// Resolution setting of every scan, one the scanner lists (`bim2scan scanners --show NAME`;
+    /// FARO: 1/1 … 1/32).
     #[arg(long, default_value = dataset::DEFAULT_RESOLUTION)]
     pub resolution: String,
     /// Realism: none (ideal), scanner (measurement errors), full (plus as-built and registration).
@@ -87,6 +88,10 @@ pub struct DatasetArgs {
     /// Taxonomy TOML (default: the built-in one).
     #[arg(long)]
     pub taxonomy: Option<PathBuf>,
+    /// Seed of the plants' assignment to train, val and test (default: --seed), so the same
+    /// plants can be split differently.
+    #[arg(long)]
+    pub split_seed: Option<u64>,
 }
 
 impl DatasetArgs {
@@ -115,7 +120,7 @@ impl DatasetArgs {
             split: self.split,
             level: self.level,
             taxonomy: self.taxonomy.clone(),
-            split_seed: self.seed,
+            split_seed: self.split_seed.unwrap_or(self.seed),
         }
     }
 
