@@ -57,15 +57,15 @@ impl ClassMap {
                 classes: self.entries(l, &counts[l as usize - 1]),
             })
             .collect();
+        let chosen = &levels[level as usize - 1].classes;
+        let present: Vec<&ClassEntry> = chosen.iter().filter(|c| c.present).collect();
         ClassesFile {
             level,
             ignore_index: -1,
             semantic3d_unlabelled: 0,
-            names: levels[level as usize - 1]
-                .classes
-                .iter()
-                .map(|c| c.name.clone())
-                .collect(),
+            names: chosen.iter().map(|c| c.name.clone()).collect(),
+            present_indices: present.iter().map(|c| c.index).collect(),
+            present_names: present.iter().map(|c| c.name.clone()).collect(),
             classes: levels[level as usize - 1].classes.clone(),
             levels,
         }
@@ -102,6 +102,7 @@ impl ClassMap {
                     parent: c.parent.clone(),
                     parent_index,
                     points: counts[i],
+                    present: counts[i].total() > 0,
                     weight_inverse_frequency: inverse[i],
                     weight_median_frequency: median[i],
                 }
@@ -210,6 +211,9 @@ pub struct ClassEntry {
     pub parent_index: Option<i32>,
     /// Points per split.
     pub points: SplitCounts,
+    /// Whether the data set holds points of it (in any split).
+    #[serde(default)]
+    pub present: bool,
     /// total / (K · n_c) over the training points (all points if training is empty).
     pub weight_inverse_frequency: f64,
     /// median frequency / frequency (Eigen & Fergus), same basis.
@@ -237,6 +241,13 @@ pub struct ClassesFile {
     pub semantic3d_unlabelled: i32,
     /// Class names of `level` in index order (a config's `names`).
     pub names: Vec<String>,
+    /// Indices of the classes of `level` the data set holds points of (in any split): the
+    /// classes a mean IoU should average over (the others are the taxonomy's, absent here).
+    #[serde(default)]
+    pub present_indices: Vec<i32>,
+    /// Their names, in the same order.
+    #[serde(default)]
+    pub present_names: Vec<String>,
     /// Classes of `level`.
     pub classes: Vec<ClassEntry>,
     /// Classes of every level (`segment_l1/l2/l3.npy`).

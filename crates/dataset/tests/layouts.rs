@@ -155,6 +155,21 @@ fn pointcept_scenes_load_as_default_dataset_reads_them() {
         }
     }
     check_counts(&classes, &counted);
+    // The classes the files hold are the ones classes.json says are present, by name too;
+    // the taxonomy has more (a mean IoU over `names` would count the absent ones as 0).
+    let in_files: Vec<i32> = counted
+        .keys()
+        .map(|k| k.0)
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    assert_eq!(classes.present_indices, in_files);
+    let names: Vec<&str> = in_files
+        .iter()
+        .map(|&i| classes.names[i as usize].as_str())
+        .collect();
+    assert_eq!(classes.present_names, names);
+    assert!(in_files.len() < classes.names.len());
 }
 
 #[test]
