@@ -88,9 +88,11 @@ def generate_plant(
     seed: Optional[int] = None,
     out: Optional[_Path] = None,
     resolution: Optional[str] = None,
+    variety: Optional[str] = None,
 ) -> Tuple[str, str]:
     """Writes a generated plant (IFC4) and its survey TOML; returns both paths. Defaults as
-    ``bim2scan generate plant``: size small, seed 1, ``plant.ifc``, the survey at 1/10."""
+    ``bim2scan generate plant``: size small, seed 1, ``plant.ifc``, the survey at 1/10,
+    variety low (``medium``/``high``: plants that differ from seed to seed)."""
 
 def calibrate(
     scans: Sequence[_Path],
@@ -156,6 +158,7 @@ def make_dataset(
     taxonomy: Optional[_Path] = None,
     threads: Optional[int] = None,
     split_seed: Optional[int] = None,
+    variety: Optional[str] = None,
 ) -> dict:
     """Makes a data set as ``bim2scan dataset`` does (``split_seed``: the seed of the plants'
     assignment to splits, default ``seed``): ``plants`` generated plants (seeds

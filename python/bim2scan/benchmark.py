@@ -65,6 +65,8 @@ def parse_args(argv):
     p.add_argument("--per-class", type=int, default=4000, help="training points per class (at most)")
     p.add_argument("--out", required=True, help="output folder (results.json, confusion PNGs)")
     p.add_argument("--save-model", help="keep the forest trained on --realism in this file (pickle)")
+    p.add_argument("--variety", default="low", choices=("low", "medium", "high"),
+                   help="how much the plants differ from seed to seed (generate plant --variety)")
     p.add_argument("--no-intensity", action="store_true",
                    help="features from xyz alone (for clouds whose intensity means something else)")
     a = p.parse_args(argv)
@@ -185,7 +187,7 @@ def run(args):
     plants = {}
     for s in seeds:
         plants[s] = generate_plant(args.size, seed=s, out=str(out / "plants" / f"plant_{s}.ifc"),
-                                   resolution=args.resolution)
+                                   resolution=args.resolution, variety=args.variety)
     realisms = REALISMS if args.matrix else (args.realism,)
     data = {}
     for r in realisms:
@@ -243,7 +245,7 @@ def run(args):
         "tool": "python -m bim2scan.benchmark",
         "settings": {k: getattr(args, k) for k in
                      ("plants", "size", "seed", "resolution", "level", "realism", "matrix", "voxel",
-                      "radii", "trees", "per_class")},
+                      "radii", "trees", "per_class", "variety")},
         "scanner": "faro-focus-s150",
         "train_plants": train_seeds,
         "test_plants": test_seeds,

@@ -428,13 +428,19 @@ fn read(py: Python<'_>, path: PathBuf) -> PyResult<Scan> {
 /// Writes a generated plant: `out` (IFC4) and `<stem>.survey.toml` beside it. Returns both
 /// paths.
 #[pyfunction]
-#[pyo3(signature = (size=None, seed=None, out=None, resolution=None))]
+#[pyo3(signature = (size=None, seed=None, out=None, resolution=None, variety=None))]
 fn generate_plant(
     size: Option<&str>,
     seed: Option<u64>,
     out: Option<PathBuf>,
     resolution: Option<&str>,
+    variety: Option<&str>,
 ) -> PyResult<(PathBuf, PathBuf)> {
+    let variety: plantgen::Variety = variety
+        .map(str::parse)
+        .transpose()
+        .map_err(err)?
+        .unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("plant.ifc"));
     let size: plantgen::Size = match size {
         Some(s) => s.parse().map_err(err)?,
@@ -442,7 +448,7 @@ fn generate_plant(
     };
     let seed = seed.unwrap_or(plantgen::DEFAULT_SEED);
     let resolution = resolution.unwrap_or(survey::GENERATED_SURVEY_RESOLUTION);
-    let plant = plantgen::generate(&plantgen::PlantParams::for_size(size, seed));
+    let plant = plantgen::generate(&plantgen::PlantParams::drawn(size, seed, variety));
     let survey = survey::write_generated_plant(&out, &plant, resolution, seed).map_err(err)?;
     Ok((out, survey))
 }
@@ -491,7 +497,7 @@ fn evaluate(
 /// Makes a data set (`bim2scan dataset`): generated plants (or `models`) × their surveys in
 /// the `layout` under `out`; returns dataset.json as a dict.
 #[pyfunction]
-#[pyo3(signature = (out, layout=None, plants=None, size=None, seed=None, models=None, positions=None, scanner=None, resolution=None, realism=None, scene=None, subsample_voxel=None, split=None, level=None, taxonomy=None, threads=None, split_seed=None))]
+#[pyo3(signature = (out, layout=None, plants=None, size=None, seed=None, models=None, positions=None, scanner=None, resolution=None, realism=None, scene=None, subsample_voxel=None, split=None, level=None, taxonomy=None, threads=None, split_seed=None, variety=None))]
 #[allow(clippy::too_many_arguments)]
 fn make_dataset(
     py: Python<'_>,
@@ -512,6 +518,7 @@ fn make_dataset(
     taxonomy: Option<PathBuf>,
     threads: Option<usize>,
     split_seed: Option<u64>,
+    variety: Option<&str>,
 ) -> PyResult<PyObject> {
     // Every unset option is the data set library's default (`dataset::Request::default`).
     let d = dataset::Request::default();
@@ -532,6 +539,11 @@ fn make_dataset(
                 size: size.unwrap_or(dataset::DEFAULT_SIZE).to_ascii_lowercase(),
                 seed,
                 positions,
+                variety: variety
+                    .map(str::parse)
+                    .transpose()
+                    .map_err(err)?
+                    .unwrap_or_default(),
             },
         },
         scanner,

@@ -7,7 +7,8 @@ use crate::args::generate::GenerateArgs;
 /// Builds the parameters from a size and overrides.
 pub fn params(size: &str, seed: u64, a: Option<&GenerateArgs>) -> Result<plantgen::PlantParams> {
     let size: plantgen::Size = size.parse().map_err(anyhow::Error::msg)?;
-    let mut p = plantgen::PlantParams::for_size(size, seed);
+    let variety = a.map(|a| a.variety).unwrap_or_default();
+    let mut p = plantgen::PlantParams::drawn(size, seed, variety);
     if let Some(a) = a {
         p.racks = a.racks.unwrap_or(p.racks).clamp(1, 50);
         p.bays = a.bays.unwrap_or(p.bays).clamp(1, 200);

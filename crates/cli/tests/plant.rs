@@ -303,3 +303,78 @@ print(json.dumps({"n": int(len(p)), "median_sample": float(np.median(counts / (n
     );
     let _ = Path::new("");
 }
+
+/// A generated plant as imported: its element count, its footprint (x and y extent of every
+/// element, m) and its elements' box centres to the centimetre.
+fn imported(dir: &Path, seed: u64, variety: plantgen::Variety) -> (usize, [i64; 4], Vec<[i64; 3]>) {
+    let p = plantgen::generate(&plantgen::PlantParams::drawn(
+        plantgen::Size::Small,
+        seed,
+        variety,
+    ));
+    let path = dir.join(format!("plant_{seed}_{variety}.ifc"));
+    std::fs::write(&path, &p.ifc).unwrap();
+    let m = import::load(&path, &import::ImportOptions::default()).unwrap();
+    // Every product has its geometry (the spatial structure has none to have).
+    let spatial = ["IfcSite", "IfcBuilding", "IfcBuildingStorey"];
+    let failed: Vec<_> = m
+        .failures
+        .iter()
+        .filter(|f| !spatial.contains(&f.ifc_class.as_str()))
+        .collect();
+    assert!(failed.is_empty(), "seed {seed}: {failed:?}");
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let centres = m
+        .elements
+        .iter()
+        .map(|e| {
+            let b = e.mesh.bounds();
+            for a in 0..2 {
+                lo[a] = lo[a].min(b.min[a]);
+                hi[a] = hi[a].max(b.max[a]);
+            }
+            let c = b.center();
+            [c.x, c.y, c.z].map(|v| (v * 100.0).round() as i64)
+        })
+        .collect();
+    let footprint = [lo[0], lo[1], hi[0], hi[1]].map(|v| v.round() as i64);
+    (m.elements.len(), footprint, centres)
+}
+
+/// The largest share of one plant's elements whose centre another plant also has.
+fn largest_repeat(plants: &[(usize, [i64; 4], Vec<[i64; 3]>)]) -> f64 {
+    (0..plants.len())
+        .map(|i| {
+            let others: std::collections::HashSet<[i64; 3]> = plants
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .flat_map(|(_, p)| p.2.iter().copied())
+                .collect();
+            let c = &plants[i].2;
+            c.iter().filter(|x| others.contains(*x)).count() as f64 / c.len() as f64
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn plants_of_high_variety_differ_from_seed_to_seed() {
+    // Twenty small plants of high variety import without a failure, differ in element count
+    // and footprint, and no plant has more than 2 % of its elements where another plant has
+    // one (centre to the centimetre). Today's plants (variety low) repeat most of theirs.
+    let d = tempfile::tempdir().unwrap();
+    let high: Vec<_> = (0..20)
+        .map(|s| imported(d.path(), s, plantgen::Variety::High))
+        .collect();
+    let counts: std::collections::BTreeSet<usize> = high.iter().map(|p| p.0).collect();
+    let footprints: std::collections::BTreeSet<[i64; 4]> = high.iter().map(|p| p.1).collect();
+    assert!(counts.len() >= 8, "element counts {counts:?}");
+    assert_eq!(footprints.len(), 20, "{footprints:?}");
+    let repeat = largest_repeat(&high);
+    assert!(repeat <= 0.02, "{repeat}");
+    let low: Vec<_> = (0..3)
+        .map(|s| imported(d.path(), s, plantgen::Variety::Low))
+        .collect();
+    assert!(largest_repeat(&low) > 0.2, "{}", largest_repeat(&low));
+    assert!(low.iter().all(|p| p.0 == low[0].0 && p.1 == low[0].1));
+}

@@ -12,7 +12,7 @@
 //! colours are the intensity as grey.
 //!
 //! ```no_run
-//! let args = dataset::Request { inputs: dataset::Inputs::Generated { count: 3, size: "small".into(), seed: 0, positions: None }, ..Default::default() };
+//! let args = dataset::Request { inputs: dataset::Inputs::Generated { count: 3, size: "small".into(), seed: 0, positions: None, variety: plantgen::Variety::Low }, ..Default::default() };
 //! let m = dataset::make(&args, std::path::Path::new("data"), &mut survey::Quiet::default())?;
 //! println!("{} scenes", m.scenes.len());
 //! # Ok::<(), dataset::DatasetError>(())

@@ -349,10 +349,11 @@ fn plan_plants(
                 size: size_name,
                 seed,
                 positions,
+                variety,
                 ..
             } => {
                 let size: plantgen::Size = size_name.parse().map_err(DatasetError::Invalid)?;
-                let mut params = plantgen::PlantParams::for_size(size, seed + k as u64);
+                let mut params = plantgen::PlantParams::drawn(size, seed + k as u64, *variety);
                 params.positions = positions.unwrap_or(params.positions);
                 generated_plant(req, work, &params, size_name, &names[k])?
             }

@@ -70,6 +70,9 @@ pub enum Inputs {
         /// Scan positions per plant (None: the size's).
         #[serde(default)]
         positions: Option<u32>,
+        /// How much the plants differ from seed to seed (`plantgen::Variety`).
+        #[serde(default, skip_serializing_if = "plantgen::Variety::is_low")]
+        variety: plantgen::Variety,
     },
     /// The user's files: models (IFC, OBJ, glTF …; scanned from the survey beside them,
     /// `<stem>.survey.toml`, else from automatic positions) or survey files.
@@ -195,6 +198,7 @@ impl Default for Request {
                 size: DEFAULT_SIZE.into(),
                 seed: DEFAULT_SEED,
                 positions: None,
+                variety: plantgen::Variety::default(),
             },
             scanner: None,
             resolution: Some(DEFAULT_RESOLUTION.into()),

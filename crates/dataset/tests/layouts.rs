@@ -14,6 +14,7 @@ fn request(layout: Layout, plants: u32) -> Request {
             size: "small".into(),
             seed: 5,
             positions: None,
+            variety: plantgen::Variety::Low,
         },
         resolution: Some("1/32".into()),
         ..Default::default()

@@ -49,11 +49,52 @@ impl std::str::FromStr for Size {
     }
 }
 
+/// How much plants of one size differ from seed to seed.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Variety {
+    /// Every plant of a size has the size's fixed inventory and footprint (the plants of
+    /// earlier versions, byte for byte).
+    #[default]
+    Low,
+    /// Counts drawn around the size's (see [`PlantParams::drawn`]), the plant turned up to
+    /// ±15° and moved up to 10 m.
+    Medium,
+    /// Wider counts, any heading, moved up to 50 m.
+    High,
+}
+geom::named!(Variety { Low = "low", Medium = "medium", High = "high" });
+
+impl std::str::FromStr for Variety {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        <Variety as geom::named::Named>::from_name(s).ok_or_else(|| {
+            format!(
+                "variety must be {}, got '{s}'",
+                <Variety as geom::named::Named>::choices()
+            )
+        })
+    }
+}
+
+impl Variety {
+    /// Whether it is [`Variety::Low`] (serde: left out of requests, as before varieties).
+    pub fn is_low(&self) -> bool {
+        *self == Variety::Low
+    }
+}
+
 /// Generator knobs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlantParams {
     /// Seed.
     pub seed: u64,
+    /// Heading of the whole plant about the vertical through the origin (degrees).
+    pub heading_deg: f64,
+    /// Shift of the whole plant (m, x and y), after the heading.
+    pub offset_m: [f64; 2],
     /// Parallel pipe racks.
     pub racks: u32,
     /// 6 m bays per rack.
@@ -82,6 +123,8 @@ impl PlantParams {
         let sides = if size == Size::Small { 1 } else { 2 };
         PlantParams {
             seed,
+            heading_deg: 0.0,
+            offset_m: [0.0, 0.0],
             racks,
             bays,
             tiers,
@@ -89,6 +132,63 @@ impl PlantParams {
             equipment_per_side: eq,
             sides,
             positions: pos,
+        }
+    }
+}
+
+impl PlantParams {
+    /// Parameters of a named size at a `variety`: `Low` is [`PlantParams::for_size`]; the
+    /// others draw, from their own random stream of `seed` (uniform, integers inclusive),
+    ///
+    /// | size | racks | bays | tiers | pipes per tier | equipment per side | sides |
+    /// |---|---|---|---|---|---|---|
+    /// | small, medium variety | 1 | 2–3 | 1–2 | 2–4 | 1–2 | 1–2 |
+    /// | small, high | 1 | 1–4 | 1–2 | 1–5 | 0–3 | 1–2 |
+    /// | medium, medium | 1–2 | 7–13 | 1–3 | 5–9 | 3–5 | 2 |
+    /// | medium, high | 1–3 | 5–16 | 1–3 | 3–11 | 2–7 | 1–2 |
+    /// | large/paper, medium | 2–4 | 14–22 | 2–4 | 8–12 | 7–11 | 2 |
+    /// | large/paper, high | 2–4 | 10–26 | 2–4 | 6–14 | 5–13 | 1–2 |
+    ///
+    /// and the heading (±15° medium, 0–360° high) and shift (±10 m, ±50 m) of the whole
+    /// plant. Scan positions scale with the racks × bays against the size's (at least 2).
+    pub fn drawn(size: Size, seed: u64, variety: Variety) -> PlantParams {
+        let base = PlantParams::for_size(size, seed);
+        if variety == Variety::Low {
+            return base;
+        }
+        let high = variety == Variety::High;
+        let mut rng = Rng::new(seed ^ 0x7661_7269_6574_7900);
+        let mut pick = |lo: u32, hi: u32| {
+            lo + ((hi - lo + 1) as f64 * rng.uniform())
+                .floor()
+                .min((hi - lo) as f64) as u32
+        };
+        type Ranges = [(u32, u32); 6];
+        let ranges: Ranges = match (size, high) {
+            (Size::Small, false) => [(1, 1), (2, 3), (1, 2), (2, 4), (1, 2), (1, 2)],
+            (Size::Small, true) => [(1, 1), (1, 4), (1, 2), (1, 5), (0, 3), (1, 2)],
+            (Size::Medium, false) => [(1, 2), (7, 13), (1, 3), (5, 9), (3, 5), (2, 2)],
+            (Size::Medium, true) => [(1, 3), (5, 16), (1, 3), (3, 11), (2, 7), (1, 2)],
+            (_, false) => [(2, 4), (14, 22), (2, 4), (8, 12), (7, 11), (2, 2)],
+            (_, true) => [(2, 4), (10, 26), (2, 4), (6, 14), (5, 13), (1, 2)],
+        };
+        let v: Vec<u32> = ranges.iter().map(|&(lo, hi)| pick(lo, hi)).collect();
+        let scale = (v[0] * v[1]) as f64 / (base.racks * base.bays) as f64;
+        let positions = ((base.positions as f64 * scale).round() as u32).max(2);
+        let (turn, shift) = if high { (180.0, 50.0) } else { (15.0, 10.0) };
+        let mut u = |a: f64| (2.0 * rng.uniform() - 1.0) * a;
+        let heading_deg = if high { 180.0 + u(turn) } else { u(turn) };
+        PlantParams {
+            seed,
+            heading_deg,
+            offset_m: [u(shift), u(shift)],
+            racks: v[0],
+            bays: v[1],
+            tiers: v[2],
+            pipes_per_tier: v[3],
+            equipment_per_side: v[4],
+            sides: v[5],
+            positions,
         }
     }
 }
@@ -405,8 +505,9 @@ struct Spatial {
     storey_placement: u32,
 }
 
-/// IFC project, units, site, building and storey.
-fn spatial_structure(w: &mut Writer) -> Spatial {
+/// IFC project, units, site, building and storey; the site placed by the plant's heading and
+/// shift (identity for today's plants, written as before).
+fn spatial_structure(w: &mut Writer, p: &PlantParams) -> Spatial {
     let len_u = w.add("IFCSIUNIT(*,.LENGTHUNIT.,$,.METRE.)".into());
     let ang_u = w.add("IFCSIUNIT(*,.PLANEANGLEUNIT.,$,.RADIAN.)".into());
     let area_u = w.add("IFCSIUNIT(*,.AREAUNIT.,$,.SQUARE_METRE.)".into());
@@ -416,7 +517,16 @@ fn spatial_structure(w: &mut Writer) -> Spatial {
         "IFCPROJECT({g},$,'Generated process plant',$,$,$,$,(#{}),#{units})",
         w.ctx
     ));
-    let a = w.add(format!("IFCAXIS2PLACEMENT3D(#{},$,$)", w.origin));
+    let a = if p.heading_deg == 0.0 && p.offset_m == [0.0, 0.0] {
+        w.add(format!("IFCAXIS2PLACEMENT3D(#{},$,$)", w.origin))
+    } else {
+        let h = p.heading_deg.to_radians();
+        w.a2p(
+            DVec3::new(p.offset_m[0], p.offset_m[1], 0.0),
+            DVec3::Z,
+            DVec3::new(h.cos(), h.sin(), 0.0),
+        )
+    };
     let site_pl = w.placement(0, a);
     let g = w.guid();
     let site = w.add(format!(
@@ -1251,7 +1361,7 @@ fn scan_positions(p: &PlantParams, gen: &Gen, rack_len: f64) -> Vec<Position> {
 /// Generates a plant.
 pub fn generate(p: &PlantParams) -> Plant {
     let mut w = Writer::new(p.seed);
-    let sp = spatial_structure(&mut w);
+    let sp = spatial_structure(&mut w, p);
     let mut gen = Gen {
         w,
         rng: Rng::new(p.seed),
@@ -1278,7 +1388,20 @@ pub fn generate(p: &PlantParams) -> Plant {
         rack_stair(&mut gen, rack);
     }
     relations(&mut gen, &sp);
-    let positions = scan_positions(p, &gen, rack_len);
+    let (sin, cos) = p.heading_deg.to_radians().sin_cos();
+    let moved = p.heading_deg != 0.0 || p.offset_m != [0.0, 0.0];
+    let positions = scan_positions(p, &gen, rack_len)
+        .into_iter()
+        .map(|mut q| {
+            if !moved {
+                return q;
+            }
+            let (x, y) = (q.xyz.x, q.xyz.y);
+            q.xyz.x = cos * x - sin * y + p.offset_m[0];
+            q.xyz.y = sin * x + cos * y + p.offset_m[1];
+            q
+        })
+        .collect();
     Plant {
         ifc: gen.w.finish("plant.ifc"),
         positions,

@@ -88,6 +88,10 @@ pub struct DatasetArgs {
     /// Taxonomy TOML (default: the built-in one).
     #[arg(long)]
     pub taxonomy: Option<PathBuf>,
+    /// How much generated plants differ from seed to seed: low, medium or high (see
+    /// `generate plant --variety`).
+    #[arg(long, value_parser = crate::args::choice::<plantgen::Variety>(), default_value_t = plantgen::Variety::default())]
+    pub variety: plantgen::Variety,
     /// Seed of the plants' assignment to train, val and test (default: --seed), so the same
     /// plants can be split differently.
     #[arg(long)]
@@ -105,6 +109,7 @@ impl DatasetArgs {
                     size: self.size.to_ascii_lowercase(),
                     seed: self.seed,
                     positions: self.positions,
+                    variety: self.variety,
                 }
             } else {
                 Inputs::Files {

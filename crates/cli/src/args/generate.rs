@@ -16,6 +16,11 @@ pub struct GenerateArgs {
     /// Output IFC file; the survey goes beside it as <stem>.survey.toml.
     #[arg(long, short = 'o')]
     pub out: PathBuf,
+    /// How much plants differ from seed to seed: low (the size's fixed inventory and
+    /// footprint), medium (counts drawn around the size's, turned ±15°, moved ±10 m) or high
+    /// (wider counts, any heading, moved ±50 m). Overrides below still apply.
+    #[arg(long, value_parser = crate::args::choice::<plantgen::Variety>(), default_value_t = plantgen::Variety::default())]
+    pub variety: plantgen::Variety,
     /// Override: parallel pipe racks.
     #[arg(long)]
     pub racks: Option<u32>,
