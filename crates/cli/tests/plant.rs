@@ -304,9 +304,17 @@ print(json.dumps({"n": int(len(p)), "median_sample": float(np.median(counts / (n
     let _ = Path::new("");
 }
 
-/// A generated plant as imported: its element count, its footprint (x and y extent of every
-/// element, m) and its elements' box centres to the centimetre.
-fn imported(dir: &Path, seed: u64, variety: plantgen::Variety) -> (usize, [i64; 4], Vec<[i64; 3]>) {
+/// A generated plant as imported.
+struct Imported {
+    /// Elements.
+    count: usize,
+    /// x and y extent of every element (m, rounded): min x, min y, max x, max y.
+    footprint: [i64; 4],
+    /// Every element's box centre to the centimetre.
+    centres: Vec<[i64; 3]>,
+}
+
+fn imported(dir: &Path, seed: u64, variety: plantgen::Variety) -> Imported {
     let p = plantgen::generate(&plantgen::PlantParams::drawn(
         plantgen::Size::Small,
         seed,
@@ -337,21 +345,24 @@ fn imported(dir: &Path, seed: u64, variety: plantgen::Variety) -> (usize, [i64; 
             [c.x, c.y, c.z].map(|v| (v * 100.0).round() as i64)
         })
         .collect();
-    let footprint = [lo[0], lo[1], hi[0], hi[1]].map(|v| v.round() as i64);
-    (m.elements.len(), footprint, centres)
+    Imported {
+        count: m.elements.len(),
+        footprint: [lo[0], lo[1], hi[0], hi[1]].map(|v| v.round() as i64),
+        centres,
+    }
 }
 
 /// The largest share of one plant's elements whose centre another plant also has.
-fn largest_repeat(plants: &[(usize, [i64; 4], Vec<[i64; 3]>)]) -> f64 {
+fn largest_repeat(plants: &[Imported]) -> f64 {
     (0..plants.len())
         .map(|i| {
             let others: std::collections::HashSet<[i64; 3]> = plants
                 .iter()
                 .enumerate()
                 .filter(|(j, _)| *j != i)
-                .flat_map(|(_, p)| p.2.iter().copied())
+                .flat_map(|(_, p)| p.centres.iter().copied())
                 .collect();
-            let c = &plants[i].2;
+            let c = &plants[i].centres;
             c.iter().filter(|x| others.contains(*x)).count() as f64 / c.len() as f64
         })
         .fold(0.0, f64::max)
@@ -366,8 +377,9 @@ fn plants_of_high_variety_differ_from_seed_to_seed() {
     let high: Vec<_> = (0..20)
         .map(|s| imported(d.path(), s, plantgen::Variety::High))
         .collect();
-    let counts: std::collections::BTreeSet<usize> = high.iter().map(|p| p.0).collect();
-    let footprints: std::collections::BTreeSet<[i64; 4]> = high.iter().map(|p| p.1).collect();
+    let counts: std::collections::BTreeSet<usize> = high.iter().map(|p| p.count).collect();
+    let footprints: std::collections::BTreeSet<[i64; 4]> =
+        high.iter().map(|p| p.footprint).collect();
     assert!(counts.len() >= 8, "element counts {counts:?}");
     assert_eq!(footprints.len(), 20, "{footprints:?}");
     let repeat = largest_repeat(&high);
@@ -376,5 +388,7 @@ fn plants_of_high_variety_differ_from_seed_to_seed() {
         .map(|s| imported(d.path(), s, plantgen::Variety::Low))
         .collect();
     assert!(largest_repeat(&low) > 0.2, "{}", largest_repeat(&low));
-    assert!(low.iter().all(|p| p.0 == low[0].0 && p.1 == low[0].1));
+    assert!(low
+        .iter()
+        .all(|p| p.count == low[0].count && p.footprint == low[0].footprint));
 }
