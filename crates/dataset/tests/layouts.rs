@@ -379,6 +379,7 @@ fn same_request_gives_identical_files_and_bad_input_leaves_nothing() {
             size: "small".into(),
             seed: 1,
             positions: None,
+            variety: plantgen::Variety::Low,
         },
         ..req.clone()
     };
@@ -392,6 +393,7 @@ fn same_request_gives_identical_files_and_bad_input_leaves_nothing() {
             size: "small".into(),
             seed: 1,
             positions: Some(1),
+            variety: plantgen::Variety::Low,
         },
         ..s3
     };
