@@ -48,6 +48,31 @@ fn fingerprint(dir: &Path, cloud: &str, reference: &str, out: &str) -> impl Fn(&
     }
 }
 
+/// A small generated plant in `dir` (`plant.ifc`) and the FARO preset's scanner file text.
+fn plant_and_faro(dir: &Path) -> String {
+    ok(
+        dir,
+        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
+    );
+    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
+    assert!(o.status.success());
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// `text` with its top-level `key` set to `value`: replaced, or added after the name.
+fn set_key(text: &str, key: &str, value: &str) -> String {
+    match text.lines().find(|l| l.starts_with(&format!("{key} ="))) {
+        Some(line) => text.replacen(line, &format!("{key} = {value}"), 1),
+        None => text.replacen("\nname =", &format!("\n{key} = {value}\nname ="), 1),
+    }
+}
+
+/// The number a scanner file gives `key`, if it names it.
+fn key_value(text: &str, key: &str) -> Option<f64> {
+    let line = text.lines().find(|l| l.starts_with(&format!("{key} =")))?;
+    line.split('=').nth(1)?.trim().parse().ok()
+}
+
 /// A FARO-like scanner with 0.05° between lines, 0.2° along a line, no angular noise, the
 /// central ray of a beam without width (no footprint spread on slanted surfaces), and 2 mm
 /// range noise held by the floor (the reference, a 1 % target at
@@ -56,14 +81,7 @@ fn known_scanner(dir: &Path) {
     let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
     assert!(o.status.success());
     let mut t = String::from_utf8(o.stdout).unwrap();
-    // Replaces a top-level key, or adds it after the name.
-    let set = |t: &mut String, key: &str, value: &str| match t
-        .lines()
-        .find(|l| l.starts_with(&format!("{key} =")))
-    {
-        Some(line) => *t = t.replacen(&line.to_string(), &format!("{key} = {value}"), 1),
-        None => *t = t.replacen("\nname =", &format!("\n{key} = {value}\nname ="), 1),
-    };
+    let set = |t: &mut String, key: &str, value: &str| *t = set_key(t, key, value);
     set(&mut t, "name", "\"known\"");
     set(&mut t, "range_noise_m", "0.002");
     set(&mut t, "range_noise_ref_range_m", "100.0");
@@ -216,11 +234,8 @@ fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
         ],
     );
     let text = std::fs::read_to_string(dir.join("plain.toml")).unwrap();
-    let value = |key: &str| -> f64 {
-        let line = text.lines().find(|l| l.starts_with(key)).unwrap();
-        line.split('=').nth(1).unwrap().trim().parse().unwrap()
-    };
-    let (h, v) = (value("points_per_360 ="), value("mirror_points_per_360 ="));
+    let value = |key: &str| key_value(&text, key).unwrap_or_else(|| panic!("no {key}: {text}"));
+    let (h, v) = (value("points_per_360"), value("mirror_points_per_360"));
     assert!(
         (h / 7200.0 - 1.0).abs() < 0.01 && (v / 1800.0 - 1.0).abs() < 0.01,
         "{text}"
@@ -251,12 +266,7 @@ fn calibrate_recovers_the_steps_and_the_noise_of_a_known_scanner() {
     let text = std::fs::read_to_string(dir.join("both.toml")).unwrap();
     assert!(text.contains("pooled over 2 scans"), "{text}");
     assert!(text.contains("points_per_360 = 7200"), "{text}");
-    let noise: f64 = text
-        .lines()
-        .find(|l| l.starts_with("range_noise_m ="))
-        .and_then(|l| l.split('=').nth(1))
-        .map(|v| v.trim().parse().unwrap())
-        .unwrap();
+    let noise = key_value(&text, "range_noise_m").unwrap();
     assert!((noise / 0.002 - 1.0).abs() < 0.15, "{noise}");
     // The same scan as Leica PTX (its grid and registration, no-returns as 0 0 0): the same
     // grid.
@@ -309,17 +319,7 @@ fn calibrate_recovers_where_grazing_dropouts_start() {
     // 2° of 65°.
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    ok(
-        dir,
-        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
-    );
-    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
-    let text = String::from_utf8(o.stdout).unwrap();
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("grazing_dropout_start_deg"))
-        .unwrap();
-    let text = text.replace(line, "grazing_dropout_start_deg = 65.0");
+    let text = set_key(&plant_and_faro(dir), "grazing_dropout_start_deg", "65.0");
     std::fs::write(dir.join("g65.toml"), text).unwrap();
     let mut a = vec![
         "scan",
@@ -343,12 +343,7 @@ fn calibrate_recovers_where_grazing_dropouts_start() {
     ok(dir, &a);
     ok(dir, &["calibrate", "s/scan_000.e57", "--out", "g.toml"]);
     let text = std::fs::read_to_string(dir.join("g.toml")).unwrap();
-    let start: f64 = text
-        .lines()
-        .find(|l| l.starts_with("grazing_dropout_start_deg ="))
-        .and_then(|l| l.split('=').nth(1))
-        .map(|v| v.trim().parse().unwrap())
-        .unwrap();
+    let start = key_value(&text, "grazing_dropout_start_deg").unwrap();
     assert!((start - 65.0).abs() < 2.0, "{start}: {text}");
     assert!(text.contains("grazing dropouts from"), "{text}");
 }
@@ -360,28 +355,11 @@ fn calibrate_recovers_weak_return_dropouts() {
     // thinned; the calibrated file's decades are within 15 % of each.
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    ok(
-        dir,
-        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
-    );
-    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
-    let base = String::from_utf8(o.stdout).unwrap();
-    let line = |key: &str| {
-        base.lines()
-            .find(|l| l.starts_with(key))
-            .unwrap()
-            .to_string()
-    };
+    let base = plant_and_faro(dir);
     for (range, decades) in [(40.0, 1.5), (60.0, 2.0)] {
-        let text = base
-            .replace(&line("max_range_m"), &format!("max_range_m = {range}"))
-            .replace(
-                &line("pulse_rates_hz"),
-                &format!(
-                    "intensity = \"normalised\"\nweak_dropout_decades = {decades}\n{}",
-                    line("pulse_rates_hz")
-                ),
-            );
+        let text = set_key(&base, "max_range_m", &range.to_string());
+        let text = set_key(&text, "intensity", "\"normalised\"");
+        let text = set_key(&text, "weak_dropout_decades", &decades.to_string());
         std::fs::write(dir.join("weak.toml"), text).unwrap();
         let out = format!("s{decades}");
         let mut a = vec![
@@ -414,11 +392,7 @@ fn calibrate_recovers_weak_return_dropouts() {
             ],
         );
         let text = std::fs::read_to_string(dir.join("w.toml")).unwrap();
-        let got: f64 = text
-            .lines()
-            .find(|l| l.starts_with("weak_dropout_decades ="))
-            .and_then(|l| l.split('=').nth(1))
-            .map(|v| v.trim().parse().unwrap())
+        let got = key_value(&text, "weak_dropout_decades")
             .unwrap_or_else(|| panic!("no weak_dropout_decades: {text}"));
         assert!((got / decades - 1.0).abs() < 0.15, "{decades}: {got}");
     }
@@ -782,12 +756,7 @@ fn the_fingerprint_of_a_scan_against_itself_is_one_everywhere() {
 fn calibrate_tells_normalised_intensity_from_raw_power() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    ok(
-        dir,
-        &["generate", "plant", "--size", "small", "--out", "plant.ifc"],
-    );
-    let o = bim2scan(dir, &["scanners", "--show", "faro-focus-s150", "--toml"]);
-    let raw = String::from_utf8(o.stdout).unwrap();
+    let raw = plant_and_faro(dir);
     let normalised = raw.replacen("\nname =", "\nintensity = \"normalised\"\nname =", 1);
     std::fs::write(dir.join("normalised.toml"), normalised).unwrap();
     let scan = [

@@ -21,6 +21,24 @@ fn request(layout: Layout, plants: u32) -> Request {
     }
 }
 
+/// A request for the user's `models` (twice the same file is two plants), `positions`
+/// automatic positions each, split by `split` (train, val, test).
+fn files_request(models: Vec<std::path::PathBuf>, positions: u32, split: [f64; 3]) -> Request {
+    Request {
+        inputs: Inputs::Files {
+            paths: models,
+            positions,
+        },
+        split: dataset::SplitFractions {
+            train: split[0],
+            val: split[1],
+            test: split[2],
+        },
+        resolution: Some("1/32".into()),
+        ..Default::default()
+    }
+}
+
 fn make(req: &Request, out: &Path) -> DatasetManifest {
     let m = dataset::make(req, out, &mut survey::Quiet::default()).unwrap();
     assert!(!out.join(".bim2scan-work").exists());
@@ -408,19 +426,7 @@ fn user_models_without_a_survey_get_automatic_positions() {
     let p = plantgen::generate(&plantgen::PlantParams::for_size(plantgen::Size::Small, 2));
     let model = d.path().join("my plant.ifc");
     std::fs::write(&model, &p.ifc).unwrap();
-    let req = Request {
-        inputs: Inputs::Files {
-            paths: vec![model.clone(), model],
-            positions: 2,
-        },
-        split: dataset::SplitFractions {
-            train: 1.0,
-            val: 0.0,
-            test: 0.0,
-        },
-        resolution: Some("1/32".into()),
-        ..Default::default()
-    };
+    let req = files_request(vec![model.clone(), model], 2, [1.0, 0.0, 0.0]);
     let m = make(&req, &d.path().join("own"));
     let names: Vec<&str> = m.plants.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["my-plant", "my-plant-2"]);
@@ -497,19 +503,7 @@ fn the_diversity_measure_is_one_for_a_copied_plant_and_reported_for_generated_on
     let p = plantgen::generate(&plantgen::PlantParams::for_size(plantgen::Size::Small, 2));
     let model = d.path().join("copy.ifc");
     std::fs::write(&model, &p.ifc).unwrap();
-    let req = Request {
-        inputs: Inputs::Files {
-            paths: vec![model.clone(), model],
-            positions: 2,
-        },
-        split: dataset::SplitFractions {
-            train: 0.5,
-            val: 0.0,
-            test: 0.5,
-        },
-        resolution: Some("1/32".into()),
-        ..Default::default()
-    };
+    let req = files_request(vec![model.clone(), model], 2, [0.5, 0.0, 0.5]);
     let m = make(&req, &d.path().join("copy"));
     let splits: BTreeSet<Split> = m.plants.iter().map(|p| p.split).collect();
     assert_eq!(splits, BTreeSet::from([Split::Train, Split::Test]));
