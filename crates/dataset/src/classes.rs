@@ -64,6 +64,7 @@ impl ClassMap {
             ignore_index: -1,
             semantic3d_unlabelled: 0,
             names: chosen.iter().map(|c| c.name.clone()).collect(),
+            s3dis_names: chosen.iter().map(|c| c.s3dis_name.clone()).collect(),
             present_indices: present.iter().map(|c| c.index).collect(),
             present_names: present.iter().map(|c| c.name.clone()).collect(),
             classes: levels[level as usize - 1].classes.clone(),
@@ -241,6 +242,11 @@ pub struct ClassesFile {
     pub semantic3d_unlabelled: i32,
     /// Class names of `level` in index order (a config's `names`).
     pub names: Vec<String>,
+    /// The S3DIS annotation-file prefixes of `level` in index order: the class list to give
+    /// Pointcept's `preprocess_s3dis.py` (it matches the prefix before the first `_`, so
+    /// `names` with `_` in them would never match, and their points would become clutter).
+    #[serde(default)]
+    pub s3dis_names: Vec<String>,
     /// Indices of the classes of `level` the data set holds points of (in any split): the
     /// classes a mean IoU should average over (the others are the taxonomy's, absent here).
     #[serde(default)]

@@ -198,11 +198,18 @@ fn s3dis_annotations_have_six_columns_and_class_prefixes() {
     let m = make(&request(Layout::S3dis, 3), &out);
     check_splits(&m);
     let classes = ClassesFile::read(&out.join("classes.json")).unwrap();
+    // Pointcept's preprocess_s3dis.py labels an annotation file by the position of its prefix
+    // (before the first `_`) in the class list it is given: `s3dis_names`.
     let index: BTreeMap<&str, i32> = classes
-        .classes
+        .s3dis_names
         .iter()
-        .map(|c| (c.s3dis_name.as_str(), c.index))
+        .enumerate()
+        .map(|(k, n)| (n.as_str(), k as i32))
         .collect();
+    assert_eq!(classes.s3dis_names.len(), classes.names.len());
+    for c in &classes.classes {
+        assert_eq!(index[c.s3dis_name.as_str()], c.index, "{}", c.name);
+    }
     let mut counted = BTreeMap::new();
     for (a, split) in ["Area_1", "Area_2", "Area_3"].into_iter().zip(Split::ALL) {
         let align =
