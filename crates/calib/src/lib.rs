@@ -113,7 +113,7 @@ pub fn calibrate(req: &CalibrationRequest) -> Result<Calibration> {
         .base
         .clone()
         .unwrap_or_else(|| scanner_file::DEFAULT_BASE.to_string());
-    scanner::load(&base)?;
+    let base = scanner_file::Base::load(&base)?;
     let mut scans = Vec::new();
     for path in &req.scans {
         let file = path.display().to_string();
@@ -124,7 +124,7 @@ pub fn calibrate(req: &CalibrationRequest) -> Result<Calibration> {
     Ok(Calibration {
         tool: "bim2scan calibrate".into(),
         version: env!("CARGO_PKG_VERSION").into(),
-        base,
+        base: base.name,
         scans,
     })
 }
@@ -139,10 +139,10 @@ pub fn calibrate_scan(s: &io::read::ScannerScan, file: &str) -> Result<ScanCalib
 pub fn calibrate_scan_with_beam(
     s: &io::read::ScannerScan,
     file: &str,
-    base: &str,
+    base: &scanner_file::Base,
 ) -> Result<ScanCalibration> {
     let mut m = measure(s, file)?;
-    let spec = scanner_file::measured_spec(base, &m.cal, "beam fit")?;
+    let spec = scanner_file::measured_spec(base, &m.cal, "beam fit");
     let steps = beam::CrossingSteps {
         along_line_rad: m.cal.steps.vertical_step_deg.value.to_radians(),
         across_lines_rad: m.cal.steps.horizontal_step_deg.value.to_radians(),
@@ -205,7 +205,11 @@ pub fn calibrate_first(path: &Path, position: Option<[f64; 3]>) -> Result<ScanCa
     let first = scans
         .first()
         .ok_or_else(|| CalibError::Input(format!("{file}: no scan in the file")))?;
-    calibrate_scan_with_beam(first, &file, scanner_file::DEFAULT_BASE)
+    calibrate_scan_with_beam(
+        first,
+        &file,
+        &scanner_file::Base::load(scanner_file::DEFAULT_BASE)?,
+    )
 }
 
 /// The scans of a file in their scanners' frames: E57 and PTX by their poses, other formats

@@ -59,9 +59,28 @@ pub fn write(cal: &Calibration, name: &str) -> Result<String> {
     Ok(out)
 }
 
-/// The base scanner `base` with what scan `s` measured (its beam included where fitted).
-pub fn measured_spec(base: &str, s: &ScanCalibration, name: &str) -> Result<ScannerSpec> {
-    Ok(scan_calibrated(base, s, name)?.spec)
+/// The base scanner: what a scan cannot tell, loaded once per calibration.
+#[derive(Clone, Debug)]
+pub struct Base {
+    /// The preset name or scanner file as given.
+    pub name: String,
+    /// Its scanner.
+    pub spec: ScannerSpec,
+}
+
+impl Base {
+    /// Loads the preset or scanner file `name`.
+    pub fn load(name: &str) -> Result<Base> {
+        Ok(Base {
+            name: name.to_string(),
+            spec: scanner::load(name)?,
+        })
+    }
+}
+
+/// The base scanner with what scan `s` measured (its beam included where fitted).
+pub fn measured_spec(base: &Base, s: &ScanCalibration, name: &str) -> ScannerSpec {
+    scan_calibrated(base, s, name).spec
 }
 
 fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
@@ -69,7 +88,7 @@ fn calibrated(cal: &Calibration, name: &str) -> Result<Calibrated> {
         return Err(crate::CalibError::Input("no scan was calibrated".into()));
     }
     let s = pooled(&cal.scans);
-    let mut c = scan_calibrated(&cal.base, &s, name)?;
+    let mut c = scan_calibrated(&Base::load(&cal.base)?, &s, name);
     if cal.scans.len() > 1 {
         c.spec.description = format!("calibrated from {} scans", cal.scans.len());
         c.notes.push((
@@ -138,14 +157,14 @@ pub fn pooled(scans: &[ScanCalibration]) -> ScanCalibration {
     out
 }
 
-fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibrated> {
-    let mut spec = scanner::load(base)?;
+fn scan_calibrated(base: &Base, s: &ScanCalibration, name: &str) -> Calibrated {
+    let mut spec = base.spec.clone();
     let mut notes = Vec::new();
     spec.name = name.to_string();
     spec.description = format!("calibrated from {} ({})", s.file, s.scan);
     spec.source = format!(
         "bim2scan calibrate from {}; values it could not measure from {}",
-        s.file, base
+        s.file, base.name
     );
     let (h, v) = (&s.steps.horizontal_step_deg, &s.steps.vertical_step_deg);
     let per_turn = |step: f64| (360.0 / step).round() as u32;
@@ -170,6 +189,12 @@ fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibr
     noise(&mut spec, &mut notes, s);
     beam(&mut spec, &mut notes, s);
     dropouts(&mut spec, &mut notes, s);
+    intensity(&mut spec, &mut notes, s);
+    Calibrated { spec, notes }
+}
+
+/// The intensity mode, and for normalised intensity its incidence exponent.
+fn intensity(spec: &mut ScannerSpec, notes: &mut Vec<(&'static str, String)>, s: &ScanCalibration) {
     if let Some(i) = &s.intensity {
         spec.intensity = if i.normalised {
             scanner::IntensityMode::Normalised
@@ -183,18 +208,6 @@ fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibr
                 100.0 * i.change_per_range_doubling
             ),
         ));
-        if let (true, Some(w)) = (i.normalised, &s.dropouts.weak_decades) {
-            spec.weak_dropout_decades = w.value.clamp(0.0, 20.0);
-            notes.push((
-                "weak_dropout_decades",
-                format!(
-                    "dropouts rise as returns weaken: from none to all over {:.2} ± {:.2} \
-                     decades of normalised intensity / range² (maximum likelihood over {} \
-                     surface cells; the floor itself stays the base's maximum range)",
-                    w.value, w.std_error, w.samples
-                ),
-            ));
-        }
         if i.normalised {
             let c = (i.incidence_exponent * 100.0).round() / 100.0;
             spec.intensity_incidence_exponent = Some(c.clamp(0.0, 5.0));
@@ -204,7 +217,6 @@ fn scan_calibrated(base: &str, s: &ScanCalibration, name: &str) -> Result<Calibr
             ));
         }
     }
-    Ok(Calibrated { spec, notes })
 }
 
 fn field_of_view(
@@ -351,6 +363,20 @@ fn dropouts(
     notes: &mut Vec<(&'static str, String)>,
     s: &crate::ScanCalibration,
 ) {
+    // Weak returns are told by normalised intensity / range² only.
+    let normalised = s.intensity.as_ref().is_some_and(|i| i.normalised);
+    if let (true, Some(w)) = (normalised, &s.dropouts.weak_decades) {
+        spec.weak_dropout_decades = w.value.clamp(0.0, 20.0);
+        notes.push((
+            "weak_dropout_decades",
+            format!(
+                "dropouts rise as returns weaken: from none to all over {:.2} ± {:.2} decades \
+                 of normalised intensity / range² (maximum likelihood over {} surface cells; \
+                 the floor itself stays the base's maximum range)",
+                w.value, w.std_error, w.samples
+            ),
+        ));
+    }
     if let Some(a) = &s.dropouts.grazing_start_deg {
         spec.grazing_dropout_start_deg = a.value.clamp(0.0, 89.0);
         notes.push((
