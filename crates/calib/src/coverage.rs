@@ -76,12 +76,6 @@ pub struct MixedPixels {
     pub per_mixed_edge: f64,
     /// Edges with 0, 1, 2, 3 and 4 points between.
     pub histogram: [usize; 5],
-    /// Median range of an edge's near side (m; 0 without edges).
-    #[serde(default)]
-    pub edge_range_m: f64,
-    /// Median depth step of an edge (m; 0 without edges).
-    #[serde(default)]
-    pub edge_gap_m: f64,
     /// Edges crossed along a mirror line (over the vertical step).
     #[serde(default)]
     pub along_line_edges: usize,
@@ -406,7 +400,7 @@ pub struct Edge {
 
 /// Mixed pixels at the depth edges of `g`, and every edge crossed.
 pub fn depth_edges(g: &Grid) -> (MixedPixels, Vec<Edge>) {
-    let mut found = Edges::default();
+    let mut found = Vec::new();
     let range = |r: usize, c: usize| g.at(r, c).map(|s| s.range);
     for c in 0..g.cols {
         let seq: Vec<Option<f64>> = (0..g.rows).map(|r| range(r, c)).collect();
@@ -416,10 +410,8 @@ pub fn depth_edges(g: &Grid) -> (MixedPixels, Vec<Edge>) {
         let seq: Vec<Option<f64>> = (0..g.cols).map(|c| range(r, c)).collect();
         edges_of(&seq, false, &mut found);
     }
-    let histogram = found.histogram;
-    let mut near: Vec<f64> = found.list.iter().map(|e| e.near_m).collect();
-    let mut gap: Vec<f64> = found.list.iter().map(|e| e.gap_m).collect();
-    let along: Vec<&Edge> = found.list.iter().filter(|e| e.along_line).collect();
+    let histogram = histogram(&found);
+    let along: Vec<&Edge> = found.iter().filter(|e| e.along_line).collect();
     let edges: usize = histogram.iter().sum();
     let mixed: usize = histogram[1..].iter().sum();
     let between: usize = histogram.iter().enumerate().map(|(k, n)| k * n).sum();
@@ -428,22 +420,20 @@ pub fn depth_edges(g: &Grid) -> (MixedPixels, Vec<Edge>) {
         mixed_share: mixed as f64 / edges.max(1) as f64,
         per_mixed_edge: between as f64 / mixed.max(1) as f64,
         histogram,
-        edge_range_m: crate::stats::median(&mut near).unwrap_or(0.0),
-        edge_gap_m: crate::stats::median(&mut gap).unwrap_or(0.0),
         along_line_edges: along.len(),
         along_line_share: along.iter().filter(|e| e.between > 0).count() as f64
             / along.len().max(1) as f64,
     };
-    (m, found.list)
+    (m, found)
 }
 
-/// The depth edges found so far.
-#[derive(Default)]
-struct Edges {
-    /// Edges by the points between their sides (4 = four or more).
-    histogram: [usize; 5],
-    /// Every edge.
-    list: Vec<Edge>,
+/// Edges by the points between their sides: 0, 1, 2, 3, and 4 or more.
+fn histogram(edges: &[Edge]) -> [usize; 5] {
+    let mut h = [0usize; 5];
+    for e in edges {
+        h[e.between.min(4)] += 1;
+    }
+    h
 }
 
 /// Ranges within this of each other (m, at range `r`) lie on one surface; a point between two
@@ -452,8 +442,9 @@ pub fn stability_margin(r: f64) -> f64 {
     0.02 + 0.01 * r
 }
 
-/// Counts the depth edges of one sequence of ranges by the points between their sides.
-fn edges_of(seq: &[Option<f64>], along_line: bool, edges: &mut Edges) {
+/// The depth edges of one sequence of ranges, with the points between their sides, appended
+/// to `edges`.
+fn edges_of(seq: &[Option<f64>], along_line: bool, edges: &mut Vec<Edge>) {
     let stable = |a: f64, b: f64| (a - b).abs() < stability_margin(a.min(b));
     let pair = |i: usize| Some((seq.get(i).copied()??, seq.get(i + 1).copied()??));
     let mut i = 0;
@@ -488,8 +479,7 @@ fn edges_of(seq: &[Option<f64>], along_line: bool, edges: &mut Edges) {
             .filter(|&k| seq[k].is_some_and(|x| x > lo + margin && x < hi - margin))
             .count();
         if (near + 1..j).all(|k| seq[k].is_some()) {
-            edges.histogram[between.min(4)] += 1;
-            edges.list.push(Edge {
+            edges.push(Edge {
                 near_m: lo,
                 gap_m: hi - lo,
                 along_line,
@@ -560,22 +550,21 @@ mod tests {
     #[test]
     fn edges_count_the_points_between_two_surfaces() {
         let s = |v: &[f64]| v.iter().map(|&x| Some(x)).collect::<Vec<_>>();
-        let mut e = Edges::default();
+        let mut e = Vec::new();
         // A clean step from 2 m to 5 m, then one with two points in between.
         edges_of(&s(&[2.0, 2.0, 2.0, 5.0, 5.0, 5.0]), true, &mut e);
-        assert_eq!(e.histogram, [1, 0, 0, 0, 0]);
+        assert_eq!(histogram(&e), [1, 0, 0, 0, 0]);
         edges_of(&s(&[2.0, 2.0, 2.0, 3.0, 4.0, 5.0, 5.0, 5.0]), false, &mut e);
-        assert_eq!(e.histogram, [1, 0, 1, 0, 0]);
+        assert_eq!(histogram(&e), [1, 0, 1, 0, 0]);
         let sides: Vec<_> = e
-            .list
             .iter()
             .map(|e| (e.near_m, e.gap_m, e.along_line, e.between))
             .collect();
         assert_eq!(sides, [(2.0, 3.0, true, 0), (2.0, 3.0, false, 2)]);
         // No edge on a smooth slope or a small step.
-        let mut e = Edges::default();
+        let mut e = Vec::new();
         edges_of(&s(&[2.0, 2.01, 2.02, 2.03, 2.04, 2.05]), true, &mut e);
         edges_of(&s(&[2.0, 2.0, 2.0, 2.05, 2.05, 2.05]), true, &mut e);
-        assert_eq!(e.histogram, [0; 5]);
+        assert_eq!(histogram(&e), [0; 5]);
     }
 }
