@@ -106,8 +106,8 @@ pub fn fit(
     let stride = edges.len().div_ceil(MAX_EDGES);
     let picked: Vec<Edge> = edges.iter().step_by(stride).copied().collect();
     let goal = picked.iter().filter(|e| e.between > 0).count() as f64 / picked.len() as f64;
-    let pattern = BeamPattern::new(spec.subrays);
-    let share = |k: f64| modelled_share(&scaled(spec, k), &pattern, &picked, steps);
+    let turned = TurnedPattern::new(&BeamPattern::new(spec.subrays));
+    let share = |k: f64| modelled_share(&scaled(spec, k), &turned, &picked, steps);
     let (mut lo, mut hi) = (MIN_SCALE.ln(), MAX_SCALE.ln());
     let best = if goal <= share(lo.exp()) {
         lo
@@ -164,10 +164,34 @@ fn uncertainty(share: &dyn Fn(f64) -> f64, k: f64, p: f64, n: usize) -> f64 {
     }
 }
 
+/// A beam pattern's sub-rays at [`TURNS`] turns about the beam's axis: per turn, each
+/// sub-ray's offset across an edge (in 1/e radii) and its weight. The same for every edge and
+/// every footprint tried, so made once per fit.
+pub struct TurnedPattern {
+    turns: Vec<Vec<(f64, f64)>>,
+}
+
+impl TurnedPattern {
+    /// The turns of `pattern`.
+    pub fn new(pattern: &BeamPattern) -> TurnedPattern {
+        let turns = (0..TURNS)
+            .map(|turn| {
+                let (sin, cos) = (std::f64::consts::PI * turn as f64 / TURNS as f64).sin_cos();
+                pattern
+                    .rays
+                    .iter()
+                    .map(|s| (s.x * cos + s.y * sin, s.weight))
+                    .collect()
+            })
+            .collect();
+        TurnedPattern { turns }
+    }
+}
+
 /// Share of `edges` that `spec`'s beam gives mixed pixels, by the straight-step model.
 pub fn modelled_share(
     spec: &ScannerSpec,
-    pattern: &BeamPattern,
+    pattern: &TurnedPattern,
     edges: &[Edge],
     steps: CrossingSteps,
 ) -> f64 {
@@ -189,7 +213,7 @@ pub fn modelled_share(
 /// (rad) apart, shows a pulse between its sides.
 fn mixed_probability(
     spec: &ScannerSpec,
-    pattern: &BeamPattern,
+    pattern: &TurnedPattern,
     near: f64,
     gap: f64,
     step: f64,
@@ -201,20 +225,14 @@ fn mixed_probability(
         |r: f64| (spec.beam_exit_diameter_m / 2.0 + spec.beam_divergence_rad / 2.0 * r) / r;
     let rn = radius(near);
     let mut hits = 0;
-    for turn in 0..TURNS {
-        let (sin, cos) = (std::f64::consts::PI * turn as f64 / TURNS as f64).sin_cos();
-        let across: Vec<(f64, f64)> = pattern
-            .rays
-            .iter()
-            .map(|s| (s.x * cos + s.y * sin, s.weight))
-            .collect();
+    for across in &pattern.turns {
         for phase in 0..PHASES {
             let u = (phase as f64 + 0.5) / PHASES as f64;
             // Pulses at angles (j + u)·step from the edge (the near side below 0).
             let between = (-3..3).any(|j| {
                 let a = (j as f64 + u) * step;
                 let (mut p, mut pt) = (0.0, 0.0);
-                for &(x, w) in &across {
+                for &(x, w) in across {
                     // A sub-ray on the near side hits it; else it reaches the far side.
                     let t = if a + x * rn < 0.0 { near } else { far };
                     let power = w / (t * t);
