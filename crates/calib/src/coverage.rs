@@ -188,18 +188,32 @@ pub fn weak_decades(cells: &[(f64, bool)]) -> Option<crate::stats::Estimate> {
         total[i] += 1.0;
         empty[i] += e as u8 as f64;
     }
+    // The bins holding cells: (centre, empty, held).
+    let held: Vec<(f64, f64, f64)> = (0..n)
+        .filter(|&i| total[i] > 0.0)
+        .map(|i| (lo + 0.01 * (i as f64 + 0.5), empty[i], total[i] - empty[i]))
+        .collect();
+    // ln p and ln(1 − p) of a bin's dropout probability p for a weak-return share w.
+    let logs = |w: f64, base: f64| {
+        let p = (1.0 - (1.0 - w) * (1.0 - base)).clamp(1e-9, 1.0 - 1e-9);
+        (p.ln(), (1.0 - p).ln())
+    };
     let log_l = |x0: f64, d: f64, base: f64| -> f64 {
-        (0..n)
-            .filter(|&i| total[i] > 0.0)
-            .map(|i| {
-                let x = lo + 0.01 * (i as f64 + 0.5);
+        // Bins past the ramp (w = 0) or before it (w = 1) share their logarithms.
+        let (none, all) = (logs(0.0, base), logs(1.0, base));
+        held.iter()
+            .map(|&(x, e, h)| {
                 let w = if d > 0.0 {
                     (1.0 - (x - x0) / d).clamp(0.0, 1.0)
                 } else {
                     0.0
                 };
-                let p = (1.0 - (1.0 - w) * (1.0 - base)).clamp(1e-9, 1.0 - 1e-9);
-                empty[i] * p.ln() + (total[i] - empty[i]) * (1.0 - p).ln()
+                let (lp, lq) = match w {
+                    0.0 => none,
+                    1.0 => all,
+                    _ => logs(w, base),
+                };
+                e * lp + h * lq
             })
             .sum()
     };
@@ -268,26 +282,32 @@ pub fn grazing_start(cells: &[(f64, bool)]) -> Option<crate::stats::Estimate> {
     let low: Vec<&(f64, bool)> = cells.iter().filter(|c| c.0 < 45.0).collect();
     let base = (low.iter().filter(|c| c.1).count() as f64 / low.len().max(1) as f64).max(1e-4);
     let steep: Vec<(f64, bool)> = cells.iter().filter(|c| c.0 >= 30.0).copied().collect();
+    // ln p or ln(1 − p), by whether the cell is empty, of the dropout probability p at a
+    // grazing share g.
+    let log = |g: f64, empty: bool| {
+        let p = (1.0 - (1.0 - g) * (1.0 - base)).clamp(1e-9, 1.0 - 1e-9);
+        if empty {
+            p.ln()
+        } else {
+            (1.0 - p).ln()
+        }
+    };
+    // Cells at or under a₀ (most of them) share their logarithms.
+    let under = [log(0.0, false), log(0.0, true)];
     let log_l = |a0: f64| -> f64 {
         steep
             .iter()
             .map(|&(a, empty)| {
-                let g = if a > a0 {
-                    ((a - a0) / (90.0 - a0)).min(1.0).powi(2)
+                if a > a0 {
+                    log(((a - a0) / (90.0 - a0)).min(1.0).powi(2), empty)
                 } else {
-                    0.0
-                };
-                let p = (1.0 - (1.0 - g) * (1.0 - base)).clamp(1e-9, 1.0 - 1e-9);
-                if empty {
-                    p.ln()
-                } else {
-                    (1.0 - p).ln()
+                    under[empty as usize]
                 }
             })
             .sum()
     };
     let grid: Vec<f64> = (0..240).map(|i| 30.0 + 0.25 * i as f64).collect();
-    let ls: Vec<f64> = grid.iter().map(|&a| log_l(a)).collect();
+    let ls: Vec<f64> = grid.par_iter().map(|&a| log_l(a)).collect();
     let (best, &lmax) = ls.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     if lmax - log_l(90.0) < GRAZING_EVIDENCE {
         return None;
@@ -312,26 +332,33 @@ pub fn grazing_start(cells: &[(f64, bool)]) -> Option<crate::stats::Estimate> {
 /// from pulse to pulse leave the rate unbiased by that choice of cells.
 fn weak_cells(g: &Grid) -> Vec<(f64, bool)> {
     let mut out = Vec::new();
+    let mut buf: [Option<&crate::grid::Sample>; 8] = [None; 8];
     for c in 1..g.cols.saturating_sub(1) {
         for r in 1..g.rows.saturating_sub(1) {
-            let ring: Vec<&crate::grid::Sample> = (c - 1..=c + 1)
-                .flat_map(|cc| (r - 1..=r + 1).map(move |rr| (rr, cc)))
-                .filter(|&(rr, cc)| (rr, cc) != (r, c))
-                .filter_map(|(rr, cc)| g.at(rr, cc))
-                .collect();
-            if ring.len() < 5 {
+            let mut k = 0;
+            for cc in c - 1..=c + 1 {
+                for rr in r - 1..=r + 1 {
+                    if (rr, cc) != (r, c) {
+                        if let Some(s) = g.at(rr, cc) {
+                            buf[k] = Some(s);
+                            k += 1;
+                        }
+                    }
+                }
+            }
+            let ring = buf[..k].iter().flatten();
+            if k < 5 {
                 continue;
             }
-            let lo = ring.iter().map(|s| s.range).fold(f64::INFINITY, f64::min);
-            let hi = ring.iter().map(|s| s.range).fold(0.0, f64::max);
+            let lo = ring.clone().map(|s| s.range).fold(f64::INFINITY, f64::min);
+            let hi = ring.clone().map(|s| s.range).fold(0.0, f64::max);
             if hi - lo >= stability_margin(lo) {
                 continue;
             }
             let power = ring
-                .iter()
                 .map(|s| (s.intensity.max(1e-9) / (s.range * s.range)).log10())
                 .sum::<f64>()
-                / ring.len() as f64;
+                / k as f64;
             out.push((power, g.at(r, c).is_none()));
         }
     }
