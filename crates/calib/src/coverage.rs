@@ -524,14 +524,9 @@ mod tests {
     #[test]
     fn weak_return_decades_are_found_where_the_model_put_them() {
         // Cells from −4 to −1 in log power, emptied by p = 1 − (x + 3.5)/1.2 (and 0.2 %
-        // anywhere), by a fixed sequence.
-        let mut seed = 3u64;
-        let mut u = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        // anywhere), seeded.
+        let mut rng = geom::Rng::new(3);
+        let mut u = || rng.uniform();
         let cells: Vec<(f64, bool)> = (0..100_000)
             .map(|i| {
                 let x = -4.0 + 3.0 * (i as f64 + 0.5) / 100_000.0;
@@ -548,14 +543,9 @@ mod tests {
     #[test]
     fn the_grazing_start_is_found_where_the_model_put_it() {
         // Cells evenly over 0–75° of incidence, emptied by the model from 62° (and 0.1 %
-        // anywhere), by a fixed sequence.
-        let mut seed = 7u64;
-        let mut u = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        // anywhere), seeded.
+        let mut rng = geom::Rng::new(7);
+        let mut u = || rng.uniform();
         let cells: Vec<(f64, bool)> = (0..200_000)
             .map(|i| {
                 let a = 75.0 * (i as f64 + 0.5) / 200_000.0;

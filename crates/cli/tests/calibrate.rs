@@ -555,15 +555,10 @@ fn calibrate_names_what_is_missing_and_writes_nothing() {
 }
 
 /// A plant room as OBJ: an 11 m × 9 m × 4 m room with 40 boxes (0.2–0.8 m) at 1.2–4 m from
-/// the origin, placed by a fixed linear congruential sequence.
+/// the origin, placed by a seeded `geom::Rng`.
 fn room_obj() -> String {
-    let mut seed = 12345u64;
-    let mut u = |lo: f64, hi: f64| {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-    };
+    let mut rng = geom::Rng::new(12345);
+    let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
     let mut boxes = vec![([-5.0, -4.0, -1.5], [6.0, 5.0, 2.5])];
     for _ in 0..40 {
         let (r, a) = (u(1.2, 4.0), u(0.0, std::f64::consts::TAU));
