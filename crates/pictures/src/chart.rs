@@ -60,11 +60,7 @@ pub fn histogram(path: &Path, title: &str, xlabel: &str, values: &[f64], bins: u
     let maxc = *counts.iter().max().unwrap_or(&1) as f64;
     let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    let mut ch = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
+    let mut ch = framed(&root, title)
         .build_cartesian_2d(lo..hi, 0.0..maxc.max(1.0) * 1.05)
         .map_err(e)?;
     ch.configure_mesh()
@@ -471,7 +467,22 @@ pub fn section(path: &Path, title: &str, pts: &[(f64, f64)], radius: f64) -> R {
     root.present().map_err(e)
 }
 
-/// Draws `pts` as a line with a marker at every point (linear or logarithmic x axis).
+/// The frame of a plot on `root`: its caption, margin and axis label areas (histograms and
+/// line charts alike).
+fn framed<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
+    let mut b = ChartBuilder::on(root);
+    b.caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70);
+    b
+}
+
+/// Draws `pts` as a line in `colour` with a marker at every point (linear or logarithmic x
+/// axis), with a legend entry when `label` is given.
 fn draw_points_line<X>(
     ch: &mut ChartContext<
         '_,
@@ -479,13 +490,21 @@ fn draw_points_line<X>(
         Cartesian2d<X, plotters::coord::types::RangedCoordf64>,
     >,
     pts: &[(f64, f64)],
+    colour: RGBColor,
+    label: Option<&str>,
 ) -> R
 where
     X: Ranged<ValueType = f64>,
 {
-    ch.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+    let line = ch
+        .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
         .map_err(e)?;
-    ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))
+    if let Some(label) = label {
+        line.label(label).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+        });
+    }
+    ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, colour.filled())))
         .map_err(e)?;
     Ok(())
 }
@@ -521,11 +540,7 @@ pub fn line(
     let y1 = if y1 > 0.0 { y1 * 1.1 } else { 1.0 };
     let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    let mut b = ChartBuilder::on(&root);
-    b.caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70);
+    let mut b = framed(&root, title);
     if log_x {
         let mut ch = b
             .build_cartesian_2d((x0 * 0.8..x1 * 1.25).log_scale(), 0.0..y1)
@@ -539,7 +554,7 @@ pub fn line(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
-        draw_points_line(&mut ch, &pts)?;
+        draw_points_line(&mut ch, &pts, BLUE, None)?;
     } else {
         let pad = (x1 - x0) * 0.05;
         let mut ch = b
@@ -551,7 +566,7 @@ pub fn line(
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
-        draw_points_line(&mut ch, &pts)?;
+        draw_points_line(&mut ch, &pts, BLUE, None)?;
     }
     root.present().map_err(e)
 }
@@ -594,11 +609,7 @@ pub fn lines(path: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[Ser
     let ypad = if y1 > y0 { (y1 - y0) * 0.1 } else { 1.0 };
     let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    let mut ch = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
+    let mut ch = framed(&root, title)
         .build_cartesian_2d(
             x0 - pad..x1 + pad,
             (y0 - if y0 < 0.0 { ypad } else { 0.0 })..y1 + ypad,
@@ -611,14 +622,8 @@ pub fn lines(path: &Path, title: &str, xlabel: &str, ylabel: &str, series: &[Ser
         .draw()
         .map_err(e)?;
     for s in series {
-        let c = hex(s.colour);
         let pts: Vec<(f64, f64)> = s.points.iter().filter(finite).copied().collect();
-        ch.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-            .map_err(e)?
-            .label(s.name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-        ch.draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
-            .map_err(e)?;
+        draw_points_line(&mut ch, &pts, hex(s.colour), Some(s.name))?;
     }
     ch.configure_series_labels()
         .background_style(WHITE.mix(0.8))
