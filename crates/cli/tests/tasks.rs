@@ -457,44 +457,22 @@ fn cluster_recipes_name_the_array_the_merge_and_resume() {
     assert!(std::fs::read_to_string(dir.join("k8s/merge.yaml"))
         .unwrap()
         .contains("survey merge"));
+    // A data set of 4 s3dis plants prepared in folder `out`, with `extra` options: its
+    // recorded request.
+    let prepare = |out: &str, extra: &[&str]| {
+        let mut a = vec![
+            "dataset", "--layout", "s3dis", "--plants", "4", "--out", out,
+        ];
+        a.extend(extra);
+        a.push("--prepare");
+        ok(dir, &a, &[]);
+        let path = dir.join(out).join("parts/request.json");
+        serde_json::from_slice::<serde_json::Value>(&std::fs::read(path).unwrap()).unwrap()
+    };
     // A data set prepared in a folder: one task per plant, `dataset run` and `dataset merge`.
-    ok(
-        dir,
-        &[
-            "dataset",
-            "--layout",
-            "s3dis",
-            "--plants",
-            "4",
-            "--out",
-            "data",
-            "--prepare",
-        ],
-        &[],
-    );
-    assert!(dir.join("data/parts/request.json").exists());
+    prepare("data", &[]);
     // The split seed is its own: the same plants (seeds from --seed) split another way.
-    ok(
-        dir,
-        &[
-            "dataset",
-            "--layout",
-            "s3dis",
-            "--plants",
-            "4",
-            "--seed",
-            "3",
-            "--split-seed",
-            "8",
-            "--out",
-            "data2",
-            "--prepare",
-        ],
-        &[],
-    );
-    let req: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("data2/parts/request.json")).unwrap())
-            .unwrap();
+    let req = prepare("data2", &["--seed", "3", "--split-seed", "8"]);
     assert_eq!(req["split_seed"], 8, "{req}");
     assert_eq!(req["inputs"]["generated"]["seed"], 3, "{req}");
     ok(dir, &["cluster", "slurm", "data", "--out", "drecipe"], &[]);
