@@ -140,15 +140,14 @@ def scores(y_true, y_pred, names):
     }
 
 
-def baselines(train_xyz, train_y, test_xyz, test_y, names):
+def baselines(train_tree, train_y, test_xyz, test_y, names):
     """The trivial baselines a model must beat, scored like the model: the majority training
-    class everywhere, and the label of the nearest training point (no learning; plants that
-    repeat each other's layout score high here)."""
-    from scipy.spatial import cKDTree
-
+    class everywhere, and the label of the nearest training point (``train_tree``, a
+    ``cKDTree`` of the training points; no learning: plants that repeat each other's layout
+    score high here)."""
     values, counts = np.unique(train_y, return_counts=True)
     majority = np.full(len(test_y), values[np.argmax(counts)], dtype=train_y.dtype)
-    _, nearest = cKDTree(train_xyz).query(test_xyz, k=1)
+    _, nearest = train_tree.query(test_xyz, k=1)
     return {
         "majority": scores(test_y, majority, names),
         "nearest_training_point": scores(test_y, train_y[nearest], names),
@@ -176,6 +175,7 @@ def class_tables(labels):
 
 
 def run(args):
+    from scipy.spatial import cKDTree
     from sklearn.ensemble import RandomForestClassifier
 
     out = Path(args.out)
@@ -204,6 +204,7 @@ def run(args):
     for a in realisms:
         x = np.concatenate([data[(a, s)][0] for s in train_seeds])
         y = np.concatenate([data[(a, s)][1][key] for s in train_seeds])
+        tree = cKDTree(np.concatenate([data[(a, s)][1]["xyz"] for s in train_seeds]))
         pick = balanced(y, args.per_class, np.random.RandomState(args.seed))
         forest = RandomForestClassifier(n_estimators=args.trees, min_samples_leaf=2,
                                         random_state=args.seed, n_jobs=-1)
@@ -225,9 +226,7 @@ def run(args):
             else:
                 entry["l1"] = scores(truth["l1"], pred, names[1])
             entry["baselines"] = baselines(
-                np.concatenate([data[(a, s)][1]["xyz"] for s in train_seeds]),
-                np.concatenate([data[(a, s)][1][key] for s in train_seeds]),
-                np.concatenate([data[(b, s)][1]["xyz"] for s in test_seeds]),
+                tree, y, np.concatenate([data[(b, s)][1]["xyz"] for s in test_seeds]),
                 truth[key], names[args.level])
             if a == b:
                 ids = sorted(int(c) for c in np.unique(truth[key]))
